@@ -1,0 +1,161 @@
+"""Contact records as arrays (SPEC 4; thesis Appendix B.1-B.2, subroutines TEST and SORT).
+
+Every engine produces its contacts as two raw lists, disc-disc pairs and disc-wall contacts,
+and `build` turns them into the per-disc records that stress, failure and the figures read. A
+disc-disc contact is listed under both discs: the second row has beta + 180 and the SAME sign of
+Fs (TEST, revision of 10/28/86: the tangent flips with the normal). Unlike BALL's SORT, which kept
+at most 7 contacts a disc (ICPP), every contact is kept.
+
+Sign conventions: Fn > 0 is compressive. With n = (cos beta, sin beta) pointing from the disc's
+centre to the contact point and t = (-sin beta, cos beta), the force the contact puts on the disc is
+
+    F = -Fn n + Fs t,   i.e.   FX = -Fn cos(beta) - Fs sin(beta),  FY = -Fn sin(beta) + Fs cos(beta)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Contacts:
+    """Per-disc contact records, M rows sorted by `disc` (SORT's order).
+
+    Attributes:
+        disc: index of the disc the row belongs to, shape (M,), int.
+        other: index of the other disc, or -1 - k for wall k, shape (M,), int.
+        fn: normal force, compressive positive, shape (M,), force.
+        fs: shear force along this disc's counter-clockwise tangent, shape (M,), force.
+        beta: contact angle from +x, seen from this disc's centre, degrees in (-180, 180].
+        point: contact point, shape (M, 2), length.
+        indent: this disc's share of the overlap (overlap * k_other / (k_this + k_other)),
+            shape (M,), length; the flat-spot size of the Hertz-like criterion uses it.
+        n_discs: number of discs in the bed (rows refer to 0..n_discs-1).
+    """
+
+    disc: np.ndarray
+    other: np.ndarray
+    fn: np.ndarray
+    fs: np.ndarray
+    beta: np.ndarray
+    point: np.ndarray
+    indent: np.ndarray
+    n_discs: int
+
+    def __len__(self) -> int:
+        return len(self.disc)
+
+    @property
+    def is_wall(self) -> np.ndarray:
+        return self.other < 0
+
+    @property
+    def wall(self) -> np.ndarray:
+        """Wall index of each row (-1 for disc-disc rows)."""
+        return np.where(self.other < 0, -1 - self.other, -1)
+
+    def force_on_disc(self) -> np.ndarray:
+        """Force each contact puts on its disc, shape (M, 2)."""
+        b = np.radians(self.beta)
+        c, s = np.cos(b), np.sin(b)
+        return np.stack([-self.fn * c - self.fs * s, -self.fn * s + self.fs * c], axis=1)
+
+    def unique(self) -> np.ndarray:
+        """Mask of rows that list each physical contact once (wall rows and disc < other)."""
+        return (self.other < 0) | (self.disc < self.other)
+
+    def of_disc(self, i: int) -> Contacts:
+        """The records of disc i only (its SORT entry)."""
+        return self.select(self.disc == i)
+
+    def select(self, mask: np.ndarray) -> Contacts:
+        return Contacts(
+            self.disc[mask], self.other[mask], self.fn[mask], self.fs[mask], self.beta[mask],
+            self.point[mask], self.indent[mask], self.n_discs,
+        )
+
+    @staticmethod
+    def empty(n_discs: int) -> Contacts:
+        z = np.zeros(0)
+        zi = np.zeros(0, dtype=np.int64)
+        return Contacts(zi, zi, z, z, z, np.zeros((0, 2)), z, n_discs)
+
+    @staticmethod
+    def from_table(beta, fn, fs, radius: float = 1.0) -> Contacts:
+        """Records of one disc (index 0) from a table of beta (deg), Fn, Fs, as in Table 5.1.
+
+        The contact points are put on the rim; the other body is unknown and marked as wall 0.
+        """
+        beta = np.asarray(beta, float)
+        b = np.radians(beta)
+        m = len(beta)
+        return Contacts(
+            np.zeros(m, np.int64), np.full(m, -1, np.int64), np.asarray(fn, float),
+            np.asarray(fs, float), wrap_degrees(beta),
+            radius * np.stack([np.cos(b), np.sin(b)], axis=1), np.zeros(m), 1,
+        )
+
+
+def wrap_degrees(a: np.ndarray) -> np.ndarray:
+    """Angles wrapped to (-180, 180]."""
+    a = np.mod(np.asarray(a, dtype=float) + 180.0, 360.0) - 180.0
+    return np.where(a == -180.0, 180.0, a)
+
+
+def build(
+    x: np.ndarray,
+    r: np.ndarray,
+    kn: np.ndarray,
+    pair_i: np.ndarray,
+    pair_j: np.ndarray,
+    pair_fn: np.ndarray,
+    pair_fs: np.ndarray,
+    wall_disc: np.ndarray,
+    wall_index: np.ndarray,
+    wall_fn: np.ndarray,
+    wall_fs: np.ndarray,
+    wall_point: np.ndarray,
+    wall_kn: np.ndarray,
+) -> Contacts:
+    """Per-disc records from an engine's raw contact lists (TEST + SORT).
+
+    Args:
+        x, r, kn: disc centres (N, 2), radii (N,), normal stiffnesses (N,).
+        pair_i, pair_j, pair_fn, pair_fs: P touching disc pairs; Fs is along disc i's tangent.
+        wall_disc, wall_index, wall_fn, wall_fs, wall_point: Q disc-wall contacts, the point
+            where the disc touches the wall (Q, 2).
+        wall_kn: normal stiffness of each wall (W,).
+    """
+    n = len(r)
+    pi = np.asarray(pair_i, np.int64)
+    pj = np.asarray(pair_j, np.int64)
+    d = x[pj] - x[pi]
+    dist = np.hypot(d[:, 0], d[:, 1])
+    beta_i = np.degrees(np.arctan2(d[:, 1], d[:, 0]))
+    # TEST: the contact point divides the centre line in the ratio of the radii.
+    point = x[pi] + d * (r[pi] / (r[pi] + r[pj]))[:, None]
+    overlap = r[pi] + r[pj] - dist
+    share_i = kn[pj] / (kn[pi] + kn[pj])
+
+    wd = np.asarray(wall_disc, np.int64)
+    wi = np.asarray(wall_index, np.int64)
+    wp = np.asarray(wall_point, float).reshape(-1, 2)
+    dw = wp - x[wd]
+    beta_w = np.degrees(np.arctan2(dw[:, 1], dw[:, 0]))
+    overlap_w = r[wd] - np.hypot(dw[:, 0], dw[:, 1])
+    share_w = wall_kn[wi] / (kn[wd] + wall_kn[wi]) if len(wi) else np.zeros(0)
+
+    disc = np.concatenate([pi, pj, wd])
+    other = np.concatenate([pj, pi, -1 - wi])
+    fn = np.concatenate([pair_fn, pair_fn, wall_fn]).astype(float)
+    fs = np.concatenate([pair_fs, pair_fs, wall_fs]).astype(float)
+    beta = wrap_degrees(np.concatenate([beta_i, beta_i + 180.0, beta_w]))
+    pts = np.concatenate([point, point, wp]).reshape(-1, 2)
+    indent = np.concatenate([overlap * share_i, overlap * (1 - share_i), overlap_w * share_w])
+    order = np.argsort(disc, kind="stable")
+    return Contacts(
+        disc[order], other[order], fn[order], fs[order], beta[order], pts[order],
+        indent[order], n,
+    )
