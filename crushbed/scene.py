@@ -1,0 +1,917 @@
+"""Scene files: TOML -> `Scene` (BALL's command file, thesis Appendix C, made safe; SPEC 1, 8).
+
+A scene file is checked against a strict schema before anything is built: every table and key
+is known and typed, so a typo is an error naming the dotted key with the nearest known key,
+never a silently ignored setting. The format is documented in docs/scene-format.md and, card by
+card against Appendix C, in the packaged crushbed/data/standard.toml.
+
+    load_scene("standard")                       # the packaged thesis scene
+    load_scene("scenarios/standard.toml", {"materials.disc.friction": 1.0})
+
+Bed files are CSV with a header `x,y,r` (optional columns `material` (a name), `vx`, `vy`, `w`;
+other columns are ignored), written by `write_bed_csv` and read by `read_bed_csv`.
+"""
+
+from __future__ import annotations
+
+import copy
+import csv
+import difflib
+import importlib.resources
+import math
+import re
+import tomllib
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .generate import box_walls, overlapping_pairs, place_discs
+from .model import (
+    AFTER_BREAKAGE,
+    CRITERIA,
+    ORIENTATIONS,
+    Bed,
+    Breakage,
+    Damping,
+    LoadStep,
+    Material,
+    Scene,
+    SceneError,
+    Strength,
+    Timestep,
+    Wall,
+)
+
+# ---------------------------------------------------------------------------------------------
+# Schema
+
+_REQUIRED = object()
+
+
+@dataclass(frozen=True)
+class _Key:
+    """A value. kind: int, float, str, bool, vec2, vec4, sizes, discs, dt, scalar."""
+
+    kind: str
+    default: Any = _REQUIRED
+    choices: tuple[str, ...] = ()
+    minimum: float | None = None  # value >= minimum
+    positive: bool = False  # value > 0
+
+
+@dataclass(frozen=True)
+class _Table:
+    """A table of known keys. optional: absent -> None; otherwise absent -> all defaults."""
+
+    keys: dict[str, Any]
+    optional: bool = False
+    required: bool = False
+
+
+@dataclass(frozen=True)
+class _Map:
+    """A table of named sub-tables, e.g. [materials.<name>]."""
+
+    item: _Table
+    required: bool = False
+
+
+@dataclass(frozen=True)
+class _Array:
+    """An array of tables, e.g. [[wall]]."""
+
+    item: _Table
+
+
+@dataclass(frozen=True)
+class _Free:
+    """A free-form table of scalar values ([engine])."""
+
+
+_MATERIAL = _Table(
+    {
+        "kn": _Key("float", positive=True),
+        "ks": _Key("float", positive=True),
+        "friction": _Key("float", minimum=0),
+        "cohesion": _Key("float", 0.0, minimum=0),
+        "density": _Key("float", 2000.0, positive=True),
+    }
+)
+
+_SCHEMA = _Table(
+    {
+        "scene": _Table(
+            {
+                "name": _Key("str", None),
+                "seed": _Key("int", 0, minimum=0),
+                "cycles": _Key("int", 23000, minimum=0),
+                "sample_interval": _Key("int", 100, minimum=1),
+                "checkpoint_interval": _Key("int", 0, minimum=0),
+                "top_wall": _Key("str", "top"),
+                "engine": _Key("str", "ball"),
+            }
+        ),
+        "materials": _Map(_MATERIAL, required=True),
+        "box": _Table(
+            {
+                "x0": _Key("float"),
+                "x1": _Key("float"),
+                "y0": _Key("float"),
+                "y1": _Key("float"),
+                "material": _Key("str"),
+            },
+            optional=True,
+        ),
+        "wall": _Array(
+            _Table(
+                {
+                    "name": _Key("str"),
+                    "point": _Key("vec2"),
+                    "angle": _Key("float"),
+                    "length": _Key("float", positive=True),
+                    "material": _Key("str"),
+                    "velocity": _Key("vec2", (0.0, 0.0)),
+                    "spin": _Key("float", 0.0),
+                }
+            )
+        ),
+        "bed": _Table(
+            {
+                "material": _Key("str"),
+                "region": _Key("vec4", None),
+                "sizes": _Key("sizes", None),
+                "file": _Key("str", None),
+                "discs": _Key("discs", None),
+            },
+            required=True,
+        ),
+        "loading": _Array(
+            _Table(
+                {
+                    "cycle": _Key("int", minimum=0),
+                    "wall": _Key("str"),
+                    "velocity": _Key("vec2"),
+                    "spin": _Key("float", 0.0),
+                }
+            )
+        ),
+        "timestep": _Table(
+            {
+                "frac": _Key("float", 0.2, positive=True),
+                "dt": _Key("dt", "auto"),
+                "after_breakage": _Key("str", "substep", choices=AFTER_BREAKAGE),
+            }
+        ),
+        "damping": _Table(
+            {
+                "global": _Key("float", 0.5, minimum=0),
+                "contact": _Key("float", 0.5, minimum=0),
+            }
+        ),
+        "breakage": _Table(
+            {
+                "enabled": _Key("bool", True),
+                "criterion": _Key("str", "max_normal", choices=CRITERIA),
+                "interval": _Key("int", 250, minimum=1),
+                "start": _Key("int", 0, minimum=0),
+                "orientation": _Key("str", "principal", choices=ORIENTATIONS),
+                "s11_max": _Key("str", "algebraic", choices=("algebraic", "absolute")),
+                "min_diameter": _Key("float", 0.0, minimum=0),
+                "hydrostatic_tol": _Key("float", 0.1, minimum=0),
+                "strength": _Table(
+                    {
+                        "kind": _Key("str", "constant", choices=("constant", "weibull")),
+                        "value": _Key("float", 3.0e7, positive=True),
+                        "d0": _Key("float", 30.0, positive=True),
+                        "modulus": _Key("float", 5.0, positive=True),
+                        "random": _Key("bool", False),
+                    }
+                ),
+            }
+        ),
+        "motion": _Table(
+            {
+                "velocity_cap": _Key("float", 5.0, minimum=0),
+                "gravity": _Key("vec2", (0.0, 0.0)),
+            }
+        ),
+        "engine": _Free(),
+    }
+)
+
+_EXPECTED = {
+    "int": "an integer",
+    "float": "a number",
+    "str": "a string",
+    "bool": "a boolean (true or false)",
+    "vec2": "a list of 2 numbers",
+    "vec4": "a list of 4 numbers [x0, x1, y0, y1]",
+    "sizes": "a list of [radius, count] pairs",
+    "discs": "a list of [x, y, r] rows",
+    "dt": '"auto" or a positive number',
+    "scalar": "a string, number or boolean",
+}
+
+_DEFAULT_DISC_TOL = 0.01  # explicit beds: overlap allowed, as a fraction of the smaller radius
+
+
+# ---------------------------------------------------------------------------------------------
+# Errors and key names
+
+
+@dataclass
+class _Ctx:
+    source: str
+    overridden: set[str] = field(default_factory=set)
+
+    def error(self, key: str | None, problem: str) -> SceneError:
+        if key is None:
+            return SceneError(f"{self.source}: {problem}")
+        via = " (set by override)" if key in self.overridden else ""
+        return SceneError(f"{self.source}: key '{key}'{via}: {problem}")
+
+
+def _dotted(parts: Sequence[str | int]) -> str:
+    out = ""
+    for p in parts:
+        if isinstance(p, int):
+            out += f"[{p}]"
+        else:
+            out += ("." if out else "") + p
+    return out
+
+
+def _all_leaf_paths(node: Any, prefix: str = "") -> list[str]:
+    """Every known dotted key, with <name> and [i] placeholders, for suggestions."""
+    if isinstance(node, _Table):
+        out = []
+        for k, sub in node.keys.items():
+            path = f"{prefix}.{k}" if prefix else k
+            out.append(path)
+            out += _all_leaf_paths(sub, path)
+        return out
+    if isinstance(node, _Map):
+        return _all_leaf_paths(node.item, f"{prefix}.<name>")
+    if isinstance(node, _Array):
+        return _all_leaf_paths(node.item, f"{prefix}[i]")
+    return []
+
+
+def _unknown_key(ctx: _Ctx, parts: Sequence[str | int], table: _Table, how: str = "") -> SceneError:
+    leaf = str(parts[-1])
+    dotted = _dotted(parts)
+    close = difflib.get_close_matches(leaf, list(table.keys), n=1, cutoff=0.6)
+    if close:
+        hint = f" (did you mean '{_dotted([*parts[:-1], close[0]])}'?)"
+    else:
+        elsewhere = [p for p in _all_leaf_paths(_SCHEMA) if p.rsplit(".", 1)[-1] == leaf]
+        if elsewhere:
+            hint = f" ('{leaf}' belongs in {' or '.join(repr(p) for p in elsewhere)})"
+        else:
+            where = f"'{_dotted(parts[:-1])}'" if len(parts) > 1 else "the top level"
+            hint = f"; known keys in {where}: {', '.join(table.keys)}"
+    return SceneError(f"{ctx.source}: unknown {how}key '{dotted}'{hint}")
+
+
+def _describe(value: Any) -> str:
+    kind = {bool: "boolean", int: "integer", float: "float", str: "string", list: "array",
+            tuple: "array", dict: "table"}.get(type(value), type(value).__name__)
+    text = repr(value)
+    if len(text) > 60:
+        text = text[:57] + "..."
+    return f"{kind} {text}"
+
+
+def _suggest(value: str, options: Sequence[str]) -> str:
+    close = difflib.get_close_matches(value, list(options), n=1, cutoff=0.5)
+    return f" (did you mean '{close[0]}'?)" if close else ""
+
+
+# ---------------------------------------------------------------------------------------------
+# Validation: raw TOML data -> normalised nested dicts with defaults filled in
+
+
+def _is_num(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _check_value(key: _Key, value: Any, parts: list, ctx: _Ctx) -> Any:
+    dotted = _dotted(parts)
+
+    def bad(extra: str = "") -> SceneError:
+        return ctx.error(dotted, f"expected {_EXPECTED[key.kind]}, got {_describe(value)}{extra}")
+
+    def number(v: Any) -> float:
+        if not _is_num(v):
+            raise bad()
+        if not math.isfinite(v):
+            raise ctx.error(dotted, f"must be a finite number, got {v}")
+        return float(v)
+
+    kind = key.kind
+    if kind == "int":
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise bad()
+        out: Any = int(value)
+    elif kind == "float":
+        out = number(value)
+    elif kind == "str":
+        if not isinstance(value, str):
+            raise bad()
+        out = value
+    elif kind == "bool":
+        if not isinstance(value, bool):
+            raise bad()
+        out = value
+    elif kind in ("vec2", "vec4"):
+        size = 2 if kind == "vec2" else 4
+        if not isinstance(value, (list, tuple)) or len(value) != size:
+            raise bad()
+        out = tuple(number(v) for v in value)
+    elif kind == "sizes":
+        if not isinstance(value, (list, tuple)) or not value:
+            raise bad()
+        out = []
+        for k, row in enumerate(value):
+            ok = (isinstance(row, (list, tuple)) and len(row) == 2 and _is_num(row[0])
+                  and isinstance(row[1], int) and not isinstance(row[1], bool))
+            if not ok:
+                raise ctx.error(
+                    f"{dotted}[{k}]",
+                    f"expected a [radius, count] pair (count an integer), got {_describe(row)}",
+                )
+            out.append((number(row[0]), int(row[1])))
+    elif kind == "discs":
+        if not isinstance(value, (list, tuple)) or not value:
+            raise bad()
+        for k, row in enumerate(value):
+            if not (isinstance(row, (list, tuple)) and len(row) == 3 and all(map(_is_num, row))):
+                raise ctx.error(
+                    f"{dotted}[{k}]", f"expected [x, y, r] numbers, got {_describe(row)}"
+                )
+        out = np.asarray(value, dtype=float).reshape(-1, 3)
+        if not np.all(np.isfinite(out)):
+            raise ctx.error(dotted, "all values must be finite")
+    elif kind == "dt":
+        if value == "auto":
+            return None
+        out = number(value)
+        if not out > 0:
+            raise ctx.error(dotted, f"must be \"auto\" or a positive number, got {value!r}")
+        return out
+    elif kind == "scalar":
+        if isinstance(value, (str, bool)) or (_is_num(value) and math.isfinite(value)):
+            return value
+        raise bad()
+    else:  # pragma: no cover - schema error
+        raise AssertionError(kind)
+
+    if key.choices and out not in key.choices:
+        options = ", ".join(f"'{c}'" for c in key.choices)
+        hint = _suggest(out, key.choices)
+        raise ctx.error(dotted, f"must be one of {options}; got '{out}'{hint}")
+    if _is_num(out):
+        if key.positive and not out > 0:
+            raise ctx.error(dotted, f"must be positive, got {out}")
+        if key.minimum is not None and not out >= key.minimum:
+            raise ctx.error(dotted, f"must be >= {key.minimum:g}, got {out}")
+    return out
+
+
+def _validate(node: Any, value: Any, parts: list, ctx: _Ctx) -> Any:
+    dotted = _dotted(parts)
+    if isinstance(node, _Key):
+        return _check_value(node, value, parts, ctx)
+    if isinstance(node, _Array):
+        if not isinstance(value, list) or not all(isinstance(v, dict) for v in value):
+            raise ctx.error(dotted, f"expected an array of tables ([[{dotted}]]), got "
+                            f"{_describe(value)}")
+        return [_validate(node.item, v, [*parts, k], ctx) for k, v in enumerate(value)]
+    if not isinstance(value, dict):
+        raise ctx.error(dotted, f"expected a table ([{dotted}]), got {_describe(value)}")
+    if isinstance(node, _Free):
+        return {k: _check_value(_Key("scalar"), v, [*parts, k], ctx) for k, v in value.items()}
+    if isinstance(node, _Map):
+        if node.required and not value:
+            raise ctx.error(None, f"[{dotted}] defines nothing: add at least one [{dotted}.<name>]")
+        return {k: _validate(node.item, v, [*parts, k], ctx) for k, v in value.items()}
+    out: dict[str, Any] = {}
+    for k in value:
+        if k not in node.keys:
+            raise _unknown_key(ctx, [*parts, k], node)
+    for k, sub in node.keys.items():
+        here = [*parts, k]
+        if k in value:
+            out[k] = _validate(sub, value[k], here, ctx)
+        elif isinstance(sub, _Key):
+            if sub.default is _REQUIRED:
+                raise ctx.error(None, f"missing required key '{_dotted(here)}'")
+            out[k] = sub.default if sub.kind != "dt" else _check_value(sub, sub.default, here, ctx)
+        elif isinstance(sub, _Array):
+            out[k] = []
+        elif isinstance(sub, _Free):
+            out[k] = {}
+        elif isinstance(sub, _Map) and sub.required or isinstance(sub, _Table) and sub.required:
+            raise ctx.error(None, f"missing required table [{_dotted(here)}]")
+        elif isinstance(sub, _Table) and sub.optional:
+            out[k] = None
+        else:
+            out[k] = _validate(sub, {}, here, ctx)
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
+# Overrides
+
+
+def _split_key(dotted: str) -> list[str | int]:
+    parts: list[str | int] = []
+    for piece in re.sub(r"\[(\d+)\]", r".\1", dotted).split("."):
+        if piece == "":
+            raise SceneError(f"override key {dotted!r} is malformed")
+        parts.append(int(piece) if piece.isdigit() else piece)
+    return parts
+
+
+def _plain(value: Any) -> Any:
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, tuple):
+        return [_plain(v) for v in value]
+    if isinstance(value, list):
+        return [_plain(v) for v in value]
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    return value
+
+
+def _apply_overrides(data: dict, overrides: dict, ctx: _Ctx) -> dict:
+    data = copy.deepcopy(data)
+    for dotted, value in overrides.items():
+        if not isinstance(dotted, str):
+            raise SceneError(f"override keys must be dotted strings, got {dotted!r}")
+        parts = _split_key(dotted)
+        node: Any = _SCHEMA
+        target: Any = data
+        for depth, part in enumerate(parts):
+            last = depth == len(parts) - 1
+            here = parts[: depth + 1]
+            if isinstance(node, _Key):
+                raise ctx.error(_dotted(parts[:depth]), f"is a value, not a table "
+                                f"(override '{dotted}')")
+            if isinstance(node, _Table):
+                if not isinstance(part, str) or part not in node.keys:
+                    raise _unknown_key(ctx, [*parts[:depth], str(part)], node, "override ")
+                child = node.keys[part]
+            elif isinstance(node, _Map):
+                child = node.item
+            elif isinstance(node, _Free):
+                if not last:
+                    raise ctx.error(_dotted(here), "engine options are values, not tables")
+                child = _Key("scalar")
+            else:  # _Array
+                if not isinstance(part, int):
+                    raise ctx.error(_dotted(parts[:depth]), f"is an array of tables: use "
+                                    f"'{_dotted(parts[:depth])}.<index>.<key>'")
+                child = node.item
+            if isinstance(node, _Array):
+                if not isinstance(target, list) or part >= len(target):
+                    count = len(target) if isinstance(target, list) else 0
+                    raise ctx.error(_dotted(here), f"override index {part} out of range: the "
+                                    f"scene has {count} such entries")
+                if last:
+                    target[part] = _plain(value)
+                else:
+                    target = target[part]
+            else:
+                if not isinstance(target, dict):
+                    raise ctx.error(_dotted(parts[:depth]), "is not a table")
+                if last and value is None:
+                    target.pop(part, None)  # None removes a key (its default applies)
+                elif last:
+                    target[part] = _plain(value)
+                else:
+                    if part not in target:
+                        target[part] = [] if isinstance(child, _Array) else {}
+                    target = target[part]
+            node = child
+        ctx.overridden.add(_dotted(parts))
+    return data
+
+
+# ---------------------------------------------------------------------------------------------
+# Bed CSV
+
+
+def _fmt(v: Any) -> str:
+    if isinstance(v, (bool, np.bool_)):
+        return str(int(v))
+    if isinstance(v, (int, np.integer)):
+        return str(int(v))
+    if isinstance(v, (float, np.floating)):
+        return repr(float(v))
+    return str(v)
+
+
+def write_bed_csv(
+    path: str | Path,
+    bed: Bed,
+    extra: dict[str, np.ndarray] | None = None,
+    materials: Sequence[str] | None = None,
+) -> None:
+    """Write a bed as CSV: header `x,y,r`, then optional columns, then `extra` columns.
+
+    A `material` column is written when `materials` (names in index order) is given (names) or
+    when some disc's material is not 0 (indices); `vx,vy,w` when any disc moves. Floats are
+    written exactly (shortest round-trip repr).
+    """
+    cols: dict[str, Sequence[Any]] = {"x": bed.x[:, 0], "y": bed.x[:, 1], "r": bed.r}
+    if materials is not None:
+        names = list(materials)
+        if bed.material.max() >= len(names):
+            raise SceneError(
+                f"bed refers to material {bed.material.max()}; only {len(names)} are named"
+            )
+        cols["material"] = [names[m] for m in bed.material]
+    elif np.any(bed.material != 0):
+        cols["material"] = bed.material
+    if np.any(bed.v != 0) or np.any(bed.w != 0):
+        cols.update(vx=bed.v[:, 0], vy=bed.v[:, 1], w=bed.w)
+    for name, values in (extra or {}).items():
+        if name in cols or not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name):
+            raise SceneError(f"extra column name {name!r} is not allowed")
+        values = np.asarray(values).reshape(-1)
+        if len(values) != bed.n:
+            raise SceneError(f"extra column {name!r} has {len(values)} values for {bed.n} discs")
+        cols[name] = values
+    with open(path, "w", newline="") as f:
+        f.write(",".join(cols) + "\n")
+        for row in zip(*cols.values(), strict=True):
+            f.write(",".join(_fmt(v) for v in row) + "\n")
+
+
+def read_bed_csv(
+    path: str | Path,
+    materials: Sequence[str] | None = None,
+    default_material: int = 0,
+) -> Bed:
+    """Read a bed CSV (header `x,y,r`; optional `material`, `vx`, `vy`, `w`; others ignored).
+
+    Blank lines and lines starting with '#' are skipped. `material` holds a name from
+    `materials` (names in index order) or an index; an empty cell means `default_material`.
+
+    Raises:
+        SceneError: naming the file and line of a missing column, a non-number, a wrong number
+            of fields, an unknown material or a radius that is not positive.
+    """
+    path = Path(path)
+    where = f"bed file {path}"
+    try:
+        text = path.read_text()
+    except OSError as e:
+        raise SceneError(f"{where}: cannot read it ({e.strerror or e})") from None
+    names = list(materials) if materials is not None else None
+    header: list[str] | None = None
+    rows: list[tuple[int, list[str]]] = []
+    header_line = 0
+    for lineno, line in enumerate(text.splitlines(), 1):
+        if not line.strip() or line.lstrip().startswith("#"):
+            continue
+        fields = [s.strip() for s in next(csv.reader([line]))]
+        if header is None:
+            header, header_line = fields, lineno
+            continue
+        rows.append((lineno, fields))
+    if header is None:
+        raise SceneError(f"{where}: empty file (no header line; need x,y,r)")
+    for col in ("x", "y", "r"):
+        if col not in header:
+            raise SceneError(f"{where}, line {header_line}: header has no '{col}' column "
+                             f"(header is {','.join(header)!r}; need x,y,r)")
+    dup = [c for c in set(header) if header.count(c) > 1]
+    if dup:
+        raise SceneError(f"{where}, line {header_line}: column {dup[0]!r} appears twice")
+    if not rows:
+        raise SceneError(f"{where}: no discs after the header")
+    idx = {c: header.index(c) for c in header}
+    numeric = [c for c in ("x", "y", "r", "vx", "vy", "w") if c in idx]
+    n = len(rows)
+    vals = {c: np.zeros(n) for c in numeric}
+    mat = np.full(n, default_material, dtype=np.int64)
+    for k, (lineno, fields) in enumerate(rows):
+        if len(fields) != len(header):
+            raise SceneError(f"{where}, line {lineno}: expected {len(header)} fields "
+                             f"({','.join(header)}), got {len(fields)}")
+        for c in numeric:
+            s = fields[idx[c]]
+            try:
+                v = float(s)
+            except ValueError:
+                raise SceneError(f"{where}, line {lineno}: column '{c}': {s!r} is not a "
+                                 f"number") from None
+            if not math.isfinite(v):
+                raise SceneError(f"{where}, line {lineno}: column '{c}': {s!r} is not finite")
+            vals[c][k] = v
+        if not vals["r"][k] > 0:
+            raise SceneError(f"{where}, line {lineno}: radius must be positive, got "
+                             f"{fields[idx['r']]}")
+        if "material" in idx and fields[idx["material"]]:
+            s = fields[idx["material"]]
+            if names is not None and s in names:
+                mat[k] = names.index(s)
+            elif s.isdigit() and (names is None or int(s) < len(names)):
+                mat[k] = int(s)
+            else:
+                known = f" (materials are {', '.join(names)}{_suggest(s, names)})" if names else ""
+                raise SceneError(f"{where}, line {lineno}: unknown material {s!r}{known}")
+    v = np.stack([vals.get("vx", np.zeros(n)), vals.get("vy", np.zeros(n))], axis=1)
+    return Bed(np.stack([vals["x"], vals["y"]], axis=1), vals["r"], mat, v, vals.get("w"))
+
+
+# ---------------------------------------------------------------------------------------------
+# Checks of the built scene
+
+
+def _closed_loops(walls: list[Wall], tol: float) -> list[list[int]]:
+    """Chains of walls, each starting where the previous ends, that close on themselves."""
+    ends = [w.point + w.length * w.direction for w in walls]
+    loops: list[list[int]] = []
+    seen: set[int] = set()
+    for start in range(len(walls)):
+        if start in seen:
+            continue
+        chain = [start]
+        while True:
+            nxt = [j for j, w in enumerate(walls) if np.hypot(*(w.point - ends[chain[-1]])) <= tol]
+            if len(nxt) != 1 or nxt[0] in chain[1:]:
+                break
+            if nxt[0] == start:
+                loops.append(chain)
+                seen.update(chain)
+                break
+            chain.append(nxt[0])
+    return loops
+
+
+def _check_bed_in_walls(bed: Bed, walls: list[Wall], ctx: _Ctx) -> None:
+    if not walls:
+        return
+    x, r = bed.x, bed.r
+    scale = max(float(np.abs(x).max()), float(r.max()), *(w.length for w in walls))
+    tol = 1e-9 * scale
+
+    def disc(i: int) -> str:
+        return f"disc {i} (x={x[i, 0]:g}, y={x[i, 1]:g}, r={r[i]:g})"
+
+    for loop in _closed_loops(walls, 1e-6 * scale):
+        pts = np.array([walls[k].point for k in loop])
+        area2 = np.sum(pts[:, 0] * np.roll(pts[:, 1], -1) - np.roll(pts[:, 0], -1) * pts[:, 1])
+        if area2 <= 0:  # clockwise: the walls face outwards, an obstacle rather than a box
+            continue
+        dirs = [walls[k].direction for k in loop]
+        convex = all(
+            a[0] * b[1] - a[1] * b[0] >= -1e-9 for a, b in zip(dirs, dirs[1:] + dirs[:1],
+                                                               strict=True)
+        )
+        names = ", ".join(repr(walls[k].name) for k in loop)
+        for k in loop:
+            w = walls[k]
+            rel = x - w.point
+            dist = rel @ w.normal
+            along = rel @ w.direction
+            within = np.ones(len(r), bool) if convex else (along >= 0) & (along <= w.length)
+            bad = np.flatnonzero(within & (dist < r - tol))
+            if len(bad):
+                i = int(bad[0])
+                side = "inside it but overlapping" if dist[i] >= 0 else "outside"
+                raise ctx.error(
+                    None,
+                    f"{disc(i)} is not inside the box formed by walls {names}: it is {side} "
+                    f"wall {w.name!r} (centre {dist[i]:g} from the wall's line on the inner "
+                    f"side, radius {r[i]:g}){'' if len(bad) == 1 else f'; {len(bad)} discs are'}",
+                )
+    for w in walls:
+        rel = x - w.point
+        along = np.clip(rel @ w.direction, 0.0, w.length)
+        gap = np.hypot(*(rel - along[:, None] * w.direction).T) - r
+        bad = np.flatnonzero(gap < -tol)
+        if len(bad):
+            i = int(bad[0])
+            raise ctx.error(None, f"{disc(i)} overlaps wall {w.name!r} by {-gap[i]:g}")
+
+
+def _check_overlaps(bed: Bed, ctx: _Ctx) -> None:
+    pairs = overlapping_pairs(bed.x, bed.r, tol=_DEFAULT_DISC_TOL)
+    if len(pairs):
+        i, j = (int(v) for v in pairs[0])
+        d = float(np.hypot(*(bed.x[j] - bed.x[i])))
+        overlap = bed.r[i] + bed.r[j] - d
+        more = "" if len(pairs) == 1 else f" ({len(pairs) - 1} other pairs overlap too)"
+        raise ctx.error(
+            None,
+            f"discs {i} (x={bed.x[i, 0]:g}, y={bed.x[i, 1]:g}, r={bed.r[i]:g}) and {j} "
+            f"(x={bed.x[j, 0]:g}, y={bed.x[j, 1]:g}, r={bed.r[j]:g}) overlap by {overlap:g}, "
+            f"{overlap / min(bed.r[i], bed.r[j]):.1%} of the smaller radius (at most "
+            f"{_DEFAULT_DISC_TOL:.0%} allowed){more}",
+        )
+
+
+# ---------------------------------------------------------------------------------------------
+# Building
+
+
+def _material_index(name: str, key: str, names: list[str], ctx: _Ctx) -> int:
+    if name not in names:
+        raise ctx.error(key, f"no material named '{name}' (materials are {', '.join(names)})"
+                        f"{_suggest(name, names)}")
+    return names.index(name)
+
+
+def _wrap(ctx: _Ctx, what: str, fn, *args, **kwargs):
+    try:
+        return fn(*args, **kwargs)
+    except SceneError as e:
+        raise ctx.error(None, f"{what}: {e}") from None
+
+
+def _build(cfg: dict, base_dir: Path, ctx: _Ctx, default_name: str) -> Scene:
+    sc = cfg["scene"]
+    names = list(cfg["materials"])
+    materials = [
+        _wrap(ctx, f"[materials.{name}]", Material, name=name, **m)
+        for name, m in cfg["materials"].items()
+    ]
+
+    walls: list[Wall] = []
+    if cfg["box"] is not None:
+        b = cfg["box"]
+        mat = _material_index(b["material"], "box.material", names, ctx)
+        walls += _wrap(ctx, "[box]", box_walls, b["x0"], b["x1"], b["y0"], b["y1"], mat)
+    for k, w in enumerate(cfg["wall"]):
+        key = f"wall[{k}]"
+        if w["name"] in [v.name for v in walls]:
+            raise ctx.error(f"{key}.name", f"a wall named '{w['name']}' already exists "
+                            f"(the walls are {', '.join(v.name for v in walls)})")
+        mat = _material_index(w["material"], f"{key}.material", names, ctx)
+        walls.append(Wall(w["name"], np.array(w["point"]), w["angle"], w["length"], mat,
+                          np.array(w["velocity"]), w["spin"]))
+    wall_names = [w.name for w in walls]
+
+    bed_cfg = cfg["bed"]
+    bed_mat = _material_index(bed_cfg["material"], "bed.material", names, ctx)
+    given = [k for k in ("region", "file", "discs") if bed_cfg[k] is not None]
+    if bed_cfg["sizes"] is not None and "region" not in given:
+        raise ctx.error(None, "bed.sizes needs bed.region (where to place the discs)")
+    if len(given) != 1:
+        raise ctx.error(None, "[bed] needs exactly one of region (with sizes), file or discs; "
+                        + (f"got {' and '.join(given)}" if given else "got none"))
+    explicit = given[0] != "region"
+    if given[0] == "region":
+        if bed_cfg["sizes"] is None:
+            raise ctx.error(None, "missing required key 'bed.sizes' (bed.region needs it)")
+        x, r = _wrap(ctx, "[bed]", place_discs, bed_cfg["sizes"], bed_cfg["region"], sc["seed"])
+        bed = Bed(x, r, bed_mat)
+    elif given[0] == "file":
+        path = Path(bed_cfg["file"])
+        if not path.is_absolute():
+            path = base_dir / path
+        bed = _wrap(ctx, "bed.file", read_bed_csv, path, materials=names,
+                    default_material=bed_mat)
+    else:
+        d = bed_cfg["discs"]
+        bed = _wrap(ctx, "bed.discs", Bed, d[:, :2], d[:, 2], bed_mat)
+
+    loading = []
+    for k, step in enumerate(cfg["loading"]):
+        if step["wall"] not in wall_names:
+            hint = _suggest(step["wall"], wall_names)
+            raise ctx.error(f"loading[{k}].wall", f"no wall named '{step['wall']}' (walls are "
+                            f"{', '.join(wall_names) or 'none'}){hint}")
+        loading.append(LoadStep(step["cycle"], step["wall"], tuple(step["velocity"]), step["spin"]))
+    loading.sort(key=lambda s: s.cycle)
+    if walls and sc["top_wall"] not in wall_names:
+        raise ctx.error("scene.top_wall", f"no wall named '{sc['top_wall']}' (walls are "
+                        f"{', '.join(wall_names)}){_suggest(sc['top_wall'], wall_names)}")
+
+    _check_bed_in_walls(bed, walls, ctx)
+    if explicit:
+        _check_overlaps(bed, ctx)
+
+    ts, dm, br, mo = cfg["timestep"], cfg["damping"], cfg["breakage"], cfg["motion"]
+    timestep = _wrap(ctx, "[timestep]", Timestep, ts["frac"], ts["dt"], ts["after_breakage"])
+    damping = _wrap(ctx, "[damping]", Damping, dm["global"], dm["contact"])
+    strength = _wrap(ctx, "[breakage.strength]", Strength, **br["strength"])
+    breakage = _wrap(ctx, "[breakage]", Breakage, **{**br, "strength": strength})
+    return _wrap(
+        ctx,
+        "scene",
+        Scene,
+        name=sc["name"] if sc["name"] is not None else default_name,
+        bed=bed,
+        walls=walls,
+        materials=materials,
+        timestep=timestep,
+        damping=damping,
+        breakage=breakage,
+        velocity_cap=mo["velocity_cap"] or None,
+        gravity=tuple(mo["gravity"]),
+        loading=loading,
+        cycles=sc["cycles"],
+        sample_interval=sc["sample_interval"],
+        checkpoint_interval=sc["checkpoint_interval"],
+        seed=sc["seed"],
+        engine=sc["engine"],
+        engine_options=dict(cfg["engine"]),
+        top_wall=sc["top_wall"],
+    )
+
+
+# ---------------------------------------------------------------------------------------------
+# Public API
+
+
+def parse_scene(
+    data: dict,
+    base_dir: Path | str = ".",
+    overrides: dict | None = None,
+    *,
+    source: str = "scene",
+    default_name: str = "scene",
+) -> Scene:
+    """Build a Scene from already-parsed TOML data.
+
+    Args:
+        data: the TOML document as a dict (tomllib.load's result).
+        base_dir: directory that relative paths (bed.file) are relative to.
+        overrides: dotted keys -> values, applied before validation (see load_scene).
+        source: label that starts every error message, e.g. "scene file bad.toml".
+        default_name: the scene name when scene.name is not given.
+    """
+    ctx = _Ctx(source)
+    if not isinstance(data, dict):
+        raise ctx.error(None, f"expected a table of settings, got {_describe(data)}")
+    if overrides:
+        data = _apply_overrides(data, overrides, ctx)
+    cfg = _validate(_SCHEMA, data, [], ctx)
+    return _build(cfg, Path(base_dir), ctx, default_name)
+
+
+def packaged_scenes() -> list[str]:
+    """Names of the scene files shipped in crushbed/data (load them by name)."""
+    return sorted(p.name[: -len(".toml")] for p in _data_dir().iterdir()
+                  if p.name.endswith(".toml"))
+
+
+def _data_dir():
+    try:
+        return importlib.resources.files("crushbed") / "data"
+    except (ModuleNotFoundError, TypeError):  # pragma: no cover
+        return Path(__file__).parent / "data"
+
+
+def load_scene(path_or_name: str | Path, overrides: dict | None = None) -> Scene:
+    """Load a scene file, or a packaged scene by name ("standard": the thesis's conditions).
+
+    Args:
+        path_or_name: a path to a .toml file, or the name of a packaged scene.
+        overrides: dotted keys -> values applied on top of the file before it is checked and
+            built, e.g. {"scene.seed": 3, "materials.disc.friction": 1.0,
+            "breakage.criterion": "max_shear", "wall.0.angle": 5.0}. Unknown keys are errors.
+            None removes a key, e.g. {"bed.region": None, "bed.sizes": None,
+            "bed.file": "bed.csv"} swaps a generated bed for a file.
+
+    Raises:
+        SceneError: the file is missing, is not valid TOML (file and line named), or fails
+            the schema or the build checks (the key or disc named).
+    """
+    if isinstance(path_or_name, str) and re.fullmatch(r"[A-Za-z0-9_\-]+", path_or_name):
+        resource = _data_dir() / f"{path_or_name}.toml"
+        if resource.is_file():
+            source = f"scene '{path_or_name}' (crushbed/data/{path_or_name}.toml)"
+            text = resource.read_text()
+            try:
+                data = tomllib.loads(text)
+            except tomllib.TOMLDecodeError as e:  # pragma: no cover - packaged files are valid
+                raise SceneError(f"{source}: TOML syntax error: {e}") from None
+            base = Path(str(resource)).parent
+            return parse_scene(data, base, overrides, source=source, default_name=path_or_name)
+    path = Path(path_or_name)
+    source = f"scene file {path}"
+    if not path.is_file():
+        hint = ""
+        if path.suffix == "":
+            hint = f"; packaged scenes are {', '.join(packaged_scenes())}"
+        raise SceneError(f"{source}: not found{hint}")
+    try:
+        with open(path, "rb") as f:
+            data = tomllib.load(f)
+    except tomllib.TOMLDecodeError as e:
+        raise SceneError(f"{source}: TOML syntax error: {e}") from None
+    except UnicodeDecodeError as e:
+        raise SceneError(f"{source}: not UTF-8 text ({e})") from None
+    return parse_scene(data, path.parent, overrides, source=source, default_name=path.stem)
