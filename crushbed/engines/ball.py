@@ -1,0 +1,298 @@
+"""The reference engine: the soft-contact BALL law of Cundall & Strack, as Drlik ran it.
+
+Thesis chapter 3 (BALL) and SPEC 2-3: linear normal spring with series stiffness, incremental
+shear spring with Coulomb slip and cohesion, a dashpot in parallel with each spring, mass-
+proportional global damping, central differences (eq. 3.4-3.5), the velocity cap of 5.8.3 and
+the automatic timestep dt = FRAC * 2 * sqrt(m_min / k). The inner loop is compiled
+(`_ball_kernel`); this wrapper holds the arrays, the timestep policy and the engine protocol.
+This engine is the one every other engine is checked against.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .. import contacts as contacts_mod
+from ..model import Scene, SceneError
+from . import SimulationError, StepReport, surviving_order
+from . import _ball_kernel as kernel
+
+OPTIONS = {
+    "skin": "Verlet skin, as a fraction of the smallest initial radius (default 0.5)",
+    "overlap_limit": "stop when an overlap exceeds this fraction of the smaller radius (1.0)",
+}
+
+
+def critical_step(m_min: float, k: float, zeta: float) -> float:
+    """Stable limit of central differences for a disc of mass m_min on a spring k with a
+    dashpot of `zeta` of critical: (2 / omega) * (sqrt(1 + zeta^2) - zeta), omega = sqrt(k/m).
+
+    k is the single-body stiffness: a contact's series stiffness is at most that, which leaves
+    room for a disc held by several contacts.
+    """
+    return 2.0 * math.sqrt(m_min / k) * (math.sqrt(1.0 + zeta * zeta) - zeta)
+
+
+def frac_step(m_min: float, k: float, frac: float) -> float:
+    """BALL's automatic timestep dt = FRAC * 2 * sqrt(m_min / k) (thesis 5.2, SPEC 3)."""
+    return frac * 2.0 * math.sqrt(m_min / k)
+
+
+class BallEngine:
+    """The BALL law on numpy arrays, advanced by a compiled kernel.
+
+    Args:
+        scene: the scene; its bed, walls, materials, damping, timestep, velocity cap and gravity
+            are used, and `scene.engine_options` may set the keys of OPTIONS.
+    """
+
+    name = "ball"
+
+    def __init__(self, scene: Scene) -> None:
+        unknown = set(scene.engine_options) - set(OPTIONS)
+        if unknown:
+            raise SceneError(
+                f"unknown ball engine option(s) {sorted(unknown)}; known: {sorted(OPTIONS)}"
+            )
+        self.scene = scene
+        bed = scene.bed
+        self._materials = scene.materials
+        self._zeta = scene.damping.contact
+        self._alpha = scene.damping.global_
+        self._vcap = float(scene.velocity_cap or 0.0)
+        self._gravity = np.asarray(scene.gravity, dtype=float)
+        self._overlap_limit = float(scene.engine_options.get("overlap_limit", 1.0))
+        self._skin = float(scene.engine_options.get("skin", 0.5)) * float(bed.r.min())
+        if not self._skin > 0:
+            raise SceneError("ball engine option skin must be positive")
+
+        self._set_discs(bed.x, bed.r, bed.v, bed.w, bed.material)
+        walls = scene.walls
+        self.wall_names = [wl.name for wl in walls]
+        self._wp = np.array([wl.point for wl in walls], dtype=float).reshape(-1, 2)
+        self._wang = np.radians([wl.angle for wl in walls]).astype(float).reshape(-1)
+        self._wlen = np.array([wl.length for wl in walls], dtype=float).reshape(-1)
+        self._wvel = np.array([wl.velocity for wl in walls], dtype=float).reshape(-1, 2)
+        self._wspin = np.array([wl.spin for wl in walls], dtype=float).reshape(-1)
+        wm = [self._materials[wl.material] for wl in walls]
+        self._wkn = np.array([m.kn for m in wm], dtype=float).reshape(-1)
+        self._wks = np.array([m.ks for m in wm], dtype=float).reshape(-1)
+        self._wmu = np.array([m.friction for m in wm], dtype=float).reshape(-1)
+        self._wcoh = np.array([m.cohesion for m in wm], dtype=float).reshape(-1)
+        nw = len(walls)
+        self._pi = np.zeros(0, np.int64)
+        self._pj = np.zeros(0, np.int64)
+        self._pfs = np.zeros(0)
+        self._pfn = np.zeros(0)
+        self._wfs = np.zeros((self.n, nw))
+        self._wfn = np.zeros((self.n, nw))
+        self._xref = np.full_like(self._x, np.inf)  # forces a list build on the first step
+        self._x_force = self._x.copy()
+        self._wp_force = self._wp.copy()
+        self._wang_force = self._wang.copy()
+        self._wall_force = np.zeros((nw, 2))
+
+        ts = scene.timestep
+        self._frac = ts.frac
+        self._policy = ts.after_breakage
+        h_auto = frac_step(self._m_min(), self._k_max(), ts.frac)
+        self._dt = float(ts.dt) if ts.dt is not None else h_auto
+        self._dt_pinned = ts.dt is not None
+        self._substeps = 1
+        limit = self.stable_step()
+        if self._dt > limit:
+            raise SceneError(
+                f"timestep dt = {self._dt:.4g} is above the stable limit {limit:.4g} for the "
+                f"smallest disc (mass {self._m_min():.4g}, stiffness {self._k_max():.4g}, "
+                f"contact damping {self._zeta}); use dt <= {limit:.4g} or dt = 'auto'"
+            )
+
+    # ----------------------------------------------------------------- disc arrays
+    def _set_discs(self, x, r, v, w, material) -> None:
+        mats = self._materials
+        material = np.asarray(material, dtype=np.int64)
+        self._x = np.ascontiguousarray(x, dtype=float).reshape(-1, 2).copy()
+        self._r = np.ascontiguousarray(r, dtype=float).reshape(-1).copy()
+        self._v = np.ascontiguousarray(v, dtype=float).reshape(-1, 2).copy()
+        self._w = np.ascontiguousarray(w, dtype=float).reshape(-1).copy()
+        self._mat = material.copy()
+        rho = np.array([m.density for m in mats])[material]
+        self._mass = np.pi * self._r**2 * rho
+        self._inertia = 0.5 * self._mass * self._r**2
+        self._kn = np.array([m.kn for m in mats], dtype=float)[material]
+        self._ks = np.array([m.ks for m in mats], dtype=float)[material]
+        self._mu = np.array([m.friction for m in mats], dtype=float)[material]
+        self._coh = np.array([m.cohesion for m in mats], dtype=float)[material]
+
+    def _m_min(self) -> float:
+        return float(self._mass.min())
+
+    def _k_max(self) -> float:
+        return float(max(self._kn.max(), self._ks.max()))
+
+    # ----------------------------------------------------------------- protocol
+    @property
+    def n(self) -> int:
+        return len(self._r)
+
+    @property
+    def dt(self) -> float:
+        return self._dt
+
+    @property
+    def substeps(self) -> int:
+        return self._substeps
+
+    def stable_step(self) -> float:
+        """The stable limit of one integration step for the current smallest disc."""
+        return critical_step(self._m_min(), self._k_max(), self._zeta)
+
+    def step(self, cycles: int) -> StepReport:
+        if cycles <= 0:
+            return StepReport(0.0, 0.0, 0)
+        diag = np.zeros(6)
+        h = self._dt / self._substeps
+        self._pi, self._pj, self._pfs, self._pfn = kernel.advance(
+            cycles * self._substeps, h, self._x, self._v, self._w, self._r, self._mass,
+            self._inertia, self._kn, self._ks, self._mu, self._coh,
+            self._wp, self._wang, self._wlen, self._wvel, self._wspin,
+            self._wkn, self._wks, self._wmu, self._wcoh,
+            self._pi, self._pj, self._pfs, self._pfn, self._wfs, self._wfn, self._xref,
+            self._skin, self._alpha, self._zeta, self._vcap,
+            float(self._gravity[0]), float(self._gravity[1]), self._overlap_limit,
+            self._x_force, self._wp_force, self._wang_force, self._wall_force, diag,
+        )
+        code = int(diag[0])
+        if code == kernel.NAN:
+            raise SimulationError(f"disc {int(diag[1])}: velocity became NaN or infinite")
+        if code == kernel.ESCAPE:
+            raise SimulationError(
+                f"disc {int(diag[1])} passed through wall {self.wall_names[int(diag[2])]!r} "
+                f"(at x = {self._x[int(diag[1])].round(3).tolist()}): the step is too large for "
+                "its speed, or the wall moves too fast"
+            )
+        if code == kernel.OVERLAP:
+            raise SimulationError(
+                f"runaway overlap: {diag[2]:.3f} of the smaller radius (limit "
+                f"{self._overlap_limit}); the bed is loaded beyond what the contact stiffness "
+                "can carry, or the timestep is unstable"
+            )
+        return StepReport(float(diag[4]), float(diag[5]), int(diag[3]))
+
+    def discs(self) -> dict[str, np.ndarray]:
+        return {"x": self._x.copy(), "r": self._r.copy(), "v": self._v.copy(),
+                "w": self._w.copy(), "material": self._mat.copy()}
+
+    def contacts(self) -> contacts_mod.Contacts:
+        live = self._pfn > 0
+        wd, wk = np.nonzero(self._wfn > 0)
+        x = self._x_force
+        # where each disc touches each wall: its centre projected on the wall segment
+        u = np.stack([np.cos(self._wang_force[wk]), np.sin(self._wang_force[wk])], axis=1)
+        s = np.einsum("ij,ij->i", x[wd] - self._wp_force[wk], u)
+        s = np.clip(s, 0.0, self._wlen[wk])
+        q = self._wp_force[wk] + s[:, None] * u
+        return contacts_mod.build(
+            x, self._r, self._kn, self._pi[live], self._pj[live], self._pfn[live],
+            self._pfs[live], wd, wk, self._wfn[wd, wk], self._wfs[wd, wk], q, self._wkn,
+        )
+
+    def wall_forces(self) -> np.ndarray:
+        return self._wall_force.copy()
+
+    def wall_segments(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        u = np.stack([np.cos(self._wang), np.sin(self._wang)], axis=1)
+        return [(self._wp[k].copy(), self._wp[k] + self._wlen[k] * u[k])
+                for k in range(len(self._wp))]
+
+    def set_wall_motion(self, wall: int, velocity, spin: float = 0.0) -> None:
+        self._wvel[wall] = np.asarray(velocity, dtype=float)
+        self._wspin[wall] = float(spin)
+
+    def replace_discs(self, parents, x, r, v, w, material) -> None:
+        parents = np.asarray(parents, dtype=np.int64)
+        if len(parents) == 0:
+            return
+        n_old = self.n
+        keep = surviving_order(n_old, parents)
+        new_index = np.full(n_old, -1, np.int64)
+        new_index[keep] = np.arange(len(keep))
+        self._set_discs(
+            np.concatenate([self._x[keep], x]), np.concatenate([self._r[keep], r]),
+            np.concatenate([self._v[keep], v]), np.concatenate([self._w[keep], w]),
+            np.concatenate([self._mat[keep], material]),
+        )
+        # The parents' contacts and shear histories go (SPEC 7); the others keep theirs. The
+        # survivors keep their relative order, so the pair list stays sorted.
+        ok = (new_index[self._pi] >= 0) & (new_index[self._pj] >= 0)
+        self._pi = new_index[self._pi[ok]]
+        self._pj = new_index[self._pj[ok]]
+        self._pfs = self._pfs[ok]
+        self._pfn = np.zeros(len(self._pi))
+        nf = len(r)
+        pad = np.zeros((nf, self._wfs.shape[1]))
+        self._wfs = np.concatenate([self._wfs[keep], pad])
+        self._wfn = np.concatenate([self._wfn[keep], pad])
+        self._xref = np.full_like(self._x, np.inf)
+        self._x_force = self._x.copy()
+        self._adapt_timestep()
+
+    def _adapt_timestep(self) -> None:
+        """Thesis 4.2.3: fragments are lighter, so the step the bed started with may now be too
+        large. Apply the scene's after_breakage policy (see model.Timestep)."""
+        h_need = frac_step(self._m_min(), self._k_max(), self._frac)
+        if self._policy == "substep":
+            self._substeps = max(self._substeps, math.ceil(self._dt / h_need - 1e-9))
+        elif self._policy == "shrink":
+            self._dt = min(self._dt, h_need)
+        limit = self.stable_step()
+        h = self._dt / self._substeps
+        if h > limit:
+            raise SimulationError(
+                f"after breakage the step {h:.4g} is above the stable limit {limit:.4g} for the "
+                f"smallest disc (radius {self._r.min():.4g}); after_breakage = 'fixed' keeps the "
+                "thesis's step: use 'substep' or 'shrink', or a size cut-off (min_diameter)"
+            )
+
+    # ----------------------------------------------------------------- checkpoints
+    _STATE = ("_x", "_r", "_v", "_w", "_mat", "_pi", "_pj", "_pfs", "_pfn", "_wfs", "_wfn",
+              "_xref", "_x_force", "_wp", "_wang", "_wvel", "_wspin", "_wp_force",
+              "_wang_force", "_wall_force")
+
+    def get_state(self) -> dict[str, np.ndarray]:
+        state = {name.lstrip("_"): getattr(self, name).copy() for name in self._STATE}
+        state["timestep"] = np.array([self._dt, self._substeps], dtype=float)
+        return state
+
+    def set_state(self, state: dict[str, np.ndarray]) -> None:
+        self._set_discs(state["x"], state["r"], state["v"], state["w"], state["mat"])
+        for name in self._STATE[5:]:
+            setattr(self, name, np.array(state[name.lstrip("_")]))
+        self._dt = float(state["timestep"][0])
+        self._substeps = int(state["timestep"][1])
+
+    def settings(self) -> dict:
+        return {
+            "engine": self.name,
+            "dt": self._dt,
+            "dt_rule": "pinned by the scene" if self._dt_pinned
+            else f"FRAC * 2 * sqrt(m_min / k), FRAC = {self._frac}",
+            "substeps": self._substeps,
+            "after_breakage": self._policy,
+            "stable_step_limit": self.stable_step(),
+            "contact_law": "linear spring, series stiffness; incremental shear spring, Coulomb "
+                           "slip at min(mu) * Fn + min(c)",
+            "contact_damping_fraction_of_critical": self._zeta,
+            "contact_damping_meaning": "dashpots 2*zeta*sqrt(m* k) in parallel with the normal "
+                                       "and shear springs; the shear one is off while slipping",
+            "global_damping_alpha": self._alpha,
+            "global_damping_meaning": "mass-proportional, on absolute velocity and spin, "
+                                      "1/time (eq. 3.4-3.5)",
+            "velocity_cap": self._vcap,
+            "velocity_cap_meaning": "each translational velocity component clamped to +-cap",
+            "gravity": self._gravity.tolist(),
+            "skin": self._skin,
+            "overlap_limit": self._overlap_limit,
+        }

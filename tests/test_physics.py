@@ -1,0 +1,195 @@
+"""Physics of the engines: impacts, friction, damping, force balance (thesis ch. 3, SPEC 2-3).
+
+Each test runs on every engine (the `engine` fixture). Tolerances are stated per test; for the
+ball engine they are set by the timestep (a contact lasts ~60-300 steps here).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from conftest import ceiling, floor, make_scene, material
+
+from crushbed.engines import make_engine
+from crushbed.stress import plane_sweep
+
+
+def run_until_apart(eng, max_cycles=20000):
+    """Step one cycle at a time; return the number of cycles with a contact."""
+    touching = 0
+    started = False
+    for _ in range(max_cycles):
+        eng.step(1)
+        n = len(eng.contacts())
+        touching += n > 0
+        started |= n > 0
+        if started and n == 0:
+            return touching
+    raise AssertionError("the bodies never separated")
+
+
+@pytest.mark.parametrize("zeta", [0.0, 0.1, 0.3, 0.6])
+def test_head_on_collision(engine, zeta):
+    """Two equal discs, head on: duration pi / (omega sqrt(1 - zeta^2)), omega = sqrt(k/m*),
+    restitution exp(-pi zeta / sqrt(1 - zeta^2)), momentum conserved.
+
+    The dashpot sees the half-step velocity v(n-1/2), a lag that shifts e by about
+    pi zeta omega dt; FRAC = 0.002 (omega dt = 0.0045) keeps that under 1 %."""
+    scene = make_scene([[0, 0], [2.05, 0]], [1.0, 1.0], v=[[1.0, 0], [-1.0, 0]],
+                       materials=[material(kn=1e6, density=1.0)], zeta=zeta, frac=0.002)
+    eng = make_engine(scene, engine)
+    p0 = (np.pi * eng.discs()["v"]).sum(axis=0)
+    steps = run_until_apart(eng)
+    d = eng.discs()
+    mass = np.pi  # r = 1, density 1
+    mstar = mass / 2
+    k = 0.5e6  # series combination of two 1e6 bodies
+    omega = math.sqrt(k / mstar)
+    duration = math.pi / (omega * math.sqrt(1 - zeta**2))
+    assert steps * eng.dt == pytest.approx(duration, abs=2 * eng.dt)
+    e = math.exp(-math.pi * zeta / math.sqrt(1 - zeta**2))
+    assert d["v"][1, 0] - d["v"][0, 0] == pytest.approx(2.0 * e, rel=0.01)
+    np.testing.assert_allclose((mass * d["v"]).sum(axis=0), p0, atol=1e-12)
+    np.testing.assert_allclose(d["w"], 0.0, atol=1e-12)
+
+
+def _wall_impact(engine, mu, vt, zeta=0.0):
+    """A disc hits the floor with normal speed 1 and tangential speed vt; returns the velocity
+    and spin after the impact and the fraction of contact steps spent on the Coulomb limit."""
+    mat = material(kn=1e7, friction=mu, density=1.0)
+    scene = make_scene([[0, 1.001]], [1.0], v=[[vt, -1.0]], walls=[floor()], materials=[mat],
+                       zeta=zeta, frac=0.01)
+    eng = make_engine(scene, engine)
+    on_limit = steps = 0
+    for _ in range(20000):
+        eng.step(1)
+        c = eng.contacts()
+        if len(c):
+            steps += 1
+            on_limit += bool(np.abs(c.fs[0]) >= mu * c.fn[0] * (1 - 1e-12))
+        elif steps:
+            break
+    d = eng.discs()
+    return d["v"][0], d["w"][0], on_limit / steps
+
+
+def test_oblique_impact_slides(engine):
+    """Low friction: the contact slips throughout, so the tangential impulse is exactly mu times
+    the normal one (zeta = 0: the normal impulse is all elastic): dv_t = -mu dv_n."""
+    mu = 0.1
+    v1, w1, slipping = _wall_impact(engine, mu, vt=1.0)
+    dvn = v1[1] - (-1.0)
+    dvt = v1[0] - 1.0
+    assert slipping == 1.0  # on the Coulomb limit at every step
+    assert dvn == pytest.approx(2.0, rel=0.01)  # elastic bounce
+    assert dvt == pytest.approx(-mu * dvn, rel=0.01)
+    # the friction impulse J_t = m dv_t acts at the bottom of the disc: I dw = R J_t
+    inertia = 0.5 * np.pi
+    assert w1 == pytest.approx(np.pi * dvt / inertia, rel=0.01)
+
+
+def test_oblique_impact_sticks(engine):
+    """High friction: the contact sticks (it slips only in the first and last few steps, where
+    Fn is near zero), the tangential impulse stays well below mu times the normal one, and the
+    angular momentum about the contact point, I w - m R v_t, is conserved (all forces act at
+    the contact), to within overlap / R ~ 1e-3 of the lever arm."""
+    mu = 1.0
+    v1, w1, slipping = _wall_impact(engine, mu, vt=0.5)
+    assert slipping < 0.1
+    assert abs(v1[0] - 0.5) < 0.5 * mu * (v1[1] + 1.0)
+    m, inertia = np.pi, 0.5 * np.pi
+    L0 = 0.0 - m * 1.0 * 0.5
+    L1 = inertia * w1 - m * 1.0 * v1[0]
+    assert L1 == pytest.approx(L0, rel=0.01)
+
+
+def test_global_damping_decay(engine):
+    """A free disc under mass-proportional damping alpha: v_n = v0 ((1 - a h/2)/(1 + a h/2))^n,
+    i.e. exp(-alpha t) to O(h^2) (eq. 3.4)."""
+    alpha = 0.5
+    scene = make_scene([[0, 0]], [1.0], v=[[1.0, 0.0]], w=[2.0], alpha=alpha, frac=0.2)
+    eng = make_engine(scene, engine)
+    n = 1000
+    eng.step(n)
+    h = eng.dt
+    factor = ((1 - alpha * h / 2) / (1 + alpha * h / 2)) ** n
+    d = eng.discs()
+    assert d["v"][0, 0] == pytest.approx(factor, rel=1e-9)
+    assert d["w"][0] == pytest.approx(2.0 * factor, rel=1e-9)
+    assert factor == pytest.approx(math.exp(-alpha * n * h), rel=1e-4)
+
+
+def test_velocity_cap(engine):
+    """Thesis 5.8.3: each velocity component is clamped to +-cap after the update."""
+    scene = make_scene([[0, 0]], [1.0], gravity=(3.0, -50.0), vcap=5.0, frac=0.2)
+    eng = make_engine(scene, engine)
+    eng.step(int(1.0 / eng.dt))
+    v = eng.discs()["v"][0]
+    assert v[1] == pytest.approx(-5.0)
+    assert v[0] == pytest.approx(min(3.0 * eng.dt * int(1.0 / eng.dt), 5.0), rel=1e-9)
+
+
+def test_disc_between_plates(engine):
+    """A disc squeezed between two plates: both contacts carry P = k d (series stiffness), the
+    walls feel +-P, and the plane sweep gives S22 = -P/2R at ANGMAX = 90 (thesis 4.1.1)."""
+    R, d = 1.0, 0.01
+    mat = material(kn=1e6, friction=0.5, density=1.0)
+    walls = [floor(y=-R + d / 2), ceiling(y=R - d / 2)]
+    scene = make_scene([[0.0, 0.0]], [R], walls=walls, materials=[mat], zeta=0.5, frac=0.1)
+    eng = make_engine(scene, engine)
+    eng.step(200)
+    c = eng.contacts()
+    P = 0.5e6 * d / 2  # each contact overlaps by d/2
+    np.testing.assert_allclose(c.fn, P, rtol=1e-9)
+    np.testing.assert_allclose(eng.wall_forces()[:, 1], [-P, P], rtol=1e-9)
+    sw = plane_sweep(c, np.array([R]))
+    assert sw.angle_max[0] == 90.0
+    assert sw.s22_max[0] == pytest.approx(-P / (2 * R), rel=1e-9)
+
+
+def test_dt_of_the_standard_bed(engine):
+    """rho = 2000, r_min = 10, k = 1.5e9, FRAC = 0.2 give the thesis's 8.187e-3 (SPEC 3)."""
+    from crushbed.scene import load_scene
+
+    eng = make_engine(load_scene("standard"), engine)
+    assert eng.dt == pytest.approx(8.187e-3, abs=5e-7)
+
+
+def test_settled_bed_is_in_force_and_moment_balance(engine):
+    """A small bed compressed and then held still: each disc's contact forces and moments sum
+    to (nearly) zero, and the forces on the walls cancel (the side walls' friction carries part
+    of the top wall's load, so top and bottom normal forces differ by that)."""
+    from crushbed.generate import box_walls, place_discs
+    from crushbed.model import LoadStep
+    from crushbed.run import Simulation
+
+    x, r = place_discs([(3.0, 7), (2.0, 16)], (1, 29, 1, 29), seed=4)
+    mat = material(kn=1e6, friction=0.3, density=1.0)
+    scene = make_scene(x, r, walls=box_walls(0, 30, 0, 30, 0), materials=[mat], zeta=0.3,
+                       alpha=0.5, frac=0.2, top_wall="top",
+                       loading=[LoadStep(0, "top", (0.0, -2.0)), LoadStep(4000, "top", (0, 0))])
+    sim = Simulation(scene, engine=engine)
+    sim.run(4000)
+    # the bed must have jammed before the wall stops, or there is nothing to test
+    assert sim.wall_normal_forces()[2] > 0
+    sim.run(40000)
+    assert sim.rows[-1]["kinetic_energy"] < 1e-12 * sim.wall_normal_forces()[2]
+    c = sim.engine.contacts()
+    d = sim.engine.discs()
+    f = c.force_on_disc()
+    net = np.zeros((len(d["r"]), 2))
+    np.add.at(net, c.disc, f)
+    mom = np.zeros(len(d["r"]))
+    np.add.at(mom, c.disc, c.fs * d["r"][c.disc])
+    scale = np.mean(c.fn)
+    loaded = np.bincount(c.disc, minlength=len(d["r"])) >= 2
+    assert loaded.sum() >= 10
+    assert np.max(np.hypot(net[loaded, 0], net[loaded, 1])) < 1e-3 * scale
+    assert np.max(np.abs(mom[loaded]) / d["r"][loaded]) < 1e-3 * scale
+    # the bed as a whole: the walls' forces (normal and friction) cancel
+    bottom, right, top, left = sim.wall_normal_forces()
+    assert top > scale
+    total = sim.engine.wall_forces().sum(axis=0)
+    assert np.hypot(*total) < 1e-3 * top
