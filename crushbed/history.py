@@ -1,0 +1,88 @@
+"""What is sampled during a run and how it is written (history.csv, events.csv).
+
+Rows are appended and flushed as they are sampled, so a run that dies keeps what it wrote. The
+first line of each file is a comment that gives the unit of every column; `read_csv` (and
+numpy.genfromtxt, pandas with comment='#') skip it.
+"""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+
+HISTORY_UNITS = {
+    "cycle": "-",
+    "time": "time",
+    "top_wall_y": "length",
+    "top_force": "force, the bed on the top wall, + compressive",
+    "n_discs": "-",
+    "n_broken": "- (parents broken so far)",
+    "fines_area": "length^2 (area lost to fines, 5/18 of each broken disc)",
+    "disc_area": "length^2",
+    "max_overlap": "- (largest overlap / smaller radius)",
+    "kinetic_energy": "force*length",
+    "substeps": "- (integration steps per cycle)",
+}
+
+EVENT_UNITS = {
+    "cycle": "-",
+    "disc_id": "-",
+    "x": "length",
+    "y": "length",
+    "r": "length",
+    "generation": "- (0 = original disc)",
+    "value": "criterion value (stress or force)",
+    "strength": "same unit as value",
+    "angle": "degrees (orientation of the cluster's R/3 axis)",
+}
+
+
+class CsvLog:
+    """An append-only CSV file with a units comment, flushed after every row."""
+
+    def __init__(self, path: Path, columns: list[str], units: dict[str, str]) -> None:
+        self.path = Path(path)
+        self.columns = columns
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._file = open(self.path, "w", newline="")
+        self._file.write("# units: " + "; ".join(f"{c} [{units.get(c, '-')}]" for c in columns))
+        self._file.write("\n")
+        self._writer = csv.writer(self._file)
+        self._writer.writerow(columns)
+        self._file.flush()
+
+    def write(self, row: dict) -> None:
+        self._writer.writerow([_fmt(row[c]) for c in self.columns])
+        self._file.flush()
+
+    def close(self) -> None:
+        if not self._file.closed:
+            self._file.close()
+
+
+def _fmt(value) -> str:
+    if isinstance(value, (int, np.integer)):
+        return str(int(value))
+    return repr(float(value))
+
+
+def read_csv(path: str | Path) -> dict[str, np.ndarray]:
+    """Read a crushbed CSV (history, events, bed) into a dict of column arrays; a column that
+    is not numeric (a material name) stays as strings."""
+    with open(path, newline="") as f:
+        lines = [ln for ln in f if not ln.startswith("#")]
+    reader = csv.reader(lines)
+    header = next(reader)
+    rows = [r for r in reader if r]
+    if not rows:
+        return {c: np.zeros(0) for c in header}
+    data = np.array(rows, dtype=str)
+    out = {}
+    for k, c in enumerate(header):
+        try:
+            out[c] = data[:, k].astype(float)
+        except ValueError:
+            out[c] = data[:, k]
+    return out

@@ -1,0 +1,182 @@
+"""The run loop: breakage in the loop, mass balance, checkpoints, failures that keep outputs."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+from conftest import floor, make_scene, material
+
+from crushbed.engines import SimulationError, make_engine
+from crushbed.history import read_csv
+from crushbed.model import Breakage, SceneError, Strength, Timestep
+from crushbed.run import Simulation
+from crushbed.scene import load_scene
+
+
+def squeezed_bed(seed=0, cycles=2000, **breakage):
+    """The standard bed, pre-compressed: a short run of the standard scene starting from a bed
+    whose top wall is already low, so breaks come within a few thousand cycles (smoke size)."""
+    scene = load_scene("standard", {"scene.seed": seed, "scene.cycles": cycles})
+    b = dataclasses.replace(scene.breakage, **breakage)
+    scene.breakage = b
+    return scene
+
+
+@pytest.fixture(scope="module")
+def consolidated(tmp_path_factory):
+    """The standard scene run without breakage to 20,000 cycles (jammed, just before the first
+    breaks), checkpointed: the thesis's 'saved for future use' bed (5.3)."""
+    out = tmp_path_factory.mktemp("consolidate")
+    scene = load_scene("standard", {"breakage.enabled": False})
+    sim = Simulation(scene, out=out)
+    sim.run(20000)
+    return sim.save_checkpoint(out / "consolidated"), out
+
+
+def test_breakage_steps_at_check_cycles_and_area_balances(consolidated, engine):
+    ckpt, _ = consolidated
+    scene = load_scene("standard", {"scene.engine": engine})
+    sim = Simulation.from_checkpoint(ckpt, scene)
+    sim.run(2500)
+    h = sim.history()
+    assert sim.n_broken > 0, "the standard bed at 20K-22.5K cycles should break (thesis 5.3)"
+    grew = np.flatnonzero(np.diff(h["n_discs"]) != 0) + 1
+    assert np.all(h["cycle"][grew] % scene.breakage.interval == 0)
+    assert np.all(np.diff(h["n_discs"]) % 3 == 0)  # each break: one disc becomes four
+    # area: discs + fines = the initial bed, to rounding
+    np.testing.assert_allclose(h["disc_area"] + h["fines_area"], sim.initial_area, rtol=1e-12)
+    assert h["fines_area"][-1] == pytest.approx(
+        sum(np.pi * e["r"] ** 2 * 5 / 18 for e in sim.events), rel=1e-12)
+    # fragments are smaller: the timestep policy split each cycle so that the step still
+    # follows FRAC for the new smallest disc
+    eng = sim.engine
+    if hasattr(eng, "substeps"):
+        d = eng.discs()
+        m_min = np.pi * d["r"].min() ** 2 * 2000.0
+        assert eng.dt / eng.substeps <= 0.2 * 2 * np.sqrt(m_min / 1.5e9) * (1 + 1e-9)
+
+
+def test_restart_is_bit_for_bit(consolidated, tmp_path):
+    """Run 2,000 cycles straight, or 1,000 + checkpoint + a fresh Simulation + 1,000: the same
+    bits, breakage included."""
+    ckpt, _ = consolidated
+    scene = load_scene("standard")
+    straight = Simulation.from_checkpoint(ckpt, scene).run(2000)
+    first = Simulation.from_checkpoint(ckpt, scene).run(1000)
+    mid = first.save_checkpoint(tmp_path / "mid")
+    second = Simulation.from_checkpoint(mid, load_scene("standard")).run(1000)
+    assert straight.n_broken > 0
+    a, b = straight.engine.get_state(), second.engine.get_state()
+    assert a.keys() == b.keys()
+    for k in a:
+        np.testing.assert_array_equal(a[k], b[k], err_msg=k)
+    assert straight.rows == second.rows
+    assert straight.events == second.events
+    np.testing.assert_array_equal(straight.strength, second.strength)
+
+
+def test_checkpoint_is_plain_data(consolidated):
+    ckpt, _ = consolidated
+    with np.load(ckpt.with_suffix(".npz"), allow_pickle=False) as z:
+        assert all(z[k].dtype != object for k in z.files)
+    json.loads(ckpt.with_suffix(".json").read_text())
+
+
+def test_branch_friction_from_checkpoint(consolidated):
+    """Thesis 5.3: the consolidated bed branched into low and high friction."""
+    ckpt, _ = consolidated
+    low = load_scene("standard", {"breakage.enabled": False})
+    high = load_scene("standard", {"breakage.enabled": False,
+                                   "materials.disc.friction": 1.0,
+                                   "materials.wall.friction": 1.0})
+    a = Simulation.from_checkpoint(ckpt, low).run(300)
+    b = Simulation.from_checkpoint(ckpt, high).run(300)
+    assert a.cycle == b.cycle == 20300
+    ca, cb = a.engine.contacts(), b.engine.contacts()
+    # the same bed, but under high friction the shear forces may grow past 0.05 Fn
+    assert np.max(np.abs(ca.fs) / ca.fn) <= 0.05 * (1 + 1e-9)
+    assert np.max(np.abs(cb.fs) / cb.fn) > 0.05
+
+
+def test_outputs_written(tmp_path):
+    scene = squeezed_bed(cycles=300)
+    sim = Simulation(scene, out=tmp_path).run()
+    h = read_csv(tmp_path / "history.csv")
+    for col in ("cycle", "time", "top_wall_y", "top_force", "n_discs", "n_broken",
+                "fines_area"):
+        assert col in h
+    np.testing.assert_array_equal(h["cycle"], [0, 100, 200, 300])
+    assert h["top_wall_y"][-1] == pytest.approx(275 - 0.5 * 300 * sim.engine.dt)
+    info = json.loads((tmp_path / "run.json").read_text())
+    assert info["status"] == "completed"
+    assert info["engine"]["dt"] == pytest.approx(8.187e-3, abs=5e-7)
+    for key in ("contact_damping_fraction_of_critical", "global_damping_alpha",
+                "velocity_cap"):
+        assert key in info["engine"]
+    assert info["scene"]["breakage"]["criterion"] == "max_normal"
+    bed = read_csv(tmp_path / "bed_final.csv")
+    assert len(bed["r"]) == 100
+    assert (tmp_path / "checkpoints" / "cycle_0000300.npz").exists()
+
+
+def test_a_failing_run_keeps_its_history(tmp_path):
+    """A disc fired at a soft wall at a speed the step cannot resolve passes through it: the
+    run stops with an error that names the disc and the wall, and keeps what it wrote."""
+    mat = material(kn=1e3, density=1.0)
+    scene = make_scene([[0.0, 5.0]], [1.0], v=[[0.0, -400.0]], walls=[floor()],
+                       materials=[mat], frac=0.2, sample_interval=1)
+    sim = Simulation(scene, out=tmp_path)
+    with pytest.raises(SimulationError, match=r"disc 0 passed through wall 'floor'") as err:
+        sim.run(100)
+    assert "stopped at cycle" in str(err.value)
+    h = read_csv(tmp_path / "history.csv")
+    assert len(h["cycle"]) >= 2
+    info = json.loads((tmp_path / "run.json").read_text())
+    assert info["status"].startswith("failed at cycle")
+
+
+def test_timestep_above_the_stable_limit_is_refused():
+    mat = material(kn=1e6, density=1.0)
+    with pytest.raises(SceneError, match="above the stable limit"):
+        make_engine(make_scene([[0, 0]], [1.0], materials=[mat], dt=1.0))
+
+
+def test_fixed_timestep_refuses_fragments_too_light(consolidated):
+    """after_breakage = 'fixed' (the thesis's literal step): fragments of fragments pass the
+    stable limit and the run stops with a message that says so and what to use instead."""
+    ckpt, _ = consolidated
+    scene = load_scene("standard", {"timestep.after_breakage": "fixed",
+                                    "breakage.min_diameter": 0.0})
+    sim = Simulation.from_checkpoint(ckpt, scene)
+    with pytest.raises(SimulationError, match="stable limit"):
+        sim.run(3000)
+
+
+def test_shrink_policy_shortens_cycles(consolidated):
+    ckpt, _ = consolidated
+    scene = load_scene("standard", {"timestep.after_breakage": "shrink"})
+    sim = Simulation.from_checkpoint(ckpt, scene).run(2500)
+    assert sim.n_broken > 0
+    assert sim.engine.dt < 8.187e-3 * 0.99
+    h = sim.history()
+    # time is the sum of the cycle lengths actually used
+    assert np.all(np.diff(h["time"]) > 0)
+
+
+def test_weibull_random_strengths_are_seeded():
+    scene = load_scene("standard", {"breakage.strength.kind": "weibull",
+                                    "breakage.strength.random": True})
+    a = Simulation(scene).strength
+    b = Simulation(load_scene("standard", {"breakage.strength.kind": "weibull",
+                                           "breakage.strength.random": True})).strength
+    c = Simulation(load_scene("standard", {"breakage.strength.kind": "weibull",
+                                           "breakage.strength.random": True,
+                                           "scene.seed": 1})).strength
+    np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(np.sort(a), np.sort(c))
+    assert isinstance(scene.breakage.strength, Strength)
+    assert isinstance(scene.timestep, Timestep)
+    assert isinstance(scene.breakage, Breakage)
