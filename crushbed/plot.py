@@ -1,0 +1,393 @@
+"""The thesis's figures as PNG files (SPEC 9; Drlik 1987, sections 5.2 and 5.6).
+
+* `force_curve`: top-wall force against calculation cycles with the disc count as a step curve
+  (Figs. 5.5, 5.6, 5.10, 5.11, 5.17).
+* `bed`: the discs, fragments marked, and optionally the contact-force network, line width by
+  normal force and forces under 10 % of the maximum dotted (Figs. 5.1-5.4, 5.8, 5.9, 5.12, 5.13,
+  5.15).
+* `shear_curve`: shear resultant against the angle of the plane for chosen discs (Fig. 5.14).
+
+Everything is drawn on a `matplotlib.figure.Figure` with an explicit Agg canvas; pyplot and its
+global state are never touched, so the functions work headless and from several threads.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.collections import EllipseCollection, LineCollection
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Patch
+
+from crushbed.contacts import Contacts
+
+__all__ = [
+    "MAX_WIDTH",
+    "MIN_WIDTH",
+    "WEAK_FRACTION",
+    "bed",
+    "force_curve",
+    "network_segments",
+    "shear_curve",
+]
+
+DPI = 120
+#: Line width (points) of the largest contact force in the network plot.
+MAX_WIDTH = 4.0
+#: Smallest line width (points), so weak contacts stay visible.
+MIN_WIDTH = 0.3
+#: Forces below this fraction of the maximum are dotted (thesis 5.2: "less than ten percent").
+WEAK_FRACTION = 0.1
+
+_DISC_FACE = "#d9d9d9"
+_DISC_EDGE = "#3a3a3a"
+_FRAGMENT_FACE = "#f39c34"
+_BROKE_EDGE = "#c0007a"
+_FORCE_COLOUR = "#0b1f66"
+_WALL_COLOUR = "black"
+_DOT_ON, _DOT_OFF = 1.5, 1.5  # dotted weak forces: dash and gap, points
+
+
+def _new_figure(width: float, height: float) -> Figure:
+    fig = Figure(figsize=(width, height), dpi=DPI)
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def _save(fig: Figure, path: str | Path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=DPI, bbox_inches="tight")
+    return path
+
+
+# --------------------------------------------------------------------------------------------
+# Fig. 5.5: force / deflection curve with the disc count
+# --------------------------------------------------------------------------------------------
+
+
+def break_cycles(x: np.ndarray, n_discs: np.ndarray) -> np.ndarray:
+    """The x values (first rows) at which the disc count goes up, i.e. where discs broke."""
+    x = np.asarray(x, float)
+    n = np.asarray(n_discs, float)
+    if len(n) < 2:
+        return np.zeros(0)
+    return x[1:][np.diff(n) > 0]
+
+
+def force_curve(
+    history: Mapping[str, np.ndarray],
+    path: str | Path,
+    title: str = "",
+    x: str = "cycle",
+) -> Path:
+    """Top-wall force against calculation cycles, with the disc count (thesis Fig. 5.5).
+
+    The force (`top_force`, compressive positive) is drawn on a log axis, skipping non-positive
+    samples (a linear axis is used if no sample is positive). The number of discs (`n_discs`) is
+    drawn as a step curve on a twin right axis, and each break event (a row where the count goes
+    up; breakage is tested only at discrete intervals, thesis 5.2) is marked with a small tick
+    at the bottom of the plot. When `x` is "cycle" the axis is in thousands of cycles, as in the
+    thesis. If the history has `top_wall_y` and the wall moves monotonically, a secondary top
+    axis gives the wall displacement (initial minus current `top_wall_y`).
+
+    Args:
+        history: columns of the run's history (history.csv), each a 1-D array of equal length.
+        path: PNG file to write; its parent directory is created.
+        title: figure title.
+        x: column for the horizontal axis.
+
+    Returns:
+        The path written.
+    """
+    for key in (x, "top_force"):
+        if key not in history:
+            raise KeyError(f"history has no column {key!r}; columns are {sorted(history)}")
+    xv = np.asarray(history[x], float)
+    force = np.asarray(history["top_force"], float)
+    scale = 1e3 if x == "cycle" else 1.0
+    xs = xv / scale
+
+    fig = _new_figure(8.0, 5.0)
+    ax = fig.add_subplot()
+    positive = force > 0
+    use_log = bool(positive.any())
+    shown = np.where(positive, force, np.nan) if use_log else force
+    handles = [ax.plot(xs, shown, color="tab:blue", lw=1.4, label="Top-wall force")[0]]
+    if use_log:
+        ax.set_yscale("log")
+    ax.set_xlabel("Calculation cycles (x 10^3)" if x == "cycle" else x)
+    ax.set_ylabel("Top-wall force", color="tab:blue")
+    ax.tick_params(axis="y", colors="tab:blue", which="both")
+    ax.grid(True, which="major", alpha=0.5)
+    ax.grid(True, which="minor", alpha=0.15)
+    if len(xs):
+        ax.set_xlim(xs.min(), xs.max() if xs.max() > xs.min() else xs.min() + 1.0)
+
+    if "n_discs" in history:
+        n = np.asarray(history["n_discs"], float)
+        ax2 = ax.twinx()
+        handles.append(
+            ax2.step(xs, n, where="post", color="tab:red", lw=1.6, label="Number of discs")[0]
+        )
+        ax2.set_ylabel("Number of discs", color="tab:red")
+        ax2.tick_params(axis="y", colors="tab:red")
+        ax2.yaxis.get_major_locator().set_params(integer=True)
+        if len(n):
+            lo, hi = n.min(), n.max()
+            pad = max(1.0, 0.08 * (hi - lo))
+            ax2.set_ylim(lo - pad, hi + pad)
+        breaks = break_cycles(xs, n)
+        if len(breaks):
+            ax.vlines(breaks, 0.0, 0.035, transform=ax.get_xaxis_transform(),
+                      color="tab:red", lw=1.2)
+            handles.append(Line2D([], [], color="tab:red", lw=1.2, marker="|", ls="none",
+                                  markersize=8, label=f"Break events ({len(breaks)})"))
+
+    if x == "cycle" and "top_wall_y" in history and len(xs) > 1:
+        disp = float(history["top_wall_y"][0]) - np.asarray(history["top_wall_y"], float)
+        if np.all(np.diff(xs) > 0) and np.all(np.diff(disp) > 0):
+            top = ax.secondary_xaxis(
+                "top",
+                functions=(lambda c: np.interp(c, xs, disp), lambda d: np.interp(d, disp, xs)),
+            )
+            top.set_xlabel("Top-wall displacement", fontsize=9, color="0.35")
+            top.tick_params(labelsize=8, colors="0.35")
+
+    ax.legend(handles=handles, loc="upper left", fontsize=9, framealpha=0.9)
+    if title:
+        ax.set_title(title)
+    return _save(fig, path)
+
+
+# --------------------------------------------------------------------------------------------
+# Figs. 5.1-5.4, 5.12-5.13: the bed and its contact-force network
+# --------------------------------------------------------------------------------------------
+
+
+def network_segments(
+    x: np.ndarray, contacts: Contacts
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Line segments, widths and dotted mask of the contact-force network (thesis 5.2).
+
+    One segment per physical contact (`contacts.unique()` rows) that carries a compressive
+    normal force (Fn > 0): disc-disc from centre to centre, disc-wall from the disc's centre to
+    the contact point. The width is proportional to Fn / max Fn, `MAX_WIDTH` points at the
+    maximum and at least `MIN_WIDTH`; contacts under `WEAK_FRACTION` of the maximum are dotted.
+
+    Args:
+        x: disc centres, shape (N, 2).
+        contacts: the bed's contact records.
+
+    Returns:
+        segments (K, 2, 2), widths (K,) in points, dotted (K,) bool.
+    """
+    x = np.asarray(x, float).reshape(-1, 2)
+    keep = contacts.unique() & (contacts.fn > 0)
+    c = contacts.select(keep)
+    if len(c) == 0:
+        return np.zeros((0, 2, 2)), np.zeros(0), np.zeros(0, bool)
+    start = x[c.disc]
+    wall = c.other < 0
+    end = np.where(wall[:, None], c.point, x[np.where(wall, 0, c.other)])
+    segments = np.stack([start, end], axis=1)
+    ratio = c.fn / c.fn.max()
+    widths = np.maximum(MAX_WIDTH * ratio, MIN_WIDTH)
+    dotted = ratio < WEAK_FRACTION
+    return segments, widths, dotted
+
+
+def _mask(m: np.ndarray | None, n: int) -> np.ndarray:
+    if m is None:
+        return np.zeros(n, bool)
+    m = np.asarray(m, bool)
+    if m.shape != (n,):
+        raise ValueError(f"mask has shape {m.shape}, expected ({n},)")
+    return m
+
+
+def bed(
+    x: np.ndarray,
+    r: np.ndarray,
+    walls: Sequence[tuple[np.ndarray, np.ndarray]],
+    path: str | Path,
+    contacts: Contacts | None = None,
+    fragment: np.ndarray | None = None,
+    broke_now: np.ndarray | None = None,
+    title: str = "",
+) -> Path:
+    """The bed at one moment, optionally with its contact-force network.
+
+    Thesis Figs. 5.1-5.4 (the bed, fragments marked) and 5.12-5.13, 5.15 (the contact forces
+    superimposed on the bed: "the thicker the line, the greater the force ... The dotted lines
+    indicate forces less than ten percent of the maximum", section 5.2).
+
+    Original discs are light grey with a dark edge, fragments orange, discs that broke at this
+    step get a thick magenta edge. Walls are thick black segments. Contact forces are navy
+    lines on top of the discs (see `network_segments`).
+
+    Args:
+        x: disc centres (N, 2).
+        r: radii (N,).
+        walls: each wall as its two end points.
+        path: PNG file to write; its parent directory is created.
+        contacts: contact records; when given, the force network is drawn.
+        fragment: (N,) bool, discs that are fragments of a broken disc.
+        broke_now: (N,) bool, discs that broke (or were just created) at this step.
+        title: figure title.
+
+    Returns:
+        The path written.
+    """
+    x = np.asarray(x, float).reshape(-1, 2)
+    r = np.asarray(r, float).reshape(-1)
+    n = len(r)
+    frag = _mask(fragment, n)
+    now = _mask(broke_now, n)
+    wall_segs = np.array([np.stack([np.asarray(a, float), np.asarray(b, float)])
+                          for a, b in walls]).reshape(-1, 2, 2)
+
+    # Extent of the scene, for the limits (collections do not autoscale) and the figure shape.
+    pts = [x - r[:, None], x + r[:, None], wall_segs.reshape(-1, 2)]
+    allp = np.concatenate([p for p in pts if len(p)]) if n or len(wall_segs) else np.zeros((1, 2))
+    lo, hi = allp.min(axis=0), allp.max(axis=0)
+    span = np.maximum(hi - lo, 1e-9)
+    pad = 0.03 * span.max()
+    lo, hi = lo - pad, hi + pad
+    aspect = (hi[1] - lo[1]) / (hi[0] - lo[0])
+    width = 8.0
+    height = float(np.clip(width * aspect, 3.0, 11.0))
+    if width * aspect > 11.0:
+        width = float(max(11.0 / aspect, 3.0))
+
+    fig = _new_figure(width, height + 0.9)
+    ax = fig.add_subplot()
+    ax.set_aspect("equal")
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
+
+    legend: list = []
+    if n:
+        face = np.where(frag, _FRAGMENT_FACE, _DISC_FACE)
+        edge = np.where(now, _BROKE_EDGE, _DISC_EDGE)
+        edge_w = float(np.clip(0.6 * np.sqrt(300.0 / n), 0.15, 0.6))  # thinner in big beds
+        lw = np.where(now, max(1.6, 3 * edge_w), edge_w)
+        discs = EllipseCollection(
+            2 * r, 2 * r, np.zeros(n), units="xy", offsets=x, offset_transform=ax.transData,
+            facecolors=face, edgecolors=edge, linewidths=lw, zorder=1,
+        )
+        ax.add_collection(discs)
+        legend.append(Patch(facecolor=_DISC_FACE, edgecolor=_DISC_EDGE,
+                            label=f"Original disc ({int((~frag).sum())})"))
+        if frag.any():
+            legend.append(Patch(facecolor=_FRAGMENT_FACE, edgecolor=_DISC_EDGE,
+                                label=f"Fragment ({int(frag.sum())})"))
+        if now.any():
+            legend.append(Patch(facecolor="white", edgecolor=_BROKE_EDGE, lw=1.6,
+                                label=f"Broke this step ({int(now.sum())})"))
+
+    if len(wall_segs):
+        ax.add_collection(LineCollection(wall_segs, colors=_WALL_COLOUR, linewidths=4.0,
+                                         capstyle="round", zorder=3))
+        legend.append(Line2D([], [], color=_WALL_COLOUR, lw=4.0, label="Wall"))
+
+    if contacts is not None:
+        segs, widths, dotted = network_segments(x, contacts)
+        if len(segs):
+            fmax = float(contacts.fn[contacts.unique()].max())
+            if (~dotted).any():
+                ax.add_collection(LineCollection(
+                    segs[~dotted], linewidths=widths[~dotted], colors=_FORCE_COLOUR,
+                    linestyles="solid", capstyle="butt", zorder=2,
+                ))
+            if dotted.any():
+                # Matplotlib scales dash patterns by the line width, which at ~0.3 pt would
+                # merge the dots into a faint solid line; give the pattern in absolute points.
+                w = widths[dotted]
+                ax.add_collection(LineCollection(
+                    segs[dotted], linewidths=w, colors=_FORCE_COLOUR, capstyle="butt",
+                    linestyles=[(0.0, (_DOT_ON / wk, _DOT_OFF / wk)) for wk in w], zorder=2,
+                ))
+            legend.append(Line2D([], [], color=_FORCE_COLOUR, lw=2.5,
+                                 label=f"Normal force (max = {fmax:.4g})"))
+            legend.append(Line2D([], [], color=_FORCE_COLOUR, lw=0.8,
+                                 ls=(0, (_DOT_ON / 0.8, _DOT_OFF / 0.8)),
+                                 label=f"< {100 * WEAK_FRACTION:.0f} % of max (dotted)"))
+            ax.text(0.0, -0.01, "line width ~ normal force; "
+                    f"dotted < {100 * WEAK_FRACTION:.0f} % of max "
+                    f"(max = {fmax:.4g}); {len(segs)} contacts",
+                    transform=ax.transAxes, ha="left", va="top", fontsize=8, color="0.25")
+        else:
+            ax.text(0.0, -0.01, "no compressive contacts", transform=ax.transAxes,
+                    ha="left", va="top", fontsize=8, color="0.25")
+
+    ax.set_xticks([])
+    ax.set_yticks([])
+    if legend:
+        below = -0.05 if contacts is not None else -0.01  # leave room for the note
+        ax.legend(handles=legend, loc="upper center", bbox_to_anchor=(0.5, below),
+                  ncol=min(len(legend), 3), fontsize=8, frameon=False)
+    if title:
+        ax.set_title(title)
+    return _save(fig, path)
+
+
+# --------------------------------------------------------------------------------------------
+# Fig. 5.14: shear resultant against plane angle
+# --------------------------------------------------------------------------------------------
+
+
+def shear_curve(
+    angles_deg: np.ndarray,
+    curves: Mapping[str, np.ndarray],
+    path: str | Path,
+    title: str = "",
+) -> Path:
+    """Shear resultant on a plane through the disc against the plane's angle (thesis Fig. 5.14).
+
+    Each curve (one per chosen disc, keyed by its label, e.g. "Disc A") is drawn against the
+    angle of the plane from the horizontal; the angle of the largest |shear| is marked and
+    quoted in the legend (thesis 5.5: "maximum shear planes are located at 86 and 93").
+
+    Args:
+        angles_deg: plane angles, degrees, shape (A,).
+        curves: label -> shear resultant at each angle, shape (A,).
+        path: PNG file to write; its parent directory is created.
+        title: figure title.
+
+    Returns:
+        The path written.
+    """
+    a = np.asarray(angles_deg, float)
+    fig = _new_figure(8.0, 5.0)
+    ax = fig.add_subplot()
+    styles = ["-", "--", "-.", ":"]
+    for k, (label, v) in enumerate(curves.items()):
+        v = np.asarray(v, float)
+        if v.shape != a.shape:
+            raise ValueError(f"curve {label!r} has shape {v.shape}, angles have {a.shape}")
+        line = ax.plot(a, v, ls=styles[k % len(styles)], lw=1.6)[0]
+        if len(v) and np.isfinite(v).any():
+            i = int(np.nanargmax(np.abs(v)))
+            ax.plot(a[i], v[i], "o", color=line.get_color(), ms=5)
+            line.set_label(f"{label} (max |shear| {abs(v[i]):.3g} at {a[i]:.0f}°)")
+        else:
+            line.set_label(str(label))
+    ax.axhline(0.0, color="0.3", lw=0.8)
+    if len(a):
+        ax.set_xlim(a.min(), a.max())
+        span = a.max() - a.min()
+        step = 30.0 if span > 90 else 15.0
+        ax.set_xticks(np.arange(np.ceil(a.min() / step) * step, a.max() + 1e-9, step))
+    ax.set_xlabel("Angle of plane from horizontal (degrees)")
+    ax.set_ylabel("Shear resultant")
+    ax.grid(True, alpha=0.4)
+    if curves:
+        ax.legend(fontsize=9, loc="best")
+    if title:
+        ax.set_title(title)
+    return _save(fig, path)
