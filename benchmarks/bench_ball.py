@@ -1,0 +1,126 @@
+"""Speed of the ball engine: prints its figures, asserts nothing (machines here are noisy).
+
+    python benchmarks/bench_ball.py            # full: 5 repeats, beds of 100, 1,000, 10,000
+    python benchmarks/bench_ball.py --quick    # 1 repeat, beds of 100 and 1,000
+
+1. The standard scene (thesis Appendix C, low friction, max normal stress, breakage every 250
+   cycles) run 23,000 cycles end to end in this process: median and spread of the run time, and
+   the first-run times of a fresh process with the compiled kernel cached and with an empty
+   cache (numba compiles the kernel once and caches it on disk).
+2. Cost per disc-cycle for scaled standard beds of 100, 1,000 and 10,000 discs (same size
+   distribution and packing fraction, box scaled), measured on the bed after it has been
+   compressed until jammed (the expensive state: every disc in contact), no breakage.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from crushbed.generate import place_discs, scaled_box, scaled_region, scaled_standard_sizes
+from crushbed.model import Bed, Breakage, LoadStep, Scene
+from crushbed.run import Simulation
+from crushbed.scene import load_scene
+
+ROOT = Path(__file__).resolve().parents[1]
+FIRST_RUN = """
+import time; t = time.perf_counter()
+from crushbed.scene import load_scene
+from crushbed.run import Simulation
+Simulation(load_scene("standard")).run(23000)
+print(time.perf_counter() - t)
+"""
+
+
+def standard_run(seed: int) -> tuple[float, int]:
+    scene = load_scene("standard", {"scene.seed": seed})
+    sim = Simulation(scene)
+    t = time.perf_counter()
+    sim.run(23000)
+    return time.perf_counter() - t, sim.engine.n
+
+
+def first_run(cache_dir: str | None) -> float:
+    env = dict(os.environ)
+    if cache_dir is not None:
+        env["NUMBA_CACHE_DIR"] = cache_dir
+    t = time.perf_counter()
+    subprocess.run([sys.executable, "-c", FIRST_RUN], check=True, env=env, cwd=ROOT,
+                   capture_output=True)
+    return time.perf_counter() - t
+
+
+def jammed_sim(n_discs: int, seed: int = 0) -> Simulation:
+    """A scaled standard bed, its top wall driven down fast until the bed carries ~1e9 per
+    contact column, then slowed to the standard 0.5 units/s."""
+    std = load_scene("standard")
+    x0, x1, y0, y1 = scaled_box(n_discs)
+    from crushbed.generate import box_walls
+
+    x, r = place_discs(scaled_standard_sizes(n_discs), scaled_region(n_discs), seed)
+    scene = Scene(
+        name=f"scaled_{n_discs}", bed=Bed(x, r, 0), walls=box_walls(x0, x1, y0, y1, 1),
+        materials=std.materials, timestep=std.timestep, damping=std.damping,
+        breakage=Breakage(enabled=False), velocity_cap=std.velocity_cap,
+        loading=[LoadStep(0, "top", (0.0, -4.0))], sample_interval=500,
+    )
+    sim = Simulation(scene)
+    height = y1 - y0
+    # drive the wall down 25 % of the height at 4 units/s (the bed jams near 20 %)
+    cycles = int(0.25 * height / (4.0 * sim.engine.dt))
+    sim.run(cycles)
+    sim.engine.set_wall_motion(scene.wall_index("top"), np.array([0.0, -0.5]), 0.0)
+    return sim
+
+
+def per_disc_cycle(n_discs: int, cycles: int, repeats: int) -> tuple[float, float, int]:
+    sim = jammed_sim(n_discs)
+    times = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        sim.engine.step(cycles)
+        times.append(time.perf_counter() - t)
+    n_contacts = len(sim.engine.contacts()) // 2
+    med = statistics.median(times)
+    return med / (cycles * sim.engine.n), med / cycles, n_contacts
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--quick", action="store_true", help="one repeat, no 10,000-disc bed")
+    args = ap.parse_args()
+    repeats = 1 if args.quick else 5
+
+    standard_run(0)  # warm up: load the compiled kernel
+    print("standard scene, 23,000 cycles with breakage (ball engine, this process)")
+    times = []
+    for seed in range(repeats):
+        t, n = standard_run(seed)
+        times.append(t)
+        print(f"  seed {seed}: {t:.3f} s, {n} discs at the end")
+    print(f"  median {statistics.median(times):.3f} s  (min {min(times):.3f}, "
+          f"max {max(times):.3f})")
+    print(f"  first run in a fresh process, kernel cached: {first_run(None):.2f} s")
+    with tempfile.TemporaryDirectory() as empty:
+        print(f"  first run in a fresh process, empty cache (compiles): {first_run(empty):.2f} s")
+
+    sizes = [100, 1000] if args.quick else [100, 1000, 10000]
+    print("\ncost per disc-cycle, jammed scaled standard bed, no breakage")
+    print(f"  {'discs':>7} {'contacts':>9} {'s/cycle':>10} {'s/disc-cycle':>13}")
+    for n in sizes:
+        cycles = max(200, int(2e6 / n))
+        per, per_cycle, nc = per_disc_cycle(n, cycles, repeats)
+        print(f"  {n:>7} {nc:>9} {per_cycle:>10.3g} {per:>13.3g}")
+
+
+if __name__ == "__main__":
+    main()
