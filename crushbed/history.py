@@ -65,7 +65,7 @@ class CsvLog:
 def _fmt(value) -> str:
     if isinstance(value, (int, np.integer)):
         return str(int(value))
-    return repr(float(value))
+    return repr(float(value) + 0.0)  # + 0.0 turns -0.0 into 0.0
 
 
 def read_csv(path: str | Path) -> dict[str, np.ndarray]:

@@ -153,7 +153,8 @@ def force_curve(
         if np.all(np.diff(xs) > 0) and np.all(np.diff(disp) > 0):
             top = ax.secondary_xaxis(
                 "top",
-                functions=(lambda c: np.interp(c, xs, disp), lambda d: np.interp(d, disp, xs)),
+                functions=(lambda c: _interp_linear(c, xs, disp),
+                           lambda d: _interp_linear(d, disp, xs)),
             )
             top.set_xlabel("Top-wall displacement", fontsize=9, color="0.35")
             top.tick_params(labelsize=8, colors="0.35")
@@ -162,6 +163,17 @@ def force_curve(
     if title:
         ax.set_title(title)
     return _save(fig, path)
+
+
+def _interp_linear(v, xp, fp):
+    """np.interp, but continued linearly past both ends (np.interp clamps there, which puts
+    secondary-axis ticks at the wrong place)."""
+    v = np.asarray(v, float)
+    out = np.interp(v, xp, fp)
+    lo_slope = (fp[1] - fp[0]) / (xp[1] - xp[0])
+    hi_slope = (fp[-1] - fp[-2]) / (xp[-1] - xp[-2])
+    out = np.where(v < xp[0], fp[0] + (v - xp[0]) * lo_slope, out)
+    return np.where(v > xp[-1], fp[-1] + (v - xp[-1]) * hi_slope, out)
 
 
 # --------------------------------------------------------------------------------------------

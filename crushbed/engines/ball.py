@@ -226,17 +226,18 @@ class BallEngine:
         )
         # The parents' contacts and shear histories go (SPEC 7); the others keep theirs. The
         # survivors keep their relative order, so the pair list stays sorted.
+        # Until the next step, contacts() reports the survivors' last forces.
         ok = (new_index[self._pi] >= 0) & (new_index[self._pj] >= 0)
         self._pi = new_index[self._pi[ok]]
         self._pj = new_index[self._pj[ok]]
         self._pfs = self._pfs[ok]
-        self._pfn = np.zeros(len(self._pi))
+        self._pfn = self._pfn[ok]
         nf = len(r)
         pad = np.zeros((nf, self._wfs.shape[1]))
         self._wfs = np.concatenate([self._wfs[keep], pad])
         self._wfn = np.concatenate([self._wfn[keep], pad])
         self._xref = np.full_like(self._x, np.inf)
-        self._x_force = self._x.copy()
+        self._x_force = np.concatenate([self._x_force[keep], x])
         self._adapt_timestep()
 
     def _adapt_timestep(self) -> None:
