@@ -8,13 +8,17 @@
    the first-run times of a fresh process with the compiled kernel cached and with an empty
    cache (numba compiles the kernel once and caches it on disk).
 2. Cost per disc-cycle for scaled standard beds of 100, 1,000 and 10,000 discs (same size
-   distribution and packing fraction, box scaled), measured on the bed after it has been
-   compressed until jammed (the expensive state: every disc in contact), no breakage.
+   distribution and packing fraction, box scaled), no breakage, in two states: as placed
+   (loose, the wall still) and after the top wall has been driven in by 33 % of the box height
+   at 2 units/s with no global damping (which would otherwise load the top of a large bed by
+   drag before its bottom is reached), then timed with the wall at the standard 0.5 units/s
+   (dense: jammed through the whole height, about 3 contacts a disc).
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import statistics
 import subprocess
@@ -22,8 +26,6 @@ import sys
 import tempfile
 import time
 from pathlib import Path
-
-import numpy as np
 
 from crushbed.generate import place_discs, scaled_box, scaled_region, scaled_standard_sizes
 from crushbed.model import Bed, Breakage, LoadStep, Scene
@@ -58,9 +60,8 @@ def first_run(cache_dir: str | None) -> float:
     return time.perf_counter() - t
 
 
-def jammed_sim(n_discs: int, seed: int = 0) -> Simulation:
-    """A scaled standard bed, its top wall driven down fast until the bed carries ~1e9 per
-    contact column, then slowed to the standard 0.5 units/s."""
+def scaled_sim(n_discs: int, seed: int = 0) -> Simulation:
+    """A scaled standard bed whose top wall moves down at 2 units/s."""
     std = load_scene("standard")
     x0, x1, y0, y1 = scaled_box(n_discs)
     from crushbed.generate import box_walls
@@ -68,29 +69,35 @@ def jammed_sim(n_discs: int, seed: int = 0) -> Simulation:
     x, r = place_discs(scaled_standard_sizes(n_discs), scaled_region(n_discs), seed)
     scene = Scene(
         name=f"scaled_{n_discs}", bed=Bed(x, r, 0), walls=box_walls(x0, x1, y0, y1, 1),
-        materials=std.materials, timestep=std.timestep, damping=std.damping,
+        materials=std.materials, timestep=std.timestep,
+        damping=dataclasses.replace(std.damping, global_=0.0),
         breakage=Breakage(enabled=False), velocity_cap=std.velocity_cap,
-        loading=[LoadStep(0, "top", (0.0, -4.0))], sample_interval=500,
+        loading=[LoadStep(0, "top", (0.0, -2.0))], sample_interval=500,
     )
-    sim = Simulation(scene)
-    height = y1 - y0
-    # drive the wall down 25 % of the height at 4 units/s (the bed jams near 20 %)
-    cycles = int(0.25 * height / (4.0 * sim.engine.dt))
-    sim.run(cycles)
-    sim.engine.set_wall_motion(scene.wall_index("top"), np.array([0.0, -0.5]), 0.0)
-    return sim
+    return Simulation(scene)
 
 
-def per_disc_cycle(n_discs: int, cycles: int, repeats: int) -> tuple[float, float, int]:
-    sim = jammed_sim(n_discs)
+def timed(sim: Simulation, cycles: int, repeats: int, speed: float) -> tuple[float, float]:
+    """Median seconds per disc-cycle and mean contacts per disc over `repeats` timings, with
+    the top wall moving down at `speed`."""
+    top = sim.scene.wall_index("top")
+    sim.engine.set_wall_motion(top, (0.0, -speed), 0.0)
     times = []
     for _ in range(repeats):
         t = time.perf_counter()
         sim.engine.step(cycles)
         times.append(time.perf_counter() - t)
-    n_contacts = len(sim.engine.contacts()) // 2
-    med = statistics.median(times)
-    return med / (cycles * sim.engine.n), med / cycles, n_contacts
+    c = sim.engine.contacts()
+    sim.engine.set_wall_motion(top, (0.0, -2.0), 0.0)
+    return statistics.median(times) / (cycles * sim.engine.n), len(c) / sim.engine.n
+
+
+def per_disc_cycle(n_discs: int, cycles: int, repeats: int) -> tuple[tuple, tuple]:
+    sim = scaled_sim(n_discs)
+    loose = timed(sim, cycles, repeats, 0.0)
+    x0, x1, y0, y1 = scaled_box(n_discs)
+    sim.run(int(0.33 * (y1 - y0) / (2.0 * sim.engine.dt)))
+    return loose, timed(sim, cycles, repeats, 0.5)
 
 
 def main() -> None:
@@ -114,12 +121,13 @@ def main() -> None:
         print(f"  first run in a fresh process, empty cache (compiles): {first_run(empty):.2f} s")
 
     sizes = [100, 1000] if args.quick else [100, 1000, 10000]
-    print("\ncost per disc-cycle, jammed scaled standard bed, no breakage")
-    print(f"  {'discs':>7} {'contacts':>9} {'s/cycle':>10} {'s/disc-cycle':>13}")
+    print("\ncost per disc-cycle, scaled standard bed, no breakage (median of the repeats)")
+    print(f"  {'discs':>7} {'loose s/disc-cycle':>19} {'contacts/disc':>14} "
+          f"{'dense s/disc-cycle':>19} {'contacts/disc':>14}")
     for n in sizes:
-        cycles = max(200, int(2e6 / n))
-        per, per_cycle, nc = per_disc_cycle(n, cycles, repeats)
-        print(f"  {n:>7} {nc:>9} {per_cycle:>10.3g} {per:>13.3g}")
+        cycles = max(100, int(1e5 / n))
+        (lp, lc), (dp, dc) = per_disc_cycle(n, cycles, repeats)
+        print(f"  {n:>7} {lp:>19.3g} {lc:>14.2f} {dp:>19.3g} {dc:>14.2f}")
 
 
 if __name__ == "__main__":

@@ -154,12 +154,14 @@ def advance(
             j = pj[p]
             dx = x[j, 0] - x[i, 0]
             dy = x[j, 1] - x[i, 1]
-            dist = math.sqrt(dx * dx + dy * dy)
-            d = r[i] + r[j] - dist
-            if d <= 0.0 or dist == 0.0:
-                pfs[p] = 0.0  # contact ended: its shear history goes (SPEC 2)
+            d2 = dx * dx + dy * dy
+            reach = r[i] + r[j]
+            if d2 >= reach * reach or d2 == 0.0:
+                pfs[p] = 0.0  # not touching: a contact that ended drops its shear history
                 pfn[p] = 0.0
                 continue
+            dist = math.sqrt(d2)
+            d = reach - dist
             ratio = d / min(r[i], r[j])
             if ratio > max_ratio:
                 max_ratio = ratio
