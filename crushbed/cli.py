@@ -167,6 +167,9 @@ def _run(args: argparse.Namespace) -> int:
         sim = Simulation(scene, out=out, progress=not args.quiet)
         cycles = scene.cycles
     if not args.quiet:
+        warm = warm_up(sim.engine.name)
+        if warm > 2.0:
+            print(f"crushbed: compiled the engine in {warm:.0f} s (cached: later runs skip it)")
         print(f"crushbed: {scene.name}, engine {sim.engine.name}, {sim.engine.n} discs, "
               f"dt = {sim.engine.dt:.4g}, {cycles} cycles -> {out}")
     try:
@@ -177,9 +180,22 @@ def _run(args: argparse.Namespace) -> int:
     if not args.quiet:
         h = sim.history()
         print(f"crushbed: done in {sim.wall_seconds:.2f} s: cycle {sim.cycle}, "
-              f"top-wall force {h['top_force'][-1]:.3g}, {sim.engine.n} discs "
+              f"top-wall force {h['top_force'][-1] + 0.0:.3g}, {sim.engine.n} discs "
               f"({sim.n_broken} broken); outputs in {out}")
     return 0
+
+
+def warm_up(engine: str) -> float:
+    """Load (or, the first time, compile) an engine's kernel on a one-disc scene; seconds."""
+    import time
+
+    from .engines import make_engine
+    from .model import Bed, Material, Scene
+
+    t = time.perf_counter()
+    tiny = Scene("warm-up", Bed([[0.0, 0.0]], [1.0], 0), [], [Material("m", 1.0, 1.0, 0.0)])
+    make_engine(tiny, engine).step(1)
+    return time.perf_counter() - t
 
 
 def write_figures(sim, out: Path) -> None:
@@ -226,6 +242,10 @@ def _stress(args: argparse.Namespace) -> int:
     print(f"S11MAX = {rep['s11_max']:.4g} at ANGMAX = {rep['angle_max']:.1f} deg "
           f"(S22MAX = {rep['s22_max']:.4g}); |S11MAX - S22MAX| = "
           f"{rep['max_shear_criterion']:.4g}")
+    ro = rep["rotated"]
+    print(f"rotated frame: largest normal traction {ro['normal_max']:.4g} on the plane at "
+          f"{ro['angle_normal_max']:.1f} deg; largest |shear| {ro['shear_abs_max']:.4g} at "
+          f"{ro['angle_shear_abs_max']:.1f} deg")
     lw, pr = rep["love_weber"], rep["principal"]
     print(f"Love-Weber: sxx = {lw['sxx']:.4g}, syy = {lw['syy']:.4g}, sxy = {lw['sxy']:.4g}; "
           f"principal s1 = {pr['s1']:.4g}, s2 = {pr['s2']:.4g}, max shear = "
