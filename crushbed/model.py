@@ -291,6 +291,49 @@ class Damping:
             raise SceneError(f"damping.contact must be in [0, 1), got {self.contact}")
 
 
+PLATEN_MODES = ("kinematic", "spring")
+
+
+@dataclass(frozen=True)
+class Platen:
+    """How the loading wall is driven (the thesis moves it kinematically, 3.1).
+
+    mode "kinematic": the wall moves at its prescribed velocity whatever the bed pushes back
+        with (displacement control, the thesis's way). On a soft-contact engine the force then
+        follows from the contact stiffness; on a rigid solver (pymunk) a jammed bed has no
+        stiffness and the force depends on the solver's settings, not on the material.
+    mode "spring": a load cell. The wall is a body of `mass` that moves only along its normal,
+        pulled by a spring of `stiffness` (force/length) whose far end (the driver) moves at the
+        prescribed velocity, and held back by a dashpot to ground of `damping` times the critical
+        damping 2 sqrt(stiffness * mass). The force on the bed is what the spring can carry, so
+        it stays physical in a jammed bed on any engine. Global damping applies to it too.
+
+    Args:
+        wall: name of the driven wall (its loading steps drive the driver).
+        mode: one of PLATEN_MODES.
+        stiffness: spring stiffness, force/length.
+        mass: platen mass; 0 means the bed's total mass.
+        damping: fraction of critical for the dashpot to ground.
+    """
+
+    wall: str = "top"
+    mode: str = "kinematic"
+    stiffness: float = 1.0e9
+    mass: float = 0.0
+    damping: float = 1.0
+
+    def __post_init__(self) -> None:
+        if self.mode not in PLATEN_MODES:
+            raise SceneError(f"platen mode must be one of {', '.join(PLATEN_MODES)}; "
+                             f"got {self.mode!r}")
+        if not self.stiffness > 0:
+            raise SceneError(f"platen stiffness must be positive, got {self.stiffness}")
+        if not self.mass >= 0:
+            raise SceneError(f"platen mass must be >= 0 (0: the bed's mass), got {self.mass}")
+        if not self.damping >= 0:
+            raise SceneError(f"platen damping must be >= 0, got {self.damping}")
+
+
 @dataclass
 class Scene:
     """Everything needed to build and run a simulation (BALL's command file, Appendix C).
@@ -312,6 +355,7 @@ class Scene:
         engine: engine name ("ball" or "pymunk").
         engine_options: engine-specific settings.
         top_wall: name of the wall whose force is reported as top_force.
+        platen: how the loading wall is driven (kinematic or through a spring).
     """
 
     name: str
@@ -331,6 +375,7 @@ class Scene:
     engine: str = "ball"
     engine_options: dict = field(default_factory=dict)
     top_wall: str = "top"
+    platen: Platen = Platen()
 
     def __post_init__(self) -> None:
         nm = len(self.materials)
@@ -347,6 +392,8 @@ class Scene:
         for step in self.loading:
             if step.wall not in names:
                 raise SceneError(f"loading refers to wall {step.wall!r}; walls are {names}")
+        if self.platen.mode != "kinematic" and self.platen.wall not in names:
+            raise SceneError(f"platen wall {self.platen.wall!r} is not a wall; walls are {names}")
         if self.walls and self.top_wall not in names:
             raise SceneError(f"top_wall {self.top_wall!r} is not a wall; walls are {names}")
         if self.sample_interval < 1:

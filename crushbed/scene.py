@@ -33,11 +33,13 @@ from .model import (
     AFTER_BREAKAGE,
     CRITERIA,
     ORIENTATIONS,
+    PLATEN_MODES,
     Bed,
     Breakage,
     Damping,
     LoadStep,
     Material,
+    Platen,
     Scene,
     SceneError,
     Strength,
@@ -196,6 +198,15 @@ _SCHEMA = _Table(
             {
                 "velocity_cap": _Key("float", 5.0, minimum=0),
                 "gravity": _Key("vec2", (0.0, 0.0)),
+            }
+        ),
+        "platen": _Table(
+            {
+                "wall": _Key("str", "top"),
+                "mode": _Key("str", "kinematic", choices=PLATEN_MODES),
+                "stiffness": _Key("float", 1.0e9, positive=True),
+                "mass": _Key("float", 0.0, minimum=0),
+                "damping": _Key("float", 1.0, minimum=0),
             }
         ),
         "engine": _Free(),
@@ -806,6 +817,7 @@ def _build(cfg: dict, base_dir: Path, ctx: _Ctx, default_name: str) -> Scene:
     timestep = _wrap(ctx, "[timestep]", Timestep, ts["frac"], ts["dt"], ts["after_breakage"])
     damping = _wrap(ctx, "[damping]", Damping, dm["global"], dm["contact"])
     strength = _wrap(ctx, "[breakage.strength]", Strength, **br["strength"])
+    platen = _wrap(ctx, "[platen]", Platen, **cfg["platen"])
     breakage = _wrap(ctx, "[breakage]", Breakage, **{**br, "strength": strength})
     return _wrap(
         ctx,
@@ -828,6 +840,7 @@ def _build(cfg: dict, base_dir: Path, ctx: _Ctx, default_name: str) -> Scene:
         engine=sc["engine"],
         engine_options=dict(cfg["engine"]),
         top_wall=sc["top_wall"],
+        platen=platen,
     )
 
 

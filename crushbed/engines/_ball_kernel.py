@@ -102,6 +102,7 @@ def build_pairs(x, r, skin, old_i, old_j, old_fs, old_n):
 def advance(
     steps, h, x, v, w, r, mass, inertia, kn, ks, mu, coh,
     wp, wang, wlen, wvel, wspin, wkn, wks, wmu, wcoh,
+    wmode, wmass, wspring, wdamp, wdrive, wdrive_vel,
     pi, pj, pfs, pfn, wfs, wfn, xref, skin,
     alpha, zeta, vcap, gx, gy, overlap_limit,
     x_force, wp_force, wang_force, wall_force, diag,
@@ -115,6 +116,11 @@ def advance(
     xref (N,2) positions at the last list build; x_force (N,2), wp_force (W,2) and wang_force
     (W,) get the positions and wall angles at which the stored forces were computed;
     wall_force (W,2) the force the bed puts on each wall in the last step.
+
+    Walls with wmode 0 move at wvel (kinematic). Walls with wmode 1 are platens on a load
+    cell (model.Platen): a body of mass wmass moving along its normal only, pulled by a spring
+    wspring towards the driver point wdrive (which moves at wdrive_vel) and slowed by a dashpot
+    wdamp to ground; the bed's force on it comes from the contacts of the same step.
     """
     n = x.shape[0]
     nw = wp.shape[0]
@@ -125,6 +131,7 @@ def advance(
     db = 1.0 / (1.0 + 0.5 * alpha * h)
     rebuilds = 0
     max_ratio = 0.0
+    wf = np.zeros((nw, 2))
     for step in range(steps):
         # Rebuild the Verlet list when any disc has moved more than half the skin.
         far = 0.0
@@ -142,11 +149,11 @@ def advance(
             fx[i] = mass[i] * gx
             fy[i] = mass[i] * gy
             mz[i] = 0.0
+        wf[:, :] = 0.0
         if last:
             x_force[:, :] = x
             wp_force[:, :] = wp
             wang_force[:] = wang
-            wall_force[:, :] = 0.0
         max_ratio = 0.0
         # --- force-displacement, disc-disc (FORD) ---
         for p in range(pi.shape[0]):
@@ -260,9 +267,8 @@ def advance(
                 fx[i] += ex
                 fy[i] += ey
                 mz[i] += fs_t * r[i]
-                if last:
-                    wall_force[k, 0] -= ex
-                    wall_force[k, 1] -= ey
+                wf[k, 0] -= ex
+                wf[k, 1] -= ey
         if max_ratio > overlap_limit:
             diag[0] = OVERLAP
             diag[2] = max_ratio
@@ -285,9 +291,24 @@ def advance(
             x[i, 0] += h * vx
             x[i, 1] += h * vy
         for k in range(nw):
+            if wmode[k] == 1:
+                # the platen: its normal motion under bed, spring and dashpot (eq. 3.4 form)
+                ux = math.cos(wang[k])
+                uy = math.sin(wang[k])
+                fxk = wf[k, 0] + wspring[k] * (wdrive[k, 0] - wp[k, 0]) - wdamp[k] * wvel[k, 0]
+                fyk = wf[k, 1] + wspring[k] * (wdrive[k, 1] - wp[k, 1]) - wdamp[k] * wvel[k, 1]
+                vn = -wvel[k, 0] * uy + wvel[k, 1] * ux  # along the normal (-uy, ux)
+                vn = (vn * da + h * (-fxk * uy + fyk * ux) / wmass[k]) * db
+                vt = wdrive_vel[k, 0] * ux + wdrive_vel[k, 1] * uy  # along the wall: the driver's
+                wvel[k, 0] = -vn * uy + vt * ux
+                wvel[k, 1] = vn * ux + vt * uy
+                wdrive[k, 0] += h * wdrive_vel[k, 0]
+                wdrive[k, 1] += h * wdrive_vel[k, 1]
             wp[k, 0] += h * wvel[k, 0]
             wp[k, 1] += h * wvel[k, 1]
             wang[k] += h * wspin[k]
+        if last:
+            wall_force[:, :] = wf
     ke = 0.0
     for i in range(n):
         ke += 0.5 * mass[i] * (v[i, 0] ** 2 + v[i, 1] ** 2) + 0.5 * inertia[i] * w[i] ** 2

@@ -40,6 +40,26 @@ def frac_step(m_min: float, k: float, frac: float) -> float:
     return frac * 2.0 * math.sqrt(m_min / k)
 
 
+def platen_settings(scene: Scene, masses: np.ndarray, dampers: np.ndarray) -> dict:
+    """How the loading wall is driven, for run.json (both engines)."""
+    pl = scene.platen
+    if pl.mode == "kinematic":
+        return {"loading_mode": "kinematic",
+                "loading_meaning": "walls move at their prescribed velocities"}
+    k = scene.wall_index(pl.wall)
+    return {
+        "loading_mode": "spring",
+        "loading_meaning": f"wall {pl.wall!r} is a platen pulled along its normal by a spring "
+                           "whose far end moves at the prescribed velocity, with a dashpot to "
+                           "ground",
+        "platen_wall": pl.wall,
+        "platen_stiffness": pl.stiffness,
+        "platen_mass": float(masses[k]),
+        "platen_damping_fraction_of_critical": pl.damping,
+        "platen_dashpot": float(dampers[k]),
+    }
+
+
 class BallEngine:
     """The BALL law on numpy arrays, advanced by a compiled kernel.
 
@@ -82,6 +102,21 @@ class BallEngine:
         self._wmu = np.array([m.friction for m in wm], dtype=float).reshape(-1)
         self._wcoh = np.array([m.cohesion for m in wm], dtype=float).reshape(-1)
         nw = len(walls)
+        # The platen on a load cell (model.Platen), if the scene drives a wall that way.
+        pl = scene.platen
+        self._wmode = np.zeros(nw, np.int64)
+        self._wmass = np.ones(nw)
+        self._wspring = np.zeros(nw)
+        self._wdamp = np.zeros(nw)
+        self._wdrive = self._wp.copy()
+        self._wdrive_vel = self._wvel.copy()
+        if pl.mode == "spring":
+            k = scene.wall_index(pl.wall)
+            mass = pl.mass if pl.mass > 0 else float(self._mass.sum())
+            self._wmode[k] = 1
+            self._wmass[k] = mass
+            self._wspring[k] = pl.stiffness
+            self._wdamp[k] = pl.damping * 2.0 * math.sqrt(pl.stiffness * mass)
         self._pi = np.zeros(0, np.int64)
         self._pj = np.zeros(0, np.int64)
         self._pfs = np.zeros(0)
@@ -159,6 +194,7 @@ class BallEngine:
             self._inertia, self._kn, self._ks, self._mu, self._coh,
             self._wp, self._wang, self._wlen, self._wvel, self._wspin,
             self._wkn, self._wks, self._wmu, self._wcoh,
+            self._wmode, self._wmass, self._wspring, self._wdamp, self._wdrive, self._wdrive_vel,
             self._pi, self._pj, self._pfs, self._pfn, self._wfs, self._wfn, self._xref,
             self._skin, self._alpha, self._zeta, self._vcap,
             float(self._gravity[0]), float(self._gravity[1]), self._overlap_limit,
@@ -189,11 +225,7 @@ class BallEngine:
         live = self._pfn > 0
         wd, wk = np.nonzero(self._wfn > 0)
         x = self._x_force
-        # where each disc touches each wall: its centre projected on the wall segment
-        u = np.stack([np.cos(self._wang_force[wk]), np.sin(self._wang_force[wk])], axis=1)
-        s = np.einsum("ij,ij->i", x[wd] - self._wp_force[wk], u)
-        s = np.clip(s, 0.0, self._wlen[wk])
-        q = self._wp_force[wk] + s[:, None] * u
+        q = contacts_mod.wall_points(x, wd, wk, self._wp_force, self._wang_force, self._wlen)
         return contacts_mod.build(
             x, self._r, self._kn, self._pi[live], self._pj[live], self._pfn[live],
             self._pfs[live], wd, wk, self._wfn[wd, wk], self._wfs[wd, wk], q, self._wkn,
@@ -208,8 +240,11 @@ class BallEngine:
                 for k in range(len(self._wp))]
 
     def set_wall_motion(self, wall: int, velocity, spin: float = 0.0) -> None:
-        self._wvel[wall] = np.asarray(velocity, dtype=float)
-        self._wspin[wall] = float(spin)
+        """A kinematic wall moves at `velocity`; a platen's driver does."""
+        self._wdrive_vel[wall] = np.asarray(velocity, dtype=float)
+        if self._wmode[wall] == 0:
+            self._wvel[wall] = np.asarray(velocity, dtype=float)
+            self._wspin[wall] = float(spin)
 
     def replace_discs(self, parents, x, r, v, w, material) -> None:
         parents = np.asarray(parents, dtype=np.int64)
@@ -260,10 +295,11 @@ class BallEngine:
     # ----------------------------------------------------------------- checkpoints
     _STATE = ("_x", "_r", "_v", "_w", "_mat", "_pi", "_pj", "_pfs", "_pfn", "_wfs", "_wfn",
               "_xref", "_x_force", "_wp", "_wang", "_wvel", "_wspin", "_wp_force",
-              "_wang_force", "_wall_force")
+              "_wang_force", "_wall_force", "_wdrive", "_wdrive_vel")
 
     def get_state(self) -> dict[str, np.ndarray]:
         state = {name.lstrip("_"): getattr(self, name).copy() for name in self._STATE}
+        state.update({f"portable/{k}": v for k, v in self.portable_state().items()})
         state["timestep"] = np.array([self._dt, self._substeps], dtype=float)
         return state
 
@@ -273,6 +309,33 @@ class BallEngine:
             setattr(self, name, np.array(state[name.lstrip("_")]))
         self._dt = float(state["timestep"][0])
         self._substeps = int(state["timestep"][1])
+
+    def portable_state(self) -> dict[str, np.ndarray]:
+        return {"x": self._x.copy(), "r": self._r.copy(), "v": self._v.copy(),
+                "w": self._w.copy(), "mat": self._mat.copy(), "wall_p0": self._wp.copy(),
+                "wall_angle": self._wang.copy(), "wall_velocity": self._wvel.copy(),
+                "wall_spin": self._wspin.copy()}
+
+    def load_portable(self, state: dict[str, np.ndarray]) -> None:
+        """Start from another engine's state: no contacts yet (the first step finds them, with
+        zero shear history); a platen's spring starts relaxed."""
+        self._set_discs(state["x"], state["r"], state["v"], state["w"], state["mat"])
+        self._wp = np.array(state["wall_p0"], dtype=float)
+        self._wang = np.array(state["wall_angle"], dtype=float)
+        self._wvel = np.array(state["wall_velocity"], dtype=float)
+        self._wspin = np.array(state["wall_spin"], dtype=float)
+        self._wdrive = self._wp.copy()
+        self._pi = np.zeros(0, np.int64)
+        self._pj = np.zeros(0, np.int64)
+        self._pfs = np.zeros(0)
+        self._pfn = np.zeros(0)
+        self._wfs = np.zeros((self.n, len(self._wp)))
+        self._wfn = np.zeros((self.n, len(self._wp)))
+        self._xref = np.full_like(self._x, np.inf)
+        self._x_force = self._x.copy()
+        self._wp_force = self._wp.copy()
+        self._wang_force = self._wang.copy()
+        self._adapt_timestep()
 
     def settings(self) -> dict:
         return {
@@ -296,4 +359,5 @@ class BallEngine:
             "gravity": self._gravity.tolist(),
             "skin": self._skin,
             "overlap_limit": self._overlap_limit,
+            **platen_settings(self.scene, self._wmass, self._wdamp),
         }
