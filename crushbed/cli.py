@@ -161,7 +161,7 @@ def _run(args: argparse.Namespace) -> int:
     out = args.out or Path("runs") / scene.name
     if args.restart is not None:
         sim = Simulation.from_checkpoint(args.restart, scene, out=out,
-                                         progress=not args.quiet)
+                                         progress=not args.quiet, engine=args.engine)
         cycles = args.cycles if args.cycles is not None else max(scene.cycles - sim.cycle, 0)
     else:
         sim = Simulation(scene, out=out, progress=not args.quiet)
@@ -177,6 +177,8 @@ def _run(args: argparse.Namespace) -> int:
     finally:
         if not args.no_figures and sim.rows:
             write_figures(sim, out)
+    for w in getattr(sim.engine, "warnings", []):
+        print(f"crushbed: warning: {w}", file=sys.stderr)
     if not args.quiet:
         h = sim.history()
         print(f"crushbed: done in {sim.wall_seconds:.2f} s: cycle {sim.cycle}, "

@@ -104,6 +104,20 @@ def wrap_degrees(a: np.ndarray) -> np.ndarray:
     return np.where(a == -180.0, 180.0, a)
 
 
+def wall_points(x: np.ndarray, disc: np.ndarray, wall: np.ndarray, p0: np.ndarray,
+                angle: np.ndarray, length: np.ndarray) -> np.ndarray:
+    """Where each disc touches each wall: its centre projected on the wall segment, (Q, 2).
+
+    Args:
+        x: disc centres (N, 2); disc, wall: the Q contacts' disc and wall indices;
+        p0, angle (radians), length: each wall's start point (W, 2), direction and length (W,).
+    """
+    u = np.stack([np.cos(angle[wall]), np.sin(angle[wall])], axis=1)
+    s = np.einsum("ij,ij->i", x[disc] - p0[wall], u)
+    s = np.clip(s, 0.0, length[wall])
+    return p0[wall] + s[:, None] * u
+
+
 def build(
     x: np.ndarray,
     r: np.ndarray,

@@ -288,6 +288,7 @@ class Simulation:
             "wall_seconds": getattr(self, "wall_seconds", 0.0),
             "n_discs": self.engine.n,
             "n_broken": self.n_broken,
+            "warnings": list(getattr(self.engine, "warnings", [])),
             "scene": scene_summary(self.scene),
             "engine": self.engine.settings(),
             "outputs": {"history": "history.csv", "events": "events.csv",
@@ -339,10 +340,12 @@ class Simulation:
 
     @classmethod
     def from_checkpoint(cls, path: str | Path, scene: Scene, out: str | Path | None = None,
-                        progress: bool = False) -> Simulation:
+                        progress: bool = False, engine: str | None = None) -> Simulation:
         """Continue from a checkpoint. `scene` gives the settings (it may differ from the one
         that wrote the checkpoint, to branch a consolidated bed into variants, thesis 5.3); the
-        discs, walls, contacts and counters come from the checkpoint."""
+        discs, walls, contacts and counters come from the checkpoint. `engine` (default: the
+        checkpoint's) may name another engine, which then starts from the same discs and walls
+        with no contact history, so that engines can be compared from one consolidated bed."""
         path = Path(path)
         if path.suffix in (".npz", ".json"):
             path = path.with_suffix("")
@@ -352,10 +355,14 @@ class Simulation:
         meta = json.loads(meta_path.read_text())
         if meta.get("format") != CHECKPOINT_FORMAT:
             raise ValueError(f"checkpoint {path}: unknown format {meta.get('format')}")
-        sim = cls(scene, engine=meta["engine"], out=out, progress=progress)
+        sim = cls(scene, engine=engine or meta["engine"], out=out, progress=progress)
         with np.load(path.with_suffix(".npz"), allow_pickle=False) as z:
             state = {k[len("engine/"):]: z[k] for k in z.files if k.startswith("engine/")}
-            sim.engine.set_state(state)
+            if sim.engine.name == meta["engine"]:
+                sim.engine.set_state(state)
+            else:  # another engine's checkpoint: start from its discs and walls
+                sim.engine.load_portable({k[len("portable/"):]: v for k, v in state.items()
+                                          if k.startswith("portable/")})
             sim.strength = z["sim/strength"].copy()
             sim.generation = z["sim/generation"].copy()
             sim.disc_id = z["sim/disc_id"].copy()

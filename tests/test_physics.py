@@ -17,16 +17,17 @@ from crushbed.stress import plane_sweep
 
 
 def run_until_apart(eng, max_cycles=20000):
-    """Step one cycle at a time; return the number of cycles with a contact."""
-    touching = 0
+    """Step one cycle at a time until the bodies have touched and parted; return the number of
+    cycles in which a contact carried a force."""
+    loaded = 0
     started = False
     for _ in range(max_cycles):
         eng.step(1)
-        n = len(eng.contacts())
-        touching += n > 0
-        started |= n > 0
-        if started and n == 0:
-            return touching
+        c = eng.contacts()
+        loaded += bool(len(c) and np.any(c.fn > 0))
+        started |= len(c) > 0
+        if started and len(c) == 0:
+            return loaded
     raise AssertionError("the bodies never separated")
 
 
@@ -48,19 +49,27 @@ def test_head_on_collision(engine, zeta):
     k = 0.5e6  # series combination of two 1e6 bodies
     omega = math.sqrt(k / mstar)
     duration = math.pi / (omega * math.sqrt(1 - zeta**2))
-    assert steps * eng.dt == pytest.approx(duration, abs=2 * eng.dt)
+    if engine == "pymunk":
+        # A rigid contact has no stiffness: the whole impulse acts in one step.
+        assert steps == 1
+    else:
+        assert steps * eng.dt == pytest.approx(duration, abs=2 * eng.dt)
     e = math.exp(-math.pi * zeta / math.sqrt(1 - zeta**2))
     assert d["v"][1, 0] - d["v"][0, 0] == pytest.approx(2.0 * e, rel=0.01)
     np.testing.assert_allclose((mass * d["v"]).sum(axis=0), p0, atol=1e-12)
     np.testing.assert_allclose(d["w"], 0.0, atol=1e-12)
 
 
-def _wall_impact(engine, mu, vt, zeta=0.0):
+def _wall_impact(engine, mu, vt, zeta=0.0, mu_wall=None):
     """A disc hits the floor with normal speed 1 and tangential speed vt; returns the velocity
-    and spin after the impact and the fraction of contact steps spent on the Coulomb limit."""
-    mat = material(kn=1e7, friction=mu, density=1.0)
-    scene = make_scene([[0, 1.001]], [1.0], v=[[vt, -1.0]], walls=[floor()], materials=[mat],
-                       zeta=zeta, frac=0.01)
+    and spin after the impact and the fraction of contact steps spent on the Coulomb limit.
+    The floor has friction mu_wall (default mu); the pair's is the smaller (SPEC 2)."""
+    mats = [material(kn=1e7, friction=mu, density=1.0)]
+    if mu_wall is not None:
+        mats.append(material(kn=1e7, friction=mu_wall, density=1.0, name="wall"))
+    scene = make_scene([[0, 1.001]], [1.0], v=[[vt, -1.0]], walls=[floor(mat=len(mats) - 1)],
+                       materials=mats, zeta=zeta, frac=0.01)
+    mu = min(mu, mu_wall if mu_wall is not None else mu)
     eng = make_engine(scene, engine)
     on_limit = steps = 0
     for _ in range(20000):
@@ -90,6 +99,15 @@ def test_oblique_impact_slides(engine):
     assert w1 == pytest.approx(np.pi * dvt / inertia, rel=0.01)
 
 
+@pytest.mark.parametrize("mu_disc, mu_wall", [(0.1, 0.8), (0.8, 0.1)])
+def test_pair_friction_is_the_smaller(engine, mu_disc, mu_wall):
+    """BALL uses the smaller friction of a pair; pymunk multiplies the shapes' values, so the
+    engine must override unequal pairs: the slide obeys mu = 0.1 either way round."""
+    v1, _, slipping = _wall_impact(engine, mu_disc, vt=1.0, mu_wall=mu_wall)
+    assert slipping == 1.0
+    assert v1[0] - 1.0 == pytest.approx(-0.1 * (v1[1] + 1.0), rel=0.01)
+
+
 def test_oblique_impact_sticks(engine):
     """High friction: the contact sticks (it slips only in the first and last few steps, where
     Fn is near zero), the tangential impulse stays well below mu times the normal one, and the
@@ -106,8 +124,9 @@ def test_oblique_impact_sticks(engine):
 
 
 def test_global_damping_decay(engine):
-    """A free disc under mass-proportional damping alpha: v_n = v0 ((1 - a h/2)/(1 + a h/2))^n,
-    i.e. exp(-alpha t) to O(h^2) (eq. 3.4)."""
+    """A free disc under mass-proportional damping alpha: exp(-alpha t). The ball engine's
+    central differences give v_n = v0 ((1 - a h/2)/(1 + a h/2))^n (eq. 3.4), exp(-alpha t) to
+    O(h^2); pymunk's Space.damping = exp(-alpha) gives exp(-alpha t) exactly."""
     alpha = 0.5
     scene = make_scene([[0, 0]], [1.0], v=[[1.0, 0.0]], w=[2.0], alpha=alpha, frac=0.2)
     eng = make_engine(scene, engine)
@@ -115,6 +134,8 @@ def test_global_damping_decay(engine):
     eng.step(n)
     h = eng.dt
     factor = ((1 - alpha * h / 2) / (1 + alpha * h / 2)) ** n
+    if engine == "pymunk":
+        factor = math.exp(-alpha * n * h)
     d = eng.discs()
     assert d["v"][0, 0] == pytest.approx(factor, rel=1e-9)
     assert d["w"][0] == pytest.approx(2.0 * factor, rel=1e-9)
@@ -131,14 +152,17 @@ def test_velocity_cap(engine):
     assert v[0] == pytest.approx(min(3.0 * eng.dt * int(1.0 / eng.dt), 5.0), rel=1e-9)
 
 
-def test_disc_between_plates(engine):
-    """A disc squeezed between two plates: both contacts carry P = k d (series stiffness), the
-    walls feel +-P, and the plane sweep gives S22 = -P/2R at ANGMAX = 90 (thesis 4.1.1)."""
+def test_disc_between_plates_soft_contact():
+    """Ball engine only: a disc squeezed between two plates by a set overlap d carries
+    P = k d / 2 on each contact (series stiffness), the walls feel +-P, and the plane sweep gives
+    S22 = -P/2R at ANGMAX = 90 (thesis 4.1.1). A rigid solver (pymunk) has no contact
+    stiffness, so a prescribed overlap defines no force there: the loaded-platen test below
+    checks the same sweep on both engines."""
     R, d = 1.0, 0.01
     mat = material(kn=1e6, friction=0.5, density=1.0)
     walls = [floor(y=-R + d / 2), ceiling(y=R - d / 2)]
     scene = make_scene([[0.0, 0.0]], [R], walls=walls, materials=[mat], zeta=0.5, frac=0.1)
-    eng = make_engine(scene, engine)
+    eng = make_engine(scene, "ball")
     eng.step(200)
     c = eng.contacts()
     P = 0.5e6 * d / 2  # each contact overlaps by d/2
@@ -147,6 +171,36 @@ def test_disc_between_plates(engine):
     sw = plane_sweep(c, np.array([R]))
     assert sw.angle_max[0] == 90.0
     assert sw.s22_max[0] == pytest.approx(-P / (2 * R), rel=1e-9)
+
+
+def test_disc_under_a_loaded_platen(engine):
+    """A disc between the floor and a spring platen (model.Platen) whose driver has moved 0.02
+    down and stopped: at rest both contacts carry the spring's force P = K (travel - u), u the
+    platen's own travel, and the sweep gives S22 = -P/2R (thesis 4.1.1)."""
+    from crushbed.model import LoadStep, Platen
+
+    R, K, v = 1.0, 1e4, 0.5
+    mat = material(kn=1e6, friction=0.5, density=1.0)
+    walls = [floor(y=-R), ceiling(y=R, name="top")]
+    scene = make_scene([[0.0, 0.0]], [R], walls=walls, materials=[mat], zeta=0.5, alpha=2.0,
+                       frac=0.1, top_wall="top", platen=Platen("top", "spring", K, 1.0, 1.0),
+                       loading=[LoadStep(0, "top", (0.0, -v))])
+    eng = make_engine(scene, engine)
+    eng.set_wall_motion(1, (0.0, -v), 0.0)
+    travel_cycles = round(0.02 / (v * eng.dt))
+    eng.step(travel_cycles)
+    eng.set_wall_motion(1, (0.0, 0.0), 0.0)
+    eng.step(40000)
+    travel = travel_cycles * eng.dt * v
+    u = R - eng.wall_segments()[1][0][1]
+    P = K * (travel - u)
+    c = eng.contacts()
+    assert len(c) == 2
+    np.testing.assert_allclose(c.fn, P, rtol=1e-3)
+    assert P > 0.5 * K * travel
+    sw = plane_sweep(c, np.array([R]))
+    assert sw.angle_max[0] == 90.0
+    assert sw.s22_max[0] == pytest.approx(-P / (2 * R), rel=1e-3)
 
 
 def test_dt_of_the_standard_bed(engine):

@@ -53,7 +53,7 @@ def test_breakage_steps_at_check_cycles_and_area_balances(consolidated, engine):
     # fragments are smaller: the timestep policy split each cycle so that the step still
     # follows FRAC for the new smallest disc
     eng = sim.engine
-    if hasattr(eng, "substeps"):
+    if engine == "ball":
         d = eng.discs()
         m_min = np.pi * d["r"].min() ** 2 * 2000.0
         assert eng.dt / eng.substeps <= 0.2 * 2 * np.sqrt(m_min / 1.5e9) * (1 + 1e-9)
@@ -180,3 +180,40 @@ def test_weibull_random_strengths_are_seeded():
     assert isinstance(scene.breakage.strength, Strength)
     assert isinstance(scene.timestep, Timestep)
     assert isinstance(scene.breakage, Breakage)
+
+
+def test_rigid_kinematic_wall_is_flagged_and_spring_platen_is_not(consolidated, tmp_path):
+    """The consolidated bed (20K cycles on the ball engine) handed to pymunk: driven on by the
+    kinematic wall, the jammed rigid bed overlaps beyond what the solver holds and the run says
+    so in run.json; through the spring platen the force stays bounded by the spring."""
+    ckpt, _ = consolidated
+    kin = Simulation.from_checkpoint(
+        ckpt, load_scene("standard", {"breakage.enabled": False}), engine="pymunk",
+        out=tmp_path / "kin").run(2000)
+    spring = Simulation.from_checkpoint(
+        ckpt, load_scene("standard", {"breakage.enabled": False, "platen.mode": "spring"}),
+        engine="pymunk", out=tmp_path / "spring").run(2000)
+    info_k = json.loads((tmp_path / "kin" / "run.json").read_text())
+    info_s = json.loads((tmp_path / "spring" / "run.json").read_text())
+    assert info_k["engine"]["engine"] == "pymunk"
+    assert any("rigid solver" in w for w in info_k["warnings"])
+    assert info_s["warnings"] == []
+    # the spring carries K * (driver travel) at most: 1e9 * 0.5 * 2000 dt ~ 8e9
+    travel = 0.5 * 2000 * spring.engine.dt
+    assert spring.rows[-1]["top_force"] < 1.05 * 1e9 * travel + spring.rows[0]["top_force"]
+    assert kin.rows[-1]["top_force"] > 3 * spring.rows[-1]["top_force"]
+
+
+def test_pymunk_checkpoint_restores_the_state(tmp_path):
+    """pymunk's warm-start impulses are not plain data, so its restart is not bit for bit; the
+    discs and walls are restored exactly and the continuation stays close."""
+    scene = load_scene("standard", {"scene.engine": "pymunk"})
+    a = Simulation(scene).run(600)
+    ck = a.save_checkpoint(tmp_path / "p")
+    b = Simulation.from_checkpoint(ck, load_scene("standard", {"scene.engine": "pymunk"}))
+    sa, sb = a.engine.portable_state(), b.engine.portable_state()
+    for k in sa:
+        np.testing.assert_array_equal(sa[k], sb[k], err_msg=k)
+    a.run(100)
+    b.run(100)
+    np.testing.assert_allclose(a.engine.discs()["x"], b.engine.discs()["x"], atol=1e-3)

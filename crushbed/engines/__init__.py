@@ -87,12 +87,38 @@ class Engine(Protocol):
     def settings(self) -> dict:
         """Every parameter actually used, for run.json."""
 
+    def portable_state(self) -> dict[str, np.ndarray]:
+        """The state any engine can start from (PORTABLE keys): discs and walls, no contacts."""
+
+    def load_portable(self, state: dict[str, np.ndarray]) -> None:
+        """Start from another engine's portable_state (contact histories start empty)."""
+
+
+# Keys of Engine.portable_state: x (N,2), r, v (N,2), w, mat (N,); wall_p0 (W,2), wall_angle
+# (W,) radians, wall_velocity (W,2), wall_spin (W,).
+PORTABLE = ("x", "r", "v", "w", "mat", "wall_p0", "wall_angle", "wall_velocity", "wall_spin")
+
 
 def surviving_order(n: int, parents: np.ndarray) -> np.ndarray:
     """Indices of the discs that survive a replacement, in their new order."""
     keep = np.ones(n, dtype=bool)
     keep[np.asarray(parents, dtype=np.int64)] = False
     return np.flatnonzero(keep)
+
+
+def discs_behind_walls(x: np.ndarray, p0: np.ndarray, angle: np.ndarray,
+                       length: np.ndarray) -> tuple[int, int] | None:
+    """The first (disc, wall) whose centre has crossed a wall (walls are one-sided, the bed on
+    their left), or None."""
+    for k in range(len(p0)):
+        u = np.array([np.cos(angle[k]), np.sin(angle[k])])
+        rel = x - p0[k]
+        s = rel @ u
+        hgt = rel @ np.array([-u[1], u[0]])
+        bad = np.flatnonzero((hgt < 0) & (s >= 0) & (s <= length[k]))
+        if len(bad):
+            return int(bad[0]), k
+    return None
 
 
 def make_engine(scene: Scene, name: str | None = None) -> Engine:
@@ -103,10 +129,10 @@ def make_engine(scene: Scene, name: str | None = None) -> Engine:
 
         return BallEngine(scene)
     if name == "pymunk":
-        raise SceneError(
-            "engine 'pymunk' is not available yet (its own issue); use --engine ball"
-        )
-    raise SceneError(f"unknown engine {name!r}; choose one of: ball")
+        from .pymunk import PymunkEngine
+
+        return PymunkEngine(scene)
+    raise SceneError(f"unknown engine {name!r}; choose one of: {', '.join(ENGINES)}")
 
 
-ENGINES = ("ball",)
+ENGINES = ("ball", "pymunk")

@@ -1,0 +1,551 @@
+"""The pymunk (Chipmunk2D) engine: rigid discs, impulses read back as contact forces.
+
+Chipmunk is an impulse solver: contacts have no stiffness; each step it finds the impulses that
+stop the bodies' approach (sequential impulses, `iterations` passes, warm-started from the last
+step) and pushes overlaps apart by a bias velocity. The force a contact carried during a step is
+its impulse / step. pymunk objects never leave this file.
+
+Mapping of the scene onto pymunk (every value is written to run.json):
+- disc: a Circle on a dynamic Body of mass pi R^2 rho and moment m R^2 / 2.
+- wall: a Segment on its own Body, STATIC if it never moves, KINEMATIC if it has a velocity or a
+  loading step, and for the spring platen (model.Platen) a DYNAMIC body of infinite moment held
+  on a groove along its normal, a DampedSpring to a kinematic driver and a dashpot to ground.
+- friction: pymunk multiplies the two shapes' frictions; the BALL law takes the smaller. Each
+  shape gets sqrt(mu), which is exact when the two are equal; pairs of unequal materials get a
+  pre_solve handler that sets the arbiter's friction to min(mu) every step.
+- restitution: e = exp(-pi zeta / sqrt(1 - zeta^2)) of the scene's contact damping zeta (the
+  ball engine's dashpot gives that e for a binary impact), each shape sqrt(e).
+- global damping: Space.damping = exp(-alpha): velocities decay as exp(-alpha t).
+- velocity cap: after each step the discs' velocity components are clamped to +-cap (the ball
+  engine clamps before the position update, pymunk after it: one step apart).
+- timestep: the same cycle length as the ball engine (dt = FRAC * 2 sqrt(m_min/k), or pinned),
+  in `substeps` equal steps (default 1), fixed for the whole run: pymunk scales warm-started
+  impulses by dt / previous dt, and a rigid contact has no stiffness limit to follow.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pymunk
+import pymunk.batch as pb
+
+from .. import contacts as contacts_mod
+from ..model import Scene, SceneError
+from . import SimulationError, StepReport, discs_behind_walls, surviving_order
+from .ball import frac_step, platen_settings
+
+OPTIONS = {
+    "iterations": "solver iterations per step (pymunk default 10)",
+    "collision_slop": "allowed overlap before position correction, as a fraction of the smallest "
+                      "initial radius (0.01: pymunk's default 0.1 for the standard bed)",
+    "collision_bias": "fraction of overlap left after 1 time unit of correction "
+                      "(pymunk default (1 - 0.1)^60)",
+    "substeps": "pymunk steps per cycle (1)",
+    "cycles_per_step": "cycles one pymunk step covers (1); cycles asked of step() must be a "
+                       "multiple: a coarser, faster rigid solve (see the README's speed table)",
+    "overlap_warning": "mean overlap / diameter above which the run is flagged unphysical (0.01)",
+}
+
+_BF = pb.BodyFields
+_AF = pb.ArbiterFields
+_ARB_FIELDS = (_AF.BODY_A_ID | _AF.BODY_B_ID | _AF.TOTAL_IMPULSE | _AF.NORMAL
+               | _AF.CONTACT_COUNT | _AF.DISTANCE_1)
+_ARB_LAYOUT = pb.get_arbiter_layout(_ARB_FIELDS)
+_WALL_GROUP = 1  # wall shapes never collide with each other
+
+
+def restitution(zeta: float) -> float:
+    """Coefficient of restitution of a linear spring-dashpot contact at `zeta` of critical."""
+    return math.exp(-math.pi * zeta / math.sqrt(1.0 - zeta * zeta)) if zeta > 0 else 1.0
+
+
+class PymunkEngine:
+    """The scene in a pymunk Space (see the module docstring for the mapping)."""
+
+    name = "pymunk"
+
+    def __init__(self, scene: Scene) -> None:
+        opts = scene.engine_options
+        unknown = set(opts) - set(OPTIONS)
+        if unknown:
+            raise SceneError(
+                f"unknown pymunk engine option(s) {sorted(unknown)}; known: {sorted(OPTIONS)}"
+            )
+        self.scene = scene
+        bed = scene.bed
+        self._materials = scene.materials
+        self._iterations = int(opts.get("iterations", 10))
+        self._substeps = int(opts.get("substeps", 1))
+        self._cycles_per_step = int(opts.get("cycles_per_step", 1))
+        if self._substeps > 1 and self._cycles_per_step > 1:
+            raise SceneError("pymunk options substeps and cycles_per_step cannot both be > 1")
+        if self._cycles_per_step < 1:
+            raise SceneError("pymunk option cycles_per_step must be >= 1")
+        self._overlap_warning = float(opts.get("overlap_warning", 0.01))
+        if self._iterations < 1 or self._substeps < 1:
+            raise SceneError("pymunk options iterations and substeps must be >= 1")
+        r_min = float(bed.r.min())
+        self._slop = float(opts.get("collision_slop", 0.01)) * r_min
+        self._bias = float(opts.get("collision_bias", (1.0 - 0.1) ** 60))
+        if not 0 < self._bias < 1:
+            raise SceneError(f"pymunk option collision_bias must be in (0, 1), got {self._bias}")
+        self._e = restitution(scene.damping.contact)
+        self._alpha = scene.damping.global_
+        self._vcap = float(scene.velocity_cap or 0.0)
+
+        rho = np.array([m.density for m in self._materials])[bed.material]
+        mass = np.pi * bed.r**2 * rho
+        k_max = max(max(m.kn, m.ks) for m in (self._materials[i] for i in set(bed.material)))
+        ts = scene.timestep
+        self._dt = float(ts.dt) if ts.dt is not None else frac_step(float(mass.min()), k_max,
+                                                                     ts.frac)
+        self._dt_pinned = ts.dt is not None
+        self._bed_mass = float(mass.sum())
+        self._walls_init = scene.walls
+        self._build_space()
+        self._add_walls()
+        self._discs: list[tuple[pymunk.Body, pymunk.Circle]] = []
+        self._r = np.zeros(0)
+        self._mat = np.zeros(0, np.int64)
+        self._add_discs(bed.x, bed.r, bed.v, bed.w, bed.material)
+        self._index()
+        self.warnings: list[str] = []
+        self._unphysical_since: int | None = None
+        self._steps_done = 0
+
+    # ----------------------------------------------------------------- building
+    def _build_space(self) -> None:
+        sp = pymunk.Space()
+        sp.iterations = self._iterations
+        sp.gravity = tuple(float(g) for g in self.scene.gravity)
+        sp.damping = math.exp(-self._alpha)
+        sp.collision_slop = self._slop
+        sp.collision_bias = self._bias
+        self.space = sp
+        # BALL takes the smaller friction of a pair; pymunk multiplies the shapes' values.
+        mus = [m.friction for m in self._materials]
+        for a in range(len(mus)):
+            for b in range(a, len(mus)):
+                if not math.isclose(math.sqrt(mus[a] * mus[b]), min(mus[a], mus[b]),
+                                    rel_tol=1e-12, abs_tol=1e-15):
+                    mu = min(mus[a], mus[b])
+
+                    def pre_solve(arbiter, space, data, mu=mu):
+                        arbiter.friction = mu
+
+                    sp.on_collision(a, b, pre_solve=pre_solve)
+
+    def _shape_props(self, shape: pymunk.Shape, material: int) -> None:
+        shape.friction = math.sqrt(self._materials[material].friction)
+        shape.elasticity = math.sqrt(self._e)
+        shape.collision_type = int(material)
+
+    def _add_walls(self) -> None:
+        sp = self.space
+        moving = {s.wall for s in self.scene.loading}
+        pl = self.scene.platen
+        self._wall_bodies: list[pymunk.Body] = []
+        self._wall_angle0 = np.radians([w.angle for w in self._walls_init]).reshape(-1)
+        self._wlen = np.array([w.length for w in self._walls_init], dtype=float).reshape(-1)
+        self._platen = None
+        for k, w in enumerate(self._walls_init):
+            spring = pl.mode == "spring" and pl.wall == w.name
+            if spring:
+                mass = pl.mass if pl.mass > 0 else self._bed_mass
+                body = pymunk.Body(mass, float("inf"))
+            elif w.name in moving or np.any(w.velocity != 0) or w.spin != 0:
+                body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+                body.velocity = tuple(w.velocity)
+                body.angular_velocity = float(w.spin)
+            else:
+                body = pymunk.Body(body_type=pymunk.Body.STATIC)
+            body.position = tuple(w.point)
+            seg = pymunk.Segment(body, (0.0, 0.0), (w.length * math.cos(self._wall_angle0[k]),
+                                                    w.length * math.sin(self._wall_angle0[k])),
+                                 0.0)
+            self._shape_props(seg, w.material)
+            seg.filter = pymunk.ShapeFilter(group=_WALL_GROUP)
+            sp.add(body, seg)
+            self._wall_bodies.append(body)
+            if spring:
+                self._add_platen(k, body, mass)
+
+    def _add_platen(self, k: int, platen: pymunk.Body, mass: float) -> None:
+        """The load cell of model.Platen: a driver moving at the prescribed velocity, a spring
+        from it to the platen, a groove that keeps the platen on its normal, a dashpot to ground."""
+        pl = self.scene.platen
+        n_in = self._walls_init[k].normal
+        reach = 10.0 * float(self._wlen.max())  # the spring's rest length, along the normal
+        start = np.asarray(platen.position)
+        driver = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+        driver.position = tuple(start - reach * n_in)
+        driver.velocity = tuple(self._walls_init[k].velocity)
+        spring = pymunk.DampedSpring(driver, platen, (0, 0), (0, 0), reach, pl.stiffness, 0.0)
+        groove = pymunk.GrooveJoint(driver, platen, (0, 0), tuple(2.0 * reach * n_in), (0, 0))
+        c = pl.damping * 2.0 * math.sqrt(pl.stiffness * mass)
+        ground = pymunk.Body(body_type=pymunk.Body.STATIC)
+        ground.position = tuple(start - reach * n_in)
+        dashpot = pymunk.DampedSpring(ground, platen, (0, 0), (0, 0), reach, 0.0, c)
+        self.space.add(driver, ground, spring, groove, dashpot)
+        self._platen = {"wall": k, "driver": driver, "mass": mass, "dashpot": c}
+
+    def _add_discs(self, x, r, v, w, material) -> None:
+        rho = np.array([m.density for m in self._materials])
+        for xi, ri, vi, wi, mi in zip(np.asarray(x, float), np.asarray(r, float),
+                                      np.asarray(v, float), np.asarray(w, float),
+                                      np.asarray(material, np.int64), strict=True):
+            m = math.pi * ri * ri * rho[mi]
+            body = pymunk.Body(m, 0.5 * m * ri * ri)
+            body.position = (float(xi[0]), float(xi[1]))
+            body.velocity = (float(vi[0]), float(vi[1]))
+            body.angular_velocity = float(wi)
+            shape = pymunk.Circle(body, float(ri))
+            self._shape_props(shape, int(mi))
+            self.space.add(body, shape)
+            self._discs.append((body, shape))
+        self._r = np.concatenate([self._r, np.asarray(r, float)])
+        self._mat = np.concatenate([self._mat, np.asarray(material, np.int64)])
+        self._m = np.array([b.mass for b, _ in self._discs])
+
+    def _index(self) -> None:
+        """Map pymunk's body order (batch rows) and body ids to disc and wall indices."""
+        buf = pb.Buffer()
+        pb.get_space_bodies(self.space, _BF.BODY_ID, buf)
+        ids = np.frombuffer(buf.int_buf(), dtype=np.uintp).astype(np.int64)
+        disc_ids = np.array([b.id for b, _ in self._discs], dtype=np.int64)
+        wall_ids = np.array([b.id for b in self._wall_bodies], dtype=np.int64)
+        # body id -> code: disc index >= 0, wall k -> -1 - k
+        keys = np.concatenate([disc_ids, wall_ids])
+        codes = np.concatenate([np.arange(len(disc_ids)), -1 - np.arange(len(wall_ids))])
+        order = np.argsort(keys)
+        self._id_keys, self._id_codes = keys[order], codes[order]
+        self._n_rows = len(ids)
+        self._rows = self._lookup(ids, default=-10**9)
+        rows = np.full(len(disc_ids), -1, np.int64)
+        is_disc = self._rows >= 0
+        rows[self._rows[is_disc]] = np.flatnonzero(is_disc)
+        self._rows = rows
+        self._buf = pb.Buffer()
+        self._vbuf = pb.Buffer()
+
+    def _lookup(self, ids: np.ndarray, default: int = -10**9) -> np.ndarray:
+        """Codes of body ids (disc index, or -1 - wall index); `default` for other bodies."""
+        k = np.searchsorted(self._id_keys, ids)
+        k = np.clip(k, 0, len(self._id_keys) - 1)
+        found = self._id_keys[k] == ids
+        return np.where(found, self._id_codes[k], default)
+
+    # ----------------------------------------------------------------- protocol
+    @property
+    def n(self) -> int:
+        return len(self._discs)
+
+    @property
+    def dt(self) -> float:
+        return self._dt
+
+    @property
+    def substeps(self) -> int:
+        return self._substeps
+
+    def _velocities(self) -> np.ndarray:
+        buf = self._vbuf
+        buf.clear()
+        pb.get_space_bodies(self.space, _BF.VELOCITY, buf)
+        return np.frombuffer(buf.float_buf(), dtype=np.float64)
+
+    def step(self, cycles: int) -> StepReport:
+        if cycles <= 0:
+            return StepReport(0.0, 0.0, 0)
+        k = self._cycles_per_step
+        if cycles % k:
+            raise SimulationError(
+                f"pymunk option cycles_per_step = {k} must divide every stretch of cycles the "
+                f"run asks for (here {cycles}): sample, breakage and loading cycles included"
+            )
+        h = self._step_length()
+        cap = self._vcap
+        step = self.space.step
+        rows = self._rows
+        for _ in range(cycles * self._substeps // k):
+            step(h)
+            if cap > 0:
+                v = self._velocities()  # every body; walls and platen move slower than any cap
+                if v.max() > cap or v.min() < -cap:
+                    v = v.reshape(-1, 2).copy()
+                    v[rows] = np.clip(v[rows], -cap, cap)
+                    up = pb.Buffer()
+                    up.set_float_buf(v.tobytes())
+                    pb.set_space_bodies(self.space, _BF.VELOCITY, up)
+        self._steps_done += cycles * self._substeps // k
+        return self._check()
+
+    def _step_length(self) -> float:
+        """One pymunk step: dt / substeps, or cycles_per_step * dt."""
+        return self._dt * self._cycles_per_step / self._substeps
+
+    def _check(self) -> StepReport:
+        """Fail loudly (NaN, a disc through a wall); flag a jammed rigid bed under displacement
+        control (overlaps beyond what the solver can hold)."""
+        d = self.discs()
+        if not np.all(np.isfinite(d["x"])) or not np.all(np.isfinite(d["v"])):
+            bad = int(np.flatnonzero(~np.isfinite(d["x"]).all(1) | ~np.isfinite(d["v"]).all(1))[0])
+            raise SimulationError(f"disc {bad}: position or velocity became NaN or infinite")
+        p0, ang = self._wall_geometry()
+        behind = discs_behind_walls(d["x"], p0, ang, self._wlen)
+        if behind is not None:
+            i, k = behind
+            raise SimulationError(
+                f"disc {i} passed through wall {self._walls_init[k].name!r} (at x = "
+                f"{d['x'][i].round(3).tolist()}): a rigid solver lets a fast small disc cross a "
+                "thin wall in one step; use smaller steps (engine substeps) or a velocity cap"
+            )
+        ids_a, ids_b, _, _, cnt, dist = self._arbiters()
+        ca, cb = self._lookup(ids_a), self._lookup(ids_b)
+        live = (cnt > 0) & ((ca >= 0) | (cb >= 0))
+        ratio = 0.0
+        mean_over = 0.0
+        if live.any():
+            over = np.clip(-dist[live], 0.0, None)
+            ra = np.where(ca[live] >= 0, self._r[np.maximum(ca[live], 0)], np.inf)
+            rb = np.where(cb[live] >= 0, self._r[np.maximum(cb[live], 0)], np.inf)
+            ratio = float(np.max(over / np.minimum(ra, rb)))
+            mean_over = float(np.mean(over) / (2.0 * np.mean(self._r)))
+        if mean_over > self._overlap_warning and self._unphysical_since is None:
+            self._unphysical_since = self._steps_done * self._cycles_per_step // self._substeps
+            self.warnings.append(
+                f"mean overlap {100 * mean_over:.2f} % of a diameter (limit "
+                f"{100 * self._overlap_warning:g} %): the rigid solver can no longer keep the "
+                "discs apart; wall forces now depend on its settings (iterations, "
+                "collision_bias), not on the material. Use platen.mode = 'spring'."
+            )
+        ke = 0.5 * float(np.sum(self._m * np.sum(d["v"] ** 2, axis=1))
+                         + np.sum(0.5 * self._m * self._r**2 * d["w"] ** 2))
+        return StepReport(ratio, ke, 0)
+
+    def _wall_geometry(self) -> tuple[np.ndarray, np.ndarray]:
+        p0 = np.array([tuple(b.position) for b in self._wall_bodies], dtype=float).reshape(-1, 2)
+        ang = self._wall_angle0 + np.array([b.angle for b in self._wall_bodies], dtype=float)
+        return p0, ang
+
+    def discs(self) -> dict[str, np.ndarray]:
+        buf = self._buf
+        buf.clear()
+        fields = _BF.POSITION | _BF.VELOCITY | _BF.ANGULAR_VELOCITY
+        pb.get_space_bodies(self.space, fields, buf)
+        a = np.frombuffer(buf.float_buf(), dtype=np.float64).reshape(self._n_rows, -1)[self._rows]
+        lay = pb.get_body_layout(fields)
+        p, v, w = (lay[f][0] for f in (_BF.POSITION, _BF.VELOCITY, _BF.ANGULAR_VELOCITY))
+        return {"x": a[:, p:p + 2].copy(), "r": self._r.copy(), "v": a[:, v:v + 2].copy(),
+                "w": a[:, w].copy(), "material": self._mat.copy()}
+
+    def _arbiters(self):
+        buf = pb.Buffer()
+        pb.get_space_arbiters(self.space, _ARB_FIELDS, buf)
+        fl = np.frombuffer(buf.float_buf(), dtype=np.float64).reshape(-1, _ARB_LAYOUT.float_stride)
+        it = np.frombuffer(buf.int_buf(), dtype=np.uintp).reshape(-1, _ARB_LAYOUT.int_stride)
+        lay = _ARB_LAYOUT
+        ia, ib, ic = (lay[f][0] for f in (_AF.BODY_A_ID, _AF.BODY_B_ID, _AF.CONTACT_COUNT))
+        fj, fnrm, fd = (lay[f][0] for f in (_AF.TOTAL_IMPULSE, _AF.NORMAL, _AF.DISTANCE_1))
+        return (it[:, ia].astype(np.int64), it[:, ib].astype(np.int64), fl[:, fj:fj + 2],
+                fl[:, fnrm:fnrm + 2], it[:, ic].astype(np.int64), fl[:, fd])
+
+    def _contact_lists(self):
+        """Disc-disc pairs and disc-wall contacts from the live arbiters, as arrays
+        (i, j, fn, fs) and (disc, wall, fn, fs). pymunk also lists pairs that separated in the
+        last few steps, with no contact points: those go."""
+        ids_a, ids_b, imp, nrm, cnt, _ = self._arbiters()
+        ca, cb = self._lookup(ids_a), self._lookup(ids_b)
+        h = self._step_length()
+        live = cnt > 0
+        # Orient every contact from its disc: the impulse on that disc and the normal from it.
+        a_disc = ca >= 0
+        flip = ~a_disc & (cb >= 0)
+        j = np.where(flip[:, None], -imp, imp)
+        n = np.where(flip[:, None], -nrm, nrm)
+        me = np.where(flip, cb, ca)
+        other = np.where(flip, ca, cb)
+        t = np.stack([-n[:, 1], n[:, 0]], axis=1)
+        fn = -np.einsum("ij,ij->i", j, n) / h
+        fs = np.einsum("ij,ij->i", j, t) / h
+        pair = live & (me >= 0) & (other >= 0)
+        wall = live & (me >= 0) & (other < 0) & (other > -10**8)
+        pairs = np.stack([me[pair], other[pair], fn[pair], fs[pair]], axis=1)
+        walls = np.stack([me[wall], -1 - other[wall], fn[wall], fs[wall]], axis=1)
+        return pairs, walls
+
+    def contacts(self) -> contacts_mod.Contacts:
+        pa, wa = self._contact_lists()
+        d = self.discs()
+        kn = np.array([m.kn for m in self._materials])
+        wd, wk = wa[:, 0].astype(np.int64), wa[:, 1].astype(np.int64)
+        p0, ang = self._wall_geometry()
+        q = contacts_mod.wall_points(d["x"], wd, wk, p0, ang, self._wlen)
+        wall_kn = np.array([self._materials[w.material].kn for w in self._walls_init])
+        return contacts_mod.build(
+            d["x"], d["r"], kn[d["material"]], pa[:, 0].astype(np.int64),
+            pa[:, 1].astype(np.int64), pa[:, 2], pa[:, 3], wd, wk, wa[:, 2], wa[:, 3], q,
+            wall_kn,
+        )
+
+    def wall_forces(self) -> np.ndarray:
+        """The force the bed puts on each wall in the last step: minus the sum of the forces
+        the walls put on the discs."""
+        _, wa = self._contact_lists()
+        out = np.zeros((len(self._wall_bodies), 2))
+        if not len(wa):
+            return out
+        d = self.discs()
+        wd, wk = wa[:, 0].astype(np.int64), wa[:, 1].astype(np.int64)
+        p0, ang = self._wall_geometry()
+        q = contacts_mod.wall_points(d["x"], wd, wk, p0, ang, self._wlen)
+        n = q - d["x"][wd]
+        n /= np.linalg.norm(n, axis=1)[:, None]
+        t = np.stack([-n[:, 1], n[:, 0]], axis=1)
+        f_disc = -wa[:, 2:3] * n + wa[:, 3:4] * t
+        np.add.at(out, wk, -f_disc)
+        return out
+
+    def wall_segments(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        p0, ang = self._wall_geometry()
+        u = np.stack([np.cos(ang), np.sin(ang)], axis=1)
+        return [(p0[k].copy(), p0[k] + self._wlen[k] * u[k]) for k in range(len(p0))]
+
+    def set_wall_motion(self, wall: int, velocity, spin: float = 0.0) -> None:
+        if self._platen is not None and self._platen["wall"] == wall:
+            self._platen["driver"].velocity = tuple(float(c) for c in velocity)
+            return
+        body = self._wall_bodies[wall]
+        if body.body_type == pymunk.Body.STATIC:
+            raise SceneError(f"wall {self._walls_init[wall].name!r} was built static")
+        body.velocity = tuple(float(c) for c in velocity)
+        body.angular_velocity = float(spin)
+
+    def replace_discs(self, parents, x, r, v, w, material) -> None:
+        """Remove the parents' bodies and add the fragments (between steps, never inside a
+        callback: pymunk forbids changing the space during a step)."""
+        parents = np.asarray(parents, dtype=np.int64)
+        if len(parents) == 0:
+            return
+        keep = surviving_order(self.n, parents)
+        for p in parents:
+            body, shape = self._discs[p]
+            self.space.remove(body, shape)
+        self._discs = [self._discs[i] for i in keep]
+        self._r = self._r[keep]
+        self._mat = self._mat[keep]
+        self._add_discs(x, r, v, w, material)
+        self._index()
+
+    # ----------------------------------------------------------------- checkpoints
+    def get_state(self) -> dict[str, np.ndarray]:
+        """Positions, velocities, angles of every body. The solver's warm-start impulses are
+        not plain data pymunk exposes, so a restart continues from the same state but not bit
+        for bit (the first steps re-converge the impulses)."""
+        d = self.discs()
+        ang = np.array([b.angle for b, _ in self._discs])
+        wb = self._wall_bodies
+        state = {
+            "x": d["x"], "r": d["r"], "v": d["v"], "w": d["w"], "mat": d["material"],
+            "angle": ang,
+            "wall_position": np.array([tuple(b.position) for b in wb]).reshape(-1, 2),
+            "wall_velocity": np.array([tuple(b.velocity) for b in wb]).reshape(-1, 2),
+            "wall_angle": np.array([b.angle for b in wb]).reshape(-1),
+            "wall_spin": np.array([b.angular_velocity for b in wb]).reshape(-1),
+            "timestep": np.array([self._dt, self._substeps, self._steps_done], dtype=float),
+        }
+        if self._platen is not None:
+            drv = self._platen["driver"]
+            state["driver"] = np.array([*drv.position, *drv.velocity])
+        state.update({f"portable/{k}": v for k, v in self.portable_state().items()})
+        return state
+
+    def portable_state(self) -> dict[str, np.ndarray]:
+        d = self.discs()
+        p0, ang = self._wall_geometry()
+        wb = self._wall_bodies
+        return {"x": d["x"], "r": d["r"], "v": d["v"], "w": d["w"], "mat": d["material"],
+                "wall_p0": p0, "wall_angle": ang,
+                "wall_velocity": np.array([tuple(b.velocity) for b in wb]).reshape(-1, 2),
+                "wall_spin": np.array([b.angular_velocity for b in wb]).reshape(-1)}
+
+    def load_portable(self, state: dict[str, np.ndarray]) -> None:
+        """Start from another engine's state; a platen's spring starts relaxed."""
+        self.set_state({
+            "x": state["x"], "r": state["r"], "v": state["v"], "w": state["w"],
+            "mat": state["mat"], "angle": np.zeros(len(state["r"])),
+            "wall_position": state["wall_p0"], "wall_velocity": state["wall_velocity"],
+            "wall_angle": np.asarray(state["wall_angle"]) - self._wall_angle0,
+            "wall_spin": state["wall_spin"],
+            "timestep": np.array([self._dt, self._substeps, 0.0]),
+        })
+        if self._platen is not None:
+            k = self._platen["wall"]
+            reach = 10.0 * float(self._wlen.max())
+            self._platen["driver"].position = tuple(
+                np.asarray(state["wall_p0"][k]) - reach * self._walls_init[k].normal)
+
+    def set_state(self, state: dict[str, np.ndarray]) -> None:
+        self._build_space()
+        self._add_walls()
+        for k, b in enumerate(self._wall_bodies):
+            b.position = tuple(state["wall_position"][k])
+            b.angle = float(state["wall_angle"][k])
+            if b.body_type != pymunk.Body.STATIC:
+                b.velocity = tuple(state["wall_velocity"][k])
+                b.angular_velocity = float(state["wall_spin"][k])
+        if self._platen is not None and "driver" in state:
+            drv = self._platen["driver"]
+            drv.position = tuple(state["driver"][:2])
+            drv.velocity = tuple(state["driver"][2:])
+        self._discs = []
+        self._r = np.zeros(0)
+        self._mat = np.zeros(0, np.int64)
+        self._add_discs(state["x"], state["r"], state["v"], state["w"], state["mat"])
+        for (b, _), a in zip(self._discs, state["angle"], strict=True):
+            b.angle = float(a)
+        self.space.reindex_static()
+        self._index()
+        self._dt = float(state["timestep"][0])
+        self._substeps = int(state["timestep"][1])
+        self._steps_done = int(state["timestep"][2])
+
+    def settings(self) -> dict:
+        masses = np.ones(len(self._wall_bodies))
+        dampers = np.zeros(len(self._wall_bodies))
+        if self._platen is not None:
+            masses[self._platen["wall"]] = self._platen["mass"]
+            dampers[self._platen["wall"]] = self._platen["dashpot"]
+        return {
+            "engine": self.name,
+            "pymunk_version": pymunk.version,
+            "dt": self._dt,
+            "dt_rule": "pinned by the scene" if self._dt_pinned
+            else f"FRAC * 2 * sqrt(m_min / k), FRAC = {self.scene.timestep.frac}, as the ball "
+                 "engine; fixed for the run",
+            "substeps": self._substeps,
+            "cycles_per_step": self._cycles_per_step,
+            "contact_law": "rigid contacts, sequential impulses (Chipmunk2D); force = impulse / "
+                           "step",
+            "iterations": self._iterations,
+            "collision_slop": self._slop,
+            "collision_bias": self._bias,
+            "restitution": self._e,
+            "restitution_meaning": "exp(-pi zeta / sqrt(1 - zeta^2)) of the scene's contact "
+                                   f"damping zeta = {self.scene.damping.contact}; shape "
+                                   "elasticity sqrt(e)",
+            "friction_meaning": "shape friction sqrt(mu); pairs of unequal mu set to min(mu) "
+                                "in pre_solve",
+            "global_damping_alpha": self._alpha,
+            "space_damping": self.space.damping,
+            "global_damping_meaning": "Space.damping = exp(-alpha): v decays as exp(-alpha t)",
+            "velocity_cap": self._vcap,
+            "velocity_cap_meaning": "each disc velocity component clamped to +-cap after each "
+                                    "step",
+            "gravity": list(self.scene.gravity),
+            "overlap_warning": self._overlap_warning,
+            "unphysical_since_cycle": self._unphysical_since,
+            **platen_settings(self.scene, masses, dampers),
+        }
