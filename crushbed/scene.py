@@ -90,7 +90,14 @@ class _Array:
 
 @dataclass(frozen=True)
 class _Free:
-    """A free-form table of scalar values ([engine])."""
+    """A free-form table of scalar values ([engine]); when `nested`, it may also hold one
+    sub-table of scalars per engine ([engine.ball], [engine.pymunk]) that only that engine
+    reads."""
+
+    nested: bool = False
+
+
+_ENGINE_NAMES = ("ball", "pymunk")
 
 
 _MATERIAL = _Table(
@@ -209,7 +216,7 @@ _SCHEMA = _Table(
                 "damping": _Key("float", 1.0, minimum=0),
             }
         ),
-        "engine": _Free(),
+        "engine": _Free(nested=True),
     }
 )
 
@@ -404,7 +411,17 @@ def _validate(node: Any, value: Any, parts: list, ctx: _Ctx) -> Any:
     if not isinstance(value, dict):
         raise ctx.error(dotted, f"expected a table ([{dotted}]), got {_describe(value)}")
     if isinstance(node, _Free):
-        return {k: _check_value(_Key("scalar"), v, [*parts, k], ctx) for k, v in value.items()}
+        out_free: dict[str, Any] = {}
+        for k, v in value.items():
+            if isinstance(v, dict) and node.nested:
+                if k not in _ENGINE_NAMES:
+                    raise ctx.error(_dotted([*parts, k]), "engine option tables are named "
+                                    f"after an engine ({', '.join(_ENGINE_NAMES)})"
+                                    f"{_suggest(k, list(_ENGINE_NAMES))}")
+                out_free[k] = _validate(_Free(), v, [*parts, k], ctx)
+            else:
+                out_free[k] = _check_value(_Key("scalar"), v, [*parts, k], ctx)
+        return out_free
     if isinstance(node, _Map):
         if node.required and not value:
             raise ctx.error(None, f"[{dotted}] defines nothing: add at least one [{dotted}.<name>]")
@@ -482,9 +499,13 @@ def _apply_overrides(data: dict, overrides: dict, ctx: _Ctx) -> dict:
             elif isinstance(node, _Map):
                 child = node.item
             elif isinstance(node, _Free):
-                if not last:
-                    raise ctx.error(_dotted(here), "engine options are values, not tables")
-                child = _Key("scalar")
+                if not last and node.nested and part in _ENGINE_NAMES:
+                    child = _Free()
+                elif not last:
+                    raise ctx.error(_dotted(here), "engine options are values, or tables "
+                                    f"named after an engine ({', '.join(_ENGINE_NAMES)})")
+                else:
+                    child = _Key("scalar")
             else:  # _Array
                 if not isinstance(part, int):
                     raise ctx.error(_dotted(parts[:depth]), f"is an array of tables: use "

@@ -3,6 +3,8 @@
     python scenarios/drlik_standard.py                    # seed 0, 23,000 cycles
     python scenarios/drlik_standard.py --smoke            # a few hundred cycles (what CI runs)
     python scenarios/drlik_standard.py --table --seeds 5  # thesis vs crushbed over seeds 0..4
+    python scenarios/drlik_standard.py --table --engines --seeds 5   # ball and pymunk, both
+                                                                     # loading modes
 
 The scene itself is scenarios/standard.toml (an editable copy of the packaged one): change it, or
 pass --set KEY=VALUE, e.g. --set materials.disc.friction=1.0 --set materials.wall.friction=1.0
@@ -118,6 +120,49 @@ def table(seeds: list[int], overrides: dict | None = None) -> str:
     return "\n".join(lines)
 
 
+CONFIGS = {
+    "ball, kinematic": {"scene.engine": "ball"},
+    "ball, spring": {"scene.engine": "ball", "platen.mode": "spring"},
+    "pymunk, kinematic": {"scene.engine": "pymunk"},
+    "pymunk, spring": {"scene.engine": "pymunk", "platen.mode": "spring"},
+}
+
+
+def engines_table(seeds: list[int], configs: dict[str, dict] | None = None) -> str:
+    """A markdown table: the thesis against each engine and loading mode, as the mean over
+    seeds (geometric for forces) with the range in brackets."""
+    configs = configs or CONFIGS
+    keys = ["jammed", "force_20k", "force_22k", "force_23k", "peak", "first_break",
+            "n_discs_23k", "seconds"]
+    names = {"jammed": "force stays > 1e8 from (cycle)", "force_20k": "top force at 20K",
+             "force_22k": "top force at 22K", "force_23k": "top force at 23K",
+             "peak": "peak top force to 23K", "first_break": "first break (cycle)",
+             "n_discs_23k": "discs at 23K", "seconds": "run time (s)"}
+    results = {c: [summarise(run(s, overrides=o, quiet=True)) for s in seeds]
+               for c, o in configs.items()}
+
+    def cell(k, vals):
+        v = np.array([x for x in vals if not np.isnan(x)], dtype=float)
+        if not len(v):
+            return "-"
+        if k.startswith("force") or k == "peak":
+            m = float(np.exp(np.mean(np.log(v))))
+            return f"{m:.2g} ({v.min():.1g}-{v.max():.1g})"
+        if k in ("jammed", "first_break"):
+            return f"{v.mean() / 1000:.2f}K ({v.min() / 1000:.2f}-{v.max() / 1000:.2f})"
+        if k == "seconds":
+            return f"{np.median(v):.2f}"
+        return f"{v.mean():.0f} ({v.min():.0f}-{v.max():.0f})"
+
+    thesis = dict(THESIS, seconds="-")
+    lines = ["| quantity | thesis | " + " | ".join(configs) + " |",
+             "|" + "---|" * (len(configs) + 2)]
+    for k in keys:
+        lines.append(f"| {names[k]} | {thesis[k]} | "
+                     + " | ".join(cell(k, [r[k] for r in results[c]]) for c in configs) + " |")
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -126,12 +171,17 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", type=Path, default=Path("runs/drlik_standard"))
     ap.add_argument("--smoke", action="store_true", help="300 cycles, for CI")
     ap.add_argument("--table", action="store_true", help="print thesis vs crushbed")
+    ap.add_argument("--engines", action="store_true",
+                    help="with --table: the thesis against both engines and loading modes")
     ap.add_argument("--seeds", type=int, default=3, help="with --table: seeds 0..N-1")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     args = ap.parse_args(argv)
     from crushbed.cli import _parse_value
 
     overrides = {k: _parse_value(v) for k, v in (s.split("=", 1) for s in args.set)}
+    if args.table and args.engines:
+        print(engines_table(list(range(args.seeds))))
+        return 0
     if args.table:
         print(table(list(range(args.seeds)), overrides))
         return 0

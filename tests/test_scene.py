@@ -137,6 +137,7 @@ def test_overrides():
         "motion.velocity_cap": 0,
         "timestep.dt": 1e-3,
         "engine.skin": 0.3,
+        "engine.ball.overlap_limit": 0.8,
     })
     assert s.seed == 3 and s.cycles == 500
     assert s.materials[0].friction == 1.0 and s.materials[1].friction == 0.05
@@ -145,7 +146,12 @@ def test_overrides():
     assert s.loading[0].velocity == (0.0, -1.0)
     assert s.velocity_cap is None
     assert s.timestep.dt == 1e-3
-    assert s.engine_options == {"skin": 0.3}
+    assert s.engine_options == {"skin": 0.3, "pymunk": {"cycles_per_step": 2},
+                                "ball": {"overlap_limit": 0.8}}
+    from crushbed.engines import engine_options
+
+    assert engine_options(s, "ball") == {"skin": 0.3, "overlap_limit": 0.8}
+    assert engine_options(s, "pymunk") == {"skin": 0.3, "cycles_per_step": 2}
 
 
 def test_override_none_removes_key(tmp_path):
@@ -410,3 +416,11 @@ def test_csv_error_in_scene_names_csv_line(tmp_path):
                         'file = "bed.csv"')
     msg = scene_error(write(tmp_path, text))
     assert "bed.csv, line 3" in msg and "radius" in msg
+
+
+def test_engine_tables_are_named_after_engines(tmp_path):
+    text = (Path(__file__).resolve().parents[1] / "scenarios" / "standard.toml").read_text()
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text.replace("[engine.pymunk]", "[engine.pymunc]"))
+    with pytest.raises(SceneError, match="engine.pymunc.*did you mean 'pymunk'"):
+        load_scene(bad)

@@ -99,6 +99,14 @@ class Engine(Protocol):
 PORTABLE = ("x", "r", "v", "w", "mat", "wall_p0", "wall_angle", "wall_velocity", "wall_spin")
 
 
+def engine_options(scene: Scene, name: str) -> dict:
+    """The options engine `name` reads: the scene's flat [engine] values, overridden by its own
+    [engine.<name>] table (the other engines' tables are theirs)."""
+    opts = {k: v for k, v in scene.engine_options.items() if not isinstance(v, dict)}
+    opts.update(scene.engine_options.get(name, {}))
+    return opts
+
+
 def surviving_order(n: int, parents: np.ndarray) -> np.ndarray:
     """Indices of the discs that survive a replacement, in their new order."""
     keep = np.ones(n, dtype=bool)

@@ -16,7 +16,7 @@ import numpy as np
 
 from .. import contacts as contacts_mod
 from ..model import Scene, SceneError
-from . import SimulationError, StepReport, surviving_order
+from . import SimulationError, StepReport, engine_options, surviving_order
 from . import _ball_kernel as kernel
 
 OPTIONS = {
@@ -71,7 +71,8 @@ class BallEngine:
     name = "ball"
 
     def __init__(self, scene: Scene) -> None:
-        unknown = set(scene.engine_options) - set(OPTIONS)
+        opts = engine_options(scene, self.name)
+        unknown = set(opts) - set(OPTIONS)
         if unknown:
             raise SceneError(
                 f"unknown ball engine option(s) {sorted(unknown)}; known: {sorted(OPTIONS)}"
@@ -83,8 +84,8 @@ class BallEngine:
         self._alpha = scene.damping.global_
         self._vcap = float(scene.velocity_cap or 0.0)
         self._gravity = np.asarray(scene.gravity, dtype=float)
-        self._overlap_limit = float(scene.engine_options.get("overlap_limit", 1.0))
-        self._skin = float(scene.engine_options.get("skin", 0.5)) * float(bed.r.min())
+        self._overlap_limit = float(opts.get("overlap_limit", 1.0))
+        self._skin = float(opts.get("skin", 0.5)) * float(bed.r.min())
         if not self._skin > 0:
             raise SceneError("ball engine option skin must be positive")
 

@@ -33,7 +33,13 @@ import pymunk.batch as pb
 
 from .. import contacts as contacts_mod
 from ..model import Scene, SceneError
-from . import SimulationError, StepReport, discs_behind_walls, surviving_order
+from . import (
+    SimulationError,
+    StepReport,
+    discs_behind_walls,
+    engine_options,
+    surviving_order,
+)
 from .ball import frac_step, platen_settings
 
 OPTIONS = {
@@ -67,7 +73,7 @@ class PymunkEngine:
     name = "pymunk"
 
     def __init__(self, scene: Scene) -> None:
-        opts = scene.engine_options
+        opts = engine_options(scene, self.name)
         unknown = set(opts) - set(OPTIONS)
         if unknown:
             raise SceneError(
@@ -229,6 +235,7 @@ class PymunkEngine:
         self._rows = rows
         self._buf = pb.Buffer()
         self._vbuf = pb.Buffer()
+        self._cache: dict = {}
 
     def _lookup(self, ids: np.ndarray, default: int = -10**9) -> np.ndarray:
         """Codes of body ids (disc index, or -1 - wall index); `default` for other bodies."""
@@ -280,6 +287,7 @@ class PymunkEngine:
                     up.set_float_buf(v.tobytes())
                     pb.set_space_bodies(self.space, _BF.VELOCITY, up)
         self._steps_done += cycles * self._substeps // k
+        self._cache = {}
         return self._check()
 
     def _step_length(self) -> float:
@@ -331,6 +339,11 @@ class PymunkEngine:
         return p0, ang
 
     def discs(self) -> dict[str, np.ndarray]:
+        if self._cache.get("discs") is None:
+            self._cache["discs"] = self._read_discs()
+        return {k: v.copy() for k, v in self._cache["discs"].items()}
+
+    def _read_discs(self) -> dict[str, np.ndarray]:
         buf = self._buf
         buf.clear()
         fields = _BF.POSITION | _BF.VELOCITY | _BF.ANGULAR_VELOCITY
@@ -342,6 +355,13 @@ class PymunkEngine:
                 "w": a[:, w].copy(), "material": self._mat.copy()}
 
     def _arbiters(self):
+        """Body ids, impulses, normals, contact counts and distances of every arbiter; read once
+        between steps (the run loop's check, sample and figures share it)."""
+        if self._cache.get("arbiters") is None:
+            self._cache["arbiters"] = self._read_arbiters()
+        return self._cache["arbiters"]
+
+    def _read_arbiters(self):
         buf = pb.Buffer()
         pb.get_space_arbiters(self.space, _ARB_FIELDS, buf)
         fl = np.frombuffer(buf.float_buf(), dtype=np.float64).reshape(-1, _ARB_LAYOUT.float_stride)

@@ -1,0 +1,101 @@
+"""Speed of the pymunk engine beside the ball engine, measured in the same run. Prints figures.
+
+    python benchmarks/bench_pymunk.py            # 3 seeds, beds of 100, 1,000, 10,000
+    python benchmarks/bench_pymunk.py --quick    # 1 seed, beds of 100 and 1,000
+
+1. The standard scene with breakage, 23,000 cycles, end to end (Simulation.run), for each
+   engine and loading mode, and for two faster pymunk settings (5 solver iterations; one step
+   per 2 cycles). Median over seeds.
+2. Cycles per second for scaled standard beds of 100, 1,000 and 10,000 discs, loose (as
+   placed, wall still) and dense (compressed by a third of the box height on the ball engine,
+   then the same discs handed to pymunk), the top wall moving at 0.5 units/s.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from bench_ball import scaled_sim  # noqa: E402
+
+from crushbed.engines import make_engine  # noqa: E402
+from crushbed.generate import scaled_box  # noqa: E402
+from crushbed.run import Simulation  # noqa: E402
+from crushbed.scene import load_scene  # noqa: E402
+
+STANDARD = {
+    "ball, kinematic": {"scene.engine": "ball"},
+    "ball, spring": {"scene.engine": "ball", "platen.mode": "spring"},
+    "pymunk, kinematic": {"scene.engine": "pymunk"},
+    "pymunk, spring": {"scene.engine": "pymunk", "platen.mode": "spring"},
+    "pymunk, spring, 5 iterations": {"scene.engine": "pymunk", "platen.mode": "spring",
+                                     "engine.iterations": 5},
+    "pymunk, spring, 1 step per 2 cycles": {"scene.engine": "pymunk", "platen.mode": "spring",
+                                            "engine.cycles_per_step": 2},
+}
+
+
+def standard(overrides: dict, seed: int) -> tuple[float, float, int]:
+    sim = Simulation(load_scene("standard", {"scene.seed": seed, **overrides}))
+    t = time.perf_counter()
+    sim.run(23000)
+    h = sim.history()
+    return time.perf_counter() - t, float(h["top_force"][-1]), sim.engine.n
+
+
+def rate(engine, cycles: int, repeats: int, wall: int, speed: float) -> float:
+    """Median cycles per second."""
+    engine.set_wall_motion(wall, (0.0, -speed), 0.0)
+    times = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        engine.step(cycles)
+        times.append(time.perf_counter() - t)
+    return cycles / statistics.median(times)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--quick", action="store_true")
+    args = ap.parse_args()
+    seeds = [0] if args.quick else [0, 1, 2]
+    standard({}, 0)  # load the compiled ball kernel
+
+    print("standard scene with breakage, 23,000 cycles, Simulation.run (median over seeds "
+          f"{seeds})")
+    for name, ov in STANDARD.items():
+        runs = [standard(ov, s) for s in seeds]
+        med = statistics.median(r[0] for r in runs)
+        forces = ", ".join(f"{r[1]:.2g}" for r in runs)
+        print(f"  {name:<38} {med:6.2f} s   top force at 23K: {forces}")
+
+    sizes = [100, 1000] if args.quick else [100, 1000, 10000]
+    print("\ncycles per second, scaled standard beds (median of 3 timings)")
+    print(f"  {'discs':>7} {'ball loose':>11} {'pymunk loose':>13} {'ball dense':>11} "
+          f"{'pymunk dense':>13}")
+    for n in sizes:
+        cycles = max(20, int(2e4 / n))
+        ball = scaled_sim(n)
+        top = ball.scene.wall_index("top")
+        pm = make_engine(ball.scene, "pymunk")
+        pm.load_portable(ball.engine.portable_state())
+        loose_b = rate(ball.engine, cycles * 5, 3, top, 0.0)
+        loose_p = rate(pm, cycles, 3, top, 0.0)
+        x0, x1, y0, y1 = scaled_box(n)
+        ball.engine.set_wall_motion(top, (0.0, -2.0), 0.0)
+        ball.run(int(0.33 * (y1 - y0) / (2.0 * ball.engine.dt)))
+        pm = make_engine(ball.scene, "pymunk")
+        pm.load_portable(ball.engine.portable_state())
+        dense_b = rate(ball.engine, cycles * 5, 3, top, 0.5)
+        dense_p = rate(pm, cycles, 3, top, 0.5)
+        print(f"  {n:>7} {loose_b:>11.0f} {loose_p:>13.0f} {dense_b:>11.0f} {dense_p:>13.0f}")
+
+
+if __name__ == "__main__":
+    main()
