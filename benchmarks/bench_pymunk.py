@@ -4,8 +4,8 @@
     python benchmarks/bench_pymunk.py --quick    # 1 seed, beds of 100 and 1,000
 
 1. The standard scene with breakage, 23,000 cycles, end to end (Simulation.run), for each
-   engine and loading mode, and for two faster pymunk settings (5 solver iterations; one step
-   per 2 cycles). Median over seeds.
+   engine and loading mode (pymunk as the standard scene sets it: one step per 2 cycles), and
+   pymunk at one step per cycle with 10 and 5 solver iterations. Median over seeds.
 2. Cycles per second for scaled standard beds of 100, 1,000 and 10,000 discs, loose (as
    placed, wall still) and dense (compressed by a third of the box height on the ball engine,
    then the same discs handed to pymunk), the top wall moving at 0.5 units/s.
@@ -32,11 +32,13 @@ STANDARD = {
     "ball, kinematic": {"scene.engine": "ball"},
     "ball, spring": {"scene.engine": "ball", "platen.mode": "spring"},
     "pymunk, kinematic": {"scene.engine": "pymunk"},
-    "pymunk, spring": {"scene.engine": "pymunk", "platen.mode": "spring"},
-    "pymunk, spring, 5 iterations": {"scene.engine": "pymunk", "platen.mode": "spring",
-                                     "engine.iterations": 5},
-    "pymunk, spring, 1 step per 2 cycles": {"scene.engine": "pymunk", "platen.mode": "spring",
-                                            "engine.cycles_per_step": 2},
+    "pymunk, spring (standard: 1 step / 2 cycles)": {"scene.engine": "pymunk",
+                                                     "platen.mode": "spring"},
+    "pymunk, spring, 1 step / cycle": {"scene.engine": "pymunk", "platen.mode": "spring",
+                                       "engine.pymunk.cycles_per_step": 1},
+    "pymunk, spring, 1 step / cycle, 5 iterations": {
+        "scene.engine": "pymunk", "platen.mode": "spring", "engine.pymunk.cycles_per_step": 1,
+        "engine.pymunk.iterations": 5},
 }
 
 
@@ -73,7 +75,7 @@ def main() -> None:
         runs = [standard(ov, s) for s in seeds]
         med = statistics.median(r[0] for r in runs)
         forces = ", ".join(f"{r[1]:.2g}" for r in runs)
-        print(f"  {name:<38} {med:6.2f} s   top force at 23K: {forces}")
+        print(f"  {name:<46} {med:6.2f} s   top force at 23K: {forces}")
 
     sizes = [100, 1000] if args.quick else [100, 1000, 10000]
     print("\ncycles per second, scaled standard beds (median of 3 timings)")
