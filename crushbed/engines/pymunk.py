@@ -321,17 +321,51 @@ class PymunkEngine:
             rb = np.where(cb[live] >= 0, self._r[np.maximum(cb[live], 0)], np.inf)
             ratio = float(np.max(over / np.minimum(ra, rb)))
             mean_over = float(np.mean(over) / (2.0 * np.mean(self._r)))
-        if mean_over > self._overlap_warning and self._unphysical_since is None:
-            self._unphysical_since = self._steps_done * self._cycles_per_step // self._substeps
-            self.warnings.append(
-                f"mean overlap {100 * mean_over:.2f} % of a diameter (limit "
-                f"{100 * self._overlap_warning:g} %): the rigid solver can no longer keep the "
-                "discs apart; wall forces now depend on its settings (iterations, "
-                "collision_bias), not on the material. Use platen.mode = 'spring'."
-            )
+        if self._unphysical_since is None:
+            why = None
+            if mean_over > self._overlap_warning:
+                why = (f"mean overlap {100 * mean_over:.2f} % of a diameter (limit "
+                       f"{100 * self._overlap_warning:g} %): the rigid solver can no longer "
+                       "keep the discs apart")
+            elif self._jammed_under_kinematic_wall():
+                why = ("a load path spans from a kinematic wall moving into the bed to the "
+                       "wall opposite (it carries over half the force, two checks running): "
+                       "the rigid bed is jammed under displacement control")
+            if why:
+                self._unphysical_since = (self._steps_done * self._cycles_per_step
+                                          // self._substeps)
+                self.warnings.append(
+                    f"cycle {self._unphysical_since}: {why}; wall forces now depend on the "
+                    "solver's settings (iterations, collision_bias, step), not on the material. "
+                    "Use platen.mode = 'spring' (docs/loading-modes.md)."
+                )
         ke = 0.5 * float(np.sum(self._m * np.sum(d["v"] ** 2, axis=1))
                          + np.sum(0.5 * self._m * self._r**2 * d["w"] ** 2))
         return StepReport(ratio, ke, 0)
+
+    def _jammed_under_kinematic_wall(self) -> bool:
+        """True from the second check in a row at which a kinematic wall moving into the bed
+        and the wall facing it both carry force, the far one over half the near one's."""
+        p0, ang = self._wall_geometry()
+        normals = np.stack([-np.sin(ang), np.cos(ang)], axis=1)
+        forces = None
+        jammed = False
+        for k, body in enumerate(self._wall_bodies):
+            if body.body_type != pymunk.Body.KINEMATIC:
+                continue
+            if np.dot(np.asarray(body.velocity), normals[k]) <= 0:
+                continue  # not moving into the bed
+            if forces is None:
+                forces = self.wall_forces()
+            facing = normals @ normals[k]
+            opp = int(np.argmin(facing))
+            if facing[opp] > -0.9:
+                continue
+            near = -forces[k] @ normals[k]
+            far = -forces[opp] @ normals[opp]
+            jammed |= bool(near > 0 and far > 0.5 * near)
+        self._jam_count = (getattr(self, "_jam_count", 0) + 1) if jammed else 0
+        return self._jam_count >= 2
 
     def _wall_geometry(self) -> tuple[np.ndarray, np.ndarray]:
         p0 = np.array([tuple(b.position) for b in self._wall_bodies], dtype=float).reshape(-1, 2)
