@@ -196,7 +196,7 @@ def test_rigid_kinematic_wall_is_flagged_and_spring_platen_is_not(consolidated, 
     info_k = json.loads((tmp_path / "kin" / "run.json").read_text())
     info_s = json.loads((tmp_path / "spring" / "run.json").read_text())
     assert info_k["engine"]["engine"] == "pymunk"
-    assert any("rigid solver" in w for w in info_k["warnings"])
+    assert any("not on the material" in w for w in info_k["warnings"])
     assert info_s["warnings"] == []
     # the spring carries K * (driver travel) at most: 1e9 * 0.5 * 2000 dt ~ 8e9
     travel = 0.5 * 2000 * spring.engine.dt
