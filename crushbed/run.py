@@ -24,6 +24,7 @@ import numpy as np
 
 from . import breakage as breakage_mod
 from . import failure, stress
+from .detectors import Detectors
 from .engines import Engine, SimulationError, make_engine, surviving_order
 from .history import EVENT_UNITS, HISTORY_UNITS, CsvLog
 from .model import Scene
@@ -76,12 +77,14 @@ class Simulation:
         self._history: CsvLog | None = None
         self._events_log: CsvLog | None = None
         self._last_report = None
+        self.detectors = Detectors()
         self._apply_loading(0)
 
     # ------------------------------------------------------------------ running
     def run(self, cycles: int | None = None) -> Simulation:
         """Advance `cycles` cycles (default: the scene's). On an unphysical state the run stops
-        with SimulationError; history, events and run.json keep everything up to that point."""
+        with SimulationError (its `kind` names the detector, crushbed.detectors.KINDS);
+        history, events and run.json keep everything up to that point."""
         cycles = self.scene.cycles if cycles is None else int(cycles)
         target = self.cycle + cycles
         self._open_outputs()
@@ -90,6 +93,8 @@ class Simulation:
         started = _time.perf_counter()
         if self.cycle == 0 and not self.rows:
             self._sample()
+        if self.detectors.ke0 is None:
+            self.detectors.start(self)
         try:
             while self.cycle < target:
                 stop = min(x for x in self._next_cycles() + [target] if x is not None)
@@ -98,6 +103,7 @@ class Simulation:
                 self._last_report = self.engine.step(k)
                 self.cycle = stop
                 self.time += k * dt
+                self.detectors.after(self, self._last_report, k * dt)
                 self._apply_loading(self.cycle)
                 if self.scene.breakage.enabled and self.breakage_trigger(self.cycle):
                     self.check_breakage()
@@ -111,7 +117,8 @@ class Simulation:
             self._finish(started)
             raise SimulationError(
                 f"{exc} (stopped at cycle {self.cycle}; "
-                + (f"history and run.json in {self.out})" if self.out else "no outputs)")
+                + (f"history and run.json in {self.out})" if self.out else "no outputs)"),
+                exc.kind,
             ) from exc
         except BaseException as exc:
             self.status = f"interrupted at cycle {self.cycle}: {type(exc).__name__}"
@@ -175,6 +182,7 @@ class Simulation:
         self.next_id += nf
         self.n_broken += len(parents)
         self.fines_area += float(np.sum(breakage_mod.fines_area(d["r"][parents])))
+        self.detectors.rebase(self)
         return len(parents)
 
     # ------------------------------------------------------------------ observing

@@ -212,23 +212,33 @@ def test_dt_of_the_standard_bed(engine):
 
 
 def test_settled_bed_is_in_force_and_moment_balance(engine):
-    """A small bed compressed and then held still: each disc's contact forces and moments sum
-    to (nearly) zero, and the forces on the walls cancel (the side walls' friction carries part
-    of the top wall's load, so top and bottom normal forces differ by that)."""
+    """A small bed compressed through the spring platen and then held still: each disc's
+    contact forces and moments sum to (nearly) zero, and the forces on the walls cancel (the
+    side walls' friction carries part of the top wall's load, so top and bottom normal forces
+    differ by that). The platen keeps the load physical on the rigid engine too.
+
+    FRAC = 0.1, not the thesis's 0.2: with friction, a small disc held by five or six contacts
+    has a tangential mode near omega^2 = 3 k_s n / m (rotation adds to translation), which puts
+    FRAC = 0.2 at the edge of the explicit scheme's stable range once contact damping is on; at
+    0.2 this bed keeps ringing (kinetic energy ~1e2 after 40,000 cycles, measured) instead of
+    settling."""
+    from crushbed.engines.ball import frac_step
     from crushbed.generate import box_walls, place_discs
-    from crushbed.model import LoadStep
+    from crushbed.model import LoadStep, Platen
     from crushbed.run import Simulation
 
     x, r = place_discs([(3.0, 7), (2.0, 16)], (1, 29, 1, 29), seed=4)
     mat = material(kn=1e6, friction=0.3, density=1.0)
+    frac = 0.1
+    n = round(14.2 / (2.0 * frac_step(4 * np.pi, 1e6, frac)))  # 14.2 units of driver travel
     scene = make_scene(x, r, walls=box_walls(0, 30, 0, 30, 0), materials=[mat], zeta=0.3,
-                       alpha=0.5, frac=0.2, top_wall="top",
-                       loading=[LoadStep(0, "top", (0.0, -2.0)), LoadStep(4000, "top", (0, 0))])
+                       alpha=0.5, frac=frac, top_wall="top", platen=Platen("top", "spring", 2e5),
+                       loading=[LoadStep(0, "top", (0.0, -2.0)), LoadStep(n, "top", (0, 0))])
     sim = Simulation(scene, engine=engine)
-    sim.run(4000)
+    sim.run(n)
     # the bed must have jammed before the wall stops, or there is nothing to test
     assert sim.wall_normal_forces()[2] > 0
-    sim.run(40000)
+    sim.run(6 * n)
     assert sim.rows[-1]["kinetic_energy"] < 1e-12 * sim.wall_normal_forces()[2]
     c = sim.engine.contacts()
     d = sim.engine.discs()

@@ -22,7 +22,15 @@ from ..model import Scene, SceneError
 
 
 class SimulationError(RuntimeError):
-    """The run went unphysical or numerically unstable; the message says what and where."""
+    """The run went unphysical or numerically unstable; the message says what and where.
+
+    `kind` names the detector that fired (crushbed.detectors.KINDS): "nan", "escape",
+    "overlap", "energy", "wall_force", "step" (timestep above the stable limit), "options".
+    """
+
+    def __init__(self, message: str, kind: str = "unphysical") -> None:
+        super().__init__(message)
+        self.kind = kind
 
 
 @dataclass

@@ -203,18 +203,19 @@ class BallEngine:
         )
         code = int(diag[0])
         if code == kernel.NAN:
-            raise SimulationError(f"disc {int(diag[1])}: velocity became NaN or infinite")
+            raise SimulationError(f"disc {int(diag[1])}: velocity became NaN or infinite",
+                                  "nan")
         if code == kernel.ESCAPE:
             raise SimulationError(
                 f"disc {int(diag[1])} passed through wall {self.wall_names[int(diag[2])]!r} "
                 f"(at x = {self._x[int(diag[1])].round(3).tolist()}): the step is too large for "
-                "its speed, or the wall moves too fast"
+                "its speed, or the wall moves too fast", "escape"
             )
         if code == kernel.OVERLAP:
             raise SimulationError(
                 f"runaway overlap: {diag[2]:.3f} of the smaller radius (limit "
                 f"{self._overlap_limit}); the bed is loaded beyond what the contact stiffness "
-                "can carry, or the timestep is unstable"
+                "can carry, or the timestep is unstable", "overlap"
             )
         return StepReport(float(diag[4]), float(diag[5]), int(diag[3]))
 
@@ -290,7 +291,8 @@ class BallEngine:
             raise SimulationError(
                 f"after breakage the step {h:.4g} is above the stable limit {limit:.4g} for the "
                 f"smallest disc (radius {self._r.min():.4g}); after_breakage = 'fixed' keeps the "
-                "thesis's step: use 'substep' or 'shrink', or a size cut-off (min_diameter)"
+                "thesis's step: use 'substep' or 'shrink', or a size cut-off (min_diameter)",
+                "step",
             )
 
     # ----------------------------------------------------------------- checkpoints

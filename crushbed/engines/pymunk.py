@@ -270,7 +270,8 @@ class PymunkEngine:
         if cycles % k:
             raise SimulationError(
                 f"pymunk option cycles_per_step = {k} must divide every stretch of cycles the "
-                f"run asks for (here {cycles}): sample, breakage and loading cycles included"
+                f"run asks for (here {cycles}): sample, breakage and loading cycles included",
+                "options",
             )
         h = self._step_length()
         cap = self._vcap
@@ -300,7 +301,8 @@ class PymunkEngine:
         d = self.discs()
         if not np.all(np.isfinite(d["x"])) or not np.all(np.isfinite(d["v"])):
             bad = int(np.flatnonzero(~np.isfinite(d["x"]).all(1) | ~np.isfinite(d["v"]).all(1))[0])
-            raise SimulationError(f"disc {bad}: position or velocity became NaN or infinite")
+            raise SimulationError(f"disc {bad}: position or velocity became NaN or infinite",
+                                  "nan")
         p0, ang = self._wall_geometry()
         behind = discs_behind_walls(d["x"], p0, ang, self._wlen)
         if behind is not None:
@@ -308,7 +310,8 @@ class PymunkEngine:
             raise SimulationError(
                 f"disc {i} passed through wall {self._walls_init[k].name!r} (at x = "
                 f"{d['x'][i].round(3).tolist()}): a rigid solver lets a fast small disc cross a "
-                "thin wall in one step; use smaller steps (engine substeps) or a velocity cap"
+                "thin wall in one step; use smaller steps (engine substeps) or a velocity cap",
+                "escape",
             )
         ids_a, ids_b, _, _, cnt, dist = self._arbiters()
         ca, cb = self._lookup(ids_a), self._lookup(ids_b)
