@@ -167,7 +167,7 @@ def _run(args: argparse.Namespace) -> int:
         sim = Simulation(scene, out=out, progress=not args.quiet)
         cycles = scene.cycles
     if not args.quiet:
-        warm = warm_up(sim.engine.name)
+        warm = warm_up(scene, sim.engine.name)
         if warm > 2.0:
             print(f"crushbed: compiled the engine in {warm:.0f} s (cached: later runs skip it)")
         print(f"crushbed: {scene.name}, engine {sim.engine.name}, {sim.engine.n} discs, "
@@ -187,16 +187,15 @@ def _run(args: argparse.Namespace) -> int:
     return 0
 
 
-def warm_up(engine: str) -> float:
-    """Load (or, the first time, compile) an engine's kernel on a one-disc scene; seconds."""
+def warm_up(scene, engine: str) -> float:
+    """Load (or, the first time, compile) the engine's kernel for this scene's array types, on
+    a throwaway copy, so the run's own timing is the run's; seconds."""
     import time
 
     from .engines import make_engine
-    from .model import Bed, Material, Scene
 
     t = time.perf_counter()
-    tiny = Scene("warm-up", Bed([[0.0, 0.0]], [1.0], 0), [], [Material("m", 1.0, 1.0, 0.0)])
-    make_engine(tiny, engine).step(1)
+    make_engine(scene, engine).step(1)
     return time.perf_counter() - t
 
 

@@ -84,8 +84,10 @@ class Detectors:
             return 0.0
         return float(np.sum(self._m * ((x - self.x0) @ g)))
 
-    def after(self, sim, report, elapsed: float) -> None:
-        """Judge the state after a stretch of `elapsed` time; raise SimulationError."""
+    def after(self, sim, report, elapsed: float, contacts: bool = True) -> None:
+        """Judge the state after a stretch of `elapsed` time; raise SimulationError. The
+        wall-force check reads the contacts, so it runs only when `contacts` (the run loop asks
+        for it on breakage-check cycles, where the contacts are read anyway)."""
         if self.ke0 is None:
             raise RuntimeError("Detectors.start must run before the first stretch")
         forces = sim.engine.wall_forces()
@@ -106,7 +108,9 @@ class Detectors:
                 f"what the walls and gravity put in ({budget:.3g}): the step is above the "
                 "stable limit for these discs (a smaller FRAC or dt), or the bed is driven "
                 "faster than it can respond", "energy")
-        c = sim.engine.contacts()
+        if not contacts:
+            return
+        c = sim.contacts()
         if len(c) and np.any(c.is_wall):
             wc = c.select(c.is_wall)
             d = sim.engine.discs()

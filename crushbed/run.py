@@ -77,6 +77,7 @@ class Simulation:
         self._history: CsvLog | None = None
         self._events_log: CsvLog | None = None
         self._last_report = None
+        self._cache: dict = {}
         self.detectors = Detectors()
         self._apply_loading(0)
 
@@ -101,11 +102,14 @@ class Simulation:
                 k = stop - self.cycle
                 dt = self.engine.dt
                 self._last_report = self.engine.step(k)
+                self._cache = {}
                 self.cycle = stop
                 self.time += k * dt
-                self.detectors.after(self, self._last_report, k * dt)
+                checking = self.scene.breakage.enabled and self.breakage_trigger(self.cycle)
+                # the wall-force check needs the contacts: only where breakage reads them too
+                self.detectors.after(self, self._last_report, k * dt, contacts=checking)
                 self._apply_loading(self.cycle)
-                if self.scene.breakage.enabled and self.breakage_trigger(self.cycle):
+                if checking:
                     self.check_breakage()
                 if self.sample_trigger(self.cycle) or self.cycle == target:
                     self._sample()
@@ -149,7 +153,7 @@ class Simulation:
 
         Returns the number of discs broken."""
         b = self.scene.breakage
-        c = self.engine.contacts()
+        c = self.contacts()
         d = self.engine.discs()
         ev = failure.evaluate(c, d["x"], d["r"], self.strength, b)
         parents = np.flatnonzero(ev.fails)
@@ -166,6 +170,7 @@ class Simulation:
         fmat = np.repeat(d["material"][parents], 4)
         self.engine.replace_discs(parents, fx.reshape(-1, 2), fr.reshape(-1), fv.reshape(-1, 2),
                                   fw.reshape(-1), fmat)
+        self._cache = {}
         for k, p in enumerate(parents):
             self._log_event({
                 "cycle": self.cycle, "disc_id": int(self.disc_id[p]), "x": d["x"][p, 0],
@@ -186,8 +191,19 @@ class Simulation:
         return len(parents)
 
     # ------------------------------------------------------------------ observing
+    def contacts(self):
+        """The engine's contact records at this cycle (read once, shared by the actions)."""
+        if "contacts" not in self._cache:
+            self._cache["contacts"] = self.engine.contacts()
+        return self._cache["contacts"]
+
     def wall_normal_forces(self) -> np.ndarray:
         """Force the bed puts on each wall along the wall's outward normal (+ compressive)."""
+        if "walls" not in self._cache:
+            self._cache["walls"] = self._wall_normal_forces()
+        return self._cache["walls"].copy()
+
+    def _wall_normal_forces(self) -> np.ndarray:
         f = self.engine.wall_forces()
         out = np.zeros(len(f))
         for k, (p0, p1) in enumerate(self.engine.wall_segments()):
