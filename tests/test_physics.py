@@ -257,3 +257,23 @@ def test_settled_bed_is_in_force_and_moment_balance(engine):
     assert top > scale
     total = sim.engine.wall_forces().sum(axis=0)
     assert np.hypot(*total) < 1e-3 * top
+
+
+def test_ball_options_substeps_and_rotation():
+    """substeps = 2 is the same physics on a finer step (the impact's restitution agrees to the
+    step's error); rotation = false holds spins at 0, so a sliding impact leaves no spin."""
+    mat = material(kn=1e7, friction=0.1, density=1.0)
+
+    def impact(**opts):
+        scene = make_scene([[0, 1.001]], [1.0], v=[[1.0, -1.0]], walls=[floor()],
+                           materials=[mat], zeta=0.3, frac=0.02, engine_options=opts)
+        eng = make_engine(scene, "ball")
+        eng.step(400)
+        return eng.discs()
+
+    one, two, still = impact(), impact(substeps=2), impact(rotation=False)
+    e = math.exp(-math.pi * 0.3 / math.sqrt(1 - 0.09))
+    for d in (one, two):
+        assert d["v"][0, 1] == pytest.approx(e, rel=0.02)
+    assert abs(two["v"][0, 1] - e) < abs(one["v"][0, 1] - e)
+    assert one["w"][0] != 0.0 and still["w"][0] == 0.0

@@ -104,7 +104,7 @@ def advance(
     wp, wang, wlen, wvel, wspin, wkn, wks, wmu, wcoh,
     wmode, wmass, wspring, wdamp, wdrive, wdrive_vel,
     pi, pj, pfs, pfn, wfs, wfn, xref, skin,
-    alpha, zeta, vcap, gx, gy, overlap_limit,
+    alpha, zeta, vcap, gx, gy, overlap_limit, rotation,
     x_force, wp_force, wang_force, wall_force, diag,
 ):
     """Advance `steps` steps of length h. Arrays are updated in place except the pair list, which
@@ -116,6 +116,8 @@ def advance(
     xref (N,2) positions at the last list build; x_force (N,2), wp_force (W,2) and wang_force
     (W,) get the positions and wall angles at which the stored forces were computed;
     wall_force (W,2) the force the bed puts on each wall in the last step.
+
+    With rotation False the discs never spin (w stays 0): the cost of rotation can be measured.
 
     Walls with wmode 0 move at wvel (kinematic). Walls with wmode 1 are platens on a load
     cell (model.Platen): a body of mass wmass moving along its normal only, pulled by a spring
@@ -277,7 +279,7 @@ def advance(
         for i in range(n):
             vx = (v[i, 0] * da + h * fx[i] / mass[i]) * db
             vy = (v[i, 1] * da + h * fy[i] / mass[i]) * db
-            wi = (w[i] * da + h * mz[i] / inertia[i]) * db
+            wi = (w[i] * da + h * mz[i] / inertia[i]) * db if rotation else 0.0
             if vcap > 0.0:
                 vx = min(max(vx, -vcap), vcap)
                 vy = min(max(vy, -vcap), vcap)

@@ -22,6 +22,10 @@ from . import _ball_kernel as kernel
 OPTIONS = {
     "skin": "Verlet skin, as a fraction of the smallest initial radius (default 0.5)",
     "overlap_limit": "stop when an overlap exceeds this fraction of the smaller radius (1.0)",
+    "substeps": "integration steps per cycle from the start (1): a finer step, same cycles",
+    "rotation": "integrate spins (true); false holds every disc's spin at 0",
+    "check_step": "refuse a step above the stable limit at build (true); false lets stability "
+                  "studies run past it and see the run's own detectors fire",
 }
 
 
@@ -86,6 +90,8 @@ class BallEngine:
         self._gravity = np.asarray(scene.gravity, dtype=float)
         self._overlap_limit = float(opts.get("overlap_limit", 1.0))
         self._skin = float(opts.get("skin", 0.5)) * float(bed.r.min())
+        self._rotation = bool(opts.get("rotation", True))
+        self._check_step = bool(opts.get("check_step", True))
         if not self._skin > 0:
             raise SceneError("ball engine option skin must be positive")
 
@@ -136,9 +142,11 @@ class BallEngine:
         h_auto = frac_step(self._m_min(), self._k_max(), ts.frac)
         self._dt = float(ts.dt) if ts.dt is not None else h_auto
         self._dt_pinned = ts.dt is not None
-        self._substeps = 1
+        self._substeps = int(opts.get("substeps", 1))
+        if self._substeps < 1:
+            raise SceneError(f"ball engine option substeps must be >= 1, got {self._substeps}")
         limit = self.stable_step()
-        if self._dt > limit:
+        if self._dt / self._substeps > limit and self._check_step:
             raise SceneError(
                 f"timestep dt = {self._dt:.4g} is above the stable limit {limit:.4g} for the "
                 f"smallest disc (mass {self._m_min():.4g}, stiffness {self._k_max():.4g}, "
@@ -199,6 +207,7 @@ class BallEngine:
             self._pi, self._pj, self._pfs, self._pfn, self._wfs, self._wfn, self._xref,
             self._skin, self._alpha, self._zeta, self._vcap,
             float(self._gravity[0]), float(self._gravity[1]), self._overlap_limit,
+            self._rotation,
             self._x_force, self._wp_force, self._wang_force, self._wall_force, diag,
         )
         code = int(diag[0])
@@ -287,7 +296,7 @@ class BallEngine:
             self._dt = min(self._dt, h_need)
         limit = self.stable_step()
         h = self._dt / self._substeps
-        if h > limit:
+        if h > limit and self._check_step:
             raise SimulationError(
                 f"after breakage the step {h:.4g} is above the stable limit {limit:.4g} for the "
                 f"smallest disc (radius {self._r.min():.4g}); after_breakage = 'fixed' keeps the "
@@ -362,5 +371,7 @@ class BallEngine:
             "gravity": self._gravity.tolist(),
             "skin": self._skin,
             "overlap_limit": self._overlap_limit,
+            "rotation": self._rotation,
+            "check_step": self._check_step,
             **platen_settings(self.scene, self._wmass, self._wdamp),
         }
