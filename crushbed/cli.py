@@ -4,6 +4,8 @@
     crushbed run my_scene.toml --out runs/x    any scene file
     crushbed bed --seed 3 --out bed.csv        write the standard bed
     crushbed stress contacts.csv --radius 15   one disc's stresses from its contacts (Table 5.1)
+    crushbed compare standard --seeds 3        engines against the reference: speed vs accuracy
+    crushbed stability --engine ball           where each engine stays physical
 """
 
 from __future__ import annotations
@@ -82,10 +84,31 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--mode", choices=("algebraic", "absolute"), default="algebraic",
                    help="how S11MAX is chosen (thesis listing, revision of 10/16/86)")
     s.add_argument("--json", action="store_true", help="print JSON")
+    for name, (_, text) in DELEGATED.items():
+        sub.add_parser(name, help=text, add_help=False)
     return p
 
 
+# Subcommands with their own argument parsers, in their own modules.
+DELEGATED = {
+    "compare": ("crushbed.compare", "run one scene on several engine configurations and chart "
+                                    "speed against accuracy"),
+    "stability": ("crushbed.stability", "map where each engine stays physical (timestep, "
+                                        "stiffness, mass ratio, wall speed)"),
+}
+
+
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv and argv[0] in DELEGATED:
+        import importlib
+
+        module = importlib.import_module(DELEGATED[argv[0]][0])
+        try:
+            return int(module.main(argv[1:]) or 0)
+        except (SceneError, FileNotFoundError, ValueError) as exc:
+            print(f"crushbed: error: {exc}", file=sys.stderr)
+            return 2
     p = _parser()
     args = p.parse_args(argv)
     if args.command is None:

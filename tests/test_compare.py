@@ -1,0 +1,106 @@
+"""The engine cross-check: its statistics, and the agreement each engine reaches (stated).
+
+The full sweep is `crushbed compare standard --seeds 3` (README); here it runs at smoke size:
+one seed, to 21,000 cycles (jammed, loaded, before most breaks).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from crushbed.compare import (
+    METRICS,
+    Config,
+    RunResult,
+    compare,
+    ks_distance,
+    main,
+    metrics,
+    pareto,
+)
+
+
+def test_ks_distance():
+    a = np.array([1.0, 2.0, 3.0, 4.0])
+    assert ks_distance(a, a) == 0.0
+    assert ks_distance(a, a + 10.0) == 1.0
+    # ECDFs of {1,2,3,4} and {3,4,5,6} differ by at most 2/4
+    assert ks_distance(a, a + 2.0) == pytest.approx(0.5)
+
+
+def test_pareto_front():
+    pts = [(1.0, 5.0), (2.0, 1.0), (3.0, 2.0), (0.5, 9.0), (2.0, 3.0), (np.nan, 0.1)]
+    assert pareto(pts) == [0, 1, 3]
+
+
+def _run(force_scale=1.0, first=60.0, seed=0):
+    disp = np.linspace(0, 100, 201)
+    force = 1e7 * np.exp(disp / 10.0) * force_scale
+    n = np.where(disp >= first, 100 + (disp - first) // 5 * 3, 100).astype(float)
+    return RunResult("x", seed, "completed", disp, force, n, first, 0.5, 4,
+                     np.array([0.5, 1.0, 1.5]), 1.0, 10.0, 100)
+
+
+def test_metrics_by_hand():
+    ref = [_run(), _run(seed=1)]
+    same = metrics([_run(), _run(seed=1)], ref)
+    assert all(same[m] == pytest.approx(0.0, abs=1e-12) for m in METRICS)
+    ten = metrics([_run(force_scale=10.0)], ref)
+    assert ten["force"] == pytest.approx(1.0, rel=1e-9)  # one decade
+    late = metrics([_run(first=66.0)], ref)
+    assert late["first_break"] == pytest.approx(0.1)
+    assert late["discs"] > 0
+
+
+@pytest.fixture(scope="module")
+def smoke():
+    from crushbed.run import Simulation
+    from crushbed.scene import load_scene
+
+    dt = Simulation(load_scene("standard")).engine.dt
+    cfgs = [
+        Config("ball FRAC 0.2 (kinematic)", {"scene.engine": "ball"}),
+        Config("ball FRAC 0.2 (spring)", {"scene.engine": "ball", "platen.mode": "spring"}),
+        Config("pymunk (spring)", {"scene.engine": "pymunk", "platen.mode": "spring"}),
+        Config("pymunk (kinematic)", {"scene.engine": "pymunk"}),
+    ]
+    result = compare("standard", cfgs, seeds=[0], end_time=21000 * dt,
+                     snapshot_time=20000 * dt, convergence_steps=(1, 2), log=lambda s: None)
+    return {r["config"]: r for r in result["rows"]}, result
+
+
+def test_agreement_each_engine_reaches(smoke):
+    """Stated tolerances (measured at this smoke size; the README gives the full sweep):
+    ball at the thesis's step is within 0.05 decades of the 4-steps-per-cycle reference in
+    force before the first break, in either loading mode (measured 0.016 and 0.006); pymunk
+    through the spring platen is within 0.4 decades of the soft reference (measured 0.28: its
+    rigid bed hands all of the driver's travel to the spring, so it loads up to 2x sooner);
+    pymunk driving the jammed bed kinematically is further off than that (measured 0.49: the
+    rigid solver's figure, docs/loading-modes.md)."""
+    rows, _ = smoke
+    assert rows["ball FRAC 0.2 (kinematic)"]["force"] < 0.05
+    assert rows["ball FRAC 0.2 (spring)"]["force"] < 0.05
+    assert rows["pymunk (spring)"]["force"] < 0.4
+    assert rows["pymunk (kinematic)"]["force"] > rows["pymunk (spring)"]["force"] + 0.1
+    # contact forces normalised by their mean: the same shape of distribution on the soft
+    # engine at both steps (KS < 0.1); pymunk's rigid network differs but not wholly (< 0.5)
+    assert rows["ball FRAC 0.2 (spring)"]["force_distribution"] < 0.1
+    assert rows["pymunk (spring)"]["force_distribution"] < 0.5
+
+
+def test_cost_is_measured_for_every_configuration(smoke):
+    rows, result = smoke
+    for r in rows.values():
+        assert r["seconds_per_sim_second"] > 0 and r["failed"] == 0
+    # the rigid solver costs more per simulated second than the compiled soft law
+    assert rows["pymunk (spring)"]["seconds_per_sim_second"] > \
+        rows["ball FRAC 0.2 (spring)"]["seconds_per_sim_second"]
+    assert {c["loading"] for c in result["convergence"]} == {"kinematic", "spring"}
+
+
+def test_command_writes_charts(tmp_path):
+    assert main(["--smoke", "--out", str(tmp_path)]) == 0
+    for m in METRICS:
+        assert (tmp_path / f"compare_{m}.png").stat().st_size > 10000
+    assert (tmp_path / "compare.csv").read_text().count("\n") == 3
