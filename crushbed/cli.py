@@ -218,7 +218,8 @@ def warm_up(scene, engine: str) -> float:
     from .engines import make_engine
 
     t = time.perf_counter()
-    make_engine(scene, engine).step(1)
+    if engine == "ball":  # the only compiled engine
+        make_engine(scene, engine).step(1)
     return time.perf_counter() - t
 
 

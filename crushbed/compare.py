@@ -375,13 +375,16 @@ def write_outputs(result: dict, out: Path) -> list[Path]:
         for i, (r, (c, e)) in enumerate(zip(rows, pts, strict=True)):
             failed = r["failed"] > 0
             y = e if np.isfinite(e) else np.nan
+            style = {"marker": "x"} if failed else {
+                "marker": markers[r["loading"]],
+                "edgecolors": "black" if i in front else "none"}
             ax.scatter([c], [max(y, 1e-4) if np.isfinite(y) else np.nan],
-                       color=colours[r["engine"]], marker="x" if failed else markers[r["loading"]],
-                       s=70 if i in front else 35, edgecolors="black" if i in front else "none",
-                       linewidths=1.2, zorder=3)
+                       color=colours[r["engine"]], s=70 if i in front else 35, linewidths=1.2,
+                       zorder=3, **style)
             if np.isfinite(y):
-                ax.annotate(r["config"], (c, max(y, 1e-4)), fontsize=6.5, xytext=(4, 3),
-                            textcoords="offset points", color="0.25")
+                # alternate label sides so that neighbouring points stay readable
+                ax.annotate(r["config"], (c, max(y, 1e-4)), fontsize=6, color="0.25",
+                            xytext=(4, 3 if i % 2 else -8), textcoords="offset points")
         if not any(np.isfinite(e) for _, e in pts):
             ax.text(0.5, 0.5, "no configuration gave this metric (no breaks, or all failed)",
                     transform=ax.transAxes, ha="center")

@@ -90,7 +90,7 @@ class Detectors:
         for it on breakage-check cycles, where the contacts are read anyway)."""
         if self.ke0 is None:
             raise RuntimeError("Detectors.start must run before the first stretch")
-        forces = sim.engine.wall_forces()
+        forces = sim.wall_forces()
         mid = _wall_midpoints(sim)
         # work done on the bed by the walls over the stretch: the bed's force on each wall,
         # against the wall's displacement (from the stretch's last forces: quasi-static)

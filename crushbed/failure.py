@@ -63,6 +63,25 @@ def _largest_contact(contacts: Contacts) -> tuple[np.ndarray, np.ndarray]:
     return fmax, indent
 
 
+def could_fail(contacts: Contacts, radius: np.ndarray, strength: np.ndarray,
+               settings: Breakage) -> np.ndarray:
+    """Discs whose criterion value could reach their strength, by a bound that costs one pass
+    over the contacts (so a check at which no disc can fail skips the sweep).
+
+    For the stress criteria |S11| <= (|F1| + |F2|) / 2R <= sum|F| / R at every angle, and
+    |S11 - S22| is at most twice that. The other criteria are not bounded here (all True).
+    """
+    r = np.asarray(radius, dtype=float).reshape(-1)
+    eligible = 2.0 * r >= settings.min_diameter
+    if settings.criterion not in ("max_normal", "max_shear"):
+        return eligible
+    f = contacts.force_on_disc()
+    total = np.bincount(contacts.disc.astype(np.int64), weights=np.hypot(f[:, 0], f[:, 1]),
+                        minlength=contacts.n_discs)
+    bound = total / r * (2.0 if settings.criterion == "max_shear" else 1.0)
+    return eligible & (bound >= np.asarray(strength, dtype=float))
+
+
 def evaluate(
     contacts: Contacts,
     x: np.ndarray,

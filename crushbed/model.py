@@ -306,7 +306,8 @@ class Platen:
         pulled by a spring of `stiffness` (force/length) whose far end (the driver) moves at the
         prescribed velocity, and held back by a dashpot to ground of `damping` times the critical
         damping 2 sqrt(stiffness * mass). The force on the bed is what the spring can carry, so
-        it stays physical in a jammed bed on any engine. Global damping applies to it too.
+        it stays physical in a jammed bed on any engine. The mass is for the platen's dynamics
+        only: it has no weight, and global damping does not act on it.
 
     Args:
         wall: name of the driven wall (its loading steps drive the driver).

@@ -155,6 +155,8 @@ class Simulation:
         b = self.scene.breakage
         c = self.contacts()
         d = self.engine.discs()
+        if not failure.could_fail(c, d["r"], self.strength, b).any():
+            return 0  # most checks: no disc is near its strength, so no sweep is needed
         ev = failure.evaluate(c, d["x"], d["r"], self.strength, b)
         parents = np.flatnonzero(ev.fails)
         if len(parents) == 0:
@@ -203,8 +205,14 @@ class Simulation:
             self._cache["walls"] = self._wall_normal_forces()
         return self._cache["walls"].copy()
 
+    def wall_forces(self) -> np.ndarray:
+        """The engine's wall forces at this cycle, (W, 2) (read once, shared)."""
+        if "wall_forces" not in self._cache:
+            self._cache["wall_forces"] = self.engine.wall_forces()
+        return self._cache["wall_forces"].copy()
+
     def _wall_normal_forces(self) -> np.ndarray:
-        f = self.engine.wall_forces()
+        f = self.wall_forces()
         out = np.zeros(len(f))
         for k, (p0, p1) in enumerate(self.engine.wall_segments()):
             u = (p1 - p0) / np.linalg.norm(p1 - p0)

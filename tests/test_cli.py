@@ -26,6 +26,15 @@ def test_run_standard_smoke(tmp_path, capsys):
     assert "dt = 0.008187" in said and "done" in said
 
 
+def test_run_standard_on_pymunk_with_the_spring_platen(tmp_path, capsys):
+    out = tmp_path / "pm"
+    assert main(["run", "standard", "--engine", "pymunk", "--set", "platen.mode=spring",
+                 "--cycles", "400", "--out", str(out), "--no-figures"]) == 0
+    info = json.loads((out / "run.json").read_text())
+    assert info["engine"]["engine"] == "pymunk" and info["engine"]["loading_mode"] == "spring"
+    assert "done" in capsys.readouterr().out
+
+
 def test_bed_then_run_that_bed(tmp_path):
     bed = tmp_path / "bed.csv"
     assert main(["bed", "--seed", "2", "--out", str(bed)]) == 0

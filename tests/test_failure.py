@@ -134,3 +134,29 @@ def test_disc_without_contacts_has_zero_value(criterion):
                   Breakage(criterion=criterion))
     assert ev.value[1] == 0.0 and not ev.fails[1]
     assert ev.value[0] > 0 and ev.criterion == criterion
+
+
+def test_could_fail_is_an_exact_bound():
+    """The run loop skips the sweep when no disc can fail: the bound sum|F|/R must never be
+    below the criterion's value (else a break would be missed)."""
+    from crushbed.contacts import Contacts
+    from crushbed.failure import could_fail, evaluate
+    from crushbed.model import Breakage
+
+    rng = np.random.default_rng(7)
+    n, m = 40, 240
+    disc = np.sort(rng.integers(0, n, m))
+    beta = rng.uniform(-180, 180, m)
+    fn = rng.uniform(0, 1e9, m)
+    fs = rng.uniform(-2e8, 2e8, m)
+    b = np.radians(beta)
+    c = Contacts(disc, np.full(m, -1), fn, fs, beta, np.stack([np.cos(b), np.sin(b)], 1),
+                 np.zeros(m), n)
+    r = rng.uniform(5, 20, n)
+    x = np.zeros((n, 2))
+    for crit in ("max_normal", "max_shear"):
+        settings = Breakage(criterion=crit)
+        value = evaluate(c, x, r, np.ones(n), settings).value
+        # at strength = value every disc fails, so the bound must let every disc through
+        assert could_fail(c, r, value, settings).all()
+        assert not could_fail(c, r, value * 1e6 + 1e12, settings).any()

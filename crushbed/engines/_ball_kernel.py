@@ -294,13 +294,14 @@ def advance(
             x[i, 1] += h * vy
         for k in range(nw):
             if wmode[k] == 1:
-                # the platen: its normal motion under bed, spring and dashpot (eq. 3.4 form)
+                # the platen: its normal motion under bed, spring and dashpot (central
+                # differences; weightless and free of global damping, as in the pymunk engine)
                 ux = math.cos(wang[k])
                 uy = math.sin(wang[k])
                 fxk = wf[k, 0] + wspring[k] * (wdrive[k, 0] - wp[k, 0]) - wdamp[k] * wvel[k, 0]
                 fyk = wf[k, 1] + wspring[k] * (wdrive[k, 1] - wp[k, 1]) - wdamp[k] * wvel[k, 1]
                 vn = -wvel[k, 0] * uy + wvel[k, 1] * ux  # along the normal (-uy, ux)
-                vn = (vn * da + h * (-fxk * uy + fyk * ux) / wmass[k]) * db
+                vn = vn + h * (-fxk * uy + fyk * ux) / wmass[k]  # no global damping: own dashpot
                 vt = wdrive_vel[k, 0] * ux + wdrive_vel[k, 1] * uy  # along the wall: the driver's
                 wvel[k, 0] = -vn * uy + vt * ux
                 wvel[k, 1] = vn * ux + vt * uy

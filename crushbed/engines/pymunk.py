@@ -62,6 +62,10 @@ _ARB_LAYOUT = pb.get_arbiter_layout(_ARB_FIELDS)
 _WALL_GROUP = 1  # wall shapes never collide with each other
 
 
+def _platen_velocity(body, gravity, damping, dt) -> None:
+    pymunk.Body.update_velocity(body, (0.0, 0.0), 1.0, dt)
+
+
 def restitution(zeta: float) -> float:
     """Coefficient of restitution of a linear spring-dashpot contact at `zeta` of critical."""
     return math.exp(-math.pi * zeta / math.sqrt(1.0 - zeta * zeta)) if zeta > 0 else 1.0
@@ -82,6 +86,12 @@ class PymunkEngine:
         self.scene = scene
         bed = scene.bed
         self._materials = scene.materials
+        cohesive = [m.name for m in scene.materials if m.cohesion > 0]
+        if cohesive:
+            raise SceneError(
+                f"the pymunk engine has no cohesion (Chipmunk's friction is pure Coulomb), but "
+                f"material(s) {cohesive} set it; use the ball engine, or cohesion = 0"
+            )
         self._iterations = int(opts.get("iterations", 10))
         self._substeps = int(opts.get("substeps", 1))
         self._cycles_per_step = int(opts.get("cycles_per_step", 1))
@@ -161,6 +171,10 @@ class PymunkEngine:
             if spring:
                 mass = pl.mass if pl.mass > 0 else self._bed_mass
                 body = pymunk.Body(mass, float("inf"))
+                # The platen's mass is for its dynamics only: no weight, and no global damping
+                # (it has its own dashpot), as in the ball engine; Space.damping would otherwise
+                # scale the spring's impulse by exp(-alpha h) each step.
+                body.velocity_func = _platen_velocity
             elif w.name in moving or np.any(w.velocity != 0) or w.spin != 0:
                 body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
                 body.velocity = tuple(w.velocity)
@@ -412,7 +426,12 @@ class PymunkEngine:
     def _contact_lists(self):
         """Disc-disc pairs and disc-wall contacts from the live arbiters, as arrays
         (i, j, fn, fs) and (disc, wall, fn, fs). pymunk also lists pairs that separated in the
-        last few steps, with no contact points: those go."""
+        last few steps, with no contact points: those go. Read once between steps."""
+        if self._cache.get("lists") is None:
+            self._cache["lists"] = self._read_contact_lists()
+        return self._cache["lists"]
+
+    def _read_contact_lists(self):
         ids_a, ids_b, imp, nrm, cnt, _ = self._arbiters()
         ca, cb = self._lookup(ids_a), self._lookup(ids_b)
         h = self._step_length()
