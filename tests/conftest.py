@@ -37,6 +37,21 @@ def make_scene(x, r, v=None, w=None, walls=(), materials=None, zeta=0.0, alpha=0
     )
 
 
+def run_until_apart(eng, max_cycles=20000):
+    """Step one cycle at a time until the bodies have touched and parted; return the number of
+    cycles in which a contact carried a force."""
+    loaded = 0
+    started = False
+    for _ in range(max_cycles):
+        eng.step(1)
+        c = eng.contacts()
+        loaded += bool(len(c) and np.any(c.fn > 0))
+        started |= len(c) > 0
+        if started and len(c) == 0:
+            return loaded
+    raise AssertionError("the bodies never separated")
+
+
 def floor(y=0.0, x0=-100.0, length=200.0, mat=0, name="floor") -> Wall:
     """A wall along y = const with the bed above it."""
     return Wall(name, np.array([x0, y]), 0.0, length, mat)

@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import ceiling, floor, make_scene, material
+from conftest import ceiling, floor, make_scene, material, run_until_apart
 
 from crushbed.engines import make_engine
 from crushbed.model import Platen, Wall
@@ -388,16 +388,7 @@ def _collide(eng, gap, speed, max_cycles=20000):
     """Step over the approach (gap / speed) at once, then a cycle at a time until the bodies
     have touched and parted; return the number of cycles a contact carried force."""
     eng.step(max(0, int(gap / (speed * eng.dt)) - 2))
-    loaded = 0
-    started = False
-    for _ in range(max_cycles):
-        eng.step(1)
-        c = eng.contacts()
-        loaded += bool(len(c) and np.any(c.fn > 0))
-        started |= len(c) > 0
-        if started and len(c) == 0:
-            return loaded
-    raise AssertionError("the bodies never separated")
+    return run_until_apart(eng, max_cycles)
 
 
 ZETAS = [0.0, 0.1, 0.3, 0.6]

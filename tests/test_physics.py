@@ -10,25 +10,10 @@ import math
 
 import numpy as np
 import pytest
-from conftest import ceiling, floor, make_scene, material
+from conftest import ceiling, floor, make_scene, material, run_until_apart
 
 from crushbed.engines import make_engine
 from crushbed.stress import plane_sweep
-
-
-def run_until_apart(eng, max_cycles=20000):
-    """Step one cycle at a time until the bodies have touched and parted; return the number of
-    cycles in which a contact carried a force."""
-    loaded = 0
-    started = False
-    for _ in range(max_cycles):
-        eng.step(1)
-        c = eng.contacts()
-        loaded += bool(len(c) and np.any(c.fn > 0))
-        started |= len(c) > 0
-        if started and len(c) == 0:
-            return loaded
-    raise AssertionError("the bodies never separated")
 
 
 @pytest.mark.parametrize("zeta", [0.0, 0.1, 0.3, 0.6])

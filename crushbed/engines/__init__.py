@@ -107,11 +107,17 @@ class Engine(Protocol):
 PORTABLE = ("x", "r", "v", "w", "mat", "wall_p0", "wall_angle", "wall_velocity", "wall_spin")
 
 
-def engine_options(scene: Scene, name: str) -> dict:
+def engine_options(scene: Scene, name: str, known: dict | None = None) -> dict:
     """The options engine `name` reads: the scene's flat [engine] values, overridden by its own
-    [engine.<name>] table (the other engines' tables are theirs)."""
+    [engine.<name>] table (the other engines' tables are theirs). With `known` (option ->
+    meaning), an unknown option is a SceneError that lists the known ones."""
     opts = {k: v for k, v in scene.engine_options.items() if not isinstance(v, dict)}
     opts.update(scene.engine_options.get(name, {}))
+    unknown = set(opts) - set(known or opts)
+    if unknown:
+        raise SceneError(
+            f"unknown {name} engine option(s) {sorted(unknown)}; known: {sorted(known)}"
+        )
     return opts
 
 

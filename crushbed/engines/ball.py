@@ -75,12 +75,7 @@ class BallEngine:
     name = "ball"
 
     def __init__(self, scene: Scene) -> None:
-        opts = engine_options(scene, self.name)
-        unknown = set(opts) - set(OPTIONS)
-        if unknown:
-            raise SceneError(
-                f"unknown ball engine option(s) {sorted(unknown)}; known: {sorted(OPTIONS)}"
-            )
+        opts = engine_options(scene, self.name, OPTIONS)
         self.scene = scene
         bed = scene.bed
         self._materials = scene.materials

@@ -77,12 +77,7 @@ class PymunkEngine:
     name = "pymunk"
 
     def __init__(self, scene: Scene) -> None:
-        opts = engine_options(scene, self.name)
-        unknown = set(opts) - set(OPTIONS)
-        if unknown:
-            raise SceneError(
-                f"unknown pymunk engine option(s) {sorted(unknown)}; known: {sorted(OPTIONS)}"
-            )
+        opts = engine_options(scene, self.name, OPTIONS)
         self.scene = scene
         bed = scene.bed
         self._materials = scene.materials
