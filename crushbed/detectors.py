@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .engines import SimulationError
+from .engines import SimulationError, discs_outside
 
 KINDS = {
     "nan": "a position or velocity became NaN or infinite",
@@ -90,6 +90,12 @@ class Detectors:
         for it on breakage-check cycles, where the contacts are read anyway)."""
         if self.ke0 is None:
             raise RuntimeError("Detectors.start must run before the first stretch")
+        d = sim.engine.discs()
+        out = discs_outside(d["x"], sim.engine.wall_segments(), 4.0 * float(d["r"].max()))
+        if out is not None:
+            raise SimulationError(
+                f"disc {out} left the box (at x = {d['x'][out].round(3).tolist()}), past the "
+                "ends of the walls", "escape")
         forces = sim.wall_forces()
         mid = _wall_midpoints(sim)
         # work done on the bed by the walls over the stretch: the bed's force on each wall,

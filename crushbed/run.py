@@ -106,8 +106,11 @@ class Simulation:
                 self.cycle = stop
                 self.time += k * dt
                 checking = self.scene.breakage.enabled and self.breakage_trigger(self.cycle)
-                # the wall-force check needs the contacts: only where breakage reads them too
-                self.detectors.after(self, self._last_report, k * dt, contacts=checking)
+                # the wall-force check reads the contacts: where breakage reads them anyway, or
+                # at samples when nothing breaks
+                judge = checking or (not self.scene.breakage.enabled
+                                     and self.sample_trigger(self.cycle))
+                self.detectors.after(self, self._last_report, k * dt, contacts=judge)
                 self._apply_loading(self.cycle)
                 if checking:
                     self.check_breakage()

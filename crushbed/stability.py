@@ -17,20 +17,27 @@ Each cell runs one small bed (`BedSpec`: 20 large and 30 small discs) through th
 loop (`crushbed.run.Simulation`), so the detectors are the ones every run uses
 (crushbed.detectors and the engines' own checks). The bed is placed at random
 (`crushbed.generate.place_discs`) in a box (`crushbed.generate.box_walls`) and consolidated
-once per mass ratio on the ball engine at half the FRAC rule (the top wall driven in until a
-load path spans the bed), so that every cell of both engines starts from the same jammed bed at
-rest. In the cell the top wall then moves into the bed at `wall_speed` until it has travelled
-`travel` (or the run ends), and stays there for the rest of the `cycles` (ramp and hold): each
-speed loads the bed by the same amount, and a step above the stable limit has the whole run to
-show itself.
+once per mass ratio on the ball engine at half the FRAC rule (`consolidated_bed`: the top wall
+driven in until a loaded load path spans the bed, then backed off until it carries nothing), so
+that every cell of both engines starts from the same jammed bed at rest. In the cell the top
+wall then moves into the bed at `wall_speed` until it has travelled `travel` (or half the run),
+and stays there for the rest of the `cycles` (ramp and hold): each speed loads the bed by the
+same amount, and a step above the stable limit has the whole run to show itself.
 
-A cell's outcome is "physical" (the run completed, nothing flagged), "flagged" (it completed
-but the engine put a warning in `engine.warnings`: pymunk's jammed rigid bed under a kinematic
-wall), or the `SimulationError.kind` that stopped it (`crushbed.detectors.KINDS`: "energy",
-"overlap", "escape", "nan", "wall_force", ...), with the cycle it stopped at. For the ball
-engine the build-time step check is off (engine option check_step = false), so that a step
-above the stable limit runs and the run's own detectors name what happens; whether the check
-would have refused the step is recorded apart (`refused_at_build`).
+A cell's outcome (OUTCOMES) is "physical" (the run completed, nothing flagged), "flagged" (it
+completed but the engine put a warning in `engine.warnings`: pymunk's jammed rigid bed under a
+kinematic wall), the `SimulationError.kind` that stopped it (`crushbed.detectors.KINDS`:
+"energy", "overlap", "escape", "nan", "wall_force", ...) with the cycle it stopped at, or
+"chatter": completed with no detector firing, but a disc's motion flips sign at every step in
+the hold (`chatter_speed`), the mark of an unstable mode held in check by slip or the velocity
+cap, which the runner's detectors do not see. For the ball engine the build-time step check is
+off (engine option check_step = false), so that a step above the stable limit runs and the
+run's own detectors name what happens; whether the check would have refused the step is
+recorded apart (`refused_at_build`). The velocity cap is off unless `BedSpec.velocity_cap` sets
+it (it hides blow-ups: docs/stability.md).
+
+`rotation_limit`, `caged_disc` and `caged_disc_growth` check the known fact that a small
+frictional disc with several contacts sits near the edge of the explicit scheme at FRAC 0.2.
 
     python -m crushbed.stability --engine ball --out docs/figures     (or `crushbed stability`)
 """
@@ -70,6 +77,11 @@ from .model import (
 
 __all__ = [
     "AXES",
+    "caged_disc",
+    "caged_disc_growth",
+    "chatter_speed",
+    "measured_rotation_limit",
+    "rotation_limit",
     "OUTCOMES",
     "SMOKE_AXES",
     "BedSpec",
@@ -90,13 +102,20 @@ FRAC = 0.2
 OUTCOMES: dict[str, str] = {
     "physical": "completed, nothing flagged",
     "flagged": "completed, flagged by the engine (a rigid bed jammed under a kinematic wall)",
+    "chatter": "completed, no detector fired, but a disc's motion flips sign every step "
+               "(an unstable mode bounded by slip or the cap; map only)",
     **KINDS,
 }
 
+#: A completed run is "chatter" when, at its end, some disc's spin or velocity flips sign at
+#: each of CHATTER_STEPS single steps with a speed above CHATTER_FLOOR times the wall speed.
+CHATTER_STEPS = 6
+CHATTER_FLOOR = 1e-3
+
 #: The full grid (each axis a tuple of values).
 AXES: dict[str, tuple] = {
-    "f": (0.5, 1.0, 1.25, 1.5, 2.0, 3.0, 4.0),
-    "stiffness": (1.0, 10.0, 100.0),
+    "f": (0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 3.0, 4.0),
+    "stiffness": (0.1, 1.0, 10.0, 100.0),
     "mass_ratio": (1.0, 0.25, 0.04, 0.01),
     "wall_speed": (0.5, 5.0, 50.0),
 }
@@ -115,14 +134,15 @@ DEFAULT_MODES = {"ball": ("kinematic",), "pymunk": ("kinematic", "spring")}
 COLOURS = {
     "physical": "#4daf4a",
     "flagged": "#ffd92f",
+    "chatter": "#f781bf",
     "energy": "#e41a1c",
     "overlap": "#984ea3",
     "escape": "#377eb8",
     "nan": "#000000",
     "wall_force": "#ff7f00",
     "step": "#a65628",
-    "options": "#999999",
-    "error": "#f781bf",
+    "options": "#cccccc",
+    "error": "#999999",
 }
 
 
@@ -139,7 +159,11 @@ class BedSpec:
         aspect: box width / height.
         seed: seed of the placement.
         friction: Coulomb coefficient of discs and walls (0.05: the standard low friction).
-        velocity_cap: the scene's velocity cap in the cells, length/time (5.0 standard; 0 off).
+        velocity_cap: the scene's velocity cap in the cells, length/time (0: off, the default
+            here; 5.0 in the standard scene).
+        dt_reference: whose FRAC rule f multiplies: "smallest" disc (what the ball engine keeps
+            after breakage, by sub-stepping) or "largest" (the bed before breakage: the step
+            pymunk keeps for the whole run while fragments appear).
     """
 
     n_large: int = 20
@@ -149,7 +173,8 @@ class BedSpec:
     aspect: float = 1.5
     seed: int = 0
     friction: float = 0.05
-    velocity_cap: float = 5.0
+    velocity_cap: float = 0.0
+    dt_reference: str = "smallest"
 
     def radii(self, mass_ratio: float) -> tuple[float, float]:
         return self.r_large, self.r_large * math.sqrt(mass_ratio)
@@ -190,7 +215,8 @@ def consolidated_bed(spec: BedSpec, mass_ratio: float, max_cycles: int = 1_000_0
     cap, stiffness k0): the top wall moves in at 5 length/time until a load path first spans
     the bed (the bottom wall carries over half the top wall's force), then at 0.5 until the
     spanning bed carries `jam_force` at two checks running (100 cycles apart), then stops; the
-    bed relaxes for two time units and is returned at rest.
+    wall moves back out at 0.5 until it carries no force, the bed relaxes for two time units
+    and is returned at rest: jammed, but with (nearly) no overlaps.
 
     jam_force = 1e-3 k0 r_large per large-disc column of the box (each column's contacts
     compressed by about 0.1 % of a radius): well above the drag of discs pushed ahead of the
@@ -210,7 +236,7 @@ def consolidated_bed(spec: BedSpec, mass_ratio: float, max_cycles: int = 1_000_0
     scene = _scene(x, r, box, kn=K0, friction=spec.friction, dt=None, frac=0.1,
                    loading=[LoadStep(0, "top", (0.0, -5.0))], velocity_cap=0.0)
     scene.breakage = Breakage(enabled=False)
-    scene.sample_interval = 100
+    scene.sample_interval = 20
     sim = Simulation(scene)
     top = scene.wall_index("top")
     jam_force = 1e-3 * K0 * rl * (x1 - x0) / (2.0 * rl)
@@ -228,6 +254,13 @@ def consolidated_bed(spec: BedSpec, mass_ratio: float, max_cycles: int = 1_000_0
                 break
     else:
         raise RuntimeError(f"bed (mass ratio {mass_ratio}) did not jam in {max_cycles} cycles")
+    # back the wall off until it carries nothing, so the bed is handed over jammed but unloaded
+    # (its contacts hold no elastic energy that no detector would account for)
+    sim.engine.set_wall_motion(top, np.array([0.0, 0.5]), 0.0)
+    while sim.cycle < max_cycles:
+        sim.run(20)
+        if sim.rows[-1]["force_top"] <= 0:
+            break
     sim.engine.set_wall_motion(top, np.zeros(2), 0.0)
     sim.run(int(math.ceil(2.0 / sim.engine.dt)))
     d = sim.engine.discs()
@@ -247,21 +280,54 @@ class Cell:
     wall_speed: float
 
 
+def _residual_speed(sim) -> float:
+    """The fastest motion in the bed: max over discs of |v| and |w| r, length/time."""
+    d = sim.engine.discs()
+    return float(max(np.max(np.hypot(d["v"][:, 0], d["v"][:, 1])),
+                     np.max(np.abs(d["w"]) * d["r"])))
+
+
+def chatter_speed(engine, steps: int = CHATTER_STEPS) -> float:
+    """The largest speed that flips sign at every one of `steps` single steps.
+
+    Advances `engine` by `steps` cycles, one at a time, and follows each disc's surface speed
+    w r and velocity components. A mode whose step is above its stable limit grows with an
+    eigenvalue below -1 (central differences; also the explicit dashpot of an overdamped
+    mode), so it flips sign every step; rattlers, waves and the bed's own motion do not. When
+    slip or the velocity cap bounds the growth, nothing else in the run shows it. Returns the
+    smallest magnitude over the steps of the fastest such speed (0 when none), length/time.
+    """
+    hist = []
+    for _ in range(steps + 1):
+        engine.step(1)
+        d = engine.discs()
+        hist.append(np.column_stack([d["w"] * d["r"], d["v"]]))
+    a = np.stack(hist)  # (steps + 1, N, 3)
+    flips = np.all(a[1:] * a[:-1] < 0, axis=0)
+    amp = np.min(np.abs(a), axis=0)
+    return float(np.max(np.where(flips, amp, 0.0), initial=0.0))
+
+
 def run_cell(cell: Cell, bed, spec: BedSpec, cycles: int, travel: float) -> dict:
-    """Run one cell from the consolidated `bed` (x, r, box); return its row (see run_map)."""
+    """Run one cell from the consolidated `bed` (x, r, box); return its row (see run_map).
+
+    The wall moves in for n_ramp = travel / (wall_speed dt) cycles, at most half the run, and
+    is held for the rest. The residual motion (`_residual_speed`) is read half way through the
+    hold and at the end: a completed run whose motion has not decayed ("chatter") has a mode
+    the step cannot integrate, held in check by slip or the velocity cap, which the run's
+    detectors do not see."""
     from .run import Simulation
 
     x, r, box = bed
     kn = cell.stiffness * K0
     m = math.pi * np.asarray(r) ** 2 * DENSITY
     m_min = float(m.min())
-    auto_dt = frac_step(m_min, K0, FRAC)
+    m_ref = m_min if spec.dt_reference == "smallest" else float(m.max())
+    auto_dt = frac_step(m_ref, K0, FRAC)
     dt = cell.f * auto_dt
     crit = critical_step(m_min, kn, 0.5)
-    n_ramp = max(1, min(cycles, int(math.ceil(travel / (cell.wall_speed * dt)))))
-    loading = [LoadStep(0, "top", (0.0, -cell.wall_speed))]
-    if n_ramp < cycles:
-        loading.append(LoadStep(n_ramp, "top", (0.0, 0.0)))
+    n_ramp = max(1, min(cycles // 2, int(math.ceil(travel / (cell.wall_speed * dt)))))
+    loading = [LoadStep(0, "top", (0.0, -cell.wall_speed)), LoadStep(n_ramp, "top", (0.0, 0.0))]
     opts = {"check_step": False} if cell.engine == "ball" else {}
     scene = _scene(x, r, box, kn=kn, friction=spec.friction, dt=dt, loading=loading,
                    velocity_cap=spec.velocity_cap, platen=cell.mode, engine=cell.engine,
@@ -269,33 +335,55 @@ def run_cell(cell: Cell, bed, spec: BedSpec, cycles: int, travel: float) -> dict
     row = {
         "engine": cell.engine, "mode": cell.mode, "f": cell.f, "stiffness": cell.stiffness,
         "kn": kn, "mass_ratio": cell.mass_ratio, "wall_speed": cell.wall_speed,
+        "friction": spec.friction, "velocity_cap": spec.velocity_cap,
+        "dt_reference": spec.dt_reference,
         "n_discs": len(r), "r_small": float(np.min(r)), "r_large": float(np.max(r)),
         "dt": dt, "auto_dt": auto_dt, "critical_dt": crit, "dt_over_critical": dt / crit,
         "refused_at_build": bool(cell.engine == "ball" and dt > crit),
-        "cycles": cycles, "ramp_cycles": n_ramp,
-        "travel": min(travel, cell.wall_speed * dt * n_ramp),
+        "cycles": cycles, "ramp_cycles": n_ramp, "travel": cell.wall_speed * dt * n_ramp,
     }
     t0 = time.perf_counter()
     sim = None
+    mid = n_ramp + (cycles - n_ramp) // 2
+    residual = [math.nan, math.nan]
+    flipping = math.nan
     try:
         sim = Simulation(scene)
-        sim.run(cycles)
+        sim.run(mid)
+        residual[0] = _residual_speed(sim)
+        # the wall is at rest in the hold: the single steps of the chatter test move nothing
+        # but the discs
+        flipping = chatter_speed(sim.engine)
+        sim.run(cycles - mid)
+        residual[1] = _residual_speed(sim)
         warnings = list(getattr(sim.engine, "warnings", []))
-        outcome, message = ("flagged", warnings[0]) if warnings else ("physical", "")
+        flipping = max(flipping, chatter_speed(sim.engine))
+        if warnings:
+            outcome, message = "flagged", warnings[0]
+        elif flipping > CHATTER_FLOOR * cell.wall_speed:
+            outcome = "chatter"
+            message = (f"a disc's speed ({flipping:.3g} length/time) flips sign at every step "
+                       "at the end of the run: a mode above its stable step, bounded by slip or "
+                       "the velocity cap")
+        else:
+            outcome, message = "physical", ""
     except SimulationError as exc:
         outcome, message = exc.kind, str(exc)
     except (SceneError, FloatingPointError, ValueError) as exc:
         outcome, message = "error", f"{type(exc).__name__}: {exc}"
     row["seconds"] = time.perf_counter() - t0
     row["outcome"] = outcome
-    row["stopped_at"] = sim.cycle if sim is not None and outcome not in ("physical",
-                                                                         "flagged") else ""
+    failed = outcome not in ("physical", "flagged", "chatter")
+    row["stopped_at"] = sim.cycle if sim is not None and failed else ""
     settings = sim.engine.settings() if sim is not None else {}
     flagged = settings.get("unphysical_since_cycle")
     row["flagged_at"] = "" if flagged is None else int(flagged)
     rows = sim.rows if sim is not None else []
     row["peak_top_force"] = max((rw["top_force"] for rw in rows), default=0.0)
+    row["final_top_force"] = rows[-1]["top_force"] if rows and not failed else math.nan
     row["max_overlap"] = max((rw["max_overlap"] for rw in rows), default=0.0)
+    row["residual_mid"], row["residual_end"] = residual
+    row["flipping_speed"] = flipping
     row["message"] = message.replace("\n", " ")
     return row
 
@@ -368,16 +456,21 @@ def run_map(engine: str, f: Iterable[float] = AXES["f"],
     return rows
 
 
-COLUMNS = ("engine", "mode", "f", "stiffness", "kn", "mass_ratio", "wall_speed", "n_discs",
-           "r_small", "r_large", "dt", "auto_dt", "critical_dt", "dt_over_critical",
-           "refused_at_build", "cycles", "ramp_cycles", "travel", "outcome", "stopped_at",
-           "flagged_at", "seconds", "peak_top_force", "max_overlap", "message")
+COLUMNS = ("engine", "mode", "f", "stiffness", "kn", "mass_ratio", "wall_speed", "friction",
+           "velocity_cap", "dt_reference", "n_discs", "r_small", "r_large", "dt", "auto_dt",
+           "critical_dt", "dt_over_critical", "refused_at_build", "cycles", "ramp_cycles",
+           "travel", "outcome",
+           "stopped_at", "flagged_at", "seconds", "peak_top_force", "final_top_force",
+           "max_overlap", "residual_mid", "residual_end", "flipping_speed", "message")
 
 UNITS = {"f": "dt / FRAC-0.2 rule", "stiffness": "kn / 1.5e9", "kn": "force/length",
          "wall_speed": "length/time", "r_small": "length", "r_large": "length", "dt": "time",
          "auto_dt": "time", "critical_dt": "time", "travel": "length", "stopped_at": "cycle",
          "flagged_at": "cycle", "seconds": "s (wall clock)", "peak_top_force": "force",
-         "max_overlap": "of the smaller radius"}
+         "max_overlap": "of the smaller radius", "final_top_force": "force",
+         "residual_mid": "length/time", "residual_end": "length/time",
+         "flipping_speed": "length/time",
+         "velocity_cap": "length/time (0: off)"}
 
 
 def write_csv(rows: Sequence[dict], path: str | Path) -> Path:
@@ -393,19 +486,28 @@ def write_csv(rows: Sequence[dict], path: str | Path) -> Path:
     return path
 
 
+_TEXT = ("engine", "mode", "dt_reference", "outcome", "message")
+_INT = ("n_discs", "cycles", "ramp_cycles")
+
+
 def read_csv(path: str | Path) -> list[dict]:
-    """Rows written by write_csv, with numbers as floats."""
+    """Rows written by write_csv: numbers as floats (counts as ints; stopped_at and flagged_at
+    ints or ""), refused_at_build as bool."""
     with Path(path).open() as fh:
         lines = [ln for ln in fh if not ln.startswith("#")]
     out = []
     for row in csv.DictReader(lines):
-        for k in ("f", "stiffness", "kn", "mass_ratio", "wall_speed", "dt", "auto_dt",
-                  "critical_dt", "dt_over_critical", "travel", "seconds", "peak_top_force",
-                  "max_overlap"):
-            row[k] = float(row[k])
-        for k in ("n_discs", "cycles", "ramp_cycles"):
-            row[k] = int(row[k])
-        row["refused_at_build"] = row["refused_at_build"] == "True"
+        for k, v in row.items():
+            if k in _TEXT:
+                continue
+            if k == "refused_at_build":
+                row[k] = v == "True"
+            elif k in ("stopped_at", "flagged_at"):
+                row[k] = int(v) if v != "" else ""
+            elif k in _INT:
+                row[k] = int(v)
+            else:
+                row[k] = float(v) if v != "" else math.nan
         out.append(row)
     return out
 
@@ -415,88 +517,194 @@ def _fmt(v: float) -> str:
 
 
 def plot_map(rows: Sequence[dict], path: str | Path) -> Path:
-    """Draw the map: one panel per (loading mode, mass ratio, wall speed), timestep multiple
-    across and stiffness up, each cell coloured by its outcome and labelled with the cycle at
-    which it stopped (or was flagged); cells the ball engine's build-time check would refuse
-    are hatched."""
+    """Draw the map: one panel per (loading mode, mass ratio, wall speed), the timestep multiple
+    f across and the stiffness multiple up, each cell coloured by its outcome and labelled with
+    the cycle at which it stopped (or was flagged; within the 100 cycles that follow). Cells
+    above the ball engine's build-time stable step are hatched. Loading modes are stacked."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
     from matplotlib.patches import Patch, Rectangle
 
     rows = list(rows)
-    engine = rows[0]["engine"]
+    r0 = rows[0]
+    engine = r0["engine"]
     modes = list(dict.fromkeys(r["mode"] for r in rows))
     mrs = sorted({r["mass_ratio"] for r in rows}, reverse=True)
     speeds = sorted({r["wall_speed"] for r in rows})
     fs = sorted({r["f"] for r in rows})
     ss = sorted({r["stiffness"] for r in rows})
-    ncol = len(modes) * len(speeds)
-    nrow = len(mrs)
-    pw, ph = 0.55 * len(fs) + 0.6, 0.42 * len(ss) + 0.7
-    fig = Figure(figsize=(ncol * pw + 1.6, nrow * ph + 2.4), dpi=110)
+    ncol, nrow = len(speeds), len(modes) * len(mrs)
+    pw = max(0.46 * len(fs) + 0.35, 2.6)
+    ph = max(0.32 * len(ss) + 0.55, 1.3)
+    hatched = any(r["refused_at_build"] for r in rows)
+    n_legend = len({r["outcome"] for r in rows}) + hatched
+    left, right = 1.35, 0.15
+    width = max(left + right + ncol * pw, 8.5)
+    left = max(left, 0.5 * (width - ncol * pw))
+    legend_cols = 2 if width >= 12 else 1
+    top = 0.95 + (0.3 if len(modes) > 1 else 0.0)
+    bottom = 0.55 + 0.19 * math.ceil(n_legend / legend_cols)
+    gap_mode = 0.45 if len(modes) > 1 else 0.0
+    height = top + bottom + nrow * ph + gap_mode * (len(modes) - 1)
+    fig = Figure(figsize=(width, height), dpi=110)
     FigureCanvasAgg(fig)
-    gs = fig.add_gridspec(nrow, ncol, left=1.1 / (ncol * pw + 1.6), right=0.99,
-                          top=1 - 0.75 / (nrow * ph + 2.4), bottom=1.6 / (nrow * ph + 2.4),
-                          wspace=0.12, hspace=0.35)
     index = {(r["mode"], r["mass_ratio"], r["wall_speed"], r["f"], r["stiffness"]): r
              for r in rows}
     seen = set()
-    for i, mr in enumerate(mrs):
-        for j, (mode, v) in enumerate(itertools.product(modes, speeds)):
-            ax = fig.add_subplot(gs[i, j])
-            for a, fv in enumerate(fs):
-                for b, sv in enumerate(ss):
-                    r = index.get((mode, mr, v, fv, sv))
-                    if r is None:
-                        continue
-                    out = r["outcome"]
-                    seen.add(out)
-                    ax.add_patch(Rectangle((a, b), 1, 1, facecolor=COLOURS.get(out, "white"),
-                                           edgecolor="white", linewidth=1.0,
-                                           hatch="///" if r["refused_at_build"] else None))
-                    at = r["stopped_at"] if out not in ("physical", "flagged") else (
-                        r["flagged_at"] if out == "flagged" else "")
-                    if at not in ("", None):
-                        at = int(at)
-                        txt = f"{at / 1000:.1f}k" if at >= 1000 else str(at)
-                        ax.text(a + 0.5, b + 0.5, txt, ha="center", va="center", fontsize=6,
-                                color="white" if out in ("nan", "energy", "escape", "overlap")
-                                else "black")
-            ax.set_xlim(0, len(fs))
-            ax.set_ylim(0, len(ss))
-            ax.set_xticks(np.arange(len(fs)) + 0.5)
-            ax.set_yticks(np.arange(len(ss)) + 0.5)
-            ax.tick_params(length=0, labelsize=7)
-            ax.set_xticklabels([_fmt(x) for x in fs] if i == nrow - 1 else [])
-            ax.set_yticklabels([_fmt(y) for y in ss] if j == 0 else [])
-            if i == 0:
-                title = f"wall {_fmt(v)} length/time"
-                if len(modes) > 1:
-                    title = f"{mode}\n" + title
-                ax.set_title(title, fontsize=8)
-            if j == 0:
-                rl = rows[0]["r_large"]
-                ax.set_ylabel(f"m_s/m_l = {_fmt(mr)}\n(r {rl * math.sqrt(mr):.3g} / "
-                              f"{rl:g})\nstiffness x 1.5e9", fontsize=7)
-            if i == nrow - 1:
-                ax.set_xlabel("timestep f (x FRAC 0.2 rule)", fontsize=7)
+    dark = {"nan", "energy", "escape", "overlap", "step"}
+    for mi, mode in enumerate(modes):
+        for i, mr in enumerate(mrs):
+            row_top = top + (mi * len(mrs) + i) * ph + mi * gap_mode
+            for j, v in enumerate(speeds):
+                ax = fig.add_axes(((left + j * pw) / width,
+                                   1 - (row_top + ph - 0.42) / height,
+                                   (pw - 0.12) / width, (ph - 0.42) / height))
+                for a, fv in enumerate(fs):
+                    for b, sv in enumerate(ss):
+                        r = index.get((mode, mr, v, fv, sv))
+                        if r is None:
+                            continue
+                        out = r["outcome"]
+                        seen.add(out)
+                        ax.add_patch(Rectangle(
+                            (a, b), 1, 1, facecolor=COLOURS.get(out, COLOURS["error"]),
+                            edgecolor="white", linewidth=0.8,
+                            hatch="////" if r["refused_at_build"] else None))
+                        at = r["stopped_at"] if out not in ("physical", "flagged",
+                                                            "chatter") else (
+                            r["flagged_at"] if out == "flagged" else "")
+                        if at not in ("", None):
+                            at = int(at)
+                            txt = f"{at / 1000:.1f}k" if at >= 1000 else str(at)
+                            ax.text(a + 0.5, b + 0.5, txt, ha="center", va="center",
+                                    fontsize=6, color="white" if out in dark else "black")
+                ax.set_xlim(0, len(fs))
+                ax.set_ylim(0, len(ss))
+                ax.set_xticks(np.arange(len(fs)) + 0.5)
+                ax.set_yticks(np.arange(len(ss)) + 0.5)
+                ax.tick_params(length=0, labelsize=7, pad=2)
+                last = i == len(mrs) - 1
+                ax.set_xticklabels([_fmt(x) for x in fs] if last else [])
+                ax.set_yticklabels([_fmt(y) for y in ss] if j == 0 else [])
+                if i == 0:
+                    ax.set_title(f"wall speed {_fmt(v)} length/time", fontsize=8, pad=3)
+                if j == 0:
+                    rl = r0["r_large"]
+                    ax.set_ylabel(f"m_s/m_l = {_fmt(mr)}\n(r {rl * math.sqrt(mr):.3g}, "
+                                  f"{rl:g})\nkn / 1.5e9", fontsize=7)
+                if last:
+                    ax.set_xlabel("timestep f (dt / FRAC-0.2 rule)", fontsize=7, labelpad=1)
+            if len(modes) > 1 and i == 0:
+                fig.text(0.01, 1 - (row_top - 0.3) / height,
+                         f"loading mode: {mode}" + (" wall" if mode == "kinematic" else
+                                                    " platen (load cell)"),
+                         fontsize=9, fontweight="bold", va="bottom")
     handles = [Patch(facecolor=COLOURS[k], label=f"{k}: {OUTCOMES[k]}")
                for k in OUTCOMES if k in seen]
-    handles += [Patch(facecolor=COLOURS["error"], label=f"error: {o}")
+    handles += [Patch(facecolor=COLOURS["error"], label=f"{o}: not a detector kind")
                 for o in sorted(seen - set(OUTCOMES))]
-    if engine == "ball":
-        handles.append(Patch(facecolor="white", edgecolor="black", hatch="///",
-                             label="above the ball engine's stable step (refused at build "
-                                   "unless check_step = false)"))
-    fig.legend(handles=handles, loc="lower center", ncol=2, fontsize=7, frameon=False)
-    r0 = rows[0]
-    fig.suptitle(f"{engine}: stability map, {r0['n_discs']} discs, {r0['cycles']} cycles, "
-                 f"wall in by {r0['travel']:g} then held; numbers: cycle stopped (flagged)",
-                 fontsize=9)
+    if hatched:
+        handles.append(Patch(facecolor="white", edgecolor="black", hatch="////",
+                             label="dt above the ball engine's build-time stable step "
+                                   "(refused unless check_step = false)"))
+    fig.legend(handles=handles, loc="lower center", ncol=legend_cols, fontsize=7,
+               frameon=False, bbox_to_anchor=(0.5, 0.0))
+    ref = "smallest" if r0.get("dt_reference", "smallest") == "smallest" else "largest"
+    cap = float(r0.get("velocity_cap", 0) or 0)
+    fig.suptitle(
+        f"{engine}: stability map. {r0['n_discs']} discs, {r0['cycles']} cycles, friction "
+        f"{_fmt(float(r0.get('friction', 0.05)))}, velocity cap "
+        f"{_fmt(cap) + ' length/time' if cap > 0 else 'off'}\n"
+        f"dt = f x FRAC-0.2 rule of the {ref} disc at stiffness 1.5e9; top wall in by "
+        "2 length (at most half the run), then held.\nNumber in a cell: the last cycle "
+        "completed before the run stopped (it failed within the next 100), or the cycle it was "
+        "flagged at", fontsize=8, y=1 - 0.08 / height, va="top")
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path)
     return path
+
+
+def rotation_limit(n: int, zeta: float = 0.5, frac: float = FRAC) -> float:
+    """The timestep multiple f above which the spin of a disc held by `n` >= 2 evenly spaced
+    contacts that do not slip grows, on central differences with BALL's dashpots (neighbours
+    immovable, all bodies of one stiffness k, so each contact's springs are k/2 in series).
+
+    The spin mode has omega^2 = n k_s R^2 / I = n k / m and a damping ratio zeta sqrt(2 n)
+    (the n shear dashpots 2 zeta sqrt(m k_s) act on one inertia m R^2 / 2), and central
+    differences with a dashpot on the lagged velocity are stable for omega h <
+    2 (sqrt(1 + zeta_m^2) - zeta_m); with h = f frac 2 sqrt(m / k):
+    f = (sqrt(1 + 2 n zeta^2) - zeta sqrt(2 n)) / (frac sqrt(n)).
+    """
+    if n < 2:
+        raise ValueError("rotation_limit needs n >= 2 contacts around the disc (one contact "
+                         "couples spin and translation)")
+    zm = zeta * math.sqrt(2.0 * n)
+    return (math.sqrt(1.0 + zm * zm) - zm) / (frac * math.sqrt(n))
+
+
+def caged_disc(n: int, f: float, zeta: float = 0.5, friction: float = 1.0,
+               cohesion: float = 1e30, radius: float = 10.0, overlap: float = 2e-3,
+               spin: float = 1e-3):
+    """A ball engine holding one disc (index 0, spinning at `spin` rad/time) in a cage of `n`
+    evenly spaced, immovable (density 1e12) equal discs pressed on it by `overlap` of a
+    diameter, inside a box; dt = f * FRAC-0.2 rule of the caged disc, no global damping,
+    contact damping `zeta`, check_step off. With a huge `cohesion` the contacts never slip."""
+    from .engines import make_engine
+
+    k, rho = K0, DENSITY
+    ang = np.arange(n) * 2.0 * np.pi / n
+    x = np.vstack([[0.0, 0.0],
+                   np.c_[np.cos(ang), np.sin(ang)] * 2.0 * radius * (1.0 - overlap)])
+    mats = [Material("disc", k, k, friction, cohesion, rho),
+            Material("cage", k, k, friction, cohesion, 1e12)]
+    w = np.zeros(n + 1)
+    w[0] = spin
+    material = np.ones(n + 1, np.int64)
+    material[0] = 0
+    m = math.pi * radius**2 * rho
+    half = 4.0 * radius
+    scene = Scene(
+        name="cage", bed=Bed(x=x, r=np.full(n + 1, radius), material=material, w=w),
+        walls=box_walls(-half, half, -half, half, material=1), materials=mats,
+        timestep=Timestep(frac=FRAC, dt=f * frac_step(m, k, FRAC)), damping=Damping(0.0, zeta),
+        breakage=Breakage(enabled=False), velocity_cap=0.0,
+        engine_options={"check_step": False})
+    return make_engine(scene, "ball")
+
+
+def caged_disc_growth(n: int, f: float, zeta: float = 0.5, friction: float = 1.0,
+                      cohesion: float = 1e30, cycles: int = 800) -> float:
+    """|w| of the caged disc (`caged_disc`) after `cycles` over its initial 0.001 rad/time:
+    > 1 is growth. A disc thrown out of its cage stops the run at a wall: inf."""
+    eng = caged_disc(n, f, zeta, friction, cohesion)
+    growth = 1.0
+    for _ in range(0, cycles, 20):
+        # short stretches: a disc thrown far out within one long stretch makes the engine's
+        # neighbour grid as large as its flight (docs/stability.md)
+        try:
+            eng.step(20)
+        except (SimulationError, MemoryError):
+            return math.inf
+        growth = float(abs(eng.discs()["w"][0]) / 1e-3)
+        if growth > 1e6:
+            return growth
+    return growth
+
+
+def measured_rotation_limit(n: int, zeta: float = 0.5, lo: float = 0.1, hi: float = 4.0,
+                            tol: float = 0.01) -> float:
+    """The f at which a caged disc's spin (no slip) starts to grow: bisection on
+    caged_disc_growth."""
+    if caged_disc_growth(n, hi, zeta) <= 1.0:
+        return math.inf
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        if caged_disc_growth(n, mid, zeta) > 1.0:
+            hi = mid
+        else:
+            lo = mid
+    return 0.5 * (lo + hi)
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -509,8 +717,14 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--smoke", action="store_true", help="a tiny grid (CI)")
     p.add_argument("--processes", type=int, default=None, help="worker processes (all cores)")
     p.add_argument("--cycles", type=int, default=None, help="cycles per cell (3000; smoke 600)")
-    p.add_argument("--friction", type=float, default=BedSpec.friction)
-    p.add_argument("--velocity-cap", type=float, default=BedSpec.velocity_cap)
+    p.add_argument("--friction", type=float, default=BedSpec.friction,
+                   help="friction of discs and walls (0.05, the standard low friction)")
+    p.add_argument("--velocity-cap", type=float, default=BedSpec.velocity_cap,
+                   help="velocity cap, length/time (0: off; the standard scene uses 5)")
+    p.add_argument("--dt-reference", choices=("smallest", "largest"),
+                   default=BedSpec.dt_reference,
+                   help="whose FRAC rule f multiplies: the smallest disc (default) or the "
+                        "largest (the step pymunk keeps after breakage)")
     p.add_argument("--suffix", default="", help="appended to the file names")
     return p
 
@@ -519,7 +733,8 @@ def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     axes = SMOKE_AXES if args.smoke else AXES
     cycles = args.cycles or (600 if args.smoke else 3000)
-    spec = BedSpec(friction=args.friction, velocity_cap=args.velocity_cap)
+    spec = BedSpec(friction=args.friction, velocity_cap=args.velocity_cap,
+                   dt_reference=args.dt_reference)
     engines = ENGINES if args.engine == "all" else (args.engine,)
     for engine in engines:
         t0 = time.perf_counter()

@@ -217,3 +217,21 @@ def test_pymunk_checkpoint_restores_the_state(tmp_path):
     a.run(100)
     b.run(100)
     np.testing.assert_allclose(a.engine.discs()["x"], b.engine.discs()["x"], atol=1e-3)
+
+
+def test_high_friction_at_frac_0_2_is_flagged():
+    """A small disc held by 4+ stuck contacts is unstable at FRAC 0.2 (docs/stability.md): a
+    high-friction scene says so and how many substeps fix it; low friction (contacts slip) and
+    a fine enough step do not warn."""
+    from crushbed.engines.ball import frac_step, stuck_spin_step
+    from crushbed.stability import rotation_limit
+
+    m, k = 2000 * np.pi * 100, 1.5e9
+    for n in (2, 4, 6):
+        assert stuck_spin_step(m, k, 0.5, n) == pytest.approx(
+            rotation_limit(n, 0.5) * frac_step(m, k, 0.2), rel=1e-12)
+    high = {"materials.disc.friction": 1.0, "materials.wall.friction": 1.0}
+    eng = make_engine(load_scene("standard", high))
+    assert any("substeps = 2" in w for w in eng.warnings)
+    assert make_engine(load_scene("standard")).warnings == []
+    assert make_engine(load_scene("standard", {**high, "engine.ball.substeps": 2})).warnings == []

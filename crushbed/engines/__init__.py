@@ -128,6 +128,18 @@ def surviving_order(n: int, parents: np.ndarray) -> np.ndarray:
     return np.flatnonzero(keep)
 
 
+def discs_outside(x: np.ndarray, segments: list[tuple[np.ndarray, np.ndarray]],
+                  margin: float) -> int | None:
+    """The first disc whose centre is more than `margin` outside the walls' bounding box (a disc
+    thrown past the ends of every wall escapes both one-sided tests), or None."""
+    if not segments:
+        return None
+    pts = np.array([p for seg in segments for p in seg]).reshape(-1, 2)
+    lo, hi = pts.min(axis=0) - margin, pts.max(axis=0) + margin
+    bad = np.flatnonzero(np.any((x < lo) | (x > hi), axis=1))
+    return int(bad[0]) if len(bad) else None
+
+
 def discs_behind_walls(x: np.ndarray, p0: np.ndarray, angle: np.ndarray,
                        length: np.ndarray) -> tuple[int, int] | None:
     """The first (disc, wall) whose centre has crossed a wall (walls are one-sided, the bed on

@@ -40,6 +40,9 @@ def build_pairs(x, r, skin, old_i, old_j, old_fs, old_n):
         ymin = min(ymin, x[i, 1])
         ymax = max(ymax, x[i, 1])
     cell = 2.0 * rmax + skin
+    # A disc flung far away must not blow the grid up: keep it to about 16 cells a disc
+    # (the run's detectors then stop the run for the escape).
+    cell = max(cell, math.sqrt((xmax - xmin) * (ymax - ymin) / (16.0 * n + 16.0)))
     nx = int((xmax - xmin) / cell) + 1
     ny = int((ymax - ymin) / cell) + 1
     cx = np.empty(n, np.int64)

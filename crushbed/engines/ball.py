@@ -39,6 +39,16 @@ def critical_step(m_min: float, k: float, zeta: float) -> float:
     return 2.0 * math.sqrt(m_min / k) * (math.sqrt(1.0 + zeta * zeta) - zeta)
 
 
+def stuck_spin_step(m_min: float, k: float, zeta: float, n: int) -> float:
+    """Stable limit of the spin of the smallest disc held by n >= 2 evenly spaced contacts that
+    do not slip (docs/stability.md; checked against a caged disc on this engine to 0.5 %):
+    omega^2 = n k / m with the n shear dashpots giving a damping ratio zeta sqrt(2 n), so
+    h < 2 sqrt(m / k) (sqrt(1 + 2 n zeta^2) - zeta sqrt(2 n)) / sqrt(n). Far below
+    `critical_step` (one disc on one spring): FRAC 0.2 passes it from n = 4 at zeta = 0.5."""
+    zm = zeta * math.sqrt(2.0 * n)
+    return 2.0 * math.sqrt(m_min / k) * (math.sqrt(1.0 + zm * zm) - zm) / math.sqrt(n)
+
+
 def frac_step(m_min: float, k: float, frac: float) -> float:
     """BALL's automatic timestep dt = FRAC * 2 * sqrt(m_min / k) (thesis 5.2, SPEC 3)."""
     return frac * 2.0 * math.sqrt(m_min / k)
@@ -140,6 +150,8 @@ class BallEngine:
         self._substeps = int(opts.get("substeps", 1))
         if self._substeps < 1:
             raise SceneError(f"ball engine option substeps must be >= 1, got {self._substeps}")
+        self.warnings: list[str] = []
+        self._warn_stuck_spin()
         limit = self.stable_step()
         if self._dt / self._substeps > limit and self._check_step:
             raise SceneError(
@@ -164,6 +176,22 @@ class BallEngine:
         self._ks = np.array([m.ks for m in mats], dtype=float)[material]
         self._mu = np.array([m.friction for m in mats], dtype=float)[material]
         self._coh = np.array([m.cohesion for m in mats], dtype=float)[material]
+
+    def _warn_stuck_spin(self) -> None:
+        """Friction makes contacts stick, and a small disc held by four or more stuck contacts
+        spins unstably at FRAC 0.2 (measured: the high-friction standard scene's force comes
+        out 3x low at 21K cycles, converged at FRAC 0.1). Say so in run.json."""
+        mu = max(m.friction for m in self._materials)
+        h = self._dt / self._substeps
+        lim = stuck_spin_step(self._m_min(), self._k_max(), self._zeta, 4)
+        if mu > 0.2 and h > lim and not self.warnings:
+            need = math.ceil(self._dt / stuck_spin_step(self._m_min(), self._k_max(),
+                                                        self._zeta, 6))
+            self.warnings.append(
+                f"friction {mu:g} with a step of {h:.4g}: a disc held by 4 or more stuck "
+                f"contacts is unstable above {lim:.4g} (docs/stability.md), so results depend "
+                f"on the step; use engine.ball.substeps = {need} or more"
+            )
 
     def _m_min(self) -> float:
         return float(self._mass.min())
@@ -289,6 +317,7 @@ class BallEngine:
             self._substeps = max(self._substeps, math.ceil(self._dt / h_need - 1e-9))
         elif self._policy == "shrink":
             self._dt = min(self._dt, h_need)
+        self._warn_stuck_spin()
         limit = self.stable_step()
         h = self._dt / self._substeps
         if h > limit and self._check_step:
