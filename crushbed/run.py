@@ -3,7 +3,8 @@
 `Simulation.run` advances the engine in one call up to the next cycle at which something has to
 happen, then, at that cycle, in this fixed order:
 
-    1. engine.step(k), cycle += k, time += k * dt
+    1. engine.step(k), cycle += k, time += k * dt; the detectors judge the new state and stop
+       the run on an unphysical one (crushbed.detectors)
     2. loading: wall velocity changes due at this cycle (ALTWALL)
     3. breakage check, if its trigger fires (changes the bed: thesis 4.2-4.3, every 250 cycles)
     4. observers, which never change the bed: history sample (every 100 cycles), checkpoint
