@@ -1,7 +1,7 @@
 """The engine cross-check: its statistics, and the agreement each engine reaches (stated).
 
 The full sweep is `crushbed compare standard --seeds 3` (README); here it runs at smoke size:
-one seed, to 21,000 cycles (jammed, loaded, before most breaks).
+one seed, the standard 23,000 cycles, four configurations.
 """
 
 from __future__ import annotations
@@ -65,7 +65,7 @@ def smoke():
         Config("pymunk (spring)", {"scene.engine": "pymunk", "platen.mode": "spring"}),
         Config("pymunk (kinematic)", {"scene.engine": "pymunk"}),
     ]
-    result = compare("standard", cfgs, seeds=[0], end_time=21000 * dt,
+    result = compare("standard", cfgs, seeds=[0], end_time=23000 * dt,
                      snapshot_time=20000 * dt, convergence_steps=(1, 2), log=lambda s: None)
     return {r["config"]: r for r in result["rows"]}, result
 
@@ -73,10 +73,10 @@ def smoke():
 def test_agreement_each_engine_reaches(smoke):
     """Stated tolerances (measured at this smoke size; the README gives the full sweep):
     ball at the thesis's step is within 0.05 decades of the 4-steps-per-cycle reference in
-    force before the first break, in either loading mode (measured 0.016 and 0.006); pymunk
-    through the spring platen is within 0.4 decades of the soft reference (measured 0.28: its
+    force before the first break, in either loading mode (measured 0.017 and 0.013); pymunk
+    through the spring platen is within 0.4 decades of the soft reference (measured 0.27: its
     rigid bed hands all of the driver's travel to the spring, so it loads up to 2x sooner);
-    pymunk driving the jammed bed kinematically is further off than that (measured 0.49: the
+    pymunk driving the jammed bed kinematically is further off than that (measured 0.51: the
     rigid solver's figure, docs/loading-modes.md)."""
     rows, _ = smoke
     assert rows["ball FRAC 0.2 (kinematic)"]["force"] < 0.05
@@ -84,9 +84,23 @@ def test_agreement_each_engine_reaches(smoke):
     assert rows["pymunk (spring)"]["force"] < 0.4
     assert rows["pymunk (kinematic)"]["force"] > rows["pymunk (spring)"]["force"] + 0.1
     # contact forces normalised by their mean: the same shape of distribution on the soft
-    # engine at both steps (KS < 0.1); pymunk's rigid network differs but not wholly (< 0.5)
-    assert rows["ball FRAC 0.2 (spring)"]["force_distribution"] < 0.1
-    assert rows["pymunk (spring)"]["force_distribution"] < 0.5
+    # engine at both steps (KS < 0.1, measured 0.03-0.07); pymunk's too (< 0.15, measured
+    # 0.05-0.09)
+    for name in rows:
+        assert rows[name]["force_distribution"] < (0.15 if "pymunk" in name else 0.1), name
+
+
+def test_breakage_agreement_each_engine_reaches(smoke):
+    """Breaks, kinematic wall (seed 0's spring reference does not break before 23K, so the
+    break metrics of the spring runs are undefined at this size; the README's sweep has them):
+    ball at the thesis's step breaks at the same check as the reference (first-break error
+    < 1 %, measured 0), with the disc count within 5 % (measured 0.9 %) and the same share of
+    breaks near walls (within 0.1, measured 0.007); pymunk breaks over 5 % of the travel
+    earlier (measured 12 %) and over-breaks by more than 50 % (measured 119 %)."""
+    rows, _ = smoke
+    ball, pm = rows["ball FRAC 0.2 (kinematic)"], rows["pymunk (kinematic)"]
+    assert ball["first_break"] < 0.01 and ball["discs"] < 0.05 and ball["near_walls"] < 0.1
+    assert pm["first_break"] > 0.05 and pm["discs"] > 0.5
 
 
 def test_cost_is_measured_for_every_configuration(smoke):
