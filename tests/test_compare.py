@@ -107,9 +107,7 @@ def test_cost_is_measured_for_every_configuration(smoke):
     rows, result = smoke
     for r in rows.values():
         assert r["seconds_per_sim_second"] > 0 and r["failed"] == 0
-    # the rigid solver costs more per simulated second than the compiled soft law
-    assert rows["pymunk (spring)"]["seconds_per_sim_second"] > \
-        rows["ball FRAC 0.2 (spring)"]["seconds_per_sim_second"]
+    # (how the costs compare is measured in benchmarks/, never asserted: machines are noisy)
     assert {c["loading"] for c in result["convergence"]} == {"kinematic", "spring"}
 
 
