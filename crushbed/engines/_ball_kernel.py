@@ -20,6 +20,29 @@ from numba import njit
 OK, NAN, ESCAPE, OVERLAP = 0, 1, 2, 3
 
 
+@njit(cache=True, inline="always")
+def contact_law(d, vn, vt, k_n, k_s, mstar, mu, coh, fs_old, h, zeta):
+    """One contact of the BALL law (SPEC 2), disc-disc or disc-wall: the normal spring k_n d,
+    the shear spring incremented by k_s vt h and held to the Coulomb limit mu fn + coh, and the
+    dashpots 2 zeta sqrt(m* k) on the normal and (unless slipping) shear relative velocity.
+
+    Returns (fn, fs, fn_total, fs_total): the springs' forces (stored, and what the contact
+    records report) and those plus the dashpots (what moves the bodies).
+    """
+    fn = k_n * d
+    fs = fs_old + k_s * vt * h
+    fmax = mu * fn + coh
+    slip = False
+    if abs(fs) > fmax:
+        fs = math.copysign(fmax, fs)
+        slip = True
+    fn_t = fn - 2.0 * zeta * math.sqrt(mstar * k_n) * vn
+    fs_t = fs
+    if not slip:
+        fs_t += 2.0 * zeta * math.sqrt(mstar * k_s) * vt
+    return fn, fs, fn_t, fs_t
+
+
 @njit(cache=True)
 def build_pairs(x, r, skin, old_i, old_j, old_fs, old_n):
     """Verlet list: all pairs closer than r_i + r_j + skin, from a uniform cell grid (O(N)).
@@ -185,22 +208,12 @@ def advance(
             rvy = v[j, 1] - v[i, 1]
             vn = rvx * nx + rvy * ny
             vt = rvx * tx + rvy * ty - w[i] * r[i] - w[j] * r[j]
-            k_n = kn[i] * kn[j] / (kn[i] + kn[j])
-            k_s = ks[i] * ks[j] / (ks[i] + ks[j])
-            mstar = mass[i] * mass[j] / (mass[i] + mass[j])
-            fn = k_n * d
-            fs = pfs[p] + k_s * vt * h
-            fmax = min(mu[i], mu[j]) * fn + min(coh[i], coh[j])
-            slip = False
-            if abs(fs) > fmax:
-                fs = math.copysign(fmax, fs)
-                slip = True
+            fn, fs, fn_t, fs_t = contact_law(
+                d, vn, vt, kn[i] * kn[j] / (kn[i] + kn[j]), ks[i] * ks[j] / (ks[i] + ks[j]),
+                mass[i] * mass[j] / (mass[i] + mass[j]), min(mu[i], mu[j]),
+                min(coh[i], coh[j]), pfs[p], h, zeta)
             pfs[p] = fs
             pfn[p] = fn
-            fn_t = fn - 2.0 * zeta * math.sqrt(mstar * k_n) * vn
-            fs_t = fs
-            if not slip:
-                fs_t += 2.0 * zeta * math.sqrt(mstar * k_s) * vt
             ex = -fn_t * nx + fs_t * tx
             ey = -fn_t * ny + fs_t * ty
             fx[i] += ex
@@ -252,21 +265,12 @@ def advance(
                 rvy = wvy - v[i, 1]
                 vn = rvx * nx + rvy * ny
                 vt = rvx * tx + rvy * ty - w[i] * r[i]
-                k_n = kn[i] * wkn[k] / (kn[i] + wkn[k])
-                k_s = ks[i] * wks[k] / (ks[i] + wks[k])
-                fn = k_n * d
-                fs = wfs[i, k] + k_s * vt * h
-                fmax = min(mu[i], wmu[k]) * fn + min(coh[i], wcoh[k])
-                slip = False
-                if abs(fs) > fmax:
-                    fs = math.copysign(fmax, fs)
-                    slip = True
+                fn, fs, fn_t, fs_t = contact_law(
+                    d, vn, vt, kn[i] * wkn[k] / (kn[i] + wkn[k]),
+                    ks[i] * wks[k] / (ks[i] + wks[k]), mass[i], min(mu[i], wmu[k]),
+                    min(coh[i], wcoh[k]), wfs[i, k], h, zeta)
                 wfs[i, k] = fs
                 wfn[i, k] = fn
-                fn_t = fn - 2.0 * zeta * math.sqrt(mass[i] * k_n) * vn
-                fs_t = fs
-                if not slip:
-                    fs_t += 2.0 * zeta * math.sqrt(mass[i] * k_s) * vt
                 ex = -fn_t * nx + fs_t * tx
                 ey = -fn_t * ny + fs_t * ty
                 fx[i] += ex
