@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .engines import SimulationError, discs_outside
+from .model import disc_masses
 
 KINDS = {
     "nan": "a position or velocity became NaN or infinite",
@@ -56,31 +57,22 @@ class Detectors:
     def start(self, sim) -> None:
         d = sim.engine.discs()
         self.x0 = d["x"].copy()
-        m = self._mass(sim, d)
+        m = disc_masses(sim.scene.materials, d["r"], d["material"])
         self.ke0 = float(0.5 * np.sum(m * np.sum(d["v"] ** 2, axis=1)))
         self._m = m
         self.wall_mid = _wall_midpoints(sim)
 
-    @staticmethod
-    def _mass(sim, d) -> np.ndarray:
-        rho = np.array([m.density for m in sim.scene.materials])[d["material"]]
-        return np.pi * d["r"] ** 2 * rho
-
-    def rebase(self, sim) -> None:
-        """After breakage changes the disc set: keep the energy account, re-anchor gravity."""
+    def rebase(self, sim, before: np.ndarray) -> None:
+        """After breakage changes the disc set: bank gravity's work on the discs as they were
+        (centres `before`), and re-anchor on the new set."""
+        self.work_in += self._gravity_work(sim, before)
         d = sim.engine.discs()
-        g = np.asarray(sim.scene.gravity, dtype=float)
-        if self.x0 is not None and np.any(g != 0):
-            self.work_in += self._gravity_work(sim)
         self.x0 = d["x"].copy()
-        self._m = self._mass(sim, d)
+        self._m = disc_masses(sim.scene.materials, d["r"], d["material"])
 
-    def _gravity_work(self, sim) -> float:
+    def _gravity_work(self, sim, x: np.ndarray) -> float:
         g = np.asarray(sim.scene.gravity, dtype=float)
-        if not np.any(g != 0) or self.x0 is None:
-            return 0.0
-        x = sim.engine.discs()["x"]
-        if len(x) != len(self.x0):
+        if not np.any(g != 0) or self.x0 is None or len(x) != len(self.x0):
             return 0.0
         return float(np.sum(self._m * ((x - self.x0) @ g)))
 
@@ -106,7 +98,7 @@ class Detectors:
             self.wall_speed = max(self.wall_speed, float(np.max(speed, initial=0.0)))
         self.wall_mid = mid
         impacts = 0.5 * float(np.sum(self._m)) * (2.0 * self.wall_speed) ** 2
-        budget = self.ke0 + self.work_in + impacts + max(0.0, self._gravity_work(sim))
+        budget = self.ke0 + self.work_in + impacts + max(0.0, self._gravity_work(sim, d["x"]))
         ke = report.kinetic_energy
         if ke > self.energy_floor and ke > self.energy_factor * max(budget, self.energy_floor):
             raise SimulationError(
@@ -119,7 +111,6 @@ class Detectors:
         c = sim.contacts()
         if len(c) and np.any(c.is_wall):
             wc = c.select(c.is_wall)
-            d = sim.engine.discs()
             kn_disc = np.array([m.kn for m in sim.scene.materials])[d["material"]][wc.disc]
             kn_wall = np.array([sim.scene.materials[w.material].kn for w in sim.scene.walls])
             kw = kn_wall[wc.wall]

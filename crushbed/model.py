@@ -49,6 +49,12 @@ class Material:
                 raise SceneError(f"material {self.name!r}: {key} must be >= 0, got {value}")
 
 
+def disc_masses(materials: list[Material], r: np.ndarray, material: np.ndarray) -> np.ndarray:
+    """Mass of each disc, pi R^2 rho (SPEC 1), shape (N,)."""
+    rho = np.array([m.density for m in materials])[np.asarray(material, dtype=np.int64)]
+    return np.pi * np.asarray(r, dtype=float) ** 2 * rho
+
+
 @dataclass
 class Wall:
     """A straight wall, as BALL's DEFWALL defines it: a point, an angle and a length (SPEC 1).

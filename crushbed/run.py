@@ -193,7 +193,7 @@ class Simulation:
         self.next_id += nf
         self.n_broken += len(parents)
         self.fines_area += float(np.sum(breakage_mod.fines_area(d["r"][parents])))
-        self.detectors.rebase(self)
+        self.detectors.rebase(self, d["x"])
         return len(parents)
 
     # ------------------------------------------------------------------ observing

@@ -15,7 +15,7 @@ import math
 import numpy as np
 
 from .. import contacts as contacts_mod
-from ..model import Scene, SceneError
+from ..model import Scene, SceneError, disc_masses
 from . import SimulationError, StepReport, engine_options, surviving_order
 from . import _ball_kernel as kernel
 
@@ -169,8 +169,7 @@ class BallEngine:
         self._v = np.ascontiguousarray(v, dtype=float).reshape(-1, 2).copy()
         self._w = np.ascontiguousarray(w, dtype=float).reshape(-1).copy()
         self._mat = material.copy()
-        rho = np.array([m.density for m in mats])[material]
-        self._mass = np.pi * self._r**2 * rho
+        self._mass = disc_masses(mats, self._r, material)
         self._inertia = 0.5 * self._mass * self._r**2
         self._kn = np.array([m.kn for m in mats], dtype=float)[material]
         self._ks = np.array([m.ks for m in mats], dtype=float)[material]

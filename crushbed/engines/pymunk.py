@@ -32,7 +32,7 @@ import pymunk
 import pymunk.batch as pb
 
 from .. import contacts as contacts_mod
-from ..model import Scene, SceneError
+from ..model import Scene, SceneError, disc_masses
 from . import (
     SimulationError,
     StepReport,
@@ -106,8 +106,7 @@ class PymunkEngine:
         self._alpha = scene.damping.global_
         self._vcap = float(scene.velocity_cap or 0.0)
 
-        rho = np.array([m.density for m in self._materials])[bed.material]
-        mass = np.pi * bed.r**2 * rho
+        mass = disc_masses(self._materials, bed.r, bed.material)
         k_max = max(max(m.kn, m.ks) for m in (self._materials[i] for i in set(bed.material)))
         ts = scene.timestep
         self._dt = float(ts.dt) if ts.dt is not None else frac_step(float(mass.min()), k_max,
@@ -207,11 +206,11 @@ class PymunkEngine:
         self._platen = {"wall": k, "driver": driver, "mass": mass, "dashpot": c}
 
     def _add_discs(self, x, r, v, w, material) -> None:
-        rho = np.array([m.density for m in self._materials])
-        for xi, ri, vi, wi, mi in zip(np.asarray(x, float), np.asarray(r, float),
-                                      np.asarray(v, float), np.asarray(w, float),
-                                      np.asarray(material, np.int64), strict=True):
-            m = math.pi * ri * ri * rho[mi]
+        masses = disc_masses(self._materials, r, material)
+        for xi, ri, vi, wi, mi, m in zip(np.asarray(x, float), np.asarray(r, float),
+                                         np.asarray(v, float), np.asarray(w, float),
+                                         np.asarray(material, np.int64), masses, strict=True):
+            m = float(m)
             body = pymunk.Body(m, 0.5 * m * ri * ri)
             body.position = (float(xi[0]), float(xi[1]))
             body.velocity = (float(vi[0]), float(vi[1]))
