@@ -26,7 +26,7 @@ import numpy as np
 from . import breakage as breakage_mod
 from . import failure, stress
 from .detectors import Detectors
-from .engines import Engine, SimulationError, make_engine, surviving_order
+from .engines import PORTABLE, Engine, SimulationError, make_engine, surviving_order
 from .history import EVENT_UNITS, HISTORY_UNITS, CsvLog
 from .model import Scene
 from .triggers import After, Periodic, Trigger
@@ -251,12 +251,14 @@ class Simulation:
         row = self.sample()
         self.rows.append(row)
         if self._history is None and self.out is not None:
-            cols = list(row)
-            units = dict(HISTORY_UNITS, **{f"force_{n}": "force, + compressive"
-                                           for n in self.wall_names})
-            self._history = CsvLog(self.out / "history.csv", cols, units)
+            self._history = self._history_log(list(row))
         if self._history is not None:
             self._history.write(row)
+
+    def _history_log(self, columns: list[str]) -> CsvLog:
+        units = dict(HISTORY_UNITS, **{f"force_{n}": "force, + compressive"
+                                       for n in self.wall_names})
+        return CsvLog(self.out / "history.csv", columns, units)
 
     def _log_event(self, event: dict) -> None:
         self.events.append(event)
@@ -278,9 +280,8 @@ class Simulation:
             self._events_log = CsvLog(self.out / "events.csv", list(EVENT_UNITS), EVENT_UNITS)
             for e in self.events:  # events from before a restart
                 self._events_log.write(e)
-        if self._history is None and self.rows:
-            cols = list(self.rows[0])
-            self._history = CsvLog(self.out / "history.csv", cols, HISTORY_UNITS)
+        if self._history is None and self.rows:  # rows from before a restart
+            self._history = self._history_log(list(self.rows[0]))
             for r in self.rows:
                 self._history.write(r)
 
@@ -397,8 +398,7 @@ class Simulation:
             if sim.engine.name == meta["engine"]:
                 sim.engine.set_state(state)
             else:  # another engine's checkpoint: start from its discs and walls
-                sim.engine.load_portable({k[len("portable/"):]: v for k, v in state.items()
-                                          if k.startswith("portable/")})
+                sim.engine.load_portable({k: state[f"portable/{k}"] for k in PORTABLE})
             sim.strength = z["sim/strength"].copy()
             sim.generation = z["sim/generation"].copy()
             sim.disc_id = z["sim/disc_id"].copy()
