@@ -92,11 +92,17 @@ def timed(sim: Simulation, cycles: int, repeats: int, speed: float) -> tuple[flo
     return statistics.median(times) / (cycles * sim.engine.n), len(c) / sim.engine.n
 
 
+def compress(sim: Simulation, n_discs: int) -> None:
+    """Drive the top wall in by a third of the box height at 2 units/s: the dense state."""
+    x0, x1, y0, y1 = scaled_box(n_discs)
+    sim.engine.set_wall_motion(sim.scene.wall_index("top"), (0.0, -2.0), 0.0)
+    sim.run(int(0.33 * (y1 - y0) / (2.0 * sim.engine.dt)))
+
+
 def per_disc_cycle(n_discs: int, cycles: int, repeats: int) -> tuple[tuple, tuple]:
     sim = scaled_sim(n_discs)
     loose = timed(sim, cycles, repeats, 0.0)
-    x0, x1, y0, y1 = scaled_box(n_discs)
-    sim.run(int(0.33 * (y1 - y0) / (2.0 * sim.engine.dt)))
+    compress(sim, n_discs)
     return loose, timed(sim, cycles, repeats, 0.5)
 
 

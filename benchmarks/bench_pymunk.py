@@ -21,10 +21,9 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from bench_ball import scaled_sim  # noqa: E402
+from bench_ball import compress, scaled_sim  # noqa: E402
 
 from crushbed.engines import make_engine  # noqa: E402
-from crushbed.generate import scaled_box  # noqa: E402
 from crushbed.run import Simulation  # noqa: E402
 from crushbed.scene import load_scene  # noqa: E402
 
@@ -89,9 +88,7 @@ def main() -> None:
         pm.load_portable(ball.engine.portable_state())
         loose_b = rate(ball.engine, cycles * 5, 3, top, 0.0)
         loose_p = rate(pm, cycles, 3, top, 0.0)
-        x0, x1, y0, y1 = scaled_box(n)
-        ball.engine.set_wall_motion(top, (0.0, -2.0), 0.0)
-        ball.run(int(0.33 * (y1 - y0) / (2.0 * ball.engine.dt)))
+        compress(ball, n)
         pm = make_engine(ball.scene, "pymunk")
         pm.load_portable(ball.engine.portable_state())
         dense_b = rate(ball.engine, cycles * 5, 3, top, 0.5)
