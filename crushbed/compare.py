@@ -127,13 +127,13 @@ class RunResult:
     cycles: int
 
 
-def run_one(scene_name: str, cfg: Config, seed: int, end_time: float,
-            snapshot_time: float, intervals_time: tuple[float, float] | None = None) -> RunResult:
-    """Run `cfg` on one seed to `end_time` (simulated), with a contact snapshot."""
+def run_one(scene_name: str, cfg: Config, seed: int, end_time: float, snapshot_time: float,
+            base_dt: float) -> RunResult:
+    """Run `cfg` on one seed to `end_time` (simulated), with a contact snapshot. `base_dt` is
+    the scene's own cycle length, which the triggers' intervals are counted in."""
     scene = load_scene(scene_name, {"scene.seed": seed, **cfg.overrides})
     probe = Simulation(scene)
     dt = probe.engine.dt
-    base_dt = load_scene(scene_name).timestep.dt or _auto_dt(scene_name)
     if not math.isclose(dt, base_dt, rel_tol=1e-9):
         # a different cycle length: keep the triggers at the same times
         ratio = base_dt / dt
@@ -167,10 +167,6 @@ def run_one(scene_name: str, cfg: Config, seed: int, end_time: float,
     return RunResult(cfg.name, seed, status, disp, h["top_force"], h["n_discs"], first, near,
                      n_breaks, forces / forces.mean() if len(forces) else forces, seconds,
                      sim.time, sim.cycle)
-
-
-def _auto_dt(scene_name: str) -> float:
-    return Simulation(load_scene(scene_name)).engine.dt
 
 
 def _multiple(n: int, k: int) -> int:
@@ -293,7 +289,8 @@ def compare(scene_name: str = "standard", configs: list[Config] | None = None,
 
     def do(cfg: Config) -> list[RunResult]:
         if cfg.name not in runs:
-            runs[cfg.name] = [run_one(scene_name, cfg, s, end_time, snapshot_time) for s in seeds]
+            runs[cfg.name] = [run_one(scene_name, cfg, s, end_time, snapshot_time, dt0)
+                              for s in seeds]
             c = cost(runs[cfg.name])
             log(f"  {cfg.name:<44} {c['seconds_per_sim_second'] * 1e3:8.2f} ms/sim-s  "
                 f"{c['status']}")
