@@ -60,7 +60,7 @@ import numpy as np
 
 from .detectors import KINDS
 from .engines import ENGINES, SimulationError
-from .engines.ball import critical_step, frac_step
+from .engines.ball import critical_step, frac_step, stuck_spin_step
 from .generate import box_walls, place_discs
 from .model import (
     Bed,
@@ -639,8 +639,8 @@ def rotation_limit(n: int, zeta: float = 0.5, frac: float = FRAC) -> float:
     if n < 2:
         raise ValueError("rotation_limit needs n >= 2 contacts around the disc (one contact "
                          "couples spin and translation)")
-    zm = zeta * math.sqrt(2.0 * n)
-    return (math.sqrt(1.0 + zm * zm) - zm) / (frac * math.sqrt(n))
+    # the engine's own limit, as a multiple of the FRAC rule (mass and stiffness cancel)
+    return stuck_spin_step(1.0, 1.0, zeta, n) / frac_step(1.0, 1.0, frac)
 
 
 def caged_disc(n: int, f: float, zeta: float = 0.5, friction: float = 1.0,

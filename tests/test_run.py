@@ -223,13 +223,8 @@ def test_high_friction_at_frac_0_2_is_flagged():
     """A small disc held by 4+ stuck contacts is unstable at FRAC 0.2 (docs/stability.md): a
     high-friction scene says so and how many substeps fix it; low friction (contacts slip) and
     a fine enough step do not warn."""
-    from crushbed.engines.ball import frac_step, stuck_spin_step
-    from crushbed.stability import rotation_limit
-
-    m, k = 2000 * np.pi * 100, 1.5e9
-    for n in (2, 4, 6):
-        assert stuck_spin_step(m, k, 0.5, n) == pytest.approx(
-            rotation_limit(n, 0.5) * frac_step(m, k, 0.2), rel=1e-12)
+    # (the limit itself, ball.stuck_spin_step, is checked against a caged disc on the engine
+    # in test_stability.py)
     high = {"materials.disc.friction": 1.0, "materials.wall.friction": 1.0}
     eng = make_engine(load_scene("standard", high))
     assert any("substeps = 2" in w for w in eng.warnings)
