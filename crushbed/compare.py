@@ -380,7 +380,9 @@ def write_outputs(result: dict, out: Path) -> list[Path]:
                        zorder=3, **style)
             if np.isfinite(y):
                 # alternate label sides so that neighbouring points stay readable
-                ax.annotate(r["config"], (c, max(y, 1e-4)), fontsize=6, color="0.25",
+                # errors below the axis floor (1e-4; often exactly 0) are drawn on it and say so
+                label = r["config"] + (f" (error {y:.1g})" if y < 1e-4 else "")
+                ax.annotate(label, (c, max(y, 1e-4)), fontsize=6, color="0.25",
                             xytext=(4, 3 if i % 2 else -8), textcoords="offset points")
         if not any(np.isfinite(e) for _, e in pts):
             ax.text(0.5, 0.5, "no configuration gave this metric (no breaks, or all failed)",
