@@ -1,0 +1,56 @@
+"""Refactors keep behaviour: the golden outputs recorded by tests/golden/record.py.
+
+Ball is deterministic, so its files must match byte for byte. pymunk is repeatable only to
+rounding (about 1e-14 relative between two identical runs), so its numbers are compared to
+1e-9 relative, its integers and headers exactly.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from golden.record import ENGINES, FILES, HERE, RUNS, micro_arrays, run_case
+
+from crushbed.history import read_csv
+
+
+@pytest.mark.parametrize("case", [c for c in RUNS if c.startswith("ball")])
+def test_ball_standard_runs_are_byte_identical(case, tmp_path):
+    run_case(case, tmp_path)
+    for f in FILES:
+        got, want = (tmp_path / f).read_bytes(), (HERE / case / f).read_bytes()
+        assert got == want, f"{case}/{f} differs from the golden file"
+
+
+@pytest.mark.parametrize("case", [c for c in RUNS if not c.startswith("ball")])
+def test_pymunk_standard_run_matches_within_its_repeatability(case, tmp_path):
+    run_case(case, tmp_path)
+    for f in FILES:
+        got, want = read_csv(tmp_path / f), read_csv(HERE / case / f)
+        assert list(got) == list(want), f"{case}/{f}: columns differ"
+        for col in want:
+            _close(got[col], want[col], f"{case}/{f}:{col}")
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_micro_scenes_match(engine):
+    got = micro_arrays(engine)
+    with np.load(Path(HERE) / f"micro_{engine}.npz") as z:
+        assert sorted(got) == sorted(z.files)
+        for k in z.files:
+            if engine == "ball":
+                assert np.array_equal(got[k], z[k]), f"micro-scene {engine} {k} differs"
+            else:
+                _close(got[k], z[k], f"micro-scene {engine} {k}")
+
+
+def _close(got, want, what: str) -> None:
+    assert np.shape(got) == np.shape(want), f"{what}: shape differs"
+    if want.dtype.kind in "US":
+        assert np.array_equal(got, want), what
+    else:
+        np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-9 * np.max(np.abs(want),
+                                                                           initial=0.0),
+                                   err_msg=what)
