@@ -27,16 +27,16 @@ import tempfile
 import time
 from pathlib import Path
 
-from crushbed.generate import place_discs, scaled_box, scaled_region, scaled_standard_sizes
+from crushbed.build.generate import place_discs, scaled_box, scaled_region, scaled_standard_sizes
+from crushbed.build.scene import load_scene
 from crushbed.model import Bed, Breakage, LoadStep, Scene
-from crushbed.run import Simulation
-from crushbed.scene import load_scene
+from crushbed.sim.simulation import Simulation
 
 ROOT = Path(__file__).resolve().parents[1]
 FIRST_RUN = """
 import time; t = time.perf_counter()
-from crushbed.scene import load_scene
-from crushbed.run import Simulation
+from crushbed.build.scene import load_scene
+from crushbed.sim.simulation import Simulation
 Simulation(load_scene("standard")).run(23000)
 print(time.perf_counter() - t)
 """
@@ -64,7 +64,7 @@ def scaled_sim(n_discs: int, seed: int = 0) -> Simulation:
     """A scaled standard bed whose top wall moves down at 2 units/s."""
     std = load_scene("standard")
     x0, x1, y0, y1 = scaled_box(n_discs)
-    from crushbed.generate import box_walls
+    from crushbed.build.generate import box_walls
 
     x, r = place_discs(scaled_standard_sizes(n_discs), scaled_region(n_discs), seed)
     scene = Scene(

@@ -15,9 +15,9 @@ import os
 import statistics
 import time
 
-from crushbed import ensemble
-from crushbed.run import Simulation
-from crushbed.scene import load_scene
+from crushbed.analysis import ensemble
+from crushbed.build.scene import load_scene
+from crushbed.sim.simulation import Simulation
 
 
 def one(seed: int) -> float:

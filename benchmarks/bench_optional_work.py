@@ -16,7 +16,8 @@ A. The loaded phase, 19,000 -> 23,000 cycles, from a checkpoint at 19,000 cycles
    - "in step" (pymunk): the Space's step is wrapped, so the extra read comes after every pymunk
      step and everything else is exactly the default.
    The extra work: contact records (engine.contacts()), pymunk impulses (the arbiters, or
-   engine.wall_forces()), and stress (crushbed.stress.plane_sweep + love_weber on all discs).
+   engine.wall_forces()), and stress (crushbed.physics.stress.plane_sweep + love_weber on all
+   discs).
    The default reads contacts only at breakage checks (every 250 cycles) and wall forces after
    each stretch the run loop asks for (samples every 100 cycles, checks).
 B. The per-call costs at 23,000 cycles, what the default reads in the stretch, and so the share
@@ -47,9 +48,9 @@ from pathlib import Path
 
 import numpy as np
 
-from crushbed import failure, stress
-from crushbed.run import Simulation
-from crushbed.scene import load_scene
+from crushbed.build.scene import load_scene
+from crushbed.physics import failure, stress
+from crushbed.sim.simulation import Simulation
 
 SCENES = {"ball": {}, "pymunk": {"scene.engine": "pymunk", "platen.mode": "spring"}}
 START, END = 19000, 23000

@@ -7,15 +7,15 @@ import math
 import numpy as np
 import pytest
 
-from crushbed.breakage import (
+from crushbed.physics.breakage import (
     FRAGMENT_AREA_FRACTION,
     cluster,
     fines_area,
     fragments_velocity,
     orientation_angles,
 )
-from crushbed.contacts import Contacts
-from crushbed.stress import love_weber
+from crushbed.physics.contacts import Contacts
+from crushbed.physics.stress import love_weber
 
 TOL = 1e-12
 

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from crushbed.cli import main
-from crushbed.history import read_csv
+from crushbed.sim.history import read_csv
 
 ROOT = Path(__file__).resolve().parents[1]
 

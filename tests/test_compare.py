@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from crushbed.compare import (
+from crushbed.analysis.compare import (
     METRICS,
     Config,
     RunResult,
@@ -55,8 +55,8 @@ def test_metrics_by_hand():
 
 @pytest.fixture(scope="module")
 def smoke():
-    from crushbed.run import Simulation
-    from crushbed.scene import load_scene
+    from crushbed.build.scene import load_scene
+    from crushbed.sim.simulation import Simulation
 
     dt = Simulation(load_scene("standard")).engine.dt
     cfgs = [

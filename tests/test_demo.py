@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from crushbed import demo
-from crushbed.scene import load_scene
+from crushbed.analysis import demo
+from crushbed.build.scene import load_scene
 
 # A run that breaks discs early: at strength 1e4 two discs break at the check of cycle 2000.
 BREAKING = {"breakage.strength.value": 1e4, "scene.cycles": 2500}

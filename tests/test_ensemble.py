@@ -1,5 +1,5 @@
-"""crushbed.ensemble: run_many on each backend (serial, process pool, Dask), failures, the shared
-flags, and the summary statistics.
+"""crushbed.analysis.ensemble: run_many on each backend (serial, process pool, Dask), failures,
+the shared flags, and the summary statistics.
 
 The task functions are at module level: worker processes import this module by name to
 unpickle them (pytest puts tests/ on sys.path, and the workers inherit it).
@@ -19,8 +19,8 @@ import time
 import numpy as np
 import pytest
 
-from crushbed import ensemble
-from crushbed.ensemble import EnsembleError, fmt_stats, geo_stats, run_many, stats
+from crushbed.analysis import ensemble
+from crushbed.analysis.ensemble import EnsembleError, fmt_stats, geo_stats, run_many, stats
 
 SEEDS = [3, 1, 2, 5]
 
@@ -28,8 +28,8 @@ SEEDS = [3, 1, 2, 5]
 def short_run(seed: int) -> tuple[float, float]:
     """A 300-cycle standard-scene run: the top-wall force and the mean height of the discs at
     the end (the height depends on the packing, so each seed gives a different number)."""
-    from crushbed.run import Simulation
-    from crushbed.scene import load_scene
+    from crushbed.build.scene import load_scene
+    from crushbed.sim.simulation import Simulation
 
     sim = Simulation(load_scene("standard", {"scene.seed": seed, "scene.cycles": 300})).run()
     return float(sim.history()["top_force"][-1]), float(sim.engine.discs()["x"][:, 1].mean())

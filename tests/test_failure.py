@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from crushbed.contacts import Contacts
-from crushbed.failure import evaluate
 from crushbed.model import Breakage
+from crushbed.physics.contacts import Contacts
+from crushbed.physics.failure import evaluate
 
 P, R = 4.0, 2.0  # P/2R = 1
 
@@ -139,9 +139,9 @@ def test_disc_without_contacts_has_zero_value(criterion):
 def test_could_fail_is_an_exact_bound():
     """The run loop skips the sweep when no disc can fail: the bound sum|F|/R must never be
     below the criterion's value (else a break would be missed)."""
-    from crushbed.contacts import Contacts
-    from crushbed.failure import could_fail, evaluate
     from crushbed.model import Breakage
+    from crushbed.physics.contacts import Contacts
+    from crushbed.physics.failure import could_fail, evaluate
 
     rng = np.random.default_rng(7)
     n, m = 40, 240

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from crushbed import figures
+from crushbed.studies import figures
 
 
 def test_figures_and_gallery_at_smoke_size(tmp_path):

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from crushbed.generate import (
+from crushbed.build.generate import (
     STANDARD_REGION,
     STANDARD_SIZES,
     box_walls,

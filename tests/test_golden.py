@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from golden.record import ENGINES, FILES, HERE, RUNS, micro_arrays, run_case
 
-from crushbed.history import read_csv
+from crushbed.sim.history import read_csv
 
 
 @pytest.mark.parametrize("case", [c for c in RUNS if c.startswith("ball")])

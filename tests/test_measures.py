@@ -1,12 +1,12 @@
-"""The measures the Chapter 5 studies read (crushbed.measures), on hand-worked cases."""
+"""The measures the Chapter 5 studies read (crushbed.analysis.measures), on hand-worked cases."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from crushbed import measures
-from crushbed.contacts import Contacts
+from crushbed.analysis import measures
+from crushbed.physics.contacts import Contacts
 
 
 def test_force_drops_from_peak_to_next_trough():

@@ -20,9 +20,11 @@ import numpy as np
 import pytest
 from conftest import ceiling, floor, make_scene, material, run_until_apart
 
-from crushbed import microscenes
 from crushbed.engines import make_engine
-from crushbed.microscenes import (
+from crushbed.model import Platen, Wall
+from crushbed.physics.stress import plane_sweep
+from crushbed.studies import microscenes
+from crushbed.studies.microscenes import (
     MU_CRIT,
     SEED,
     crush_three_discs,
@@ -33,8 +35,6 @@ from crushbed.microscenes import (
     three_discs,
     write_figures,
 )
-from crushbed.model import Platen, Wall
-from crushbed.stress import plane_sweep
 
 S3 = math.sqrt(3.0)
 PNG = b"\x89PNG\r\n\x1a\n"
@@ -42,7 +42,7 @@ PNG = b"\x89PNG\r\n\x1a\n"
 
 @functools.cache
 def _pressed(engine, mu):
-    """The three discs of Fig. 5.7 (crushbed.microscenes.three_discs, K = 2e3) pressed 2 R,
+    """The three discs of Fig. 5.7 (crushbed.studies.microscenes.three_discs, K = 2e3) pressed 2 R,
     run once per engine and friction and shared by the test below and the figure's test, which
     only read the engine's state."""
     return crush_three_discs(engine, mu, travel=2.0, K=2e3)
@@ -50,14 +50,14 @@ def _pressed(engine, mu):
 
 @functools.cache
 def _squeezed(engine):
-    """The watermelon seed of Fig. 5.16 (crushbed.microscenes.squeeze_seed), run once per
+    """The watermelon seed of Fig. 5.16 (crushbed.studies.microscenes.squeeze_seed), run once per
     engine and shared by test_watermelon_seed (which steps its engine on afterwards) and the
     figure's test (which reads only the recorded arrays and frames)."""
     return squeeze_seed(engine, 20, keep_frames=True)
 
 
 # ---------------------------------------------------------------- thesis Fig. 5.7
-# The scene (crushbed.microscenes.three_discs): two discs of R = 1 touching on the floor, a
+# The scene (crushbed.studies.microscenes.three_discs): two discs of R = 1 touching on the floor, a
 # third in the notch on top (the centres an equilateral triangle), a spring platen resting on
 # the top disc, no side walls. MU_CRIT = tan 15 = 2 - sqrt(3) = 0.268, derived below.
 
@@ -153,8 +153,9 @@ def test_three_discs_roll_apart_under_a_smooth_top_disc(engine):
 
 
 # ---------------------------------------------------------------- thesis Fig. 5.16
-# The scene (crushbed.microscenes.watermelon_seed): smooth discs A, B, C in a column against a
-# left wall, B offset sideways; squeeze_seed runs it and seed_model is the rigid-body model.
+# The scene (crushbed.studies.microscenes.watermelon_seed): smooth discs A, B, C in a column
+# against a left wall, B offset sideways; squeeze_seed runs it and seed_model is the
+# rigid-body model.
 
 
 def test_watermelon_seed(engine):

@@ -13,7 +13,7 @@ import pytest
 from conftest import ceiling, floor, make_scene, material, run_until_apart
 
 from crushbed.engines import make_engine
-from crushbed.stress import plane_sweep
+from crushbed.physics.stress import plane_sweep
 
 
 @pytest.mark.parametrize("zeta", [0.0, 0.1, 0.3, 0.6])
@@ -190,7 +190,7 @@ def test_disc_under_a_loaded_platen(engine):
 
 def test_dt_of_the_standard_bed(engine):
     """rho = 2000, r_min = 10, k = 1.5e9, FRAC = 0.2 give the thesis's 8.187e-3 (SPEC 3)."""
-    from crushbed.scene import load_scene
+    from crushbed.build.scene import load_scene
 
     eng = make_engine(load_scene("standard"), engine)
     assert eng.dt == pytest.approx(8.187e-3, abs=5e-7)
@@ -207,10 +207,10 @@ def test_settled_bed_is_in_force_and_moment_balance(engine):
     FRAC = 0.2 at the edge of the explicit scheme's stable range once contact damping is on; at
     0.2 this bed keeps ringing (kinetic energy ~1e2 after 40,000 cycles, measured) instead of
     settling."""
-    from crushbed.engines.ball import frac_step
-    from crushbed.generate import box_walls, place_discs
+    from crushbed.build.generate import box_walls, place_discs
+    from crushbed.engines.ball.engine import frac_step
     from crushbed.model import LoadStep, Platen
-    from crushbed.run import Simulation
+    from crushbed.sim.simulation import Simulation
 
     x, r = place_discs([(3.0, 7), (2.0, 16)], (1, 29, 1, 29), seed=4)
     mat = material(kn=1e6, friction=0.3, density=1.0)

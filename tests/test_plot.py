@@ -9,7 +9,7 @@ import pytest
 from matplotlib.image import imread
 
 from crushbed import plot
-from crushbed.contacts import Contacts, build
+from crushbed.physics.contacts import Contacts, build
 
 
 def _three_discs():

@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 from conftest import floor, make_scene, material
 
+from crushbed.build.scene import load_scene
 from crushbed.engines import SimulationError, make_engine
-from crushbed.history import read_csv
 from crushbed.model import Breakage, SceneError, Strength, Timestep
-from crushbed.run import Simulation
-from crushbed.scene import load_scene
+from crushbed.sim.history import read_csv
+from crushbed.sim.simulation import Simulation
 
 
 def squeezed_bed(seed=0, cycles=2000, **breakage):

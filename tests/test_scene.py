@@ -8,9 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from crushbed.generate import STANDARD_REGION, STANDARD_SIZES, place_discs
+from crushbed.build.generate import STANDARD_REGION, STANDARD_SIZES, place_discs
+from crushbed.build.scene import load_scene, parse_scene, read_bed_csv, write_bed_csv
 from crushbed.model import Bed, SceneError
-from crushbed.scene import load_scene, parse_scene, read_bed_csv, write_bed_csv
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -1,5 +1,6 @@
-"""Stability maps (crushbed.stability): the failures each engine has, and that the run's own
-detectors name them. The full maps are docs/figures/stability_*.png (docs/stability.md)."""
+"""Stability maps (crushbed.analysis.stability): the failures each engine has, and that the
+run's own detectors name them. The full maps are docs/figures/stability_*.png
+(docs/stability.md)."""
 
 from __future__ import annotations
 
@@ -9,11 +10,11 @@ import numpy as np
 import pytest
 from conftest import make_scene, material
 
-from crushbed import stability as st
+from crushbed.analysis import stability as st
+from crushbed.build.generate import box_walls
 from crushbed.engines import SimulationError
-from crushbed.generate import box_walls
 from crushbed.model import SceneError
-from crushbed.run import Simulation
+from crushbed.sim.simulation import Simulation
 
 SPEC = st.BedSpec()
 

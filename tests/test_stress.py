@@ -11,8 +11,8 @@ import math
 import numpy as np
 import pytest
 
-from crushbed.contacts import Contacts
-from crushbed.stress import (
+from crushbed.physics.contacts import Contacts
+from crushbed.physics.stress import (
     love_weber,
     plane_sweep,
     rotated_sweep,

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from crushbed import measures
+from crushbed.analysis import measures
 from crushbed.studies import common, loading, velocity_cap
 from crushbed.studies.common import FULL
 

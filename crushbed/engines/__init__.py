@@ -17,14 +17,14 @@ from typing import Protocol
 
 import numpy as np
 
-from ..contacts import Contacts
-from ..model import Scene, SceneError
+from crushbed.model import Scene, SceneError
+from crushbed.physics.contacts import Contacts
 
 
 class SimulationError(RuntimeError):
     """The run went unphysical or numerically unstable; the message says what and where.
 
-    `kind` names the detector that fired (crushbed.detectors.KINDS): "nan", "escape",
+    `kind` names the detector that fired (crushbed.sim.checks.KINDS): "nan", "escape",
     "overlap", "energy", "wall_force", "step" (timestep above the stable limit), "options".
     """
 
@@ -159,11 +159,11 @@ def make_engine(scene: Scene, name: str | None = None) -> Engine:
     """Build the engine named `name` (default: the scene's) for `scene`."""
     name = name or scene.engine
     if name == "ball":
-        from .ball import BallEngine
+        from crushbed.engines.ball.engine import BallEngine
 
         return BallEngine(scene)
     if name == "pymunk":
-        from .pymunk import PymunkEngine
+        from crushbed.engines.pymunk import PymunkEngine
 
         return PymunkEngine(scene)
     raise SceneError(f"unknown engine {name!r}; choose one of: {', '.join(ENGINES)}")

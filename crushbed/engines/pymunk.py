@@ -31,16 +31,16 @@ import numpy as np
 import pymunk
 import pymunk.batch as pb
 
-from .. import contacts as contacts_mod
-from ..model import Scene, SceneError, disc_masses
-from . import (
+from crushbed.engines import (
     SimulationError,
     StepReport,
     discs_behind_walls,
     engine_options,
     surviving_order,
 )
-from .ball import frac_step, platen_settings
+from crushbed.engines.ball.engine import frac_step, platen_settings
+from crushbed.model import Scene, SceneError, disc_masses
+from crushbed.physics import contacts as contacts_mod
 
 OPTIONS = {
     "iterations": "solver iterations per step (pymunk default 10)",

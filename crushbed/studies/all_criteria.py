@@ -56,8 +56,10 @@ from pathlib import Path
 
 import numpy as np
 
-from crushbed import failure, measures, plot
-from crushbed.run import Simulation
+from crushbed import plot
+from crushbed.analysis import measures
+from crushbed.physics import failure
+from crushbed.sim.simulation import Simulation
 from crushbed.studies import common
 from crushbed.studies.common import LOW, Branch, BranchResult, Finding, Plan
 

@@ -22,7 +22,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from crushbed import measures
+from crushbed.analysis import measures
 from crushbed.studies import common
 from crushbed.studies.common import Finding, Plan
 

@@ -26,10 +26,10 @@ from pathlib import Path
 
 import numpy as np
 
-from crushbed.contacts import Contacts
+from crushbed.build.scene import load_scene
 from crushbed.engines import PHYSICAL_LOADING, SimulationError
-from crushbed.run import Simulation
-from crushbed.scene import load_scene
+from crushbed.physics.contacts import Contacts
+from crushbed.sim.simulation import Simulation
 
 #: Thesis 5.3: friction 0.05 (low) and 1.0 (high), discs and walls alike.
 LOW = {"materials.disc.friction": 0.05, "materials.wall.friction": 0.05}
@@ -197,7 +197,7 @@ def finite(values: Sequence[float]) -> np.ndarray:
 def spread(values: Sequence[float], kind: str = "plain") -> str:
     """'mean ± sd (min-max), n' for a quantity over seeds; kind "cycles" prints thousands of
     cycles, "force" a geometric mean with its range, "percent" a share as %."""
-    from crushbed.ensemble import geo_stats, stats
+    from crushbed.analysis.ensemble import geo_stats, stats
 
     v = finite(values)  # infinities count as missing too
     n_all = len(list(values))
@@ -284,7 +284,7 @@ def parser(prog: str, description: str):
     """The command line every study shares: seeds, engine, size, output, where to run."""
     import argparse
 
-    from crushbed import ensemble
+    from crushbed.analysis import ensemble
     from crushbed.engines import ENGINES
 
     p = argparse.ArgumentParser(prog=prog, description=description,
@@ -309,8 +309,8 @@ def run_study(task: Callable, seeds: Sequence[int], engine: str, plan: Plan,
               workers: int | None = None, scheduler: str | None = None,
               progress: bool = False) -> list[dict]:
     """`task((seed, engine, plan))` for every seed, on local cores or a Dask cluster
-    (crushbed.ensemble). Each seed is one packing; nothing else differs."""
-    from crushbed import ensemble
+    (crushbed.analysis.ensemble). Each seed is one packing; nothing else differs."""
+    from crushbed.analysis import ensemble
 
     return ensemble.run_many(task, [(int(s), engine, plan) for s in seeds], workers=workers,
                              scheduler=scheduler, progress=progress)
@@ -354,7 +354,7 @@ def summary(b: BranchResult, plan: Plan) -> dict:
     share among all discs of the last bed: the share a break would have if where it happens
     did not matter. `near_wall` and `near_wall_discs` are the same with the centre within
     `NEAR` of a wall."""
-    from crushbed import measures
+    from crushbed.analysis import measures
 
     h = b.history
     c, f = h["cycle"], h["top_force"]
@@ -404,7 +404,7 @@ def main(study, argv: Sequence[str] | None = None) -> int:
     notes(results, plan, engine) -> lines for the table) from the command line: the README
     table into OUT/table.md, per-seed numbers into OUT/per_seed.csv, the figures of the first
     seed into OUT."""
-    from crushbed import ensemble
+    from crushbed.analysis import ensemble
 
     name = study.__name__.rsplit(".", 1)[-1]
     p = parser(f"crushbed study {name}", study.__doc__)

@@ -27,8 +27,8 @@ from pathlib import Path
 
 import numpy as np
 
-from crushbed import measures
-from crushbed.stress import shear_resultant_curve
+from crushbed.analysis import measures
+from crushbed.physics.stress import shear_resultant_curve
 from crushbed.studies import common
 from crushbed.studies.common import LOW, Branch, Finding, Plan
 
@@ -117,7 +117,7 @@ def per_seed(results: list[dict], plan: Plan) -> list:
 def thesis_table_check() -> dict:
     """Fig. 5.14 recomputed from Table 5.1 as printed: each disc's largest |shear resultant|,
     its plane angle, and the net force of its listed contacts (0 for a disc in balance)."""
-    from crushbed.contacts import Contacts
+    from crushbed.physics.contacts import Contacts
 
     out = {}
     for k, (beta, fn, fs) in THESIS_TABLE.items():
@@ -166,7 +166,7 @@ def figures(results: list[dict], plan: Plan, out: Path) -> list[Path]:
     """Table 5.1 (CSV) and Fig. 5.14 for the first seed with a trio, and Fig. 5.14 from the
     thesis's own Table 5.1."""
     from crushbed import plot
-    from crushbed.contacts import Contacts
+    from crushbed.physics.contacts import Contacts
 
     out.mkdir(parents=True, exist_ok=True)
     paths = []

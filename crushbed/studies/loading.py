@@ -41,7 +41,8 @@ from pathlib import Path
 
 import numpy as np
 
-from crushbed import measures, plot
+from crushbed import plot
+from crushbed.analysis import measures
 from crushbed.studies import common
 from crushbed.studies.common import LOW, Branch, BranchResult, Finding, Plan, Snapshot
 

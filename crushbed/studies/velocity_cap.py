@@ -33,9 +33,10 @@ from pathlib import Path
 
 import numpy as np
 
-from crushbed import measures, plot
+from crushbed import plot
+from crushbed.analysis import measures
 from crushbed.model import disc_masses
-from crushbed.run import Simulation
+from crushbed.sim.simulation import Simulation
 from crushbed.studies import common
 from crushbed.studies.common import LOW, Branch, BranchResult, Finding, Plan
 

@@ -38,7 +38,7 @@ def run_case(name: str, out: Path) -> None:
 
 def micro_arrays(engine: str) -> dict[str, np.ndarray]:
     """What the micro-scenes measure on `engine` (thesis Figs. 5.7 and 5.16)."""
-    from crushbed.microscenes import crush_three_discs, squeeze_seed
+    from crushbed.studies.microscenes import crush_three_discs, squeeze_seed
 
     out = {}
     for mu in (0.0, 1.0):

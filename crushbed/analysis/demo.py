@@ -17,8 +17,8 @@ backend) the animation is also shown in a window, unless --no-window is given.
 
 From Python:
 
-    from crushbed.scene import load_scene
-    from crushbed.demo import make_demo
+    from crushbed.build.scene import load_scene
+    from crushbed.analysis.demo import make_demo
     info = make_demo(load_scene("standard", {"scene.cycles": 400}), "demo.gif", frames=10)
 """
 
@@ -40,9 +40,9 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
-from . import plot
-from .engines import ENGINES, PHYSICAL_LOADING, SimulationError
-from .model import Scene, SceneError
+from crushbed import plot
+from crushbed.engines import ENGINES, PHYSICAL_LOADING, SimulationError
+from crushbed.model import Scene, SceneError
 
 __all__ = [
     "DEFAULT_FPS",
@@ -120,7 +120,7 @@ class Snapshot:
 
 
 def _network(x: np.ndarray, contacts) -> tuple[np.ndarray, np.ndarray]:
-    from .plot import MIN_WIDTH, network_segments
+    from crushbed.plot import MIN_WIDTH, network_segments
 
     segs, widths, _ = network_segments(x, contacts)
     # solid lines only (per-segment dash patterns cost more than the rest of a frame);
@@ -522,7 +522,7 @@ def make_demo(scene: Scene, out_path: str | Path, frames: int = DEFAULT_FRAMES,
         raise ValueError(f"unknown engine {engine!r}; choose one of: {', '.join(ENGINES)}")
     cycles = _check_int("cycles", scene.cycles, 1)
 
-    from .run import Simulation
+    from crushbed.sim.simulation import Simulation
 
     sim = Simulation(scene, engine=engine)
     granule = int(sim.engine.settings().get("cycles_per_step", 1))
@@ -669,7 +669,7 @@ def _parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     """`crushbed demo [options]`; 0 on success, 2 on a bad argument, 3 if the run stopped."""
     args = _parser().parse_args(argv)
-    from .scene import load_scene
+    from crushbed.build.scene import load_scene
 
     out = args.out
     if out is None:

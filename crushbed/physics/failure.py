@@ -3,7 +3,7 @@
 Four criteria, chosen by `Breakage.criterion`; each yields one value per disc in the units of its
 strength, and a disc fails when value >= strength:
 
-- "max_normal" (eq. 4.5): |S11MAX|, from the STRESS2 plane sweep (`crushbed.stress`).
+- "max_normal" (eq. 4.5): |S11MAX|, from the STRESS2 plane sweep (`crushbed.physics.stress`).
 - "max_shear" (eq. 4.6): |S11MAX - S22MAX|, both at the angle of S11MAX. It gives no failure
   under hydrostatic load (the listing's revision of 10/16/86, STUPID = S11MAX - S22MAX).
 - "hertz" (eq. 4.7-4.9, proposed but not implemented in the thesis; here its 2-D analogue):
@@ -23,9 +23,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from crushbed.contacts import Contacts
 from crushbed.model import CRITERIA, Breakage
-from crushbed.stress import love_weber, plane_sweep
+from crushbed.physics.contacts import Contacts
+from crushbed.physics.stress import love_weber, plane_sweep
 
 
 @dataclass(frozen=True)

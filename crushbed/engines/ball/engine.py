@@ -4,7 +4,7 @@ Thesis chapter 3 (BALL) and SPEC 2-3: linear normal spring with series stiffness
 shear spring with Coulomb slip and cohesion, a dashpot in parallel with each spring, mass-
 proportional global damping, central differences (eq. 3.4-3.5), the velocity cap of 5.8.3 and
 the automatic timestep dt = FRAC * 2 * sqrt(m_min / k). The inner loop is compiled
-(`_ball_kernel`); this wrapper holds the arrays, the timestep policy and the engine protocol.
+(`kernel.py`); this wrapper holds the arrays, the timestep policy and the engine protocol.
 This engine is the one every other engine is checked against.
 """
 
@@ -14,10 +14,10 @@ import math
 
 import numpy as np
 
-from .. import contacts as contacts_mod
-from ..model import Scene, SceneError, disc_masses
-from . import SimulationError, StepReport, engine_options, surviving_order
-from . import _ball_kernel as kernel
+from crushbed.engines import SimulationError, StepReport, engine_options, surviving_order
+from crushbed.engines.ball import kernel
+from crushbed.model import Scene, SceneError, disc_masses
+from crushbed.physics import contacts as contacts_mod
 
 OPTIONS = {
     "skin": "Verlet skin, as a fraction of the smallest initial radius (default 0.5)",

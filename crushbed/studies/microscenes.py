@@ -14,7 +14,7 @@ Two of the thesis's illustrations, built as scenes that both engines run and tha
 
 `figure_5_7` and `figure_5_16` run these scenes (or take runs already made) and draw the
 thesis's figures from the states they reach; `write_figures` writes both. From the shell:
-``python -m crushbed.microscenes OUT_DIR [--engine ball|pymunk]``.
+``python -m crushbed.studies.microscenes OUT_DIR [--engine ball|pymunk]``.
 
 Units are the scenes' own (the thesis's are none): disc radius R = 1, areal density 1, the
 driver moving at 1 length per time unit; forces are in the matching force unit.
@@ -34,9 +34,9 @@ import numpy as np
 from matplotlib.collections import EllipseCollection, LineCollection
 
 from crushbed import plot
-from crushbed.contacts import Contacts
 from crushbed.engines import Engine, make_engine
 from crushbed.model import Bed, Breakage, Damping, Material, Platen, Scene, Timestep, Wall
+from crushbed.physics.contacts import Contacts
 from crushbed.plot import MAX_WIDTH, MIN_WIDTH, network_segments
 
 __all__ = [
@@ -698,7 +698,7 @@ def write_figures(out_dir: str | Path, engine: str = "ball") -> list[Path]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
-        prog="python -m crushbed.microscenes",
+        prog="python -m crushbed.studies.microscenes",
         description="Write thesis Figs. 5.7 and 5.16 from the micro-scenes.")
     parser.add_argument("out_dir")
     parser.add_argument("--engine", default="ball", choices=["ball", "pymunk"])

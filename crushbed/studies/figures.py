@@ -2,8 +2,9 @@
 
 Each figure comes from the study that reproduces it (crushbed.studies), run on the ball engine
 from seed 0 (or a few seeds where a figure averages, `SEEDS`), plus the micro-scenes of Figs.
-5.7 and 5.16 (crushbed.microscenes). Every PNG is captioned in its title with the thesis figure
-it corresponds to; GALLERY.md lists them with their captions. (standard_*.png are the README's
+5.7 and 5.16 (crushbed.studies.microscenes). Every PNG is captioned in its title with the thesis
+figure it corresponds to; GALLERY.md lists them with their captions. (standard_*.png are the
+README's
 `crushbed run standard` figures, stability_*.png come from `crushbed stability`.)
 
 Fig. 7.1 (a periodic cell) is future work in the thesis and in crushbed: periodic boundaries
@@ -20,7 +21,7 @@ import sys
 import time
 from pathlib import Path
 
-from crushbed import ensemble
+from crushbed.analysis import ensemble
 from crushbed.engines import ENGINES
 
 #: Seeds each study is drawn from (most figures use the first; repeatability, loading and the
@@ -79,8 +80,8 @@ def write_all(out: Path, engine: str = "ball", workers: int | None = None,
               smoke: bool = False) -> list[Path]:
     """Every study's figures (and the micro-scenes') into `out`; returns the paths. `smoke`
     runs the studies a few hundred cycles only (the code paths; the figures show nothing)."""
-    from crushbed import microscenes, studies
-    from crushbed.studies import common
+    from crushbed import studies
+    from crushbed.studies import common, microscenes
 
     out.mkdir(parents=True, exist_ok=True)
     paths: list[Path] = []

@@ -4,7 +4,7 @@
 happen, then, at that cycle, in this fixed order:
 
     1. engine.step(k), cycle += k, time += k * dt; the detectors judge the new state and stop
-       the run on an unphysical one (crushbed.detectors)
+       the run on an unphysical one (crushbed.sim.checks)
     2. loading: wall velocity changes due at this cycle (ALTWALL)
     3. breakage check, if its trigger fires (changes the bed: thesis 4.2-4.3, every 250 cycles)
     4. observers, which never change the bed: history sample (every 100 cycles), checkpoint
@@ -23,13 +23,13 @@ from pathlib import Path
 
 import numpy as np
 
-from . import breakage as breakage_mod
-from . import failure, stress
-from .detectors import Detectors
-from .engines import PORTABLE, Engine, SimulationError, make_engine, surviving_order
-from .history import EVENT_UNITS, HISTORY_UNITS, CsvLog
-from .model import Scene
-from .triggers import After, Periodic, Trigger
+from crushbed.engines import PORTABLE, Engine, SimulationError, make_engine, surviving_order
+from crushbed.model import Scene
+from crushbed.physics import breakage as breakage_mod
+from crushbed.physics import failure, stress
+from crushbed.sim.checks import Detectors
+from crushbed.sim.history import EVENT_UNITS, HISTORY_UNITS, CsvLog
+from crushbed.sim.triggers import After, Periodic, Trigger
 
 CHECKPOINT_FORMAT = 1
 
@@ -85,7 +85,7 @@ class Simulation:
     # ------------------------------------------------------------------ running
     def run(self, cycles: int | None = None) -> Simulation:
         """Advance `cycles` cycles (default: the scene's). On an unphysical state the run stops
-        with SimulationError (its `kind` names the detector, crushbed.detectors.KINDS);
+        with SimulationError (its `kind` names the detector, crushbed.sim.checks.KINDS);
         history, events and run.json keep everything up to that point."""
         cycles = self.scene.cycles if cycles is None else int(cycles)
         target = self.cycle + cycles
@@ -303,8 +303,8 @@ class Simulation:
     def write_bed(self, path: str | Path) -> Path:
         """The current bed as CSV: x,y,r, material (name), vx,vy,w when moving, then
         generation (0 = original disc), disc_id and strength. `crushbed run --bed` reads it."""
-        from .model import Bed
-        from .scene import write_bed_csv
+        from crushbed.build.scene import write_bed_csv
+        from crushbed.model import Bed
 
         d = self.engine.discs()
         path = Path(path)

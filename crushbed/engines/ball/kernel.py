@@ -2,7 +2,7 @@
 
 One step = force-displacement over all contacts (subroutine FORD), then the law of motion over all
 discs (subroutine MOTION), thesis Fig. 3.1. Everything here is numba-compiled and cached on disk;
-the Python wrapper is crushbed.engines.ball.
+the Python wrapper is crushbed.engines.ball.engine.
 
 Conventions: for disc i in contact with body j, n is the unit vector from i's centre towards the
 contact, t = (-n_y, n_x). Fn > 0 is compressive; Fs is the shear force on i along t. The force on

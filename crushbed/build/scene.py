@@ -28,8 +28,8 @@ from typing import Any
 
 import numpy as np
 
-from .generate import box_walls, overlapping_pairs, place_discs
-from .model import (
+from crushbed.build.generate import box_walls, overlapping_pairs, place_discs
+from crushbed.model import (
     AFTER_BREAKAGE,
     CRITERIA,
     ORIENTATIONS,

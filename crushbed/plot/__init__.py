@@ -23,7 +23,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
-from crushbed.contacts import Contacts
+from crushbed.physics.contacts import Contacts
 
 __all__ = [
     "MAX_WIDTH",

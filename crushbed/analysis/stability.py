@@ -14,9 +14,10 @@ For each engine, a grid over
 - for pymunk also the loading mode ("kinematic" wall or "spring" platen, docs/loading-modes.md).
 
 Each cell runs one small bed (`BedSpec`: 20 large and 30 small discs) through the ordinary run
-loop (`crushbed.run.Simulation`), so the detectors are the ones every run uses
-(crushbed.detectors and the engines' own checks). The bed is placed at random
-(`crushbed.generate.place_discs`) in a box (`crushbed.generate.box_walls`) and consolidated
+loop (`crushbed.sim.simulation.Simulation`), so the detectors are the ones every run uses
+(crushbed.sim.checks and the engines' own checks). The bed is placed at random
+(`crushbed.build.generate.place_discs`) in a box (`crushbed.build.generate.box_walls`) and
+consolidated
 once per mass ratio on the ball engine at half the FRAC rule (`consolidated_bed`: the top wall
 driven in until a loaded load path spans the bed, then backed off until it carries nothing), so
 that every cell of both engines starts from the same jammed bed at rest. In the cell the top
@@ -26,7 +27,7 @@ same amount, and a step above the stable limit has the whole run to show itself.
 
 A cell's outcome (OUTCOMES) is "physical" (the run completed, nothing flagged), "flagged" (it
 completed but the engine put a warning in `engine.warnings`: pymunk's jammed rigid bed under a
-kinematic wall), the `SimulationError.kind` that stopped it (`crushbed.detectors.KINDS`:
+kinematic wall), the `SimulationError.kind` that stopped it (`crushbed.sim.checks.KINDS`:
 "energy", "overlap", "escape", "nan", "wall_force", ...) with the cycle it stopped at, or
 "chatter": completed with no detector firing, but a disc's motion flips sign at every step in
 the hold (`chatter_speed`), the mark of an unstable mode held in check by slip or the velocity
@@ -39,7 +40,8 @@ it (it hides blow-ups: docs/stability.md).
 `rotation_limit`, `caged_disc` and `caged_disc_growth` check the known fact that a small
 frictional disc with several contacts sits near the edge of the explicit scheme at FRAC 0.2.
 
-    python -m crushbed.stability --engine ball --out docs/figures     (or `crushbed stability`)
+    python -m crushbed.analysis.stability --engine ball --out docs/figures
+    (or `crushbed stability`)
 """
 
 from __future__ import annotations
@@ -58,11 +60,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .detectors import KINDS
-from .engines import ENGINES, SimulationError
-from .engines.ball import critical_step, frac_step, stuck_spin_step
-from .generate import box_walls, place_discs
-from .model import (
+from crushbed.build.generate import box_walls, place_discs
+from crushbed.engines import ENGINES, SimulationError
+from crushbed.engines.ball.engine import critical_step, frac_step, stuck_spin_step
+from crushbed.model import (
     Bed,
     Breakage,
     Damping,
@@ -74,6 +75,7 @@ from .model import (
     Strength,
     Timestep,
 )
+from crushbed.sim.checks import KINDS
 
 __all__ = [
     "AXES",
@@ -225,7 +227,7 @@ def consolidated_bed(spec: BedSpec, mass_ratio: float, max_cycles: int = 1_000_0
     Returns:
         (x (N, 2), r (N,), box (x0, x1, y0, y1)) with the box's top at the wall's final height.
     """
-    from .run import Simulation
+    from crushbed.sim.simulation import Simulation
 
     rl, rs = spec.radii(mass_ratio)
     box = spec.box(mass_ratio)
@@ -316,7 +318,7 @@ def run_cell(cell: Cell, bed, spec: BedSpec, cycles: int, travel: float) -> dict
     hold and at the end: a completed run whose motion has not decayed ("chatter") has a mode
     the step cannot integrate, held in check by slip or the velocity cap, which the run's
     detectors do not see."""
-    from .run import Simulation
+    from crushbed.sim.simulation import Simulation
 
     x, r, box = bed
     kn = cell.stiffness * K0
@@ -650,7 +652,7 @@ def caged_disc(n: int, f: float, zeta: float = 0.5, friction: float = 1.0,
     evenly spaced, immovable (density 1e12) equal discs pressed on it by `overlap` of a
     diameter, inside a box; dt = f * FRAC-0.2 rule of the caged disc, no global damping,
     contact damping `zeta`, check_step off. With a huge `cohesion` the contacts never slip."""
-    from .engines import make_engine
+    from crushbed.engines import make_engine
 
     k, rho = K0, DENSITY
     ang = np.arange(n) * 2.0 * np.pi / n

@@ -26,7 +26,7 @@ from __future__ import annotations
 import numpy as np
 
 from crushbed.model import ORIENTATIONS
-from crushbed.stress import cos_sin_deg
+from crushbed.physics.stress import cos_sin_deg
 
 FRAGMENT_AREA_FRACTION = 13.0 / 18.0
 

@@ -23,8 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .engines import SimulationError, discs_outside
-from .model import disc_masses
+from crushbed.engines import SimulationError, discs_outside
+from crushbed.model import disc_masses
 
 KINDS = {
     "nan": "a position or velocity became NaN or infinite",

@@ -43,7 +43,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from crushbed.contacts import Contacts
+from crushbed.physics.contacts import Contacts
 
 SWEEP_MODES = ("algebraic", "absolute")
 

@@ -27,7 +27,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from crushbed.contacts import Contacts
+from crushbed.physics.contacts import Contacts
 
 
 # --------------------------------------------------------------- the force/deflection curve

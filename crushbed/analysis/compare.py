@@ -39,9 +39,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .engines import SimulationError, engine_options
-from .run import Simulation
-from .scene import load_scene
+from crushbed.build.scene import load_scene
+from crushbed.engines import SimulationError, engine_options
+from crushbed.sim.simulation import Simulation
 
 METRICS = {
     "force": "RMS log10(F/F_ref) of the top-wall force before the first break, decades",

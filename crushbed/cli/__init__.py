@@ -19,8 +19,8 @@ import json
 import sys
 from pathlib import Path
 
-from .engines import ENGINES, SimulationError
-from .model import CRITERIA, SceneError
+from crushbed.engines import ENGINES, SimulationError
+from crushbed.model import CRITERIA, SceneError
 
 DESCRIPTION = """\
 crushbed simulates a two-dimensional bed of discs crushed between walls, with the discs
@@ -95,15 +95,17 @@ def _parser() -> argparse.ArgumentParser:
 
 # Subcommands with their own argument parsers, in their own modules.
 DELEGATED = {
-    "compare": ("crushbed.compare", "run one scene on several engine configurations and chart "
-                                    "speed against accuracy"),
-    "stability": ("crushbed.stability", "map where each engine stays physical (timestep, "
+    "compare": ("crushbed.analysis.compare",
+                "run one scene on several engine configurations and chart speed against "
+                "accuracy"),
+    "stability": ("crushbed.analysis.stability", "map where each engine stays physical (timestep, "
                                         "stiffness, mass ratio, wall speed)"),
-    "demo": ("crushbed.demo", "the first thing to run: an animation of the standard bed being "
-                              "crushed, with the force curve growing beside it"),
+    "demo": ("crushbed.analysis.demo",
+             "the first thing to run: an animation of the standard bed being crushed, with "
+             "the force curve growing beside it"),
     "study": ("crushbed.studies", "re-run one of the thesis's Chapter 5 studies over many "
                                   "packings (crushbed study --help lists them)"),
-    "figures": ("crushbed.figures", "regenerate every thesis figure (SPEC 9) into "
+    "figures": ("crushbed.studies.figures", "regenerate every thesis figure (SPEC 9) into "
                                     "docs/figures/"),
 }
 
@@ -154,7 +156,7 @@ def _parse_value(text: str):
 
 def build_scene(args: argparse.Namespace):
     """The scene a `crushbed run` command line asks for."""
-    from .scene import load_scene
+    from crushbed.build.scene import load_scene
 
     overrides = {}
     for item in args.set:
@@ -188,7 +190,7 @@ def build_scene(args: argparse.Namespace):
 
 
 def _run(args: argparse.Namespace) -> int:
-    from .run import Simulation
+    from crushbed.sim.simulation import Simulation
 
     scene = build_scene(args)
     out = args.out or Path("runs") / scene.name
@@ -225,7 +227,7 @@ def warm_up(scene, engine: str) -> float:
     a throwaway copy, so the run's own timing is the run's; seconds."""
     import time
 
-    from .engines import make_engine
+    from crushbed.engines import make_engine
 
     t = time.perf_counter()
     if engine == "ball":  # the only compiled engine
@@ -235,7 +237,7 @@ def warm_up(scene, engine: str) -> float:
 
 def write_figures(sim, out: Path) -> None:
     """The force/deflection curve (Fig. 5.5) and the final bed with its force network."""
-    from . import plot
+    from crushbed import plot
 
     plot.force_curve(sim.history(), out / "force_curve.png",
                      title=f"{sim.scene.name}: top-wall force and disc count")
@@ -246,7 +248,7 @@ def write_figures(sim, out: Path) -> None:
 
 
 def _bed(args: argparse.Namespace) -> int:
-    from .scene import load_scene, write_bed_csv
+    from crushbed.build.scene import load_scene, write_bed_csv
 
     scene = load_scene(args.scene, {"scene.seed": args.seed})
     write_bed_csv(args.out, scene.bed)
@@ -255,8 +257,8 @@ def _bed(args: argparse.Namespace) -> int:
 
 
 def _stress(args: argparse.Namespace) -> int:
-    from .history import read_csv
-    from .stress import stress_report
+    from crushbed.physics.stress import stress_report
+    from crushbed.sim.history import read_csv
 
     if not args.radius > 0:
         raise SceneError(f"--radius must be positive, got {args.radius}")
