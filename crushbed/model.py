@@ -12,9 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-
-class SceneError(ValueError):
-    """A scene, bed or setting that cannot be simulated; the message names the problem."""
+from crushbed.errors import SceneError
 
 
 @dataclass(frozen=True)

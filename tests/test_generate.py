@@ -15,7 +15,7 @@ from crushbed.build.generate import (
     scaled_region,
     scaled_standard_sizes,
 )
-from crushbed.model import SceneError
+from crushbed.errors import SceneError
 
 
 def sweep_overlaps(x, r, tol=1e-9):

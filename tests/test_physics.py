@@ -208,8 +208,8 @@ def test_settled_bed_is_in_force_and_moment_balance(engine):
     0.2 this bed keeps ringing (kinetic energy ~1e2 after 40,000 cycles, measured) instead of
     settling."""
     from crushbed.build.generate import box_walls, place_discs
-    from crushbed.engines.ball.engine import frac_step
     from crushbed.model import LoadStep, Platen
+    from crushbed.physics.timestep import frac_step
     from crushbed.sim.simulation import Simulation
 
     x, r = place_discs([(3.0, 7), (2.0, 16)], (1, 29, 1, 29), seed=4)

@@ -10,8 +10,9 @@ import pytest
 from conftest import floor, make_scene, material
 
 from crushbed.build.scene import load_scene
-from crushbed.engines import SimulationError, make_engine
-from crushbed.model import Breakage, SceneError, Strength, Timestep
+from crushbed.engines import make_engine
+from crushbed.errors import SceneError, SimulationError
+from crushbed.model import Breakage, Strength, Timestep
 from crushbed.sim.history import read_csv
 from crushbed.sim.simulation import Simulation
 

@@ -10,7 +10,8 @@ import pytest
 
 from crushbed.build.generate import STANDARD_REGION, STANDARD_SIZES, place_discs
 from crushbed.build.scene import load_scene, parse_scene, read_bed_csv, write_bed_csv
-from crushbed.model import Bed, SceneError
+from crushbed.errors import SceneError
+from crushbed.model import Bed
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -12,8 +12,7 @@ from conftest import make_scene, material
 
 from crushbed.analysis import stability as st
 from crushbed.build.generate import box_walls
-from crushbed.engines import SimulationError
-from crushbed.model import SceneError
+from crushbed.errors import SceneError, SimulationError
 from crushbed.sim.simulation import Simulation
 
 SPEC = st.BedSpec()

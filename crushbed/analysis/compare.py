@@ -40,7 +40,8 @@ from pathlib import Path
 import numpy as np
 
 from crushbed.build.scene import load_scene
-from crushbed.engines import SimulationError, engine_options
+from crushbed.engines import engine_options
+from crushbed.errors import SimulationError
 from crushbed.sim.simulation import Simulation
 
 METRICS = {

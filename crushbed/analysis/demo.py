@@ -41,8 +41,9 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
 from crushbed import plot
-from crushbed.engines import ENGINES, PHYSICAL_LOADING, SimulationError
-from crushbed.model import Scene, SceneError
+from crushbed.engines import ENGINES, PHYSICAL_LOADING
+from crushbed.errors import SceneError, SimulationError
+from crushbed.model import Scene
 
 __all__ = [
     "DEFAULT_FPS",

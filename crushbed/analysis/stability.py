@@ -61,8 +61,8 @@ from pathlib import Path
 import numpy as np
 
 from crushbed.build.generate import box_walls, place_discs
-from crushbed.engines import ENGINES, SimulationError
-from crushbed.engines.ball.engine import critical_step, frac_step, stuck_spin_step
+from crushbed.engines import ENGINES
+from crushbed.errors import SceneError, SimulationError
 from crushbed.model import (
     Bed,
     Breakage,
@@ -71,10 +71,10 @@ from crushbed.model import (
     Material,
     Platen,
     Scene,
-    SceneError,
     Strength,
     Timestep,
 )
+from crushbed.physics.timestep import critical_step, frac_step, stuck_spin_step
 from crushbed.sim.checks import KINDS
 
 __all__ = [

@@ -19,8 +19,9 @@ import json
 import sys
 from pathlib import Path
 
-from crushbed.engines import ENGINES, SimulationError
-from crushbed.model import CRITERIA, SceneError
+from crushbed.engines import ENGINES
+from crushbed.errors import SceneError, SimulationError
+from crushbed.model import CRITERIA
 
 DESCRIPTION = """\
 crushbed simulates a two-dimensional bed of discs crushed between walls, with the discs

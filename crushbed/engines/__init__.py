@@ -17,20 +17,9 @@ from typing import Protocol
 
 import numpy as np
 
-from crushbed.model import Scene, SceneError
+from crushbed.errors import SceneError
+from crushbed.model import Scene
 from crushbed.physics.contacts import Contacts
-
-
-class SimulationError(RuntimeError):
-    """The run went unphysical or numerically unstable; the message says what and where.
-
-    `kind` names the detector that fired (crushbed.sim.checks.KINDS): "nan", "escape",
-    "overlap", "energy", "wall_force", "step" (timestep above the stable limit), "options".
-    """
-
-    def __init__(self, message: str, kind: str = "unphysical") -> None:
-        super().__init__(message)
-        self.kind = kind
 
 
 @dataclass
@@ -119,40 +108,6 @@ def engine_options(scene: Scene, name: str, known: dict | None = None) -> dict:
             f"unknown {name} engine option(s) {sorted(unknown)}; known: {sorted(known)}"
         )
     return opts
-
-
-def surviving_order(n: int, parents: np.ndarray) -> np.ndarray:
-    """Indices of the discs that survive a replacement, in their new order."""
-    keep = np.ones(n, dtype=bool)
-    keep[np.asarray(parents, dtype=np.int64)] = False
-    return np.flatnonzero(keep)
-
-
-def discs_outside(x: np.ndarray, segments: list[tuple[np.ndarray, np.ndarray]],
-                  margin: float) -> int | None:
-    """The first disc whose centre is more than `margin` outside the walls' bounding box (a disc
-    thrown past the ends of every wall escapes both one-sided tests), or None."""
-    if not segments:
-        return None
-    pts = np.array([p for seg in segments for p in seg]).reshape(-1, 2)
-    lo, hi = pts.min(axis=0) - margin, pts.max(axis=0) + margin
-    bad = np.flatnonzero(np.any((x < lo) | (x > hi), axis=1))
-    return int(bad[0]) if len(bad) else None
-
-
-def discs_behind_walls(x: np.ndarray, p0: np.ndarray, angle: np.ndarray,
-                       length: np.ndarray) -> tuple[int, int] | None:
-    """The first (disc, wall) whose centre has crossed a wall (walls are one-sided, the bed on
-    their left), or None."""
-    for k in range(len(p0)):
-        u = np.array([np.cos(angle[k]), np.sin(angle[k])])
-        rel = x - p0[k]
-        s = rel @ u
-        hgt = rel @ np.array([-u[1], u[0]])
-        bad = np.flatnonzero((hgt < 0) & (s >= 0) & (s <= length[k]))
-        if len(bad):
-            return int(bad[0]), k
-    return None
 
 
 def make_engine(scene: Scene, name: str | None = None) -> Engine:

@@ -31,16 +31,14 @@ import numpy as np
 import pymunk
 import pymunk.batch as pb
 
-from crushbed.engines import (
-    SimulationError,
-    StepReport,
-    discs_behind_walls,
-    engine_options,
-    surviving_order,
-)
-from crushbed.engines.ball.engine import frac_step, platen_settings
-from crushbed.model import Scene, SceneError, disc_masses
+from crushbed.engines import StepReport, engine_options
+from crushbed.errors import SceneError, SimulationError
+from crushbed.model import Scene, disc_masses
 from crushbed.physics import contacts as contacts_mod
+from crushbed.physics.breakage import surviving_order
+from crushbed.physics.contact_law import restitution
+from crushbed.physics.timestep import frac_step
+from crushbed.physics.walls import discs_behind_walls, platen_settings
 
 OPTIONS = {
     "iterations": "solver iterations per step (pymunk default 10)",
@@ -64,11 +62,6 @@ _WALL_GROUP = 1  # wall shapes never collide with each other
 
 def _platen_velocity(body, gravity, damping, dt) -> None:
     pymunk.Body.update_velocity(body, (0.0, 0.0), 1.0, dt)
-
-
-def restitution(zeta: float) -> float:
-    """Coefficient of restitution of a linear spring-dashpot contact at `zeta` of critical."""
-    return math.exp(-math.pi * zeta / math.sqrt(1.0 - zeta * zeta)) if zeta > 0 else 1.0
 
 
 class PymunkEngine:

@@ -113,3 +113,10 @@ def fines_area(r: np.ndarray) -> np.ndarray:
     """Area lost to fines per broken parent, pi R^2 * 5/18 (thesis 4.3: the 28 % not kept)."""
     r = np.asarray(r, dtype=float)
     return np.pi * r**2 * (5.0 / 18.0)
+
+
+def surviving_order(n: int, parents: np.ndarray) -> np.ndarray:
+    """Indices of the discs that survive a replacement, in their new order."""
+    keep = np.ones(n, dtype=bool)
+    keep[np.asarray(parents, dtype=np.int64)] = False
+    return np.flatnonzero(keep)

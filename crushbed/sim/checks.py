@@ -23,8 +23,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from crushbed.engines import SimulationError, discs_outside
+from crushbed.errors import SimulationError
 from crushbed.model import disc_masses
+from crushbed.physics.walls import discs_outside
 
 KINDS = {
     "nan": "a position or velocity became NaN or infinite",

@@ -23,10 +23,12 @@ from pathlib import Path
 
 import numpy as np
 
-from crushbed.engines import PORTABLE, Engine, SimulationError, make_engine, surviving_order
+from crushbed.engines import PORTABLE, Engine, make_engine
+from crushbed.errors import SimulationError
 from crushbed.model import Scene
 from crushbed.physics import breakage as breakage_mod
 from crushbed.physics import failure, stress
+from crushbed.physics.breakage import surviving_order
 from crushbed.sim.checks import Detectors
 from crushbed.sim.history import EVENT_UNITS, HISTORY_UNITS, CsvLog
 from crushbed.sim.triggers import After, Periodic, Trigger

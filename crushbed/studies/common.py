@@ -27,7 +27,8 @@ from pathlib import Path
 import numpy as np
 
 from crushbed.build.scene import load_scene
-from crushbed.engines import PHYSICAL_LOADING, SimulationError
+from crushbed.engines import PHYSICAL_LOADING
+from crushbed.errors import SimulationError
 from crushbed.physics.contacts import Contacts
 from crushbed.sim.simulation import Simulation
 

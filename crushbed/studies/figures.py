@@ -4,8 +4,7 @@ Each figure comes from the study that reproduces it (crushbed.studies), run on t
 from seed 0 (or a few seeds where a figure averages, `SEEDS`), plus the micro-scenes of Figs.
 5.7 and 5.16 (crushbed.studies.microscenes). Every PNG is captioned in its title with the thesis
 figure it corresponds to; GALLERY.md lists them with their captions. (standard_*.png are the
-README's
-`crushbed run standard` figures, stability_*.png come from `crushbed stability`.)
+README's `crushbed run standard` figures, stability_*.png come from `crushbed stability`.)
 
 Fig. 7.1 (a periodic cell) is future work in the thesis and in crushbed: periodic boundaries
 are not built, so there is no figure for it.

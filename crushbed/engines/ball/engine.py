@@ -14,10 +14,14 @@ import math
 
 import numpy as np
 
-from crushbed.engines import SimulationError, StepReport, engine_options, surviving_order
+from crushbed.engines import StepReport, engine_options
 from crushbed.engines.ball import kernel
-from crushbed.model import Scene, SceneError, disc_masses
+from crushbed.errors import SceneError, SimulationError
+from crushbed.model import Scene, disc_masses
 from crushbed.physics import contacts as contacts_mod
+from crushbed.physics.breakage import surviving_order
+from crushbed.physics.timestep import critical_step, frac_step, stuck_spin_step
+from crushbed.physics.walls import platen_settings
 
 OPTIONS = {
     "skin": "Verlet skin, as a fraction of the smallest initial radius (default 0.5)",
@@ -27,51 +31,6 @@ OPTIONS = {
     "check_step": "refuse a step above the stable limit at build (true); false lets stability "
                   "studies run past it and see the run's own detectors fire",
 }
-
-
-def critical_step(m_min: float, k: float, zeta: float) -> float:
-    """Stable limit of central differences for a disc of mass m_min on a spring k with a
-    dashpot of `zeta` of critical: (2 / omega) * (sqrt(1 + zeta^2) - zeta), omega = sqrt(k/m).
-
-    k is the single-body stiffness: a contact's series stiffness is at most that, which leaves
-    room for a disc held by several contacts.
-    """
-    return 2.0 * math.sqrt(m_min / k) * (math.sqrt(1.0 + zeta * zeta) - zeta)
-
-
-def stuck_spin_step(m_min: float, k: float, zeta: float, n: int) -> float:
-    """Stable limit of the spin of the smallest disc held by n >= 2 evenly spaced contacts that
-    do not slip (docs/stability.md; checked against a caged disc on this engine to 0.5 %):
-    omega^2 = n k / m with the n shear dashpots giving a damping ratio zeta sqrt(2 n), so
-    h < 2 sqrt(m / k) (sqrt(1 + 2 n zeta^2) - zeta sqrt(2 n)) / sqrt(n). Far below
-    `critical_step` (one disc on one spring): FRAC 0.2 passes it from n = 4 at zeta = 0.5."""
-    zm = zeta * math.sqrt(2.0 * n)
-    return 2.0 * math.sqrt(m_min / k) * (math.sqrt(1.0 + zm * zm) - zm) / math.sqrt(n)
-
-
-def frac_step(m_min: float, k: float, frac: float) -> float:
-    """BALL's automatic timestep dt = FRAC * 2 * sqrt(m_min / k) (thesis 5.2, SPEC 3)."""
-    return frac * 2.0 * math.sqrt(m_min / k)
-
-
-def platen_settings(scene: Scene, masses: np.ndarray, dampers: np.ndarray) -> dict:
-    """How the loading wall is driven, for run.json (both engines)."""
-    pl = scene.platen
-    if pl.mode == "kinematic":
-        return {"loading_mode": "kinematic",
-                "loading_meaning": "walls move at their prescribed velocities"}
-    k = scene.wall_index(pl.wall)
-    return {
-        "loading_mode": "spring",
-        "loading_meaning": f"wall {pl.wall!r} is a platen pulled along its normal by a spring "
-                           "whose far end moves at the prescribed velocity, with a dashpot to "
-                           "ground",
-        "platen_wall": pl.wall,
-        "platen_stiffness": pl.stiffness,
-        "platen_mass": float(masses[k]),
-        "platen_damping_fraction_of_critical": pl.damping,
-        "platen_dashpot": float(dampers[k]),
-    }
 
 
 class BallEngine:

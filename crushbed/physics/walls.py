@@ -1,0 +1,56 @@
+"""Wall geometry and the loading wall's settings, engine-neutral (SPEC 1).
+
+Walls are one-sided segments with the bed on their left (BALL's DEFWALL: a point, an angle, a
+length).
+"""
+
+import numpy as np
+
+from crushbed.model import Scene
+
+
+def discs_outside(x: np.ndarray, segments: list[tuple[np.ndarray, np.ndarray]],
+                  margin: float) -> int | None:
+    """The first disc whose centre is more than `margin` outside the walls' bounding box (a disc
+    thrown past the ends of every wall escapes both one-sided tests), or None."""
+    if not segments:
+        return None
+    pts = np.array([p for seg in segments for p in seg]).reshape(-1, 2)
+    lo, hi = pts.min(axis=0) - margin, pts.max(axis=0) + margin
+    bad = np.flatnonzero(np.any((x < lo) | (x > hi), axis=1))
+    return int(bad[0]) if len(bad) else None
+
+
+def discs_behind_walls(x: np.ndarray, p0: np.ndarray, angle: np.ndarray,
+                       length: np.ndarray) -> tuple[int, int] | None:
+    """The first (disc, wall) whose centre has crossed a wall (walls are one-sided, the bed on
+    their left), or None."""
+    for k in range(len(p0)):
+        u = np.array([np.cos(angle[k]), np.sin(angle[k])])
+        rel = x - p0[k]
+        s = rel @ u
+        hgt = rel @ np.array([-u[1], u[0]])
+        bad = np.flatnonzero((hgt < 0) & (s >= 0) & (s <= length[k]))
+        if len(bad):
+            return int(bad[0]), k
+    return None
+
+
+def platen_settings(scene: Scene, masses: np.ndarray, dampers: np.ndarray) -> dict:
+    """How the loading wall is driven, for run.json (both engines)."""
+    pl = scene.platen
+    if pl.mode == "kinematic":
+        return {"loading_mode": "kinematic",
+                "loading_meaning": "walls move at their prescribed velocities"}
+    k = scene.wall_index(pl.wall)
+    return {
+        "loading_mode": "spring",
+        "loading_meaning": f"wall {pl.wall!r} is a platen pulled along its normal by a spring "
+                           "whose far end moves at the prescribed velocity, with a dashpot to "
+                           "ground",
+        "platen_wall": pl.wall,
+        "platen_stiffness": pl.stiffness,
+        "platen_mass": float(masses[k]),
+        "platen_damping_fraction_of_critical": pl.damping,
+        "platen_dashpot": float(dampers[k]),
+    }
