@@ -40,14 +40,14 @@ def run(seed: int = 0, cycles: int | None = None, out: Path | None = None,
         overrides: dict | None = None, quiet: bool = False):
     """Run the standard scene; returns the finished Simulation."""
     from crushbed.build.scene import load_scene
-    from crushbed.cli import write_figures
     from crushbed.sim.simulation import Simulation
+    from crushbed.sim.writers import Figures
 
     scene = load_scene(SCENE, {"scene.seed": seed, **(overrides or {})})
     sim = Simulation(scene, out=out, progress=not quiet)
-    sim.run(cycles)
     if out is not None:
-        write_figures(sim, Path(out))
+        sim.operations.writers.append(Figures(scene, sim.history_writer, Path(out)))
+    sim.run(cycles)
     return sim
 
 

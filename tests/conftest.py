@@ -13,7 +13,7 @@ from crushbed.engines import ENGINES
 from crushbed.model import Bed, Breakage, Damping, Material, Scene, Timestep, Wall
 
 
-@pytest.fixture(params=ENGINES)
+@pytest.fixture(params=list(ENGINES))
 def engine(request) -> str:
     return request.param
 

@@ -8,6 +8,7 @@ from PIL import Image
 
 from crushbed.analysis import demo
 from crushbed.build.scene import load_scene
+from crushbed.sim.writers import Snapshot
 
 # A run that breaks discs early: at strength 1e4 two discs break at the check of cycle 2000.
 BREAKING = {"breakage.strength.value": 1e4, "scene.cycles": 2500}
@@ -95,15 +96,14 @@ def test_the_curve_grows_frame_by_frame(breaking):
     assert blue[-1] > blue[0] + 50
 
 
-def _snap(cycle: int, ids: list[int], next_id: int, n_broken: int) -> demo.Snapshot:
+def _snap(cycle: int, ids: list[int], next_id: int, n_broken: int) -> Snapshot:
     n = len(ids)
     x = np.column_stack([np.linspace(1.0, 9.0, n), np.full(n, 2.0)]).astype(np.float32)
-    return demo.Snapshot(
+    return Snapshot(
         cycle=cycle, x=x, r=np.full(n, 0.5, np.float32),
         generation=(np.array(ids) >= 3).astype(np.int16), disc_id=np.array(ids),
-        next_id=next_id,
-        walls=np.array([[[0.0, 0.0], [10.0, 0.0]]], np.float32),
-        segments=np.zeros((0, 2, 2), np.float32), widths=np.zeros(0, np.float32),
+        next_id=next_id, strength=np.ones(n),
+        walls=np.array([[[0.0, 0.0], [10.0, 0.0]]], np.float32), contacts=None,
         top_force=1.0, n_broken=n_broken)
 
 

@@ -40,9 +40,10 @@ from pathlib import Path
 import numpy as np
 
 from crushbed.build.scene import load_scene
-from crushbed.engines import engine_options
 from crushbed.errors import SimulationError
 from crushbed.sim.simulation import Simulation
+from crushbed.sim.triggers import Cycles
+from crushbed.sim.writers import Snapshots
 
 METRICS = {
     "force": "RMS log10(F/F_ref) of the top-wall force before the first break, decades",
@@ -145,21 +146,23 @@ def run_one(scene_name: str, cfg: Config, seed: int, end_time: float, snapshot_t
         })
         probe = Simulation(scene)
     sim = probe
-    step = int(engine_options(scene, sim.engine.name).get("cycles_per_step", 1))
+    step = sim.engine.cycles_per_step
     n_end = _multiple(round(end_time / dt), math.lcm(step, scene.sample_interval))
     n_snap = _multiple(round(snapshot_time / dt), math.lcm(step, scene.sample_interval))
     status = "completed"
     forces = np.zeros(0)
+    snap = Snapshots(scene, Cycles([n_snap]))
+    sim.operations.writers.append(snap)
     t = time.perf_counter()
     try:
-        sim.run(n_snap)
-        c = sim.contacts()
-        forces = c.fn[c.unique()]
-        forces = forces[forces > 0]
-        sim.run(n_end - n_snap)
+        sim.run(n_end)
     except SimulationError as exc:
         status = f"failed ({exc.kind}) at cycle {sim.cycle}"
     seconds = time.perf_counter() - t
+    if snap.snapshots:
+        c = snap.snapshots[0].contacts
+        forces = c.fn[c.unique()]
+        forces = forces[forces > 0]
     h = sim.history()
     disp = h["top_wall_y"][0] - h["top_wall_y"]
     first = float(disp[np.argmax(h["n_discs"] > h["n_discs"][0])]) if np.any(

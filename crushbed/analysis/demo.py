@@ -31,7 +31,6 @@ import os
 import shutil
 import sys
 import time
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -41,9 +40,12 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
 from crushbed import plot
-from crushbed.engines import ENGINES, PHYSICAL_LOADING
+from crushbed.build.presets import PHYSICAL_LOADING
+from crushbed.engines import ENGINES, warm_up
 from crushbed.errors import SceneError, SimulationError
 from crushbed.model import Scene
+from crushbed.sim.triggers import Cycles
+from crushbed.sim.writers import Snapshot, Snapshots
 
 __all__ = [
     "DEFAULT_FPS",
@@ -52,14 +54,12 @@ __all__ = [
     "DPI",
     "FIGSIZE",
     "FORMATS",
-    "Snapshot",
     "display_backend",
     "frame_schedule",
     "main",
     "make_demo",
     "output_format",
     "record",
-    "snapshot",
     "snapshot_cycles",
 ]
 
@@ -90,64 +90,16 @@ _COUNT_COLOUR = "tab:red"
 # --------------------------------------------------------------------------------------------
 
 
-@dataclass
-class Snapshot:
-    """The bed at one cycle, as much as a frame needs (copies, float32 to keep it small).
-
-    Attributes:
-        cycle: the cycle.
-        x, r: disc centres (N, 2) and radii (N,).
-        generation: 0 for an original disc, k for a fragment of generation k.
-        disc_id: each disc's id; ids only grow, so the discs a break created since an earlier
-            snapshot are those with `disc_id >= that snapshot's next_id`.
-        next_id: the id the next fragment will get.
-        walls: wall segments (W, 2, 2).
-        segments, widths: the contact-force network (K, 2, 2), line widths in points (K,).
-        top_force: the top-wall force (+ compressive).
-        n_broken: discs broken so far.
-    """
-
-    cycle: int
-    x: np.ndarray
-    r: np.ndarray
-    generation: np.ndarray
-    disc_id: np.ndarray
-    next_id: int
-    walls: np.ndarray
-    segments: np.ndarray
-    widths: np.ndarray
-    top_force: float
-    n_broken: int
-
-
 def _network(x: np.ndarray, contacts) -> tuple[np.ndarray, np.ndarray]:
+    """The contact-force network of a frame: segments (K, 2, 2) and line widths (K,)."""
     from crushbed.plot import MIN_WIDTH, network_segments
 
+    if contacts is None:
+        return np.zeros((0, 2, 2)), np.zeros(0)
     segs, widths, _ = network_segments(x, contacts)
     # solid lines only (per-segment dash patterns cost more than the rest of a frame);
     # the thinnest lines are the weak contacts
-    return segs.astype(np.float32), np.maximum(0.5 * widths, MIN_WIDTH).astype(np.float32)
-
-
-def snapshot(sim, network: bool = True) -> Snapshot:
-    """A copy of what a frame needs from the simulation's current state."""
-    d = sim.engine.discs()
-    x = np.asarray(d["x"], float)
-    walls = np.array([np.stack([p0, p1]) for p0, p1 in sim.engine.wall_segments()],
-                     np.float32).reshape(-1, 2, 2)
-    if network:
-        segs, widths = _network(x, sim.contacts())
-    else:
-        segs, widths = np.zeros((0, 2, 2), np.float32), np.zeros(0, np.float32)
-    top = sim.rows[-1]["top_force"] if sim.rows and sim.rows[-1]["cycle"] == sim.cycle \
-        else sim.sample()["top_force"]
-    return Snapshot(
-        cycle=int(sim.cycle), x=x.astype(np.float32), r=np.asarray(d["r"], np.float32),
-        generation=np.asarray(sim.generation, np.int16).copy(),
-        disc_id=np.asarray(sim.disc_id, np.int64).copy(), next_id=int(sim.next_id),
-        walls=walls, segments=segs, widths=widths, top_force=float(top),
-        n_broken=int(sim.n_broken),
-    )
+    return segs, np.maximum(0.5 * widths, MIN_WIDTH)
 
 
 def snapshot_cycles(cycles: int, frames: int, granule: int = 1) -> np.ndarray:
@@ -162,32 +114,29 @@ def snapshot_cycles(cycles: int, frames: int, granule: int = 1) -> np.ndarray:
 
 def record(sim, cycles: int, frames: int, network: bool = True,
            progress: bool = False) -> tuple[list[Snapshot], str | None]:
-    """Run `sim` for `cycles` cycles in chunks, snapshotting the bed between chunks.
-
-    The simulation runs once; the run loop's own sampling, breakage checks and loading are
-    unchanged (a chunk ends at a snapshot cycle, and the run adds a history row there).
+    """Run `sim` for `cycles` cycles with a `Snapshots` writer attached (snapshot_cycles).
 
     Returns:
         the snapshots (the first at the current cycle), and None, or the message of the
         SimulationError that stopped the run (the snapshots then end where it stopped).
     """
-    granule = int(sim.engine.settings().get("cycles_per_step", 1))
     start = sim.cycle
-    targets = start + snapshot_cycles(cycles, frames, granule)
-    if sim.cycle == 0 and not sim.rows:
-        sim.run(0)  # the cycle-0 history row
-    snaps = [snapshot(sim, network)]
+    snaps = Snapshots(sim.scene, Cycles(start + snapshot_cycles(cycles, frames,
+                                                                sim.engine.cycles_per_step)),
+                      contacts=network, at_start=True)
+    sim.operations.writers.append(snaps)
     t0 = time.perf_counter()
-    for k, target in enumerate(targets[1:]):
-        try:
-            sim.run(int(target) - sim.cycle)
-        except SimulationError as exc:
-            return snaps, str(exc)
-        if k == 0 and progress and time.perf_counter() - t0 > 2.0:
-            _say(f"compiled the engine in {time.perf_counter() - t0:.0f} s (cached on disk: "
-                 "later runs skip it)")
-        snaps.append(snapshot(sim, network))
-    return snaps, None
+    warm_up(sim.scene, sim.engine.name)
+    if progress and time.perf_counter() - t0 > 2.0:
+        _say(f"compiled the engine in {time.perf_counter() - t0:.0f} s (cached on disk: "
+             "later runs skip it)")
+    try:
+        sim.run(cycles)
+    except SimulationError as exc:
+        return snaps.snapshots, str(exc)
+    finally:
+        sim.operations.writers.remove(snaps)
+    return snaps.snapshots, None
 
 
 # --------------------------------------------------------------------------------------------
@@ -364,8 +313,9 @@ class _Painter:
                 edgecolors=_BROKE_EDGE, linewidths=1.8, zorder=4,
             )
             self.ax_bed.add_collection(self.rings)
-        self.network.set_segments(s.segments)
-        self.network.set_linewidths(s.widths if len(s.widths) else [1.0])
+        segments, widths = _network(s.x, s.contacts)
+        self.network.set_segments(segments)
+        self.network.set_linewidths(widths if len(widths) else [1.0])
         self.walls.set_segments(s.walls)
 
         k = int(np.searchsorted(self.hc, s.cycle, side="right"))
@@ -526,7 +476,7 @@ def make_demo(scene: Scene, out_path: str | Path, frames: int = DEFAULT_FRAMES,
     from crushbed.sim.simulation import Simulation
 
     sim = Simulation(scene, engine=engine)
-    granule = int(sim.engine.settings().get("cycles_per_step", 1))
+    granule = sim.engine.cycles_per_step
     if cycles % granule:
         raise ValueError(f"cycles ({cycles}) must be a multiple of the {sim.engine.name} "
                          f"engine's cycles_per_step ({granule})")
@@ -593,7 +543,7 @@ def make_demo(scene: Scene, out_path: str | Path, frames: int = DEFAULT_FRAMES,
         "break_frames": break_frames,
         "bed_pixels": bed_pixels,
         "status": "completed" if failed is None else failed,
-        "warnings": list(getattr(sim.engine, "warnings", [])),
+        "warnings": list(sim.engine.warnings),
         "window": shown_window,
         "why_no_window": "" if shown_window else why,
         "simulate_seconds": simulated,

@@ -76,6 +76,8 @@ from crushbed.model import (
 )
 from crushbed.physics.timestep import critical_step, frac_step, stuck_spin_step
 from crushbed.sim.checks import KINDS
+from crushbed.sim.operations import Writer
+from crushbed.sim.triggers import Cycles
 
 __all__ = [
     "AXES",
@@ -282,11 +284,49 @@ class Cell:
     wall_speed: float
 
 
-def _residual_speed(sim) -> float:
-    """The fastest motion in the bed: max over discs of |v| and |w| r, length/time."""
-    d = sim.engine.discs()
+def _residual_speed(d: dict) -> float:
+    """The fastest motion in the bed (discs `d`): max over discs of |v| and |w| r,
+    length/time."""
     return float(max(np.max(np.hypot(d["v"][:, 0], d["v"][:, 1])),
                      np.max(np.abs(d["w"]) * d["r"])))
+
+
+def _surface_speeds(d: dict) -> np.ndarray:
+    """Each disc's surface speed w r and velocity components, (N, 3)."""
+    return np.column_stack([d["w"] * d["r"], d["v"]])
+
+
+def _flipping(samples: list[np.ndarray]) -> float:
+    """Of `samples` of _surface_speeds after consecutive single steps: the smallest magnitude
+    over the steps of the fastest speed that flips sign at every step (0 when none)."""
+    a = np.stack(samples)  # (steps + 1, N, 3)
+    flips = np.all(a[1:] * a[:-1] < 0, axis=0)
+    amp = np.min(np.abs(a), axis=0)
+    return float(np.max(np.where(flips, amp, 0.0), initial=0.0))
+
+
+class _Motion(Writer):
+    """What run_cell reads of the motion: the residual speed at `mid` and at `end`, and the
+    chatter (`_flipping`) over the `steps` single steps before each."""
+
+    needs = frozenset({"discs"})
+
+    def __init__(self, mid: int, end: int, steps: int) -> None:
+        windows = [range(c - steps, c + 1) for c in (mid, end)]
+        super().__init__(Cycles(c for w in windows for c in w))
+        self.marks = (mid, end)
+        self.steps = steps
+        self.samples: list[np.ndarray] = []
+        self.residual = [math.nan, math.nan]
+        self.flipping = math.nan
+
+    def write(self, state) -> None:
+        d = state.discs
+        self.samples = (self.samples + [_surface_speeds(d)])[-(self.steps + 1):]
+        if state.cycle in self.marks:
+            self.residual[self.marks.index(state.cycle)] = _residual_speed(d)
+            f = _flipping(self.samples)
+            self.flipping = f if math.isnan(self.flipping) else max(self.flipping, f)
 
 
 def chatter_speed(engine, steps: int = CHATTER_STEPS) -> float:
@@ -302,12 +342,8 @@ def chatter_speed(engine, steps: int = CHATTER_STEPS) -> float:
     hist = []
     for _ in range(steps + 1):
         engine.step(1)
-        d = engine.discs()
-        hist.append(np.column_stack([d["w"] * d["r"], d["v"]]))
-    a = np.stack(hist)  # (steps + 1, N, 3)
-    flips = np.all(a[1:] * a[:-1] < 0, axis=0)
-    amp = np.min(np.abs(a), axis=0)
-    return float(np.max(np.where(flips, amp, 0.0), initial=0.0))
+        hist.append(_surface_speeds(engine.discs()))
+    return _flipping(hist)
 
 
 def run_cell(cell: Cell, bed, spec: BedSpec, cycles: int, travel: float) -> dict:
@@ -347,19 +383,14 @@ def run_cell(cell: Cell, bed, spec: BedSpec, cycles: int, travel: float) -> dict
     t0 = time.perf_counter()
     sim = None
     mid = n_ramp + (cycles - n_ramp) // 2
-    residual = [math.nan, math.nan]
-    flipping = math.nan
+    # the wall is at rest in the hold, where both windows of single steps lie
+    motion = _Motion(mid, cycles, max(1, min(CHATTER_STEPS, (cycles - n_ramp) // 2 - 1)))
     try:
         sim = Simulation(scene)
-        sim.run(mid)
-        residual[0] = _residual_speed(sim)
-        # the wall is at rest in the hold: the single steps of the chatter test move nothing
-        # but the discs
-        flipping = chatter_speed(sim.engine)
-        sim.run(cycles - mid)
-        residual[1] = _residual_speed(sim)
-        warnings = list(getattr(sim.engine, "warnings", []))
-        flipping = max(flipping, chatter_speed(sim.engine))
+        sim.operations.writers.append(motion)
+        sim.run(cycles)
+        warnings = list(sim.engine.warnings)
+        flipping = motion.flipping
         if warnings:
             outcome, message = "flagged", warnings[0]
         elif flipping > CHATTER_FLOOR * cell.wall_speed:
@@ -384,8 +415,8 @@ def run_cell(cell: Cell, bed, spec: BedSpec, cycles: int, travel: float) -> dict
     row["peak_top_force"] = max((rw["top_force"] for rw in rows), default=0.0)
     row["final_top_force"] = rows[-1]["top_force"] if rows and not failed else math.nan
     row["max_overlap"] = max((rw["max_overlap"] for rw in rows), default=0.0)
-    row["residual_mid"], row["residual_end"] = residual
-    row["flipping_speed"] = flipping
+    row["residual_mid"], row["residual_end"] = motion.residual
+    row["flipping_speed"] = motion.flipping
     row["message"] = message.replace("\n", " ")
     return row
 
@@ -714,7 +745,7 @@ def _parser() -> argparse.ArgumentParser:
         prog="crushbed stability",
         description="Map where each engine stays physical over timestep multiple, contact "
                     "stiffness, mass ratio and wall speed; writes stability_<engine>.png/.csv.")
-    p.add_argument("--engine", choices=ENGINES + ("all",), default="all")
+    p.add_argument("--engine", choices=(*ENGINES, "all"), default="all")
     p.add_argument("--out", type=Path, default=Path("docs/figures"), help="output folder")
     p.add_argument("--smoke", action="store_true", help="a tiny grid (CI)")
     p.add_argument("--processes", type=int, default=None, help="worker processes (all cores)")
@@ -737,7 +768,7 @@ def main(argv: list[str] | None = None) -> int:
     cycles = args.cycles or (600 if args.smoke else 3000)
     spec = BedSpec(friction=args.friction, velocity_cap=args.velocity_cap,
                    dt_reference=args.dt_reference)
-    engines = ENGINES if args.engine == "all" else (args.engine,)
+    engines = tuple(ENGINES) if args.engine == "all" else (args.engine,)
     for engine in engines:
         t0 = time.perf_counter()
         rows = run_map(engine, **axes, cycles=cycles, processes=args.processes, spec=spec,

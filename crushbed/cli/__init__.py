@@ -17,6 +17,7 @@ import argparse
 import dataclasses
 import json
 import sys
+import time
 from pathlib import Path
 
 from crushbed.engines import ENGINES
@@ -191,7 +192,9 @@ def build_scene(args: argparse.Namespace):
 
 
 def _run(args: argparse.Namespace) -> int:
+    from crushbed.engines import warm_up
     from crushbed.sim.simulation import Simulation
+    from crushbed.sim.writers import Figures
 
     scene = build_scene(args)
     out = args.out or Path("runs") / scene.name
@@ -202,18 +205,18 @@ def _run(args: argparse.Namespace) -> int:
     else:
         sim = Simulation(scene, out=out, progress=not args.quiet)
         cycles = scene.cycles
+    if not args.no_figures:
+        sim.operations.writers.append(Figures(scene, sim.history_writer, out))
     if not args.quiet:
-        warm = warm_up(scene, sim.engine.name)
+        t = time.perf_counter()
+        warm_up(scene, sim.engine.name)
+        warm = time.perf_counter() - t
         if warm > 2.0:
             print(f"crushbed: compiled the engine in {warm:.0f} s (cached: later runs skip it)")
         print(f"crushbed: {scene.name}, engine {sim.engine.name}, {sim.engine.n} discs, "
               f"dt = {sim.engine.dt:.4g}, {cycles} cycles -> {out}")
-    try:
-        sim.run(cycles)
-    finally:
-        if not args.no_figures and sim.rows:
-            write_figures(sim, out)
-    for w in getattr(sim.engine, "warnings", []):
+    sim.run(cycles)
+    for w in sim.engine.warnings:
         print(f"crushbed: warning: {w}", file=sys.stderr)
     if not args.quiet:
         h = sim.history()
@@ -221,31 +224,6 @@ def _run(args: argparse.Namespace) -> int:
               f"top-wall force {h['top_force'][-1] + 0.0:.3g}, {sim.engine.n} discs "
               f"({sim.n_broken} broken); outputs in {out}")
     return 0
-
-
-def warm_up(scene, engine: str) -> float:
-    """Load (or, the first time, compile) the engine's kernel for this scene's array types, on
-    a throwaway copy, so the run's own timing is the run's; seconds."""
-    import time
-
-    from crushbed.engines import make_engine
-
-    t = time.perf_counter()
-    if engine == "ball":  # the only compiled engine
-        make_engine(scene, engine).step(1)
-    return time.perf_counter() - t
-
-
-def write_figures(sim, out: Path) -> None:
-    """The force/deflection curve (Fig. 5.5) and the final bed with its force network."""
-    from crushbed import plot
-
-    plot.force_curve(sim.history(), out / "force_curve.png",
-                     title=f"{sim.scene.name}: top-wall force and disc count")
-    d = sim.engine.discs()
-    plot.bed(d["x"], d["r"], sim.engine.wall_segments(), out / "bed_final.png",
-             contacts=sim.engine.contacts(), fragment=sim.generation > 0,
-             title=f"{sim.scene.name} at cycle {sim.cycle}")
 
 
 def _bed(args: argparse.Namespace) -> int:

@@ -1,9 +1,11 @@
 """The engine protocol and the registry of engines (ARCHITECTURE 5).
 
 An engine owns the discs' motion and the contact forces; everything else (stress, failure,
-breakage geometry, triggers, outputs) is shared and lives outside. The run loop talks to an
-engine only through this protocol, so that "ball" (the reference BALL law) and "pymunk" are
-interchangeable.
+breakage geometry, triggers, outputs) is shared and lives outside (crushbed.physics,
+crushbed.sim). The run loop talks to an engine only through `Engine`, so that "ball" (the
+reference BALL law) and "pymunk" are interchangeable. `ENGINES` is the one list of engines:
+each entry says where the engine lives and what it can do, so a scene an engine cannot run is
+refused by name before anything is built. No engine imports another.
 
 Disc order: `replace_discs` removes the parents and appends the fragments after the surviving
 discs, which keep their relative order (`surviving_order`). Everyone that keeps per-disc arrays
@@ -41,9 +43,24 @@ class Engine(Protocol):
     """What the run loop needs from an engine.
 
     All positions are in the scene's length unit, forces in its force unit.
+
+    Attributes:
+        name: the engine's key in ENGINES.
+        warnings: what the engine found doubtful but not fatal (run.json shows them).
+        compiled: its kernel is compiled on first use (warm_up pays that before a timed run).
     """
 
     name: str
+    warnings: list[str]
+    compiled: bool
+
+    @property
+    def substeps(self) -> int:
+        """Integration steps per cycle now (may grow after breakage)."""
+
+    @property
+    def cycles_per_step(self) -> int:
+        """Cycles one engine step covers: `step(cycles)` needs a multiple of it."""
 
     @property
     def dt(self) -> float:
@@ -110,23 +127,83 @@ def engine_options(scene: Scene, name: str, known: dict | None = None) -> dict:
     return opts
 
 
+@dataclass(frozen=True)
+class EngineEntry:
+    """One engine of the registry.
+
+    Attributes:
+        module, cls: where the engine class lives (imported only when it is used).
+        can: the scene features it can run (`FEATURES`).
+        about: one line for the command line's help.
+    """
+
+    module: str
+    cls: str
+    can: frozenset[str]
+    about: str
+
+    def load(self) -> type:
+        import importlib
+
+        return getattr(importlib.import_module(self.module), self.cls)
+
+
+#: Scene features an engine may lack, and how a scene needs them (`needed_features`).
+FEATURES = {
+    "cohesion": "a material with cohesion > 0",
+    "spring_platen": "the spring platen (platen.mode = 'spring')",
+    "gravity": "gravity",
+}
+
+#: The engines, by name: the one place they are listed.
+ENGINES: dict[str, EngineEntry] = {
+    "ball": EngineEntry("crushbed.engines.ball", "BallEngine", frozenset(FEATURES),
+                        "the BALL soft-contact law (Cundall-Strack), compiled: the reference"),
+    "pymunk": EngineEntry("crushbed.engines.pymunk", "PymunkEngine",
+                          frozenset({"spring_platen", "gravity"}),
+                          "Chipmunk2D rigid bodies, contact impulses read as forces"),
+}
+
+
+def needed_features(scene: Scene) -> set[str]:
+    """The FEATURES `scene` uses."""
+    need = set()
+    if any(m.cohesion > 0 for m in scene.materials):
+        need.add("cohesion")
+    if scene.platen.mode == "spring":
+        need.add("spring_platen")
+    if any(g != 0 for g in scene.gravity):
+        need.add("gravity")
+    return need
+
+
+def refusal(scene: Scene, name: str) -> str | None:
+    """Why engine `name` cannot run `scene` (None: it can)."""
+    if name not in ENGINES:
+        return f"unknown engine {name!r}; choose one of: {', '.join(ENGINES)}"
+    missing = sorted(needed_features(scene) - ENGINES[name].can)
+    if not missing:
+        return None
+    what = "; ".join(FEATURES[f] for f in missing)
+    hint = "; use the ball engine" if name != "ball" else ""
+    if "cohesion" in missing:
+        hint += " (Chipmunk's friction is pure Coulomb), or cohesion = 0"
+    return f"the {name} engine cannot run scene {scene.name!r}: it has no {what}{hint}"
+
+
 def make_engine(scene: Scene, name: str | None = None) -> Engine:
-    """Build the engine named `name` (default: the scene's) for `scene`."""
+    """Build the engine named `name` (default: the scene's) for `scene`; a scene it cannot run
+    is a SceneError that says why."""
     name = name or scene.engine
-    if name == "ball":
-        from crushbed.engines.ball.engine import BallEngine
-
-        return BallEngine(scene)
-    if name == "pymunk":
-        from crushbed.engines.pymunk import PymunkEngine
-
-        return PymunkEngine(scene)
-    raise SceneError(f"unknown engine {name!r}; choose one of: {', '.join(ENGINES)}")
+    why = refusal(scene, name)
+    if why:
+        raise SceneError(why)
+    return ENGINES[name].load()(scene)
 
 
-ENGINES = ("ball", "pymunk")
-
-#: Scene overrides that keep each engine's top-wall loading physical: a kinematic wall driving
-#: pymunk's jammed rigid bed gives the solver's forces, not the material's (README,
-#: docs/loading-modes.md), so the studies and the demo load pymunk through the spring platen.
-PHYSICAL_LOADING = {"ball": {}, "pymunk": {"platen.mode": "spring"}}
+def warm_up(scene: Scene, name: str) -> None:
+    """Load (or, the first time, compile) engine `name`'s kernel for this scene's array types,
+    on a throwaway engine, so a run's own timing is the run's."""
+    cls = ENGINES[name].load()
+    if cls.compiled:
+        make_engine(scene, name).step(1)

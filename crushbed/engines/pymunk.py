@@ -68,18 +68,13 @@ class PymunkEngine:
     """The scene in a pymunk Space (see the module docstring for the mapping)."""
 
     name = "pymunk"
+    compiled = False
 
     def __init__(self, scene: Scene) -> None:
         opts = engine_options(scene, self.name, OPTIONS)
         self.scene = scene
         bed = scene.bed
         self._materials = scene.materials
-        cohesive = [m.name for m in scene.materials if m.cohesion > 0]
-        if cohesive:
-            raise SceneError(
-                f"the pymunk engine has no cohesion (Chipmunk's friction is pure Coulomb), but "
-                f"material(s) {cohesive} set it; use the ball engine, or cohesion = 0"
-            )
         self._iterations = int(opts.get("iterations", 10))
         self._substeps = int(opts.get("substeps", 1))
         self._cycles_per_step = int(opts.get("cycles_per_step", 1))
@@ -257,6 +252,10 @@ class PymunkEngine:
     @property
     def substeps(self) -> int:
         return self._substeps
+
+    @property
+    def cycles_per_step(self) -> int:
+        return self._cycles_per_step
 
     def _velocities(self) -> np.ndarray:
         buf = self._vbuf

@@ -54,3 +54,19 @@ def platen_settings(scene: Scene, masses: np.ndarray, dampers: np.ndarray) -> di
         "platen_damping_fraction_of_critical": pl.damping,
         "platen_dashpot": float(dampers[k]),
     }
+
+
+def wall_normal_forces(forces: np.ndarray, segments: list[tuple[np.ndarray, np.ndarray]]
+                       ) -> np.ndarray:
+    """The force on each wall (`forces`, (W, 2)) along the wall's outward normal, + when the bed
+    pushes the wall outwards (compressive), (W,)."""
+    out = np.zeros(len(forces))
+    for k, (p0, p1) in enumerate(segments):
+        u = (p1 - p0) / np.linalg.norm(p1 - p0)
+        out[k] = -(forces[k] @ np.array([-u[1], u[0]]))
+    return out
+
+
+def wall_midpoints(segments: list[tuple[np.ndarray, np.ndarray]]) -> np.ndarray:
+    """Each wall's midpoint, (W, 2)."""
+    return np.array([0.5 * (a + b) for a, b in segments]).reshape(-1, 2)

@@ -1,17 +1,22 @@
-"""Detectors that stop a run going unphysical, the same for every engine (ARCHITECTURE 12).
+"""Checks that stop a run going unphysical, the same for every engine (ARCHITECTURE 13).
 
 The engines stop themselves on what only they can see at every step (a NaN, a disc through a
 wall, an overlap past the limit: SimulationError kinds "nan", "escape", "overlap"). The run loop
-adds, after every stretch of cycles it asks for, the checks that need the whole run's view:
+adds these checks, which need the whole run's view. Each gets the scene's constants when it is
+made and the `State` at each stop, never the Simulation:
 
-- "energy": the kinetic energy exceeds `energy_factor` times the energy put in so far: the
-  initial kinetic energy, the work the walls did on the bed (from the force at the end of each
-  stretch, quasi-static), gravity's work, and what a wall can give a disc it strikes (each disc
-  at twice the fastest wall speed seen). A dissipative bed cannot exceed that; an explicit
+- `EscapeCheck` ("escape"): a disc thrown more than four largest radii past the walls' bounding
+  box (past the ends of every wall, where the one-sided wall tests cannot see it).
+- `EnergyCheck` ("energy"): the kinetic energy exceeds `factor` times the energy put in so far:
+  the initial kinetic energy, the work the walls did on the bed (from the force at the end of
+  each stretch, quasi-static), gravity's work, and what a wall can give a disc it strikes (each
+  disc at twice the fastest wall speed seen). A dissipative bed cannot exceed that; an explicit
   integrator above its stable step does, exponentially.
-- "wall_force": a wall carries more than its contacts could with every one of them compressed
-  by a full radius (sum of k_n R over its contacts). A soft contact cannot; a rigid solver's
-  position correction in a jammed bed can.
+- `WallForceCheck` ("wall_force"): a wall carries more than its contacts could with every one of
+  them compressed by a full radius (sum of k_n R over its contacts). A soft contact cannot; a
+  rigid solver's position correction in a jammed bed can. It reads the contacts, so it runs on
+  its own trigger (breakage checks, where the contacts are read anyway, or samples when nothing
+  breaks).
 
 A rigid solver driven kinematically into a jammed bed is not stopped but flagged (a warning in
 run.json, see crushbed.engines.pymunk), since that mode is the thesis's and right before jamming.
@@ -19,13 +24,14 @@ run.json, see crushbed.engines.pymunk), since that mode is the thesis's and righ
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from crushbed.errors import SimulationError
-from crushbed.model import disc_masses
-from crushbed.physics.walls import discs_outside
+from crushbed.model import Scene, disc_masses
+from crushbed.physics.walls import discs_outside, wall_midpoints
+from crushbed.sim.operations import Check
+from crushbed.sim.state import State
+from crushbed.sim.triggers import Trigger
 
 KINDS = {
     "nan": "a position or velocity became NaN or infinite",
@@ -38,96 +44,120 @@ KINDS = {
 }
 
 
-@dataclass
-class Detectors:
-    """The run-level checks of one Simulation.
+class EscapeCheck(Check):
+    """A disc far outside the walls' bounding box (kind "escape"); at every stop."""
 
-    Args:
-        energy_factor: allowed ratio of kinetic energy to the energy put in.
-        energy_floor: energy below which nothing is judged (noise of a bed at rest).
-    """
+    needs = frozenset({"discs", "walls"})
 
-    energy_factor: float = 10.0
-    energy_floor: float = 1e-12
-    work_in: float = 0.0
-    ke0: float | None = None
-    x0: np.ndarray | None = None
-    wall_mid: np.ndarray | None = None
-    wall_speed: float = 0.0
-
-    def start(self, sim) -> None:
-        d = sim.engine.discs()
-        self.x0 = d["x"].copy()
-        m = disc_masses(sim.scene.materials, d["r"], d["material"])
-        self.ke0 = float(0.5 * np.sum(m * np.sum(d["v"] ** 2, axis=1)))
-        self._m = m
-        self.wall_mid = _wall_midpoints(sim)
-
-    def rebase(self, sim, before: np.ndarray) -> None:
-        """After breakage changes the disc set: bank gravity's work on the discs as they were
-        (centres `before`), and re-anchor on the new set."""
-        self.work_in += self._gravity_work(sim, before)
-        d = sim.engine.discs()
-        self.x0 = d["x"].copy()
-        self._m = disc_masses(sim.scene.materials, d["r"], d["material"])
-
-    def _gravity_work(self, sim, x: np.ndarray) -> float:
-        g = np.asarray(sim.scene.gravity, dtype=float)
-        if not np.any(g != 0) or self.x0 is None or len(x) != len(self.x0):
-            return 0.0
-        return float(np.sum(self._m * ((x - self.x0) @ g)))
-
-    def after(self, sim, report, elapsed: float, contacts: bool = True) -> None:
-        """Judge the state after a stretch of `elapsed` time; raise SimulationError. The
-        wall-force check reads the contacts, so it runs only when `contacts` (the run loop asks
-        for it on breakage-check cycles, where the contacts are read anyway)."""
-        if self.ke0 is None:
-            raise RuntimeError("Detectors.start must run before the first stretch")
-        d = sim.engine.discs()
-        out = discs_outside(d["x"], sim.engine.wall_segments(), 4.0 * float(d["r"].max()))
+    def check(self, state: State) -> None:
+        d = state.discs
+        out = discs_outside(d["x"], state.walls, 4.0 * float(d["r"].max()))
         if out is not None:
             raise SimulationError(
                 f"disc {out} left the box (at x = {d['x'][out].round(3).tolist()}), past the "
                 "ends of the walls", "escape")
-        forces = sim.wall_forces()
-        mid = _wall_midpoints(sim)
+
+
+class EnergyCheck(Check):
+    """Kinetic energy against the energy put in (kind "energy"); at every stop.
+
+    Args:
+        scene: gives the materials (disc masses) and gravity.
+        factor: allowed ratio of kinetic energy to the energy put in.
+        floor: energy below which nothing is judged (noise of a bed at rest).
+    """
+
+    needs = frozenset({"discs", "walls", "wall_forces"})
+
+    def __init__(self, scene: Scene, factor: float = 10.0, floor: float = 1e-12) -> None:
+        super().__init__(None)
+        self.materials = scene.materials
+        self.gravity = np.asarray(scene.gravity, dtype=float)
+        self.factor = factor
+        self.floor = floor
+        self.work_in = 0.0
+        self.ke0: float | None = None
+        self.x0: np.ndarray | None = None
+        self.wall_mid: np.ndarray | None = None
+        self.wall_speed = 0.0
+
+    def start(self, state: State) -> None:
+        if self.ke0 is not None:  # a later run() call continues the same budget
+            return
+        d = state.discs
+        self._anchor(d)
+        self.ke0 = float(0.5 * np.sum(self._m * np.sum(d["v"] ** 2, axis=1)))
+        self.wall_mid = wall_midpoints(state.walls)
+
+    def _anchor(self, d: dict) -> None:
+        self.x0 = d["x"].copy()
+        self._m = disc_masses(self.materials, d["r"], d["material"])
+
+    def bed_changed(self, state: State, before: dict) -> None:
+        """Bank gravity's work on the discs as they were, and re-anchor on the new set."""
+        self.work_in += self._gravity_work(before["x"])
+        self._anchor(state.discs)
+
+    def _gravity_work(self, x: np.ndarray) -> float:
+        if not np.any(self.gravity != 0) or self.x0 is None or len(x) != len(self.x0):
+            return 0.0
+        return float(np.sum(self._m * ((x - self.x0) @ self.gravity)))
+
+    def check(self, state: State) -> None:
+        forces = state.wall_forces
+        mid = wall_midpoints(state.walls)
         # work done on the bed by the walls over the stretch: the bed's force on each wall,
         # against the wall's displacement (from the stretch's last forces: quasi-static)
         self.work_in += max(0.0, float(-np.sum(forces * (mid - self.wall_mid))))
-        if elapsed > 0:
-            speed = np.hypot(*(mid - self.wall_mid).T) / elapsed if len(mid) else np.zeros(0)
+        if state.elapsed > 0:
+            speed = (np.hypot(*(mid - self.wall_mid).T) / state.elapsed if len(mid)
+                     else np.zeros(0))
             self.wall_speed = max(self.wall_speed, float(np.max(speed, initial=0.0)))
         self.wall_mid = mid
         impacts = 0.5 * float(np.sum(self._m)) * (2.0 * self.wall_speed) ** 2
-        budget = self.ke0 + self.work_in + impacts + max(0.0, self._gravity_work(sim, d["x"]))
-        ke = report.kinetic_energy
-        if ke > self.energy_floor and ke > self.energy_factor * max(budget, self.energy_floor):
+        budget = (self.ke0 + self.work_in + impacts
+                  + max(0.0, self._gravity_work(state.discs["x"])))
+        ke = state.report.kinetic_energy
+        if ke > self.floor and ke > self.factor * max(budget, self.floor):
             raise SimulationError(
                 f"energy growth: kinetic energy {ke:.3g} is {ke / max(budget, 1e-300):.3g} times "
                 f"what the walls and gravity put in ({budget:.3g}): the step is above the "
                 "stable limit for these discs (a smaller FRAC or dt), or the bed is driven "
                 "faster than it can respond", "energy")
-        if not contacts:
+
+
+class WallForceCheck(Check):
+    """A wall force above what its contacts could carry (kind "wall_force").
+
+    Args:
+        scene: gives the disc and wall stiffnesses and the wall names.
+        trigger: when to judge (it reads the contacts).
+    """
+
+    needs = frozenset({"discs", "contacts", "walls", "wall_forces"})
+
+    def __init__(self, scene: Scene, trigger: Trigger | int) -> None:
+        super().__init__(trigger)
+        self.kn_disc = np.array([m.kn for m in scene.materials])
+        self.kn_wall = np.array([scene.materials[w.material].kn for w in scene.walls])
+        self.names = [w.name for w in scene.walls]
+
+    def check(self, state: State) -> None:
+        c = state.contacts
+        if not (len(c) and np.any(c.is_wall)):
             return
-        c = sim.contacts()
-        if len(c) and np.any(c.is_wall):
-            wc = c.select(c.is_wall)
-            kn_disc = np.array([m.kn for m in sim.scene.materials])[d["material"]][wc.disc]
-            kn_wall = np.array([sim.scene.materials[w.material].kn for w in sim.scene.walls])
-            kw = kn_wall[wc.wall]
-            cap = np.bincount(wc.wall, weights=kn_disc * kw / (kn_disc + kw) * d["r"][wc.disc],
-                              minlength=len(forces))
-            normal = sim.wall_normal_forces()
-            over = np.flatnonzero(normal > cap * (1 + 1e-9))
-            if len(over):
-                k = int(over[0])
-                raise SimulationError(
-                    f"wall {sim.wall_names[k]!r} carries {normal[k]:.3g}, more than its "
-                    f"{int(np.sum(wc.wall == k))} contacts could at full-radius overlap "
-                    f"({cap[k]:.3g}): the force is a solver artefact (a rigid bed driven "
-                    "kinematically, or an unstable step)", "wall_force")
-
-
-def _wall_midpoints(sim) -> np.ndarray:
-    """Each wall's midpoint (W, 2), engine-neutral."""
-    return np.array([0.5 * (a + b) for a, b in sim.engine.wall_segments()]).reshape(-1, 2)
+        d = state.discs
+        wc = c.select(c.is_wall)
+        kn_disc = self.kn_disc[d["material"]][wc.disc]
+        kw = self.kn_wall[wc.wall]
+        cap = np.bincount(wc.wall, weights=kn_disc * kw / (kn_disc + kw) * d["r"][wc.disc],
+                          minlength=len(state.wall_forces))
+        normal = state.wall_normal_forces
+        over = np.flatnonzero(normal > cap * (1 + 1e-9))
+        if len(over):
+            k = int(over[0])
+            raise SimulationError(
+                f"wall {self.names[k]!r} carries {normal[k]:.3g}, more than its "
+                f"{int(np.sum(wc.wall == k))} contacts could at full-radius overlap "
+                f"({cap[k]:.3g}): the force is a solver artefact (a rigid bed driven "
+                "kinematically, or an unstable step)", "wall_force")

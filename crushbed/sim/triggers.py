@@ -68,6 +68,22 @@ class At(Trigger):
         return self.n if cycle < self.n else None
 
 
+class Cycles(Trigger):
+    """Fires at each of the given cycles (none: never)."""
+
+    def __init__(self, cycles) -> None:
+        self.cycles = tuple(sorted({int(c) for c in cycles}))
+
+    def __call__(self, cycle: int) -> bool:
+        return cycle in self.cycles
+
+    def next_after(self, cycle: int) -> int | None:
+        return next((c for c in self.cycles if c > cycle), None)
+
+    def __repr__(self) -> str:
+        return f"Cycles({list(self.cycles)})"
+
+
 @dataclass(frozen=True)
 class And(Trigger):
     a: Trigger
@@ -86,6 +102,10 @@ class And(Trigger):
                 return na
             c = max(na, nb) - 1
         raise RuntimeError("trigger search did not converge")
+
+
+#: Never fires: for operations that act only at the start or end of a run call.
+NEVER = Cycles(())
 
 
 def as_trigger(t: Trigger | int) -> Trigger:

@@ -26,11 +26,13 @@ from pathlib import Path
 
 import numpy as np
 
+from crushbed.build.presets import PHYSICAL_LOADING
 from crushbed.build.scene import load_scene
-from crushbed.engines import PHYSICAL_LOADING
 from crushbed.errors import SimulationError
-from crushbed.physics.contacts import Contacts
+from crushbed.sim.operations import Writer
 from crushbed.sim.simulation import Simulation
+from crushbed.sim.triggers import Cycles
+from crushbed.sim.writers import Snapshot, Snapshots
 
 #: Thesis 5.3: friction 0.05 (low) and 1.0 (high), discs and walls alike.
 LOW = {"materials.disc.friction": 0.05, "materials.wall.friction": 0.05}
@@ -82,20 +84,6 @@ class Branch:
 
 
 @dataclass
-class Snapshot:
-    """The bed at one cycle: what the bed and network figures and the column measures read."""
-
-    cycle: int
-    x: np.ndarray
-    r: np.ndarray
-    generation: np.ndarray
-    disc_id: np.ndarray
-    contacts: Contacts
-    walls: list
-    strength: np.ndarray
-
-
-@dataclass
 class BranchResult:
     """One branch of one seed. A run stopped by a detector keeps what it did (`status`)."""
 
@@ -134,47 +122,32 @@ def consolidate(seed: int, engine: str, plan: Plan, folder: Path,
     sim = Simulation(scene(seed, engine, {**LOW, "breakage.enabled": False, **(overrides or {})}))
     sim.run(plan.branch)
     path = sim.save_checkpoint(Path(folder) / f"consolidated_{seed}")
-    return path, snapshot(sim)
-
-
-def snapshot(sim: Simulation) -> Snapshot:
-    d = sim.engine.discs()
-    return Snapshot(sim.cycle, d["x"], d["r"], sim.generation.copy(), sim.disc_id.copy(),
-                    sim.contacts(), sim.engine.wall_segments(), sim.strength.copy())
+    return path, sim.snapshot()
 
 
 def run_branch(checkpoint: Path, seed: int, engine: str, branch: Branch, end: int,
-               snapshots: Sequence[int] = (),
-               observe: Callable[[Simulation], None] | None = None,
-               every: int = 1) -> BranchResult:
-    """Continue the consolidated bed with `branch`'s settings to cycle `end`, pausing at each
-    cycle of `snapshots` to record the bed and its contacts; the last cycle reached (`end`, or
-    where a detector stopped the run) is always recorded. With `observe`, the run also pauses
-    every `every` cycles and calls observe(sim) there (a per-cycle trace)."""
+               snapshots: Sequence[int] = (), writers: Sequence[Writer] = ()) -> BranchResult:
+    """Continue the consolidated bed with `branch`'s settings to cycle `end`, recording the bed
+    and its contacts at each cycle of `snapshots`; the last cycle reached (`end`, or where a
+    check stopped the run) is always recorded. `writers` are attached to the run too (a
+    per-cycle trace, say)."""
     sc = scene(seed, engine, {**LOW, **branch.overrides})
-    sim = Simulation.from_checkpoint(checkpoint, sc, engine=engine)
     # The checkpoint keeps the consolidation's strengths (3.0e7 each); a branch with its own
     # strength model (another criterion's units, Weibull) draws every disc's strength anew.
-    sim.strength = sc.breakage.strength.sample(2.0 * sim.engine.discs()["r"], sim.rng)
-    snaps: dict[int, Snapshot] = {}
+    sim = Simulation.from_checkpoint(checkpoint, sc, engine=engine, redraw_strengths=True)
+    snaps = Snapshots(sc, Cycles({c for c in snapshots if sim.cycle < c <= end} | {end}))
+    sim.operations.writers += [snaps, *writers]
     status = "completed"
     started = time.perf_counter()
-    wanted = {c for c in snapshots if sim.cycle < c <= end} | {end}
-    stops = wanted | (set(range(sim.cycle + every, end, every)) if observe else set())
     try:
-        for stop in sorted(stops):
-            sim.run(stop - sim.cycle)
-            if observe is not None:
-                observe(sim)
-            if stop in wanted:
-                snaps[stop] = snapshot(sim)
+        sim.run(end - sim.cycle)
     except SimulationError as exc:
         status = f"stopped at cycle {sim.cycle} ({exc.kind})"
-        snaps[sim.cycle] = snapshot(sim)
+        snaps.snapshots.append(sim.snapshot())
     return BranchResult(branch.name, seed, sim.engine.name, sim.history(), list(sim.events),
-                        snaps, status, time.perf_counter() - started,
-                        sc.wall_index(sc.top_wall), sc.breakage.criterion,
-                        sc.breakage.min_diameter)
+                        {s.cycle: s for s in snaps.snapshots}, status,
+                        time.perf_counter() - started, sc.wall_index(sc.top_wall),
+                        sc.breakage.criterion, sc.breakage.min_diameter)
 
 
 def run_seed(seed: int, engine: str, plan: Plan, branches: Sequence[Branch],
@@ -389,8 +362,7 @@ def summary(b: BranchResult, plan: Plan) -> dict:
 
 def initial_bed(seed: int, engine: str) -> Snapshot:
     """The bed as placed, before any cycle (thesis Fig. 5.1)."""
-    sim = Simulation(scene(seed, engine, LOW))
-    return snapshot(sim)
+    return Simulation(scene(seed, engine, LOW)).snapshot()
 
 
 def crop(history: Mapping[str, np.ndarray], start: float) -> dict:

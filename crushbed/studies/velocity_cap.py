@@ -36,7 +36,7 @@ import numpy as np
 from crushbed import plot
 from crushbed.analysis import measures
 from crushbed.model import disc_masses
-from crushbed.sim.simulation import Simulation
+from crushbed.sim.operations import Writer
 from crushbed.studies import common
 from crushbed.studies.common import LOW, Branch, BranchResult, Finding, Plan
 
@@ -64,33 +64,43 @@ HALF = 50
 RATIO = 2.0
 
 
+class Trace(Writer):
+    """Every `every` cycles: the top-wall force, the largest |velocity component| of any disc,
+    the number of discs with a component above CAP, and the largest head-on impact force of
+    any disc on a wall, |v| sqrt(m k*) (k* the series stiffness of disc and wall)."""
+
+    needs = frozenset({"discs", "wall_forces", "walls"})
+
+    def __init__(self, scene, every: int) -> None:
+        super().__init__(every)
+        self.top = scene.wall_index(scene.top_wall)
+        self.materials = scene.materials
+        self.wall_kn = scene.materials[scene.walls[self.top].material].kn
+        self.rows: list[tuple] = []
+
+    def write(self, state) -> None:
+        d = state.discs
+        v = d["v"]
+        k_disc = np.array([m.kn for m in self.materials])[d["material"]]
+        k_star = k_disc * self.wall_kn / (k_disc + self.wall_kn)
+        m = disc_masses(self.materials, d["r"], d["material"])
+        impact = np.linalg.norm(v, axis=1) * np.sqrt(m * k_star)
+        self.rows.append((state.cycle, state.wall_normal_forces[self.top],
+                          float(np.abs(v).max()), int(np.sum(np.abs(v).max(axis=1) > CAP)),
+                          float(impact.max())))
+
+    def columns(self) -> dict[str, np.ndarray]:
+        a = np.array(self.rows, float).reshape(-1, 5)
+        return {"cycle": a[:, 0], "top_force": a[:, 1], "vmax": a[:, 2], "n_fast": a[:, 3],
+                "impact": a[:, 4]}
+
+
 def run_traced(checkpoint: Path, seed: int, engine: str, branch: Branch, end: int,
                every: int = 1) -> tuple[BranchResult, dict]:
-    """`common.run_branch` (no snapshots but the last), plus a trace read every `every`
-    cycles: the top-wall force, the largest |velocity component| of any disc, the number of
-    discs with a component above CAP, and the largest head-on impact force of any disc on a
-    wall, |v| sqrt(m k*) (k* the series stiffness of disc and wall)."""
-    rows = []
-
-    def record(sim: Simulation) -> None:
-        sc = sim.scene
-        top = sc.wall_index(sc.top_wall)
-        wall_kn = sc.materials[sc.walls[top].material].kn
-        d = sim.engine.discs()
-        v = d["v"]
-        k_disc = np.array([m.kn for m in sc.materials])[d["material"]]
-        k_star = k_disc * wall_kn / (k_disc + wall_kn)
-        m = disc_masses(sc.materials, d["r"], d["material"])
-        impact = np.linalg.norm(v, axis=1) * np.sqrt(m * k_star)
-        rows.append((sim.cycle, sim.wall_normal_forces()[top], float(np.abs(v).max()),
-                     int(np.sum(np.abs(v).max(axis=1) > CAP)), float(impact.max())))
-
-    res = common.run_branch(checkpoint, seed, engine, branch, end, observe=record,
-                            every=every)
-    a = np.array(rows, float).reshape(-1, 5)
-    trace = {"cycle": a[:, 0], "top_force": a[:, 1], "vmax": a[:, 2], "n_fast": a[:, 3],
-             "impact": a[:, 4]}
-    return res, trace
+    """`common.run_branch` (no snapshots but the last) with a `Trace` every `every` cycles."""
+    trace = Trace(common.scene(seed, engine, branch.overrides), every)
+    res = common.run_branch(checkpoint, seed, engine, branch, end, writers=[trace])
+    return res, trace.columns()
 
 
 def task(args: tuple) -> dict:

@@ -42,6 +42,8 @@ class BallEngine:
     """
 
     name = "ball"
+    compiled = True
+    cycles_per_step = 1
 
     def __init__(self, scene: Scene) -> None:
         opts = engine_options(scene, self.name, OPTIONS)

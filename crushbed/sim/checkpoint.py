@@ -1,0 +1,98 @@
+"""Checkpoints: the full state of a run as plain data, `path`.npz (arrays) + `path`.json (the
+rest). Loading never executes code (allow_pickle=False)."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from crushbed.sim.state import Records
+
+FORMAT = 1
+
+
+@dataclass
+class Checkpoint:
+    """What a checkpoint holds.
+
+    Attributes:
+        engine: name of the engine that wrote it.
+        engine_state: that engine's get_state() arrays.
+        cycle, time: where the run was.
+        records: the bed's bookkeeping (strengths, generations, ids, counters, events).
+        rng: the strength stream's bit-generator state.
+        rows: the history rows so far.
+        scene: the scene summary of the run that wrote it (for reading, not for restoring).
+    """
+
+    engine: str
+    engine_state: dict[str, np.ndarray]
+    cycle: int
+    time: float
+    records: Records
+    rng: dict
+    rows: list[dict]
+    scene: dict
+
+
+def save(path: str | Path, ck: Checkpoint) -> Path:
+    """Write `ck` as `path`.npz + `path`.json; returns `path`."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    rec = ck.records
+    arrays = {f"engine/{k}": v for k, v in ck.engine_state.items()}
+    arrays.update({"sim/strength": rec.strength, "sim/generation": rec.generation,
+                   "sim/disc_id": rec.disc_id})
+    np.savez(path.with_suffix(".npz"), **arrays)
+    meta = {
+        "format": FORMAT,
+        "engine": ck.engine,
+        "cycle": ck.cycle,
+        "time": ck.time,
+        "next_id": rec.next_id,
+        "n_broken": rec.n_broken,
+        "fines_area": rec.fines_area,
+        "initial_area": rec.initial_area,
+        "rng": ck.rng,
+        "rows": ck.rows,
+        "events": rec.events,
+        "scene": ck.scene,
+    }
+    path.with_suffix(".json").write_text(json.dumps(meta, default=json_default))
+    return path
+
+
+def load(path: str | Path) -> Checkpoint:
+    """Read the checkpoint at `path` (with or without its .npz / .json suffix)."""
+    path = Path(path)
+    if path.suffix in (".npz", ".json"):
+        path = path.with_suffix("")
+    meta_path = path.with_suffix(".json")
+    if not meta_path.exists() or not path.with_suffix(".npz").exists():
+        raise FileNotFoundError(f"checkpoint {path}: needs both {path}.npz and {path}.json")
+    meta = json.loads(meta_path.read_text())
+    if meta.get("format") != FORMAT:
+        raise ValueError(f"checkpoint {path}: unknown format {meta.get('format')}")
+    with np.load(path.with_suffix(".npz"), allow_pickle=False) as z:
+        state = {k[len("engine/"):]: z[k] for k in z.files if k.startswith("engine/")}
+        records = Records(
+            strength=z["sim/strength"].copy(), generation=z["sim/generation"].copy(),
+            disc_id=z["sim/disc_id"].copy(), next_id=int(meta["next_id"]),
+            n_broken=int(meta["n_broken"]), fines_area=float(meta["fines_area"]),
+            initial_area=float(meta["initial_area"]), events=meta["events"])
+    return Checkpoint(meta["engine"], state, int(meta["cycle"]), float(meta["time"]), records,
+                      meta["rng"], meta["rows"], meta.get("scene", {}))
+
+
+def json_default(o):
+    """JSON for numpy scalars and arrays."""
+    if isinstance(o, np.integer):
+        return int(o)
+    if isinstance(o, np.floating):
+        return float(o)
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    raise TypeError(f"not JSON serialisable: {type(o).__name__}")

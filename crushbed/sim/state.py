@@ -1,0 +1,133 @@
+"""What operations see: the engine's state at one cycle, fetched once, and the bed's records.
+
+OpenMM's reporters each say what they need at their next report and the simulation fetches the
+union once; here each operation lists its `needs` (a subset of NEEDS) and the run loop fetches
+their union from the engine at a due cycle into a `State`. Reading a field nobody asked for is
+an error that names it, so an operation cannot silently depend on what another one fetched.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from crushbed.engines import StepReport
+from crushbed.physics.contacts import Contacts
+from crushbed.physics.walls import wall_normal_forces
+
+#: What an operation may ask of the engine: the discs (x, r, v, w, material), the contact
+#: records (SPEC 4), the wall forces (W, 2) and the walls' end points.
+NEEDS = frozenset({"discs", "contacts", "wall_forces", "walls"})
+
+
+@dataclass
+class Records:
+    """The bed's bookkeeping beside the engine's discs, in the engine's disc order.
+
+    Breakage appends fragments after the surviving discs (physics.breakage.surviving_order),
+    and these arrays follow the same rule.
+
+    Attributes:
+        strength: each disc's strength, in the criterion's unit (N,).
+        generation: 0 for an original disc, k for a fragment of generation k (N,).
+        disc_id: ids only grow; a fragment gets the next one (N,).
+        next_id: the id the next fragment gets.
+        n_broken: parents broken so far.
+        fines_area: area lost to fines so far (5/18 of each broken disc), length^2.
+        initial_area: the bed's area at cycle 0, length^2.
+        events: one dict per break (sim.history.EVENT_UNITS).
+    """
+
+    strength: np.ndarray
+    generation: np.ndarray
+    disc_id: np.ndarray
+    next_id: int
+    n_broken: int = 0
+    fines_area: float = 0.0
+    initial_area: float = 0.0
+    events: list[dict] = field(default_factory=list)
+
+    @classmethod
+    def fresh(cls, strength: np.ndarray, area: float) -> Records:
+        n = len(strength)
+        return cls(strength, np.zeros(n, np.int64), np.arange(n, dtype=np.int64), n,
+                   initial_area=area)
+
+
+@dataclass
+class State:
+    """The run at one cycle, as the due operations asked for it.
+
+    Attributes:
+        cycle, time: where the run is (time = cycles * dt, summed over changes of dt).
+        dt: the engine's cycle length now, time.
+        elapsed: simulated time since the loop's previous stop, time.
+        report: what the engine saw in its last advance (None before the first).
+        records: the bed's bookkeeping (mutable: updaters change it, writers only read).
+        target: the cycle the current `Simulation.run` call ends at.
+        substeps: the engine's integration steps per cycle now.
+        n_discs: the number of discs.
+    """
+
+    cycle: int
+    time: float
+    dt: float
+    elapsed: float
+    report: StepReport | None
+    records: Records
+    target: int
+    substeps: int
+    n_discs: int
+    _fetched: dict = field(default_factory=dict, repr=False)
+
+    @classmethod
+    def fetch(cls, engine, needs: set[str], **kw) -> State:
+        """Read `needs` from `engine` once."""
+        unknown = set(needs) - NEEDS
+        if unknown:
+            raise ValueError(f"unknown state field(s) {sorted(unknown)}; known: {sorted(NEEDS)}")
+        got = {}
+        if "discs" in needs:
+            got["discs"] = engine.discs()
+        if "contacts" in needs:
+            got["contacts"] = engine.contacts()
+        if "wall_forces" in needs:
+            got["wall_forces"] = engine.wall_forces()
+        if "walls" in needs:
+            got["walls"] = engine.wall_segments()
+        return cls(_fetched=got, **kw)
+
+    def _get(self, name: str):
+        try:
+            return self._fetched[name]
+        except KeyError:
+            raise LookupError(f"state field {name!r} was not fetched: add it to the "
+                              "operation's `needs`") from None
+
+    @property
+    def discs(self) -> dict[str, np.ndarray]:
+        """x (N, 2), r (N,), v (N, 2), w (N,), material (N,) as the engine gives them."""
+        return self._get("discs")
+
+    @property
+    def contacts(self) -> Contacts:
+        return self._get("contacts")
+
+    @property
+    def wall_forces(self) -> np.ndarray:
+        """The force the bed exerts on each wall, (W, 2), force."""
+        return self._get("wall_forces")
+
+    @property
+    def walls(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Each wall's end points, length."""
+        return self._get("walls")
+
+    @property
+    def wall_normal_forces(self) -> np.ndarray:
+        """The bed's force on each wall along the wall's outward normal (+ compressive), (W,)."""
+        if "wall_normal_forces" not in self._fetched:
+            self._fetched["wall_normal_forces"] = wall_normal_forces(self.wall_forces,
+                                                                     self.walls)
+        return self._fetched["wall_normal_forces"]

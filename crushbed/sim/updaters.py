@@ -1,0 +1,105 @@
+"""Updaters: the operations that change a run (after HOOMD-blue's updaters).
+
+- `Loading`: the scene's wall-velocity changes (BALL's ALTWALL), each at its cycle.
+- `Breakage`: the failure criterion on every disc at its trigger, and each failed disc swapped
+  for its four-disc cluster (thesis 4.2-4.3, SPEC 6-7).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from crushbed.model import Scene
+from crushbed.physics import breakage as breakage_mod
+from crushbed.physics import failure, stress
+from crushbed.physics.breakage import surviving_order
+from crushbed.sim.operations import Updater
+from crushbed.sim.state import State
+from crushbed.sim.triggers import After, Cycles, Periodic
+
+
+class Loading(Updater):
+    """The scene's loading steps (ALTWALL): at its cycle, each sets a wall's velocity and spin.
+
+    The steps due at cycle 0 are applied when the Simulation is made (`apply_through`).
+    """
+
+    def __init__(self, scene: Scene) -> None:
+        super().__init__(Cycles(s.cycle for s in scene.loading))
+        self.scene = scene
+
+    def update(self, state: State, engine) -> bool:
+        for s in self.scene.loading:
+            if s.cycle == state.cycle:
+                engine.set_wall_motion(self.scene.wall_index(s.wall), s.velocity, s.spin)
+        return False
+
+    def apply_through(self, engine, cycle: int) -> None:
+        """Put in force every step up to `cycle` (the latest one for each wall): at the start of
+        a run, or when it continues from a checkpoint."""
+        for s in sorted(self.scene.loading, key=lambda s: s.cycle):
+            if s.cycle <= cycle:
+                engine.set_wall_motion(self.scene.wall_index(s.wall), s.velocity, s.spin)
+
+
+class Breakage(Updater):
+    """Test the failure criterion on every disc and break those that fail (thesis 4.2-4.3).
+
+    Fires every `breakage.interval` cycles from `breakage.start` (the breakage interval of
+    Sec. 5.8.2: 250 cycles in the standard scene).
+
+    Args:
+        scene: its `breakage` settings say which criterion, strength and cluster orientation.
+        rng: the random stream of the strengths (fragments draw theirs from it).
+    """
+
+    needs = frozenset({"discs", "contacts"})
+
+    def __init__(self, scene: Scene, rng: np.random.Generator) -> None:
+        b = scene.breakage
+        super().__init__(Periodic(b.interval) & After(b.start - 1))
+        self.settings = b
+        self.rng = rng
+        self.last_broken = 0
+
+    def update(self, state: State, engine) -> bool:
+        self.last_broken = self._break(state, engine)
+        return self.last_broken > 0
+
+    def _break(self, state: State, engine) -> int:
+        b, rec = self.settings, state.records
+        c, d = state.contacts, state.discs
+        if not failure.could_fail(c, d["r"], rec.strength, b).any():
+            return 0  # most checks: no disc is near its strength, so no sweep is needed
+        ev = failure.evaluate(c, d["x"], d["r"], rec.strength, b)
+        parents = np.flatnonzero(ev.fails)
+        if len(parents) == 0:
+            return 0
+        major = None
+        if b.orientation == "principal":
+            major = stress.love_weber(c, d["x"], d["r"]).angle_major[parents]
+        angle = breakage_mod.orientation_angles(b.orientation, len(parents), major)
+        fx, fr = breakage_mod.cluster(d["x"][parents], d["r"][parents], angle)
+        fv, fw = breakage_mod.fragments_velocity(d["v"][parents], d["w"][parents],
+                                                 d["x"][parents], fx)
+        nf = fr.size
+        fmat = np.repeat(d["material"][parents], 4)
+        engine.replace_discs(parents, fx.reshape(-1, 2), fr.reshape(-1), fv.reshape(-1, 2),
+                             fw.reshape(-1), fmat)
+        for k, p in enumerate(parents):
+            rec.events.append({
+                "cycle": state.cycle, "disc_id": int(rec.disc_id[p]), "x": d["x"][p, 0],
+                "y": d["x"][p, 1], "r": d["r"][p], "generation": int(rec.generation[p]),
+                "value": ev.value[p], "strength": ev.strength[p], "angle": angle[k],
+            })
+        keep = surviving_order(len(d["r"]), parents)
+        rec.strength = np.concatenate([rec.strength[keep],
+                                       b.strength.sample(2.0 * fr.reshape(-1), self.rng)])
+        rec.generation = np.concatenate([rec.generation[keep],
+                                         np.repeat(rec.generation[parents] + 1, 4)])
+        rec.disc_id = np.concatenate([rec.disc_id[keep],
+                                      np.arange(rec.next_id, rec.next_id + nf)])
+        rec.next_id += nf
+        rec.n_broken += len(parents)
+        rec.fines_area += float(np.sum(breakage_mod.fines_area(d["r"][parents])))
+        return len(parents)

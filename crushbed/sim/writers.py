@@ -1,0 +1,328 @@
+"""Writers: the operations that only observe a run (after HOOMD-blue's writers).
+
+A Simulation made with an output folder attaches `Events`, `History`, `FinalBed`, `RunInfo`
+and `Checkpoints`; `Progress` with `progress=True`. `Snapshots` keeps copies of the bed for
+figures, animations and measures; `Figures` draws the force curve and the final bed; `VTK`
+(crushbed.sim.vtk) writes ParaView files. Writers never change the bed.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from crushbed.model import Bed, Scene
+from crushbed.physics.contacts import Contacts
+from crushbed.sim.history import EVENT_UNITS, HISTORY_UNITS, CsvLog
+from crushbed.sim.operations import Writer
+from crushbed.sim.state import State
+from crushbed.sim.triggers import NEVER, Trigger
+
+
+class History(Writer):
+    """The history rows (history.csv): every `trigger` cycles and at the end of each run call.
+
+    A row holds the forces of the last step before the breakage check and the disc count after
+    it, so a break shows as a step in n_discs at its check cycle and its force drop in later
+    rows. Columns and units: crushbed.sim.history.HISTORY_UNITS, then force_<wall> per wall.
+
+    Args:
+        scene: gives the wall names and the top wall.
+        trigger: the sample interval (scene.sample_interval).
+        out: folder of history.csv; None keeps the rows in memory only (`rows`).
+    """
+
+    needs = frozenset({"discs", "wall_forces", "walls"})
+    at_end = True
+
+    def __init__(self, scene: Scene, trigger: Trigger | int, out: Path | None = None) -> None:
+        super().__init__(trigger)
+        self.wall_names = [w.name for w in scene.walls]
+        self.top = scene.wall_index(scene.top_wall) if scene.walls else None
+        self.out = out
+        self.rows: list[dict] = []
+        self._log: CsvLog | None = None
+
+    def row(self, state: State) -> dict:
+        """The history row for `state` (see HISTORY_UNITS)."""
+        d = state.discs
+        forces = state.wall_normal_forces
+        segs = state.walls
+        rep, rec, top = state.report, state.records, self.top
+        row = {
+            "cycle": state.cycle,
+            "time": state.time,
+            "top_wall_y": 0.5 * float(segs[top][0][1] + segs[top][1][1])
+            if top is not None else 0.0,
+            "top_force": float(forces[top]) if top is not None else 0.0,
+            "n_discs": len(d["r"]),
+            "n_broken": rec.n_broken,
+            "fines_area": rec.fines_area,
+            "disc_area": float(np.pi * np.sum(d["r"] ** 2)),
+            "max_overlap": rep.max_overlap if rep else 0.0,
+            "kinetic_energy": rep.kinetic_energy if rep else 0.0,
+            "substeps": state.substeps,
+        }
+        for name, f in zip(self.wall_names, forces, strict=True):
+            row[f"force_{name}"] = float(f)
+        return row
+
+    def start(self, state: State) -> None:
+        if self.out is not None and self.rows:  # rows from before (a restart, an earlier call)
+            self._open(list(self.rows[0]))
+            for r in self.rows:
+                self._log.write(r)
+        if state.cycle == 0 and not self.rows:
+            self.write(state)
+
+    def write(self, state: State) -> None:
+        row = self.row(state)
+        self.rows.append(row)
+        if self._log is None and self.out is not None:
+            self._open(list(row))
+        if self._log is not None:
+            self._log.write(row)
+
+    def _open(self, columns: list[str]) -> None:
+        units = dict(HISTORY_UNITS, **{f"force_{n}": "force, + compressive"
+                                       for n in self.wall_names})
+        self._log = CsvLog(self.out / "history.csv", columns, units)
+
+    def finish(self, state: State, status: str) -> None:
+        if self._log is not None:
+            self._log.close()
+        self._log = None
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """The rows as column arrays ({} before the first row)."""
+        if not self.rows:
+            return {}
+        return {k: np.array([r[k] for r in self.rows]) for k in self.rows[0]}
+
+
+class Events(Writer):
+    """One row per break (events.csv, columns EVENT_UNITS), written as breaks happen."""
+
+    def __init__(self, out: Path, trigger: Trigger | int | None = None) -> None:
+        super().__init__(trigger)
+        self.out = out
+        self._log: CsvLog | None = None
+        self._written = 0
+
+    def start(self, state: State) -> None:
+        self._log = CsvLog(self.out / "events.csv", list(EVENT_UNITS), EVENT_UNITS)
+        self._written = 0
+        self.write(state)  # events from before (a restart, an earlier call)
+
+    def write(self, state: State) -> None:
+        events = state.records.events
+        for e in events[self._written:]:
+            self._log.write(e)
+        self._written = len(events)
+
+    def finish(self, state: State, status: str) -> None:
+        if self._log is not None:
+            self.write(state)
+            self._log.close()
+        self._log = None
+
+
+class FinalBed(Writer):
+    """The bed at the end of each run call (bed_final.csv; `crushbed run --bed` reads it)."""
+
+    def __init__(self, scene: Scene, path: Path) -> None:
+        super().__init__(NEVER)
+        self.materials = [m.name for m in scene.materials]
+        self.path = path
+
+    def finish(self, state: State, status: str) -> None:
+        write_bed(self.path, state, self.materials)
+
+
+def write_bed(path: str | Path, state: State, materials: list[str]) -> Path:
+    """The bed of `state` as CSV: x,y,r, material (name), vx,vy,w when moving, then generation
+    (0 = original disc), disc_id and strength."""
+    from crushbed.build.scene import write_bed_csv
+
+    d, rec = state.discs, state.records
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    bed = Bed(d["x"], d["r"], d["material"], d["v"], d["w"])
+    write_bed_csv(path, bed, materials=materials,
+                  extra={"generation": rec.generation, "disc_id": rec.disc_id,
+                         "strength": rec.strength})
+    return path
+
+
+class RunInfo(Writer):
+    """run.json: every parameter used and the run's status, at the start and the end of each run
+    call. `info` (the Simulation's) gives the dict to write."""
+
+    def __init__(self, path: Path, info: Callable[[str], dict]) -> None:
+        super().__init__(NEVER)
+        self.path = path
+        self.info = info
+
+    def start(self, state: State) -> None:
+        self._write("running")
+
+    def finish(self, state: State, status: str) -> None:
+        self._write(status)
+
+    def _write(self, status: str) -> None:
+        import json
+
+        from crushbed.sim.checkpoint import json_default
+
+        tmp = self.path.with_suffix(".json.tmp")
+        tmp.write_text(json.dumps(self.info(status), indent=2, default=json_default))
+        tmp.replace(self.path)
+
+
+class Checkpoints(Writer):
+    """A checkpoint (checkpoints/cycle_NNNNNNN.npz + .json) every `trigger` cycles and at the end
+    of each run call that did not fail. `save` (the Simulation's) writes one."""
+
+    def __init__(self, folder: Path, save: Callable[[Path], Path],
+                 trigger: Trigger | int | None) -> None:
+        super().__init__(NEVER if trigger is None else trigger)
+        self.folder = folder
+        self.save = save
+
+    def write(self, state: State) -> None:
+        self.save(self.folder / f"cycle_{state.cycle:07d}")
+
+    def finish(self, state: State, status: str) -> None:
+        if not status.startswith("failed"):
+            self.write(state)
+
+
+class Progress(Writer):
+    """A progress bar on stderr at every stop (only when stderr is a terminal)."""
+
+    def __init__(self) -> None:
+        super().__init__(None)
+        self.shown = sys.stderr.isatty()
+
+    def write(self, state: State) -> None:
+        if not self.shown:
+            return
+        frac = state.cycle / max(state.target, 1)
+        bar = "#" * int(30 * frac)
+        sys.stderr.write(f"\r[{bar:<30}] cycle {state.cycle}/{state.target}  discs "
+                         f"{state.n_discs}  broken {state.records.n_broken}")
+        sys.stderr.flush()
+
+    def finish(self, state: State, status: str) -> None:
+        if self.shown:
+            sys.stderr.write("\n")
+
+
+@dataclass
+class Snapshot:
+    """The bed at one cycle: what the bed and network figures, the animation and the measures
+    read (copies, safe to keep).
+
+    Attributes:
+        cycle: the cycle.
+        x, r: disc centres (N, 2) and radii (N,), length.
+        generation: 0 for an original disc, k for a fragment of generation k (N,).
+        disc_id: each disc's id; ids only grow, so the discs a break created since an earlier
+            snapshot are those with `disc_id >= that snapshot's next_id` (N,).
+        next_id: the id the next fragment will get.
+        strength: each disc's strength (N,), the criterion's unit.
+        walls: wall end points (W, 2, 2), length.
+        contacts: the contact records (SPEC 4), or None when not kept.
+        top_force: the bed's force on the top wall (+ compressive), force.
+        n_broken: discs broken so far.
+    """
+
+    cycle: int
+    x: np.ndarray
+    r: np.ndarray
+    generation: np.ndarray
+    disc_id: np.ndarray
+    next_id: int
+    strength: np.ndarray
+    walls: np.ndarray
+    contacts: Contacts | None
+    top_force: float
+    n_broken: int
+
+
+class Snapshots(Writer):
+    """Keeps a `Snapshot` at each cycle of `trigger` (`snapshots`, in cycle order).
+
+    Args:
+        scene: gives the top wall.
+        trigger: when (an int n: every n cycles; triggers.Cycles for chosen cycles).
+        contacts: keep the contact records too.
+        at_start: also take one when a run call starts (the first frame of an animation).
+    """
+
+    needs = frozenset({"discs", "walls", "wall_forces", "contacts"})
+
+    def __init__(self, scene: Scene, trigger: Trigger | int, contacts: bool = True,
+                 at_start: bool = False) -> None:
+        super().__init__(trigger)
+        self.top = scene.wall_index(scene.top_wall) if scene.walls else None
+        self.keep_contacts = contacts
+        self.at_start = at_start
+        self.snapshots: list[Snapshot] = []
+        if not contacts:
+            self.needs = frozenset({"discs", "walls", "wall_forces"})
+
+    def start(self, state: State) -> None:
+        if self.at_start and not any(s.cycle == state.cycle for s in self.snapshots):
+            self.write(state)
+
+    def write(self, state: State) -> None:
+        self.snapshots.append(snapshot(state, self.top, self.keep_contacts))
+
+    def at(self, cycle: int) -> Snapshot:
+        """The snapshot taken at `cycle`."""
+        for s in self.snapshots:
+            if s.cycle == cycle:
+                return s
+        raise KeyError(f"no snapshot at cycle {cycle}")
+
+
+def snapshot(state: State, top: int | None, contacts: bool = True) -> Snapshot:
+    """A `Snapshot` of `state` (`top`: index of the top wall, for its force)."""
+    d, rec = state.discs, state.records
+    walls = np.array([np.stack([p0, p1]) for p0, p1 in state.walls], float).reshape(-1, 2, 2)
+    return Snapshot(
+        cycle=int(state.cycle), x=np.array(d["x"], float), r=np.array(d["r"], float),
+        generation=rec.generation.copy(), disc_id=rec.disc_id.copy(), next_id=int(rec.next_id),
+        strength=rec.strength.copy(), walls=walls,
+        contacts=state.contacts if contacts else None,
+        top_force=float(state.wall_normal_forces[top]) if top is not None else 0.0,
+        n_broken=int(rec.n_broken),
+    )
+
+
+class Figures(Writer):
+    """At the end of each run call: the force/deflection curve (thesis Fig. 5.5) and the final
+    bed with its force network (Figs. 5.3, 5.12), as force_curve.png and bed_final.png."""
+
+    def __init__(self, scene: Scene, history: History, out: Path) -> None:
+        super().__init__(NEVER)
+        self.name = scene.name
+        self.history = history
+        self.out = out
+
+    def finish(self, state: State, status: str) -> None:
+        from crushbed import plot
+
+        if not self.history.rows:
+            return
+        plot.force_curve(self.history.columns(), self.out / "force_curve.png",
+                         title=f"{self.name}: top-wall force and disc count")
+        d = state.discs
+        plot.bed(d["x"], d["r"], state.walls, self.out / "bed_final.png",
+                 contacts=state.contacts, fragment=state.records.generation > 0,
+                 title=f"{self.name} at cycle {state.cycle}")
