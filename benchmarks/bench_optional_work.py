@@ -51,6 +51,7 @@ import numpy as np
 from crushbed.build.scene import load_scene
 from crushbed.physics import failure, stress
 from crushbed.sim.simulation import Simulation
+from crushbed.sim.updaters import Breakage
 
 SCENES = {"ball": {}, "pymunk": {"scene.engine": "pymunk", "platen.mode": "spring"}}
 START, END = 19000, 23000
@@ -402,9 +403,10 @@ def profile_full(name: str) -> None:
     timed_method(sim.engine, "step", "engine.step")
     timed_method(sim.engine, "contacts", "engine.contacts")
     timed_method(sim.engine, "wall_forces", "engine.wall_forces")
-    timed_method(sim.detectors, "after", "detectors.after")
-    timed_method(sim, "check_breakage", "check_breakage")
-    timed_method(sim, "_sample", "_sample")
+    for check in sim.operations.checks:
+        timed_method(check, "check", "checks")
+    timed_method(sim.operations.find(Breakage), "update", "breakage")
+    timed_method(sim.history_writer, "write", "history")
     orig_eval = failure.evaluate
     failure.evaluate = evaluate
     try:
@@ -416,12 +418,12 @@ def profile_full(name: str) -> None:
     print(f"  {name}: {total:.3f} s for {END} cycles (seed 0, wrapped calls)")
     notes = {
         "engine.step": "the engine (pymunk: with its own checks after each call)",
-        "detectors.after": "energy + wall-force detectors (reads contacts at checks)",
-        "engine.contacts": "contact records, inside detectors.after at checks",
-        "check_breakage": "the breakage check",
-        "failure.evaluate": "the criterion's stress sweep, inside check_breakage",
-        "_sample": "history rows (wall forces, disc count)",
-        "engine.wall_forces": "inside detectors.after (every stretch) and _sample",
+        "checks": "escape, energy and wall-force checks (crushbed.sim.checks)",
+        "engine.contacts": "contact records, read once at each breakage check",
+        "breakage": "the breakage updater",
+        "failure.evaluate": "the criterion's stress sweep, inside the breakage updater",
+        "history": "history rows (wall forces, disc count)",
+        "engine.wall_forces": "read once at each stop of the loop (checks, history)",
     }
     for k, why in notes.items():
         print(f"    {k:<20} {acc.get(k, 0.0):7.3f} s {100 * acc.get(k, 0.0) / total:5.1f} %  "

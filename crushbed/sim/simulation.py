@@ -159,7 +159,7 @@ class Simulation:
         for op in checks:
             op.check(state)
         for i, op in enumerate(updaters):
-            before = state._fetched.get("discs")
+            before = state.fetched("discs")
             if before is None:
                 before = self.engine.discs()
             if op.update(state, self.engine):

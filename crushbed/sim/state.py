@@ -98,6 +98,10 @@ class State:
             got["walls"] = engine.wall_segments()
         return cls(_fetched=got, **kw)
 
+    def fetched(self, name: str):
+        """Field `name` if it was fetched, else None."""
+        return self._fetched.get(name)
+
     def _get(self, name: str):
         try:
             return self._fetched[name]
