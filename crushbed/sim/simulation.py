@@ -8,6 +8,7 @@ tool that looks at a run every N cycles attaches a writer.
 from __future__ import annotations
 
 import time as _time
+import weakref
 from dataclasses import asdict
 from pathlib import Path
 
@@ -82,8 +83,8 @@ class Simulation:
         if self.out is not None:
             ops.writers += [
                 FinalBed(scene, self.out / "bed_final.csv"),
-                RunInfo(self.out / "run.json", self.run_info),
-                Checkpoints(self.out / "checkpoints", self.save_checkpoint,
+                RunInfo(self.out / "run.json", _weakly(self.run_info)),
+                Checkpoints(self.out / "checkpoints", _weakly(self.save_checkpoint),
                             scene.checkpoint_interval or None),
             ]
         if progress:
@@ -300,6 +301,13 @@ class Simulation:
             sim.records.strength = scene.breakage.strength.sample(
                 2.0 * sim.engine.discs()["r"], sim.rng)
         return sim
+
+
+def _weakly(method):
+    """`method` without a reference to its object: a writer holding it keeps no cycle with the
+    Simulation (pymunk's Space is then freed with it, not at interpreter exit)."""
+    ref = weakref.WeakMethod(method)
+    return lambda *args: ref()(*args)
 
 
 def _union(ops) -> set[str]:
