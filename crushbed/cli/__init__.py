@@ -68,6 +68,8 @@ def _parser() -> argparse.ArgumentParser:
                    help="write a checkpoint every N cycles")
     r.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override any scene key, e.g. --set damping.contact=0.3 (repeatable)")
+    r.add_argument("--vtk", type=int, default=None, metavar="N",
+                   help="write ParaView files every N cycles into OUT/vtk (docs/vtk.md)")
     r.add_argument("--no-figures", action="store_true", help="skip the figures")
     r.add_argument("--quiet", action="store_true", help="no progress bar or summary")
 
@@ -207,6 +209,9 @@ def _run(args: argparse.Namespace) -> int:
         cycles = scene.cycles
     if not args.no_figures:
         sim.operations.writers.append(Figures(scene, sim.history_writer, out))
+    if args.vtk is not None:
+        from crushbed.sim.vtk import VTK
+        sim.operations.writers.append(VTK(out / "vtk", trigger=args.vtk))
     if not args.quiet:
         t = time.perf_counter()
         warm_up(scene, sim.engine.name)
