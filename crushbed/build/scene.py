@@ -675,7 +675,15 @@ def _closed_loops(walls: list[Wall], tol: float) -> list[list[int]]:
     return loops
 
 
-def _check_bed_in_walls(bed: Bed, walls: list[Wall], ctx: _Ctx) -> None:
+def check_bed_in_walls(bed: Bed, walls: Sequence[Wall]) -> None:
+    """Check that every disc lies inside the walls: inside each closed, counter-clockwise loop
+    of walls (a box), and overlapping no wall.
+
+    Raises:
+        SceneError: naming the first disc (index, centre, radius) that is outside a box or
+            overlaps a wall, and the wall.
+    """
+    walls = list(walls)
     if not walls:
         return
     x, r = bed.x, bed.r
@@ -706,8 +714,7 @@ def _check_bed_in_walls(bed: Bed, walls: list[Wall], ctx: _Ctx) -> None:
             if len(bad):
                 i = int(bad[0])
                 side = "inside it but overlapping" if dist[i] >= 0 else "outside"
-                raise ctx.error(
-                    None,
+                raise SceneError(
                     f"{disc(i)} is not inside the box formed by walls {names}: it is {side} "
                     f"wall {w.name!r} (centre {dist[i]:g} from the wall's line on the inner "
                     f"side, radius {r[i]:g}){'' if len(bad) == 1 else f'; {len(bad)} discs are'}",
@@ -719,34 +726,73 @@ def _check_bed_in_walls(bed: Bed, walls: list[Wall], ctx: _Ctx) -> None:
         bad = np.flatnonzero(gap < -tol)
         if len(bad):
             i = int(bad[0])
-            raise ctx.error(None, f"{disc(i)} overlaps wall {w.name!r} by {-gap[i]:g}")
+            raise SceneError(f"{disc(i)} overlaps wall {w.name!r} by {-gap[i]:g}")
 
 
-def _check_overlaps(bed: Bed, ctx: _Ctx) -> None:
-    pairs = overlapping_pairs(bed.x, bed.r, tol=_DEFAULT_DISC_TOL)
+def check_overlaps(bed: Bed, tol: float = _DEFAULT_DISC_TOL) -> None:
+    """Check that no two discs overlap by more than `tol` times the smaller radius (an explicit
+    bed may start with small overlaps, e.g. one saved from a jammed run).
+
+    Raises:
+        SceneError: naming the first overlapping pair by index (centres, radii, overlap),
+            then the other pairs by index (the first five, and how many more).
+    """
+    pairs = overlapping_pairs(bed.x, bed.r, tol=tol)
     if len(pairs):
         i, j = (int(v) for v in pairs[0])
         d = float(np.hypot(*(bed.x[j] - bed.x[i])))
         overlap = bed.r[i] + bed.r[j] - d
-        more = "" if len(pairs) == 1 else f" ({len(pairs) - 1} other pairs overlap too)"
-        raise ctx.error(
-            None,
+        others = [f"{a}-{b}" for a, b in pairs[1:6].tolist()]
+        if len(pairs) > 6:
+            others.append(f"and {len(pairs) - 6} more")
+        more = "" if len(pairs) == 1 else (
+            f" ({len(pairs) - 1} other {'pair overlaps' if len(pairs) == 2 else 'pairs overlap'}"
+            f" too: {', '.join(others)})")
+        raise SceneError(
             f"discs {i} (x={bed.x[i, 0]:g}, y={bed.x[i, 1]:g}, r={bed.r[i]:g}) and {j} "
             f"(x={bed.x[j, 0]:g}, y={bed.x[j, 1]:g}, r={bed.r[j]:g}) overlap by {overlap:g}, "
             f"{overlap / min(bed.r[i], bed.r[j]):.1%} of the smaller radius (at most "
-            f"{_DEFAULT_DISC_TOL:.0%} allowed){more}",
+            f"{tol:.0%} allowed){more}"
         )
+
+
+def _check_bed_in_walls(bed: Bed, walls: list[Wall], ctx: _Ctx) -> None:
+    try:
+        check_bed_in_walls(bed, walls)
+    except SceneError as e:
+        raise ctx.error(None, str(e)) from None
+
+
+def _check_overlaps(bed: Bed, ctx: _Ctx) -> None:
+    try:
+        check_overlaps(bed)
+    except SceneError as e:
+        raise ctx.error(None, str(e)) from None
 
 
 # ---------------------------------------------------------------------------------------------
 # Building
 
 
-def _material_index(name: str, key: str, names: list[str], ctx: _Ctx) -> int:
+def material_index(name: str, names: Sequence[str]) -> int:
+    """The index of material `name` among `names` (the materials' names in order).
+
+    Raises:
+        SceneError: no material of that name; the message lists the names and suggests the
+            nearest.
+    """
+    names = list(names)
     if name not in names:
-        raise ctx.error(key, f"no material named '{name}' (materials are {', '.join(names)})"
-                        f"{_suggest(name, names)}")
+        raise SceneError(f"no material named '{name}' (materials are {', '.join(names)})"
+                         f"{_suggest(name, names)}")
     return names.index(name)
+
+
+def _material_index(name: str, key: str, names: list[str], ctx: _Ctx) -> int:
+    try:
+        return material_index(name, names)
+    except SceneError as e:
+        raise ctx.error(key, str(e)) from None
 
 
 def _wrap(ctx: _Ctx, what: str, fn, *args, **kwargs):
