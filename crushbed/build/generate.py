@@ -18,8 +18,8 @@ import numbers
 
 import numpy as np
 
-from crushbed.model import Wall
 from crushbed.errors import SceneError
+from crushbed.model import Wall
 
 STANDARD_SIZES: list[tuple[float, int]] = [(21.0, 5), (19.0, 10), (15.0, 40), (10.0, 45)]
 """The thesis's standard bed (SPEC 8): (radius, count) pairs, 100 discs."""

@@ -29,8 +29,23 @@ from typing import Any
 import numpy as np
 
 from crushbed.build.generate import box_walls, overlapping_pairs, place_discs
-from crushbed.model import AFTER_BREAKAGE, CRITERIA, ORIENTATIONS, PLATEN_MODES, Bed, Breakage, Damping, LoadStep, Material, Platen, Scene, Strength, Timestep, Wall
 from crushbed.errors import SceneError
+from crushbed.model import (
+    AFTER_BREAKAGE,
+    CRITERIA,
+    ORIENTATIONS,
+    PLATEN_MODES,
+    Bed,
+    Breakage,
+    Damping,
+    LoadStep,
+    Material,
+    Platen,
+    Scene,
+    Strength,
+    Timestep,
+    Wall,
+)
 
 # ---------------------------------------------------------------------------------------------
 # Schema
