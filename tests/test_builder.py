@@ -1,0 +1,348 @@
+"""The public scene builder (crushbed.build.builder): a scene built in code is the scene the
+equivalent file builds, field by field, and runs the same; bad input is a one-line SceneError
+naming the problem, found by the same checks as a scene file's."""
+
+from __future__ import annotations
+
+import ast
+import dataclasses
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from crushbed.build.builder import SceneBuilder
+from crushbed.build.generate import STANDARD_REGION, STANDARD_SIZES, place_discs
+from crushbed.build.scene import load_scene, parse_scene, write_bed_csv
+from crushbed.engines import make_engine
+from crushbed.errors import SceneError
+from crushbed.model import (
+    Bed,
+    Breakage,
+    Damping,
+    LoadStep,
+    Material,
+    Platen,
+    Scene,
+    Strength,
+    Timestep,
+)
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def assert_same(a, b, path="scene"):
+    """a and b equal field by field: dataclasses recursively, arrays exactly (dtype, shape,
+    every bit), numbers by value."""
+    if dataclasses.is_dataclass(a):
+        assert type(a) is type(b), f"{path}: {type(a).__name__} vs {type(b).__name__}"
+        for f in dataclasses.fields(a):
+            assert_same(getattr(a, f.name), getattr(b, f.name), f"{path}.{f.name}")
+    elif isinstance(a, np.ndarray):
+        assert isinstance(b, np.ndarray) and a.dtype == b.dtype and a.shape == b.shape, path
+        assert a.tobytes() == b.tobytes(), f"{path} differs"
+    elif isinstance(a, (list, tuple)):
+        assert len(a) == len(b), f"{path}: {len(a)} vs {len(b)} items"
+        for i, (x, y) in enumerate(zip(a, b, strict=True)):
+            assert_same(x, y, f"{path}[{i}]")
+    elif isinstance(a, dict):
+        assert a.keys() == b.keys(), path
+        for k in a:
+            assert_same(a[k], b[k], f"{path}[{k!r}]")
+    else:
+        assert a == b, f"{path}: {a!r} vs {b!r}"
+
+
+def standard(seed: int) -> SceneBuilder:
+    """The thesis's standard scene (Appendix C, crushbed/data/standard.toml) in code: the
+    cards' values, everything else the model's defaults."""
+    return (
+        SceneBuilder("drlik_standard", seed=seed,
+                     engine_options={"pymunk": {"cycles_per_step": 2}})
+        .material("disc", kn=1.5e9, friction=0.05, cohesion=0.0, density=2000.0)  # NORMALSTIFF..
+        .material("wall", kn=1.5e9, ks=1.5e9, friction=0.05)
+        .box(25.0, 475.0, 25.0, 275.0, material="wall")  # DEFWALL BOT/RHS/TOP/LHS
+        .bed_from_sizes(STANDARD_SIZES, STANDARD_REGION, material="disc")  # AUTO 26 474 26 274
+        .move_wall("top", (0.0, -0.5))  # ALTWALL TOP 0. -0.5
+        .timestep(frac=0.2)  # FRAC 0.2
+        .damping(global_=0.5, contact=0.5)  # DAMPING 0.5 0.5
+        .breakage(criterion="max_normal", strength=3.0e7, interval=250, min_diameter=6.0)
+        .velocity_cap(5.0)
+        .cycles(23000, sample_interval=100)  # CYCLE 22750 (to 23K)
+    )
+
+
+def one_line_error(fn) -> str:
+    with pytest.raises(SceneError) as err:
+        fn()
+    msg = str(err.value)
+    assert "\n" not in msg, msg
+    return msg
+
+
+# --- the same scene as the file ------------------------------------------------------------
+
+
+@pytest.mark.parametrize("seed", [0, 3])
+def test_standard_scene_in_code_is_the_packaged_file(seed):
+    """Same seed, same bed (AUTO's random placement), walls, materials and every setting."""
+    built = standard(seed).build()
+    assert_same(built, load_scene("standard", {"scene.seed": seed}))
+    np.testing.assert_allclose(built.bed.area() / (450 * 250), 0.54, atol=0.005)
+
+
+def test_standard_scene_in_code_runs_as_the_file_does():
+    """The two scenes give the same engine, bit for bit, after 500 cycles of loading (the top
+    wall driven in at the velocity cap, 5, so that it reaches the bed)."""
+    a = make_engine(standard(1).build(), "ball")
+    b = make_engine(load_scene("standard", {"scene.seed": 1}), "ball")
+    for eng in (a, b):
+        eng.set_wall_motion(2, (0.0, -5.0), 0.0)
+        eng.step(500)
+    for key, value in a.discs().items():
+        np.testing.assert_array_equal(value, b.discs()[key], err_msg=key)
+    np.testing.assert_array_equal(a.wall_forces(), b.wall_forces())
+    assert a.wall_forces()[2, 1] > 0  # the top wall has reached the bed
+
+
+def test_csv_bed_is_the_files(tmp_path):
+    """A bed from CSV (a material column by name, velocities) is the one a scene file with
+    bed.file reads; an empty material cell takes the builder's default material."""
+    x = np.array([[30.0, 30.0], [52.0, 30.0], [41.0, 50.0]])
+    bed = Bed(x, [10.0, 10.0, 8.0], [0, 1, 1], v=[[0.5, 0.0], [0.0, 0.0], [0.0, -1.0]])
+    write_bed_csv(tmp_path / "bed.csv", bed, materials=["grain", "shell"])
+    data = {
+        "materials": {"grain": {"kn": 1e8, "ks": 5e7, "friction": 0.3},
+                      "shell": {"kn": 2e8, "ks": 2e8, "friction": 0.1, "density": 1000.0},
+                      "steel": {"kn": 1e9, "ks": 1e9, "friction": 0.2}},
+        "box": {"x0": 0.0, "x1": 100.0, "y0": 0.0, "y1": 80.0, "material": "steel"},
+        "bed": {"material": "grain", "file": "bed.csv"},
+    }
+    from_file = parse_scene(data, tmp_path, default_name="csv")
+    built = (SceneBuilder("csv")
+             .material("grain", 1e8, ks=5e7, friction=0.3)
+             .material("shell", 2e8, friction=0.1, density=1000.0)
+             .material("steel", 1e9, friction=0.2)
+             .box(0.0, 100.0, 0.0, 80.0, material="steel")
+             .bed_from_csv(tmp_path / "bed.csv", material="grain")
+             .build())
+    assert_same(built, from_file)
+    assert built.bed.material.tolist() == [0, 1, 1]
+    np.testing.assert_array_equal(built.bed.v, bed.v)
+
+
+def test_unset_settings_are_the_models_defaults():
+    """Nothing the builder is not told is written again: every setting left out is the model
+    dataclass's default, ks is kn, and discs and walls take the first material."""
+    s = (SceneBuilder("bare").material("glass", 1e7, friction=0.2)
+         .floor(0.0, -10.0, 10.0).bed([[0.0, 1.0]], [1.0]).top_wall("floor").build())
+    bare = Scene("bare", Bed([[0.0, 1.0]], [1.0], 0), s.walls,
+                 [Material("glass", 1e7, 1e7, 0.2)], top_wall="floor")
+    assert_same(s, bare)
+    assert s.timestep == Timestep() and s.damping == Damping() and s.platen == Platen()
+    assert s.breakage == Breakage() and s.loading == [] and s.walls[0].material == 0
+
+
+def test_each_grouped_setting_is_set_afresh():
+    """A second timestep/breakage call does not keep the first one's fields."""
+    b = (SceneBuilder("twice").material("m", 1e6, friction=0.1).bed([[0.0, 0.0]], [1.0])
+         .timestep(frac=0.05).timestep(dt=1e-3)
+         .breakage(interval=100, strength=Strength("weibull", 2e7, modulus=3.0)).no_breakage())
+    s = b.build()
+    assert s.timestep == Timestep(dt=1e-3)
+    assert s.breakage == Breakage(enabled=False)
+
+
+def test_walls_face_the_bed():
+    """floor, ceiling and box walls have their inward normal towards the bed (DEFWALL: the bed
+    on the wall's left), with the standard box's names and corners."""
+    s = (SceneBuilder("walls").material("m", 1e6, friction=0.1)
+         .floor(0.0, -5.0, 5.0).ceiling(4.0, -5.0, 5.0).bed([[0.0, 2.0]], [1.0]).build())
+    floor, top = s.walls
+    np.testing.assert_allclose(floor.normal, [0.0, 1.0], atol=1e-15)
+    np.testing.assert_allclose(top.normal, [0.0, -1.0], atol=1e-15)
+    np.testing.assert_allclose(floor.point + floor.length * floor.direction, [5.0, 0.0])
+    np.testing.assert_allclose(top.point + top.length * top.direction, [-5.0, 4.0], atol=1e-14)
+    box = standard(0).build().walls
+    assert [w.name for w in box] == ["bottom", "right", "top", "left"]
+    centre = np.array([250.0, 150.0])
+    for w in box:
+        assert (centre - w.point) @ w.normal > 0, w.name
+
+
+def test_loading_steps_are_in_cycle_order_and_move_the_wall():
+    s = (SceneBuilder("steps").material("m", 1e6, friction=0.1).box(0.0, 10.0, 0.0, 10.0)
+         .bed([[5.0, 5.0]], [1.0]).move_wall("top", (0.0, 0.0), cycle=500)
+         .move_wall("top", (0.0, -1.0), spin=0.1).build())
+    assert s.loading == [LoadStep(0, "top", (0.0, -1.0), 0.1), LoadStep(500, "top", (0.0, 0.0))]
+
+
+def test_bed_with_a_material_per_disc():
+    s = (SceneBuilder("two").material("soft", 1e6, friction=0.1).material("hard", 1e8,
+                                                                           friction=0.1)
+         .bed([[0.0, 0.0], [3.0, 0.0], [6.0, 0.0]], [1.0, 1.0, 1.0],
+              material=["hard", "soft", 1]).build())
+    assert s.bed.material.tolist() == [1, 0, 1]
+    assert s.bed.material.dtype == np.int64
+
+
+def test_built_scenes_do_not_share_arrays():
+    b = SceneBuilder("again").material("m", 1e6, friction=0.1).floor(0.0, -5.0, 5.0)
+    b.bed([[0.0, 1.0]], [1.0]).top_wall("floor")
+    first, second = b.build(), b.build()
+    first.bed.x[0, 0] = 3.0
+    first.walls[0].point[0] = 1.0
+    assert second.bed.x[0, 0] == 0.0 and second.walls[0].point[0] == -5.0
+
+
+# --- bad input: one line naming the problem -------------------------------------------------
+
+
+def small() -> SceneBuilder:
+    return (SceneBuilder("small").material("disc", 1e6, friction=0.5)
+            .material("steel", 1e7, friction=0.2).box(0.0, 100.0, 0.0, 100.0, material="steel"))
+
+
+def test_overlapping_discs_are_named_by_index():
+    msg = one_line_error(lambda: small().bed([[20.0, 20.0], [50.0, 50.0], [60.0, 50.0]],
+                                             [5.0, 6.0, 6.0]).build())
+    assert msg.startswith("scene 'small': ")
+    assert "discs 1 (x=50, y=50, r=6) and 2 (x=60, y=50, r=6) overlap by 2, 33.3% of" in msg
+    row = [[10.0 * k + 10.0, 50.0] for k in range(9)]  # each overlapping the next by 2
+    msg = one_line_error(lambda: small().bed(row, [6.0] * 9).build())
+    assert "discs 0 (x=10, y=50, r=6) and 1 (x=20" in msg
+    assert msg.endswith("(7 other pairs overlap too: 1-2, 2-3, 3-4, 4-5, 5-6, and 2 more)")
+    # a small overlap (a jammed bed's) is allowed, as in a scene file
+    small().bed([[50.0, 50.0], [61.99, 50.0]], [6.0, 6.0]).build()
+
+
+def test_a_disc_outside_the_box_is_named():
+    msg = one_line_error(lambda: small().bed([[20.0, 20.0], [103.0, 50.0]], [5.0, 5.0]).build())
+    assert "disc 1 (x=103, y=50, r=5)" in msg and "outside wall 'right'" in msg
+    msg = one_line_error(lambda: small().bed([[20.0, 20.0], [50.0, 97.0]], [5.0, 5.0]).build())
+    assert "disc 1" in msg and "overlapping wall 'top'" in msg
+
+
+def test_a_scene_that_starts_pressed_needs_check_geometry_off():
+    """A disc squeezed between plates by a set overlap (test_physics) is refused by default."""
+    b = (SceneBuilder("pressed").material("m", 1e6, friction=0.5).floor(-0.995, -1.0, 1.0)
+         .ceiling(0.995, -1.0, 1.0).bed([[0.0, 0.0]], [1.0]))
+    assert "overlaps wall 'floor' by 0.005" in one_line_error(b.build)
+    assert b.build(check_geometry=False).walls[0].point[1] == -0.995
+
+
+@pytest.mark.parametrize("where", ["bed", "wall", "box", "csv"])
+def test_an_unknown_material_is_named_with_the_known_ones(where, tmp_path):
+    b = SceneBuilder("mats").material("disc", 1e6, friction=0.5).material("steel", 1e7,
+                                                                           friction=0.2)
+    if where == "bed":
+        b.bed([[0.0, 0.0]], [1.0], material="stele")
+    elif where == "csv":
+        (tmp_path / "bed.csv").write_text("x,y,r,material\n0,0,1,glass\n")
+        b.bed_from_csv(tmp_path / "bed.csv")
+    else:
+        b.bed([[0.0, 0.0]], [1.0])
+        if where == "wall":
+            b.wall("ramp", (-5.0, -1.0), 0.0, 10.0, material="stele")
+        else:
+            b.box(-5.0, 5.0, -5.0, 5.0, material="stele")
+    msg = one_line_error(b.build)
+    assert msg.startswith("scene 'mats': ")
+    if where == "csv":
+        assert "line 2: unknown material 'glass' (materials are disc, steel)" in msg
+    else:
+        assert "no material named 'stele' (materials are disc, steel) (did you mean 'steel'?)" \
+            in msg
+        assert ("wall 'ramp'" if where == "wall" else "wall 'bottom'" if where == "box"
+                else "bed") in msg
+
+
+@pytest.mark.parametrize("key, value, problem", [
+    ("kn", -1.0e6, "kn must be positive, got -1000000.0"),
+    ("ks", 0.0, "ks must be positive, got 0.0"),
+    ("density", -2.0, "density must be positive, got -2.0"),
+    ("friction", -0.1, "friction must be >= 0, got -0.1"),
+    ("kn", math.nan, "kn must be positive, got nan"),
+])
+def test_a_bad_material_value_is_named(key, value, problem):
+    kw = {"kn": 1e6, "friction": 0.5, key: value}
+    msg = one_line_error(lambda: SceneBuilder("neg").material("disc", **kw))
+    assert msg == f"scene 'neg': material 'disc': {problem}"
+
+
+def test_a_material_needs_its_friction():
+    """The model has no default friction, so the builder has none either."""
+    msg = one_line_error(lambda: SceneBuilder("f").material("disc", 1e6))
+    assert msg == "scene 'f': material 'disc': friction must be given"
+
+
+@pytest.mark.parametrize("build, words", [
+    (lambda b: b.bed([[50.0, 50.0]], [1.0]).move_wall("tpo", (0.0, -1.0)).build(),
+     ["loading refers to wall 'tpo'", "'top'"]),
+    (lambda b: b.bed([[50.0, 50.0]], [1.0]).top_wall("lid").build(), ["top_wall 'lid'"]),
+    (lambda b: b.build(), ["no bed"]),
+    (lambda b: b.bed([[50.0, 50.0]], [1.0]).bed([[20.0, 50.0]], [1.0]), ["already given"]),
+    (lambda b: b.floor(0.0, 0.0, 100.0, name="top"), ["a wall named 'top' already exists"]),
+    (lambda b: b.material("disc", 1e6, friction=0.1), ["a material named 'disc'"]),
+    (lambda b: b.bed([[50.0, 50.0]], [-1.0]), ["disc 0: radius must be positive"]),
+    (lambda b: b.bed([[50.0, 50.0], [20.0, 20.0]], [1.0]), ["2 centres but 1 radii"]),
+    (lambda b: b.bed_from_sizes([(30.0, 100)], (1, 99, 1, 99)), ["cannot place disc"]),
+    (lambda b: b.box(10.0, 0.0, 0.0, 10.0), ["box", "empty or inverted"]),
+    (lambda b: b.move_wall("top", (0.0,)), ["velocity must be 2 finite numbers"]),
+    (lambda b: b.breakage(criterion="max_sheer"), ["criterion must be one of"]),
+    (lambda b: b.timestep(frac=2.0), ["timestep frac must be in (0, 1]"]),
+    (lambda b: b.platen(mode="hydraulic"), ["platen mode must be one of"]),
+    (lambda b: b.velocity_cap(-1.0), ["velocity_cap must be a number >= 0"]),
+    (lambda b: b.bed([[50.0, 50.0]], [1.0]).cycles(sample_interval=0).build(),
+     ["sample_interval must be >= 1"]),
+])
+def test_bad_settings_are_named(build, words):
+    msg = one_line_error(lambda: build(small()))
+    assert msg.startswith("scene 'small': "), msg
+    for w in words:
+        assert w in msg, (w, msg)
+
+
+def test_random_bed_follows_the_seed():
+    """bed_from_sizes is place_discs from the scene's seed (Scene.seed records it)."""
+    sizes, region = [(3.0, 10), (2.0, 20)], (1.0, 59.0, 1.0, 39.0)
+    for seed in (0, 5):
+        s = (SceneBuilder("seeded", seed=seed).material("m", 1e6, friction=0.1)
+             .box(0.0, 60.0, 0.0, 40.0).bed_from_sizes(sizes, region).build())
+        x, r = place_discs(sizes, region, seed)
+        np.testing.assert_array_equal(s.bed.x, x)
+        np.testing.assert_array_equal(s.bed.r, r)
+        assert s.seed == seed
+
+
+# --- the layer rule ---------------------------------------------------------------------------
+
+
+def test_build_imports_only_model_errors_physics_and_build():
+    """build/ sits under engines, sim, analysis, plot, studies and cli (ARCHITECTURE)."""
+    allowed = ("crushbed.model", "crushbed.errors", "crushbed.physics", "crushbed.build")
+    for path in sorted((ROOT / "crushbed" / "build").glob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+                names = [node.module]
+            elif isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            else:
+                continue
+            for name in names:
+                if name.startswith("crushbed"):
+                    assert name.startswith(allowed), f"{path.name} imports {name}"
+
+
+def test_example_in_the_module_docstring_builds():
+    """The docstring's example is a working scene (not run: it is the full standard run)."""
+    import crushbed.build.builder as builder
+
+    doc = builder.__doc__
+    code = doc[doc.index("    from crushbed.build.builder"):doc.index("    Simulation(scene")]
+    ns: dict = {}
+    exec(compile("\n".join(line[4:] for line in code.splitlines()), "docstring", "exec"), ns)
+    scene = ns["scene"]
+    assert scene.bed.n == 100 and scene.breakage.criterion == "max_shear"
+    assert scene.platen.mode == "spring" and math.isclose(scene.platen.stiffness, 1e9)
