@@ -14,6 +14,13 @@ import pytest
 
 from crushbed.build.builder import SceneBuilder
 from crushbed.build.generate import STANDARD_REGION, STANDARD_SIZES, place_discs
+from crushbed.build.microscenes import (
+    S3,
+    SEED_TOP,
+    THREE_DISCS_TOP,
+    three_discs_scene,
+    watermelon_seed_scene,
+)
 from crushbed.build.scene import load_scene, parse_scene, write_bed_csv
 from crushbed.engines import make_engine
 from crushbed.errors import SceneError
@@ -194,6 +201,34 @@ def test_built_scenes_do_not_share_arrays():
     first.bed.x[0, 0] = 3.0
     first.walls[0].point[0] = 1.0
     assert second.bed.x[0, 0] == 0.0 and second.walls[0].point[0] == -5.0
+
+
+# --- the micro-scenes, built with it --------------------------------------------------------
+
+
+def test_three_discs_touch_the_floor_each_other_and_the_platen():
+    """Fig. 5.7(a): centres an equilateral triangle of side 2R on the floor, the platen
+    (wall index THREE_DISCS_TOP) resting on the top disc; the top disc's own material."""
+    s = three_discs_scene(0.5, top_friction=0.0)
+    x, r = s.bed.x, s.bed.r
+    d = np.hypot(*(x[:, None] - x[None]).transpose(2, 0, 1))
+    np.testing.assert_allclose(d[np.triu_indices(3, 1)], 2 * r[0], rtol=1e-15)
+    top = s.walls[THREE_DISCS_TOP]
+    assert top.name == s.platen.wall == "top" and s.platen.mode == "spring"
+    assert (x[2] - top.point) @ top.normal == pytest.approx(r[2], rel=1e-15)
+    assert top.point[1] == pytest.approx(2 + S3)
+    assert [s.materials[m].friction for m in s.bed.material] == [0.5, 0.5, 0.0]
+
+
+def test_watermelon_seed_column_touches():
+    """Fig. 5.16: B touches A and C, A and C the left wall, C the platen (index SEED_TOP)."""
+    s = watermelon_seed_scene()
+    x, r = s.bed.x, s.bed.r
+    for i, j in ((0, 1), (1, 2)):
+        assert np.hypot(*(x[i] - x[j])) == pytest.approx(r[i] + r[j], rel=1e-14)
+    top, left = s.walls[SEED_TOP], s.walls[1]
+    assert (x[2] - top.point) @ top.normal == pytest.approx(r[2], rel=1e-14)
+    np.testing.assert_allclose((x[[0, 2]] - left.point) @ left.normal, r[[0, 2]], rtol=1e-14)
 
 
 # --- bad input: one line naming the problem -------------------------------------------------

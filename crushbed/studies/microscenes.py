@@ -12,6 +12,10 @@ Two of the thesis's illustrations, built as scenes that both engines run and tha
   when it shoots out. `squeeze_seed` runs it; `seed_model` is the one-degree-of-freedom
   rigid-body model it is compared with.
 
+The scenes themselves (`three_discs_scene`, `watermelon_seed_scene` and their constants MU_CRIT,
+SEED, THREE_DISCS_TOP, SEED_TOP) are built in crushbed.build.microscenes with the public scene
+builder; they are imported from there and re-exported here.
+
 `figure_5_7` and `figure_5_16` run these scenes (or take runs already made) and draw the
 thesis's figures from the states they reach; `write_figures` writes both. From the shell:
 ``python -m crushbed.studies.microscenes OUT_DIR [--engine ball|pymunk]``.
@@ -27,15 +31,23 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from types import MappingProxyType
 from typing import NamedTuple
 
 import numpy as np
 from matplotlib.collections import EllipseCollection, LineCollection
 
 from crushbed import plot
+from crushbed.build.microscenes import (
+    MU_CRIT,
+    S3,
+    SEED,
+    SEED_TOP,
+    THREE_DISCS_TOP,
+    three_discs_scene,
+    watermelon_seed_scene,
+)
 from crushbed.engines import Engine, make_engine
-from crushbed.model import Bed, Breakage, Damping, Material, Platen, Scene, Timestep, Wall
+from crushbed.model import Scene
 from crushbed.physics.contacts import Contacts
 from crushbed.plot import MAX_WIDTH, MIN_WIDTH, network_segments
 
@@ -63,70 +75,7 @@ __all__ = [
     "write_figures",
 ]
 
-S3 = math.sqrt(3.0)
-#: Friction the three-disc structure of Fig. 5.7 needs to stand: tan 15 deg = 2 - sqrt 3 = 0.268.
-MU_CRIT = math.tan(math.radians(15.0))
-#: The watermelon seed of Fig. 5.16: radius, B's initial offset, platen spring and mass, driver
-#: speed.
-SEED = MappingProxyType({"R": 1.0, "e0": 0.1, "K": 1e4, "M": 1.0, "v": 1.0})
-
-#: Index of the platen among the walls of `three_discs` and of `watermelon_seed`.
-THREE_DISCS_TOP = 1
-SEED_TOP = 2
-
-
-def _material(kn: float, friction: float, name: str = "disc") -> Material:
-    """A material with ks = kn, no cohesion and unit density."""
-    return Material(name, kn, kn, friction, 0.0, 1.0)
-
-
-def _scene(name: str, x, r, walls: list[Wall], materials: list[Material],
-           platen: Platen) -> Scene:
-    """A micro-scene: no gravity, no global damping, contact damping 0.3 of critical, step
-    0.1 of the critical one, no velocity cap, no breakage; the platen's wall is the top wall."""
-    bed = Bed(x=np.asarray(x, float), r=np.asarray(r, float), material=0)
-    return Scene(
-        name=name, bed=bed, walls=walls, materials=materials,
-        timestep=Timestep(frac=0.1), damping=Damping(0.0, 0.3),
-        breakage=Breakage(enabled=False), velocity_cap=0.0, gravity=(0.0, 0.0),
-        top_wall=platen.wall, platen=platen,
-    )
-
-
-def _floor(y: float, x0: float, length: float) -> Wall:
-    """A wall along y = const with the bed above it, from x0 towards +x."""
-    return Wall("floor", np.array([x0, y]), 0.0, length, 0)
-
-
-def _ceiling(y: float, x1: float, length: float) -> Wall:
-    """A wall along y = const with the bed below it, from x1 towards -x."""
-    return Wall("top", np.array([x1, y]), 180.0, length, 0)
-
-
 # ---------------------------------------------------------------- thesis 5.3, Fig. 5.7
-
-
-def three_discs_scene(friction: float = 1.0, top_friction: float | None = None,
-                      K: float = 2e3, kn: float = 1e6) -> Scene:
-    """The scene of thesis 5.3, Fig. 5.7(a): a structure that stands only with friction.
-
-    Two discs of R = 1 touching on the floor at (-1, 1) and (1, 1), a third in the notch on top
-    at (0, 1 + sqrt 3) (the centres an equilateral triangle), and a spring platen (the wall
-    "top", index 1: stiffness K, mass 0 = the bed's, critically damped) resting on the top disc.
-    No side walls. Material 0 (kn = ks = `kn`, Coulomb `friction`) is the discs' and the walls';
-    with `top_friction` the top disc gets its own material 1 with that friction (a pair takes
-    the smaller of its two).
-    """
-    R = 1.0
-    materials = [_material(kn, friction)]
-    walls = [_floor(0.0, -50.0, 100.0), _ceiling(R * (2 + S3), 50.0, 100.0)]
-    if top_friction is not None:
-        materials.append(_material(kn, top_friction, "top disc"))
-    scene = _scene("three_discs", [[-R, R], [R, R], [0.0, R * (1 + S3)]], [R] * 3, walls,
-                   materials, Platen("top", "spring", K, 0.0, 1.0))
-    if top_friction is not None:
-        scene.bed.material[2] = 1
-    return scene
 
 
 def three_discs(engine: str = "ball", friction: float = 1.0, top_friction: float | None = None,
@@ -234,25 +183,6 @@ def seed_model(e0: float, K: float, M: float, c: float, v: float, m: float, R: f
             break
         out.append((t, force, math.sqrt(4 * R * R - q * q / 4)))
     return np.array(out)
-
-
-def watermelon_seed_scene(R: float = SEED["R"], e0: float = SEED["e0"], K: float = SEED["K"],
-                          M: float = SEED["M"], kn: float = 1e6) -> Scene:
-    """The scene of thesis 5.7, Fig. 5.16: a disc squeezed out of a column.
-
-    Three smooth discs of radius R (areal density 1, kn = ks = `kn`): A in the corner of the
-    floor and a left wall at (0, R), C above it against the same wall at (0, R + q0), and B
-    between them offset e0 to the right, touching both: (e0, R + q0 / 2) with
-    q0 = 2 sqrt(4 R^2 - e0^2). Walls: "floor" (from x = -R), "left" (x = -R) and the platen
-    "top" (index 2; a spring of stiffness K, mass M, critically damped) resting on C. Gravity 0.
-    """
-    q0 = 2 * math.sqrt(4 * R * R - e0 * e0)
-    top = 2 * R + q0
-    walls = [_floor(0.0, -R, 100.0),
-             Wall("left", np.array([-R, top + 5]), 270.0, top + 5, 0),
-             _ceiling(top, 3 * R, 6 * R)]
-    return _scene("watermelon_seed", [[0.0, R], [e0, R + q0 / 2], [0.0, R + q0]], [R] * 3,
-                  walls, [_material(kn, 0.0)], Platen("top", "spring", K, M, 1.0))
 
 
 def watermelon_seed(engine: str = "ball", R: float = SEED["R"], e0: float = SEED["e0"],
