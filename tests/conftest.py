@@ -1,4 +1,5 @@
-"""Shared fixtures: small scenes built in code, and the engine parameter.
+"""Shared fixtures: small scenes built in code (with crushbed.build.builder.SceneBuilder), and
+the engine parameter.
 
 Every physics test that the engines share takes the `engine` fixture, so it runs on each
 registered engine (ARCHITECTURE 9).
@@ -6,11 +7,15 @@ registered engine (ARCHITECTURE 9).
 
 from __future__ import annotations
 
+import dataclasses
+import functools
+
 import numpy as np
 import pytest
 
+from crushbed.build.builder import SceneBuilder
 from crushbed.engines import ENGINES
-from crushbed.model import Bed, Breakage, Damping, Material, Scene, Timestep, Wall
+from crushbed.model import Scene, Wall
 
 
 @pytest.fixture(params=ENGINES)
@@ -18,23 +23,48 @@ def engine(request) -> str:
     return request.param
 
 
-def material(kn=1e6, ks=None, friction=0.5, cohesion=0.0, density=1.0, name="disc"):
-    return Material(name, kn, kn if ks is None else ks, friction, cohesion, density)
+def material(kn=1e6, ks=None, friction=0.5, cohesion=0.0, density=1.0, name="disc") -> dict:
+    """A material for make_scene: SceneBuilder.material's arguments (ks = kn unless given)."""
+    return dict(name=name, kn=kn, ks=ks, friction=friction, cohesion=cohesion, density=density)
+
+
+def _fields(obj) -> dict:
+    """A dataclass's fields as keyword arguments (one level deep)."""
+    return {f.name: getattr(obj, f.name) for f in dataclasses.fields(obj)}
 
 
 def make_scene(x, r, v=None, w=None, walls=(), materials=None, zeta=0.0, alpha=0.0,
                frac=0.05, dt=None, vcap=0.0, gravity=(0.0, 0.0), breakage=None,
-               **kw) -> Scene:
-    """A scene with discs of material 0 and walls of the last material."""
-    materials = materials or [material()]
-    bed = Bed(x=np.asarray(x, float), r=np.asarray(r, float), material=0, v=v, w=w)
-    top = kw.pop("top_wall", walls[0].name if walls else "top")
-    return Scene(
-        name="test", bed=bed, walls=list(walls), materials=list(materials),
-        timestep=Timestep(frac=frac, dt=dt), damping=Damping(alpha, zeta),
-        breakage=breakage or Breakage(enabled=False), velocity_cap=vcap, gravity=gravity,
-        top_wall=top, **kw,
-    )
+               check_geometry=True, top_wall=None, platen=None, loading=(), sample_interval=None,
+               engine_options=None) -> Scene:
+    """A scene of discs of material 0 (no breakage unless `breakage`), built by SceneBuilder.
+
+    `walls` holds `floor`/`ceiling` steps or model.Wall objects (material an index), the top
+    wall is the first wall unless `top_wall`, and `platen` and `loading` are a model.Platen and
+    model.LoadStep objects. check_geometry=False builds a scene that starts pressed."""
+    b = SceneBuilder("test", engine_options=engine_options)
+    for m in materials or [material()]:
+        b.material(**m)
+    for wall in walls:
+        if isinstance(wall, Wall):
+            b.wall(wall.name, wall.point, wall.angle, wall.length, material=wall.material,
+                   velocity=wall.velocity, spin=wall.spin)
+        else:
+            wall(b)
+    b.bed(x, r, v=v, w=w, material=0)
+    b.timestep(frac=frac, dt=dt).damping(global_=alpha, contact=zeta)
+    b.velocity_cap(vcap).gravity(*gravity).cycles(sample_interval=sample_interval)
+    if breakage is None:
+        b.no_breakage()
+    else:
+        b.breakage(**_fields(breakage))
+    if top_wall is not None or b.wall_names:
+        b.top_wall(top_wall or b.wall_names[0])
+    if platen is not None:
+        b.platen(**_fields(platen))
+    for step in loading:
+        b.move_wall(step.wall, step.velocity, cycle=step.cycle, spin=step.spin)
+    return b.build(check_geometry=check_geometry)
 
 
 def run_until_apart(eng, max_cycles=20000):
@@ -52,11 +82,14 @@ def run_until_apart(eng, max_cycles=20000):
     raise AssertionError("the bodies never separated")
 
 
-def floor(y=0.0, x0=-100.0, length=200.0, mat=0, name="floor") -> Wall:
-    """A wall along y = const with the bed above it."""
-    return Wall(name, np.array([x0, y]), 0.0, length, mat)
+def floor(y=0.0, x0=-100.0, length=200.0, mat=0, name="floor"):
+    """A make_scene wall along y = const with the bed above it (SceneBuilder.floor)."""
+    return functools.partial(SceneBuilder.floor, y=y, x0=x0, x1=x0 + length, material=mat,
+                             name=name)
 
 
-def ceiling(y, x1=100.0, length=200.0, mat=0, name="ceiling") -> Wall:
-    """A wall along y = const with the bed below it (runs from x1 towards -x)."""
-    return Wall(name, np.array([x1, y]), 180.0, length, mat)
+def ceiling(y, x1=100.0, length=200.0, mat=0, name="ceiling"):
+    """A make_scene wall along y = const with the bed below it, running from x1 towards -x
+    (SceneBuilder.ceiling)."""
+    return functools.partial(SceneBuilder.ceiling, y=y, x0=x1 - length, x1=x1, material=mat,
+                             name=name)

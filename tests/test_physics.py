@@ -146,7 +146,8 @@ def test_disc_between_plates_soft_contact():
     R, d = 1.0, 0.01
     mat = material(kn=1e6, friction=0.5, density=1.0)
     walls = [floor(y=-R + d / 2), ceiling(y=R - d / 2)]
-    scene = make_scene([[0.0, 0.0]], [R], walls=walls, materials=[mat], zeta=0.5, frac=0.1)
+    scene = make_scene([[0.0, 0.0]], [R], walls=walls, materials=[mat], zeta=0.5, frac=0.1,
+                       check_geometry=False)  # pressed by d at the start, on purpose
     eng = make_engine(scene, "ball")
     eng.step(200)
     c = eng.contacts()
