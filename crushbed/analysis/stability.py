@@ -60,20 +60,10 @@ from pathlib import Path
 
 import numpy as np
 
-from crushbed.build.generate import box_walls, place_discs
+from crushbed.build.builder import SceneBuilder
 from crushbed.engines import ENGINES
 from crushbed.errors import SceneError, SimulationError
-from crushbed.model import (
-    Bed,
-    Breakage,
-    Damping,
-    LoadStep,
-    Material,
-    Platen,
-    Scene,
-    Strength,
-    Timestep,
-)
+from crushbed.model import LoadStep, Scene
 from crushbed.physics.timestep import critical_step, frac_step, stuck_spin_step
 from crushbed.sim.checks import KINDS
 
@@ -188,28 +178,43 @@ class BedSpec:
         return 0.0, w, 0.0, area / w
 
 
-def _materials(kn: float, friction: float) -> list[Material]:
-    return [Material("disc", kn, kn, friction, 0.0, DENSITY),
-            Material("wall", kn, kn, friction, 0.0, DENSITY)]
+def _builder(box, *, kn, friction, dt, loading, velocity_cap, platen="kinematic",
+             engine="ball", engine_options=None, check_interval=100, frac=FRAC,
+             seed=None) -> SceneBuilder:
+    """A cell's scene without its bed: discs ("disc") and walls ("wall") of stiffness kn and
+    the standard density, the box's four walls, the step pinned at dt (breakage never changes
+    it), damping 0.5 and 0.5. Breakage checks run every `check_interval` cycles on discs that
+    cannot break (infinite strength, no disc above min_diameter): the run loop reads the
+    contacts at breakage checks only, and its wall-force detector with them."""
+    b = (
+        SceneBuilder("stability", seed=seed, engine=engine,
+                     engine_options=dict(engine_options or {}))
+        .material("disc", kn, friction=friction, cohesion=0.0, density=DENSITY)
+        .material("wall", kn, friction=friction, cohesion=0.0, density=DENSITY)
+        .box(*box, material="wall")
+        .timestep(frac=frac, dt=dt, after_breakage="fixed")
+        .damping(global_=0.5, contact=0.5)
+        .breakage(enabled=True, strength=1e300, interval=check_interval,
+                  min_diameter=math.inf)
+        .velocity_cap(velocity_cap)
+        .cycles(sample_interval=100)
+        .top_wall("top")
+        .platen(wall="top", mode=platen)
+    )
+    for step in loading:
+        b.move_wall(step.wall, step.velocity, cycle=step.cycle, spin=step.spin)
+    return b
 
 
 def _scene(x, r, box, *, kn, friction, dt, loading, velocity_cap, platen="kinematic",
            engine="ball", engine_options=None, check_interval=100, frac=FRAC) -> Scene:
-    """A cell's scene. Breakage checks run every `check_interval` cycles on discs that cannot
-    break (infinite strength, no disc above min_diameter): the run loop reads the contacts at
-    breakage checks only, and its wall-force detector with them."""
-    walls = box_walls(*box, material=1)
-    return Scene(
-        name="stability", bed=Bed(x=x, r=r, material=0), walls=walls,
-        materials=_materials(kn, friction),
-        timestep=Timestep(frac=frac, dt=dt, after_breakage="fixed"),
-        damping=Damping(0.5, 0.5),
-        breakage=Breakage(enabled=True, strength=Strength(value=1e300),
-                          interval=check_interval, min_diameter=math.inf),
-        velocity_cap=velocity_cap, loading=list(loading), sample_interval=100,
-        engine=engine, engine_options=dict(engine_options or {}), top_wall="top",
-        platen=Platen(wall="top", mode=platen),
-    )
+    """A cell's scene (`_builder`) on the bed of centres x and radii r, all of material
+    "disc". The bed is a consolidated one: jammed, its discs press each other and the walls by
+    up to about 1e-3 of a radius, so the geometry checks for a scene at rest are skipped."""
+    return _builder(box, kn=kn, friction=friction, dt=dt, loading=loading,
+                    velocity_cap=velocity_cap, platen=platen, engine=engine,
+                    engine_options=engine_options, check_interval=check_interval,
+                    frac=frac).bed(x, r, material="disc").build(check_geometry=False)
 
 
 def consolidated_bed(spec: BedSpec, mass_ratio: float, max_cycles: int = 1_000_000):
@@ -234,11 +239,14 @@ def consolidated_bed(spec: BedSpec, mass_ratio: float, max_cycles: int = 1_000_0
     x0, x1, y0, y1 = box
     sizes = [(rl, spec.n_large), (rs, spec.n_small)] if rs < rl else [
         (rl, spec.n_large + spec.n_small)]
-    x, r = place_discs(sizes, (x0 + 0.01, x1 - 0.01, y0 + 0.01, y1 - 0.01), spec.seed)
-    scene = _scene(x, r, box, kn=K0, friction=spec.friction, dt=None, frac=0.1,
-                   loading=[LoadStep(0, "top", (0.0, -5.0))], velocity_cap=0.0)
-    scene.breakage = Breakage(enabled=False)
-    scene.sample_interval = 20
+    scene = (
+        _builder(box, kn=K0, friction=spec.friction, dt=None, frac=0.1,
+                 loading=[LoadStep(0, "top", (0.0, -5.0))], velocity_cap=0.0, seed=spec.seed)
+        .bed_from_sizes(sizes, (x0 + 0.01, x1 - 0.01, y0 + 0.01, y1 - 0.01), material="disc")
+        .no_breakage()
+        .cycles(sample_interval=20)
+        .build()
+    )
     sim = Simulation(scene)
     top = scene.wall_index("top")
     jam_force = 1e-3 * K0 * rl * (x1 - x0) / (2.0 * rl)
@@ -658,20 +666,22 @@ def caged_disc(n: int, f: float, zeta: float = 0.5, friction: float = 1.0,
     ang = np.arange(n) * 2.0 * np.pi / n
     x = np.vstack([[0.0, 0.0],
                    np.c_[np.cos(ang), np.sin(ang)] * 2.0 * radius * (1.0 - overlap)])
-    mats = [Material("disc", k, k, friction, cohesion, rho),
-            Material("cage", k, k, friction, cohesion, 1e12)]
     w = np.zeros(n + 1)
     w[0] = spin
-    material = np.ones(n + 1, np.int64)
-    material[0] = 0
     m = math.pi * radius**2 * rho
     half = 4.0 * radius
-    scene = Scene(
-        name="cage", bed=Bed(x=x, r=np.full(n + 1, radius), material=material, w=w),
-        walls=box_walls(-half, half, -half, half, material=1), materials=mats,
-        timestep=Timestep(frac=FRAC, dt=f * frac_step(m, k, FRAC)), damping=Damping(0.0, zeta),
-        breakage=Breakage(enabled=False), velocity_cap=0.0,
-        engine_options={"check_step": False})
+    scene = (
+        SceneBuilder("cage", engine_options={"check_step": False})
+        .material("disc", k, friction=friction, cohesion=cohesion, density=rho)
+        .material("cage", k, friction=friction, cohesion=cohesion, density=1e12)
+        .box(-half, half, -half, half, material="cage")
+        .bed(x, np.full(n + 1, radius), w=w, material=["disc"] + ["cage"] * n)
+        .timestep(frac=FRAC, dt=f * frac_step(m, k, FRAC))
+        .damping(global_=0.0, contact=zeta)
+        .no_breakage()
+        .velocity_cap(0.0)
+        .build()
+    )
     return make_engine(scene, "ball")
 
 
