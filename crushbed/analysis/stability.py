@@ -15,9 +15,9 @@ For each engine, a grid over
 
 Each cell runs one small bed (`BedSpec`: 20 large and 30 small discs) through the ordinary run
 loop (`crushbed.sim.simulation.Simulation`), so the detectors are the ones every run uses
-(crushbed.sim.checks and the engines' own checks). The bed is placed at random
-(`crushbed.build.generate.place_discs`) in a box (`crushbed.build.generate.box_walls`) and
-consolidated
+(crushbed.sim.checks and the engines' own checks). The scenes are built with
+`crushbed.build.builder.SceneBuilder`: the bed is placed at random (`bed_from_sizes`, i.e.
+`crushbed.build.generate.place_discs`) in a box (`box`) and consolidated
 once per mass ratio on the ball engine at half the FRAC rule (`consolidated_bed`: the top wall
 driven in until a loaded load path spans the bed, then backed off until it carries nothing), so
 that every cell of both engines starts from the same jammed bed at rest. In the cell the top
