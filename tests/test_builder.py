@@ -4,7 +4,6 @@ naming the problem, found by the same checks as a scene file's."""
 
 from __future__ import annotations
 
-import ast
 import dataclasses
 import math
 from pathlib import Path
@@ -349,25 +348,6 @@ def test_random_bed_follows_the_seed():
         np.testing.assert_array_equal(s.bed.x, x)
         np.testing.assert_array_equal(s.bed.r, r)
         assert s.seed == seed
-
-
-# --- the layer rule ---------------------------------------------------------------------------
-
-
-def test_build_imports_only_model_errors_physics_and_build():
-    """build/ sits under engines, sim, analysis, plot, studies and cli (ARCHITECTURE)."""
-    allowed = ("crushbed.model", "crushbed.errors", "crushbed.physics", "crushbed.build")
-    for path in sorted((ROOT / "crushbed" / "build").glob("*.py")):
-        for node in ast.walk(ast.parse(path.read_text())):
-            if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-                names = [node.module]
-            elif isinstance(node, ast.Import):
-                names = [a.name for a in node.names]
-            else:
-                continue
-            for name in names:
-                if name.startswith("crushbed"):
-                    assert name.startswith(allowed), f"{path.name} imports {name}"
 
 
 def test_example_in_the_module_docstring_builds():

@@ -15,6 +15,7 @@ PRINTS = {
     "attach_writer.py": ["peak top-wall force"],
     "branch_checkpoint.py": ["low friction: top-wall force", "high friction: top-wall force"],
     "ensemble.py": ["over 2 seeds"],
+    "own_scene.py": ["narrow_box: 60 discs, top-wall force"],
 }
 
 
