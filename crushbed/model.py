@@ -192,7 +192,6 @@ class Strength:
         return s
 
 
-CRITERIA = ("max_normal", "max_shear", "hertz", "contact_force")
 ORIENTATIONS = ("principal", "code", "text")
 
 
@@ -202,7 +201,10 @@ class Breakage:
 
     Args:
         enabled: False runs the bed without breakage (stress is still available).
-        criterion: one of CRITERIA.
+        criterion: the name of a failure criterion registered in
+            `crushbed.physics.failure.CRITERIA` (thesis 4.2). The model cannot import physics,
+            so the name is checked where the registry is: by the scene loader and when a check
+            evaluates it (`crushbed.physics.failure.criterion`).
         strength: per-disc strength model.
         interval: cycles between checks (250 standard, thesis 5.8.2).
         start: first cycle at which checks may fire.
@@ -224,10 +226,8 @@ class Breakage:
     hydrostatic_tol: float = 0.1
 
     def __post_init__(self) -> None:
-        if self.criterion not in CRITERIA:
-            raise SceneError(
-                f"criterion must be one of {', '.join(CRITERIA)}; got {self.criterion!r}"
-            )
+        if not isinstance(self.criterion, str):
+            raise SceneError(f"criterion must be a criterion's name, got {self.criterion!r}")
         if self.orientation not in ORIENTATIONS:
             raise SceneError(
                 f"orientation must be one of {', '.join(ORIENTATIONS)}; got {self.orientation!r}"

@@ -73,6 +73,7 @@ from crushbed.model import (
     Timestep,
     Wall,
 )
+from crushbed.physics import failure
 
 __all__ = ["SceneBuilder"]
 
@@ -330,6 +331,11 @@ class SceneBuilder:
                 raise self._error(f"breakage: strength must be a number or a Strength, got "
                                   f"{strength!r}")
             strength = self._make(Strength, "breakage strength", value=float(strength))
+        if criterion is not None:  # the registry is in physics, where model cannot look
+            try:
+                failure.criterion(criterion)
+            except SceneError as e:
+                raise self._error(f"breakage: {e}") from None
         self._parts["breakage"] = self._make(Breakage, "breakage", **_given(
             enabled=enabled, criterion=criterion, strength=strength, interval=interval,
             start=start, orientation=orientation, s11_max=s11_max, min_diameter=min_diameter,

@@ -21,7 +21,7 @@ import importlib.resources
 import math
 import re
 import tomllib
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -32,7 +32,6 @@ from crushbed.build.generate import box_walls, overlapping_pairs, place_discs
 from crushbed.errors import SceneError
 from crushbed.model import (
     AFTER_BREAKAGE,
-    CRITERIA,
     ORIENTATIONS,
     PLATEN_MODES,
     Bed,
@@ -46,6 +45,7 @@ from crushbed.model import (
     Timestep,
     Wall,
 )
+from crushbed.physics.failure import CRITERIA
 
 # ---------------------------------------------------------------------------------------------
 # Schema
@@ -59,7 +59,7 @@ class _Key:
 
     kind: str
     default: Any = _REQUIRED
-    choices: tuple[str, ...] = ()
+    choices: Collection[str] = ()  # read at each check: a registry (CRITERIA) stays live
     minimum: float | None = None  # value >= minimum
     positive: bool = False  # value > 0
 

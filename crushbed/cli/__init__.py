@@ -22,7 +22,7 @@ from pathlib import Path
 
 from crushbed.engines import ENGINES
 from crushbed.errors import SceneError, SimulationError
-from crushbed.model import CRITERIA
+from crushbed.physics.failure import CRITERIA
 
 DESCRIPTION = """\
 crushbed simulates a two-dimensional bed of discs crushed between walls, with the discs

@@ -1,8 +1,10 @@
 """Beyond the thesis (SPEC 6 and 10): every failure criterion crushing the same bed.
 
 The standard bed is consolidated once per packing at low friction without breakage (as every
-study, `common.consolidate`) and crushed from there to 23K cycles six times, once with each
-failure criterion of SPEC 6:
+study, `common.consolidate`) and crushed from there to 23K cycles once with each failure
+criterion registered in `crushbed.physics.failure.CRITERIA` (those of SPEC 6; a criterion
+registered before this module is imported joins the study, calibrated like hertz) and twice
+with Weibull strengths, six branches in all:
 
 - max_normal (eq. 4.5) and max_shear (eq. 4.6) at the thesis's sigma_yp = 3.0e7;
 - hertz (eq. 4.7-4.9) and contact_force (eq. 4.10), for which the thesis gives no strength;
@@ -75,18 +77,23 @@ REFERENCE = 22_000
 #: The branches also run on to 27K, the end of the thesis's longest run (SPEC 8: 22,750-27,000
 #: cycles), to see whether more breakage changes the fragment distributions.
 EXTENDED = 27_000
+#: The criteria crushed: every one registered in `failure.CRITERIA` when this module is
+#: imported, in the registry's order (the first, max_normal, is the baseline).
+CRITERIA = tuple(failure.CRITERIA)
+#: The criteria that keep the thesis's strength SIGMA_YP; every other one is calibrated.
+AT_SIGMA_YP = ("max_normal", "max_shear")
+#: The two size-effect branches (max_normal with Weibull strengths), after the criteria.
+WEIBULL = ("weibull", "weibull_random")
 #: The branches, in the order of tables and figures; the first is the baseline.
-NAMES = ("max_normal", "max_shear", "hertz", "contact_force", "weibull", "weibull_random")
+NAMES = (*CRITERIA, *WEIBULL)
 LABELS = {
-    "max_normal": "max normal stress (3.0e7)",
-    "max_shear": "max shear stress (3.0e7)",
-    "hertz": "Hertz-like contact pressure",
-    "contact_force": "max contact force",
+    **{n: failure.CRITERIA[n].label + (" (3.0e7)" if n in AT_SIGMA_YP else "")
+       for n in CRITERIA},
     "weibull": "max normal, Weibull size effect",
     "weibull_random": "max normal, random Weibull",
 }
-COLOURS = {"max_normal": "#1f77b4", "max_shear": "#d62728", "hertz": "#2ca02c",
-           "contact_force": "#9467bd", "weibull": "#ff7f0e", "weibull_random": "#8c564b"}
+COLOURS = {**{n: failure.CRITERIA[n].colour for n in CRITERIA},
+           "weibull": "#ff7f0e", "weibull_random": "#8c564b"}
 #: The smallest original diameter of the standard bed (radius 10).
 D_ORIGINAL_MIN = 20.0
 #: The fragment fit uses sizes up to half of it: up to there every original size feeds the
@@ -183,8 +190,11 @@ class Calibration:
             f"breakage to cycle {self.reference}; {k} of {self.n_discs} discs "
             f"(q = {100 * self.q:.1f} %) reach max_normal 3.0e7 there; each other criterion's "
             "strength is the value its top q of discs reach",
-            f"calibrated strengths: hertz P_c - P_h >= {s['hertz']:.3g} (stress); "
-            f"contact_force F_mat = {s['contact_force']:.3g} (force); weibull sigma_0 = "
+            "calibrated strengths: "
+            + "".join(f"{n} {failure.CRITERIA[n].strength} = {s[n]:.3g} "
+                      f"({failure.CRITERIA[n].unit}); "
+                      for n in s if n in failure.CRITERIA and n not in AT_SIGMA_YP)
+            + f"weibull sigma_0 = "
             f"{s['weibull']:.3g} at d0 = 30, m = 5 (scene default 3.0e7); weibull_random "
             f"median sigma_0 = {s['weibull_random']:.3g} (expected share q)",
             f"max_normal and max_shear keep the thesis's 3.0e7; at the reference max_shear at "
@@ -203,7 +213,7 @@ def reference_values(seed: int, engine: str, reference: int = REFERENCE) -> dict
     sim.run(reference)
     c, d = sim.contacts(), sim.engine.discs()
     out = {"d": 2.0 * d["r"]}
-    for crit in ("max_normal", "max_shear", "hertz", "contact_force"):
+    for crit in CRITERIA:
         settings = dataclasses.replace(sc.breakage, criterion=crit)
         ev = failure.evaluate(c, d["x"], d["r"], np.full(len(d["r"]), np.inf), settings)
         out[crit] = np.where(ev.eligible, ev.value, -np.inf)
@@ -221,11 +231,10 @@ def calibrate_values(vals: Mapping[str, np.ndarray], reference: int = REFERENCE,
         raise ValueError(f"no disc reaches max_normal {SIGMA_YP:.2g} at cycle {reference}: "
                          "choose a later reference cycle")
     d = np.asarray(vals["d"], float)
-    strengths = {"max_normal": SIGMA_YP, "max_shear": SIGMA_YP,
-                 "hertz": matched_strength(vals["hertz"], q),
-                 "contact_force": matched_strength(vals["contact_force"], q),
-                 "weibull": matched_strength(normal / size_factor(d, d0, modulus), q),
-                 "weibull_random": matched_random_weibull(normal, d, q, d0, modulus)}
+    strengths = {n: SIGMA_YP if n in AT_SIGMA_YP else matched_strength(vals[n], q)
+                 for n in CRITERIA}
+    strengths.update(weibull=matched_strength(normal / size_factor(d, d0, modulus), q),
+                     weibull_random=matched_random_weibull(normal, d, q, d0, modulus))
     return Calibration(strengths, q, float(np.mean(np.asarray(vals["max_shear"]) >= SIGMA_YP)),
                        len(normal), tuple(seeds), reference, engine, seconds)
 
@@ -248,13 +257,8 @@ def branches(cal: Calibration) -> list[Branch]:
     weib = {"breakage.criterion": "max_normal", "breakage.strength.kind": "weibull",
             "breakage.strength.d0": 30.0, "breakage.strength.modulus": 5.0}
     return [
-        Branch("max_normal", {"breakage.criterion": "max_normal",
-                              "breakage.strength.value": SIGMA_YP}),
-        Branch("max_shear", {"breakage.criterion": "max_shear",
-                             "breakage.strength.value": SIGMA_YP}),
-        Branch("hertz", {"breakage.criterion": "hertz", "breakage.strength.value": s["hertz"]}),
-        Branch("contact_force", {"breakage.criterion": "contact_force",
-                                 "breakage.strength.value": s["contact_force"]}),
+        *(Branch(n, {"breakage.criterion": n, "breakage.strength.value": s[n]})
+          for n in CRITERIA),
         Branch("weibull", {**weib, "breakage.strength.value": s["weibull"],
                            "breakage.strength.random": False}),
         Branch("weibull_random", {**weib, "breakage.strength.value": s["weibull_random"],
@@ -428,6 +432,11 @@ def _majority(labels: Sequence[str]) -> str:
     return f"{top} ({100 * counts[top] / len(labels):.0f} % of seeds)"
 
 
+def _count(n: int) -> str:
+    words = ("no", "one", "two", "three", "four", "five", "six", "seven", "eight", "nine", "ten")
+    return words[n] if n < len(words) else str(n)
+
+
 def findings(results: list[dict], plan: Plan) -> list[Finding]:
     m = measured(results, plan)
     ext = measured_extended(results)
@@ -534,7 +543,7 @@ def findings(results: list[dict], plan: Plan) -> list[Finding]:
         "per seed: contact_force passes the power-law rule and no other criterion does"))
     rows.append(Finding(
         "what does single out max contact force: it re-breaks fragments least (share of "
-        "breaks that hit fragments, lowest of the six criteria)", "-",
+        f"breaks that hit fragments, lowest of the {_count(len(NAMES))} criteria)", "-",
         f"contact_force {sp([x['fragment_breaks'] for x in m['contact_force']], 'percent')} "
         f"vs max_normal {sp([x['fragment_breaks'] for x in m['max_normal']], 'percent')}",
         common.verdict(common.share(least_regrind)),
@@ -684,7 +693,10 @@ def beds_figure(res: dict, path: Path) -> Path:
     face2 = "#b2182b"  # fragments of fragments: darker than plot's fragment orange
     edge = getattr(plot, "_DISC_EDGE", "#3a3a3a")
     fig = plot.new_figure(12.0, 8.0)
-    axes = [fig.add_axes([0.01 + 0.495 * (k % 2), 0.69 - 0.255 * (k // 2), 0.48, 0.225])
+    # two columns; three rows (six branches) fill the band from 0.69 down, more rows share it
+    scale = min(1.0, 3 / math.ceil(len(NAMES) / 2))
+    axes = [fig.add_axes([0.01 + 0.495 * (k % 2), 0.69 - 0.255 * scale * (k // 2), 0.48,
+                          0.225 * scale])
             for k in range(len(NAMES))]
     for ax, name in zip(axes, NAMES, strict=True):
         b = res["branches"][name]
