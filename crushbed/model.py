@@ -3,16 +3,133 @@
 Everything here is plain data: numpy arrays in dataclasses, no engine objects. Units are any
 consistent set (the thesis uses none); the standard scene is in length units where the box is
 450 x 250 and time in seconds.
+
+This is the one place defaults and allowed values live. A setting's default is its dataclass
+field's default, and its range or choices are in the field's metadata (`setting`); the classes
+check them on construction (`check_settings`), and the scene file schema
+(`crushbed.build.scene`) reads the same fields for its defaults, ranges and choices, so a scene
+file's error names the key with the same rule.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from collections.abc import Collection
+from dataclasses import MISSING, dataclass, field, fields
+from typing import Any
 
 import numpy as np
 
 from crushbed.errors import SceneError
+
+# ---------------------------------------------------------------------------------------------
+# Settings: a field's default, its allowed values, checked in one way
+
+
+@dataclass(frozen=True)
+class Range:
+    """The allowed values of a number: low and high bounds (None: unbounded), each closed
+    (>=, <=) or open (>, <); `finite` also rejects inf (nan is never in a range).
+
+    str(Range) is the rule in words, as error messages say it: "positive", ">= 0",
+    "in (0, 1]".
+    """
+
+    low: float | None = None
+    high: float | None = None
+    low_open: bool = False
+    high_open: bool = False
+    finite: bool = False
+
+    def __contains__(self, value: Any) -> bool:
+        if self.finite and not math.isfinite(value):
+            return False
+        if self.low is not None and not (value > self.low if self.low_open
+                                         else value >= self.low):
+            return False
+        if self.high is not None and not (value < self.high if self.high_open
+                                          else value <= self.high):
+            return False
+        return value == value  # nan is in no range
+
+    def __str__(self) -> str:
+        lo, hi = self.low, self.high
+        if lo is not None and hi is not None:
+            return (f"in {'(' if self.low_open else '['}{lo:g}, {hi:g}"
+                    f"{')' if self.high_open else ']'}")
+        if lo is not None:
+            return "positive" if lo == 0 and self.low_open else \
+                f"{'>' if self.low_open else '>='} {lo:g}"
+        if hi is not None:
+            return f"{'<' if self.high_open else '<='} {hi:g}"
+        return "finite" if self.finite else "any number"
+
+
+#: > 0; >= 0; > 0 and finite; >= 0 and finite.
+POSITIVE = Range(0.0, low_open=True)
+NON_NEGATIVE = Range(0.0)
+POSITIVE_FINITE = Range(0.0, low_open=True, finite=True)
+NON_NEGATIVE_FINITE = Range(0.0, finite=True)
+
+
+def at_least(low: float) -> Range:
+    """>= low."""
+    return Range(float(low))
+
+
+def setting(default: Any = MISSING, *, factory: Any = MISSING, range: Range | None = None,
+            choices: Collection[str] | None = None, note: str = "",
+            allow_none: bool = False) -> Any:
+    """A dataclass field that is a setting: its default (or `factory`; neither: required), the
+    Range a number must lie in or the `choices` a string must be one of, and a `note` that
+    error messages add to the rule (e.g. "0: the bed's mass"). None passes the checks when
+    `allow_none` or the default is None (Timestep.dt: "auto")."""
+    metadata: dict[str, Any] = {}
+    if allow_none or default is None:
+        metadata["allow_none"] = True
+    if range is not None:
+        metadata["range"] = range
+    if choices is not None:
+        metadata["choices"] = tuple(choices)
+    if note:
+        metadata["note"] = note
+    if factory is not MISSING:
+        return field(default_factory=factory, metadata=metadata)
+    return field(default=default, metadata=metadata)
+
+
+def setting_problem(f: Any, value: Any) -> str | None:
+    """What is wrong with `value` for the setting field `f` ("must be positive, got -1"), or
+    None. Values of other types are left to the caller (the scene schema checks types)."""
+    md = f.metadata
+    note = f" ({md['note']})" if "note" in md else ""
+    rng, choices = md.get("range"), md.get("choices")
+    if value is None:
+        if md.get("allow_none") or (rng is None and choices is None):
+            return None
+    elif rng is not None and isinstance(value, (int, float, np.number)) \
+            and not isinstance(value, bool):
+        if value in rng:
+            return None
+        if rng.finite and math.isinf(value):
+            return f"must be a finite number, got {value}"
+    elif choices is not None and isinstance(value, str):
+        if value in choices:
+            return None
+    else:
+        return None
+    if rng is not None:
+        return f"must be {rng}{note}, got {value}"
+    return f"must be one of {', '.join(choices)}{note}; got {value!r}"
+
+
+def check_settings(obj: Any, where: str) -> None:
+    """Check every setting field of the dataclass `obj` (`setting`); raise SceneError naming
+    `where` and the field, e.g. "timestep frac must be in (0, 1], got 1.5"."""
+    for f in fields(obj):
+        problem = setting_problem(f, getattr(obj, f.name))
+        if problem is not None:
+            raise SceneError(f"{where}{f.name.rstrip('_')} {problem}")
 
 
 @dataclass(frozen=True)
@@ -30,21 +147,14 @@ class Material:
     """
 
     name: str
-    kn: float
-    ks: float
-    friction: float
-    cohesion: float = 0.0
-    density: float = 2000.0
+    kn: float = setting(range=POSITIVE_FINITE)
+    ks: float = setting(range=POSITIVE_FINITE)
+    friction: float = setting(range=NON_NEGATIVE_FINITE)
+    cohesion: float = setting(0.0, range=NON_NEGATIVE_FINITE)
+    density: float = setting(2000.0, range=POSITIVE_FINITE)
 
     def __post_init__(self) -> None:
-        for key in ("kn", "ks", "density"):
-            value = getattr(self, key)
-            if not (math.isfinite(value) and value > 0):
-                raise SceneError(f"material {self.name!r}: {key} must be positive, got {value}")
-        for key in ("friction", "cohesion"):
-            value = getattr(self, key)
-            if not (math.isfinite(value) and value >= 0):
-                raise SceneError(f"material {self.name!r}: {key} must be >= 0, got {value}")
+        check_settings(self, f"material {self.name!r}: ")
 
 
 def disc_masses(materials: list[Material], r: np.ndarray, material: np.ndarray) -> np.ndarray:
@@ -75,16 +185,15 @@ class Wall:
     name: str
     point: np.ndarray
     angle: float
-    length: float
+    length: float = setting(range=POSITIVE_FINITE)
     material: int
-    velocity: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    velocity: np.ndarray = setting(factory=lambda: np.zeros(2))
     spin: float = 0.0
 
     def __post_init__(self) -> None:
         self.point = np.asarray(self.point, dtype=float).reshape(2)
         self.velocity = np.asarray(self.velocity, dtype=float).reshape(2)
-        if not (math.isfinite(self.length) and self.length > 0):
-            raise SceneError(f"wall {self.name!r}: length must be positive, got {self.length}")
+        check_settings(self, f"wall {self.name!r}: ")
 
     @property
     def direction(self) -> np.ndarray:
@@ -149,10 +258,16 @@ class LoadStep:
     BALL's ALTWALL command (Appendix C: `ALTWALL TOP 0. -0.5`).
     """
 
-    cycle: int
+    cycle: int = setting(range=NON_NEGATIVE)
     wall: str
     velocity: tuple[float, float]
     spin: float = 0.0
+
+    def __post_init__(self) -> None:
+        check_settings(self, f"loading step for wall {self.wall!r}: ")
+
+
+STRENGTH_KINDS = ("constant", "weibull")
 
 
 @dataclass(frozen=True)
@@ -166,19 +281,14 @@ class Strength:
         (0, 1) from the run's seed, so that sigma(d) is the median strength at size d.
     """
 
-    kind: str = "constant"
-    value: float = 3.0e7
-    d0: float = 30.0
-    modulus: float = 5.0
+    kind: str = setting("constant", choices=STRENGTH_KINDS)
+    value: float = setting(3.0e7, range=POSITIVE)
+    d0: float = setting(30.0, range=POSITIVE)
+    modulus: float = setting(5.0, range=POSITIVE)
     random: bool = False
 
     def __post_init__(self) -> None:
-        if self.kind not in ("constant", "weibull"):
-            raise SceneError(f"strength kind must be 'constant' or 'weibull', got {self.kind!r}")
-        if not self.value > 0:
-            raise SceneError(f"strength value must be positive, got {self.value}")
-        if self.kind == "weibull" and not (self.d0 > 0 and self.modulus > 0):
-            raise SceneError("weibull strength needs d0 > 0 and modulus > 0")
+        check_settings(self, "strength ")
 
     def sample(self, diameters: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """Strengths for discs of the given diameters; draws from `rng` only when random."""
@@ -193,6 +303,7 @@ class Strength:
 
 
 ORIENTATIONS = ("principal", "code", "text")
+S11_MAX = ("algebraic", "absolute")
 
 
 @dataclass(frozen=True)
@@ -218,24 +329,18 @@ class Breakage:
     enabled: bool = True
     criterion: str = "max_normal"
     strength: Strength = Strength()
-    interval: int = 250
-    start: int = 0
-    orientation: str = "principal"
-    s11_max: str = "algebraic"
-    min_diameter: float = 0.0
-    hydrostatic_tol: float = 0.1
+    interval: int = setting(250, range=at_least(1))
+    start: int = setting(0, range=NON_NEGATIVE)
+    orientation: str = setting("principal", choices=ORIENTATIONS)
+    s11_max: str = setting("algebraic", choices=S11_MAX)
+    min_diameter: float = setting(0.0, range=NON_NEGATIVE)
+    hydrostatic_tol: float = setting(0.1, range=NON_NEGATIVE)
 
     def __post_init__(self) -> None:
         if not isinstance(self.criterion, str):
-            raise SceneError(f"criterion must be a criterion's name, got {self.criterion!r}")
-        if self.orientation not in ORIENTATIONS:
-            raise SceneError(
-                f"orientation must be one of {', '.join(ORIENTATIONS)}; got {self.orientation!r}"
-            )
-        if self.s11_max not in ("algebraic", "absolute"):
-            raise SceneError(f"s11_max must be 'algebraic' or 'absolute', got {self.s11_max!r}")
-        if self.interval < 1:
-            raise SceneError(f"breakage interval must be >= 1 cycle, got {self.interval}")
+            raise SceneError(f"breakage criterion must be a criterion's name, got "
+                             f"{self.criterion!r}")
+        check_settings(self, "breakage ")
 
 
 AFTER_BREAKAGE = ("substep", "shrink", "fixed")
@@ -256,20 +361,12 @@ class Timestep:
           step passes the stable limit.
     """
 
-    frac: float = 0.2
-    dt: float | None = None
-    after_breakage: str = "substep"
+    frac: float = setting(0.2, range=Range(0.0, 1.0, low_open=True))
+    dt: float | None = setting(None, range=POSITIVE)
+    after_breakage: str = setting("substep", choices=AFTER_BREAKAGE)
 
     def __post_init__(self) -> None:
-        if not 0 < self.frac <= 1:
-            raise SceneError(f"timestep frac must be in (0, 1], got {self.frac}")
-        if self.dt is not None and not self.dt > 0:
-            raise SceneError(f"timestep dt must be positive, got {self.dt}")
-        if self.after_breakage not in AFTER_BREAKAGE:
-            raise SceneError(
-                f"after_breakage must be one of {', '.join(AFTER_BREAKAGE)}; "
-                f"got {self.after_breakage!r}"
-            )
+        check_settings(self, "timestep ")
 
 
 @dataclass(frozen=True)
@@ -285,14 +382,11 @@ class Damping:
     The card's last two fields (0 and 1) are not defined in the thesis and are not used.
     """
 
-    global_: float = 0.5
-    contact: float = 0.5
+    global_: float = setting(0.5, range=NON_NEGATIVE)
+    contact: float = setting(0.5, range=Range(0.0, 1.0, high_open=True))
 
     def __post_init__(self) -> None:
-        if not self.global_ >= 0:
-            raise SceneError(f"damping.global must be >= 0, got {self.global_}")
-        if not 0 <= self.contact < 1:
-            raise SceneError(f"damping.contact must be in [0, 1), got {self.contact}")
+        check_settings(self, "damping ")
 
 
 PLATEN_MODES = ("kinematic", "spring")
@@ -322,21 +416,13 @@ class Platen:
     """
 
     wall: str = "top"
-    mode: str = "kinematic"
-    stiffness: float = 1.0e9
-    mass: float = 0.0
-    damping: float = 1.0
+    mode: str = setting("kinematic", choices=PLATEN_MODES)
+    stiffness: float = setting(1.0e9, range=POSITIVE)
+    mass: float = setting(0.0, range=NON_NEGATIVE, note="0: the bed's mass")
+    damping: float = setting(1.0, range=NON_NEGATIVE)
 
     def __post_init__(self) -> None:
-        if self.mode not in PLATEN_MODES:
-            raise SceneError(f"platen mode must be one of {', '.join(PLATEN_MODES)}; "
-                             f"got {self.mode!r}")
-        if not self.stiffness > 0:
-            raise SceneError(f"platen stiffness must be positive, got {self.stiffness}")
-        if not self.mass >= 0:
-            raise SceneError(f"platen mass must be >= 0 (0: the bed's mass), got {self.mass}")
-        if not self.damping >= 0:
-            raise SceneError(f"platen damping must be >= 0, got {self.damping}")
+        check_settings(self, "platen ")
 
 
 @dataclass
@@ -370,13 +456,14 @@ class Scene:
     timestep: Timestep = Timestep()
     damping: Damping = Damping()
     breakage: Breakage = Breakage()
-    velocity_cap: float | None = 5.0
+    velocity_cap: float | None = setting(5.0, range=NON_NEGATIVE, note="0: no cap",
+                                         allow_none=True)
     gravity: tuple[float, float] = (0.0, 0.0)
     loading: list[LoadStep] = field(default_factory=list)
-    cycles: int = 23000
-    sample_interval: int = 100
-    checkpoint_interval: int = 0
-    seed: int = 0
+    cycles: int = setting(23000, range=NON_NEGATIVE)
+    sample_interval: int = setting(100, range=at_least(1))
+    checkpoint_interval: int = setting(0, range=NON_NEGATIVE, note="0: only at the end")
+    seed: int = setting(0, range=NON_NEGATIVE)
     engine: str = "ball"
     engine_options: dict = field(default_factory=dict)
     top_wall: str = "top"
@@ -401,12 +488,7 @@ class Scene:
             raise SceneError(f"platen wall {self.platen.wall!r} is not a wall; walls are {names}")
         if self.walls and self.top_wall not in names:
             raise SceneError(f"top_wall {self.top_wall!r} is not a wall; walls are {names}")
-        if self.sample_interval < 1:
-            raise SceneError(f"sample_interval must be >= 1, got {self.sample_interval}")
-        if self.cycles < 0:
-            raise SceneError(f"cycles must be >= 0, got {self.cycles}")
-        if self.velocity_cap is not None and self.velocity_cap < 0:
-            raise SceneError(f"velocity_cap must be >= 0, got {self.velocity_cap}")
+        check_settings(self, "")
 
     def wall_index(self, name: str) -> int:
         return [w.name for w in self.walls].index(name)

@@ -16,11 +16,13 @@ from __future__ import annotations
 
 import copy
 import csv
+import dataclasses
 import difflib
 import importlib.resources
 import math
 import re
 import tomllib
+import typing
 from collections.abc import Collection, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -31,15 +33,13 @@ import numpy as np
 from crushbed.build.generate import box_walls, overlapping_pairs, place_discs
 from crushbed.errors import SceneError
 from crushbed.model import (
-    AFTER_BREAKAGE,
-    ORIENTATIONS,
-    PLATEN_MODES,
     Bed,
     Breakage,
     Damping,
     LoadStep,
     Material,
     Platen,
+    Range,
     Scene,
     Strength,
     Timestep,
@@ -47,21 +47,43 @@ from crushbed.model import (
 )
 from crushbed.physics.failure import CRITERIA
 
+_EXPECTED = {
+    "int": "an integer",
+    "float": "a number",
+    "str": "a string",
+    "bool": "a boolean (true or false)",
+    "vec2": "a list of 2 numbers",
+    "vec4": "a list of 4 numbers [x0, x1, y0, y1]",
+    "sizes": "a list of [radius, count] pairs",
+    "discs": "a list of [x, y, r] rows",
+    "dt": '"auto" or a positive number',
+    "scalar": "a string, number or boolean",
+}
+
 # ---------------------------------------------------------------------------------------------
 # Schema
+#
+# Defaults, ranges and choices are not written here: every key that is a field of a model
+# dataclass (crushbed.model, the one place they live) takes them from the field (`_from_model`).
+# What the schema adds is the file's layout: which table a field sits in, and the TOML type
+# of each key. Only the keys that are no model field ([box], [bed]) are spelled out.
 
 _REQUIRED = object()
 
 
 @dataclass(frozen=True)
 class _Key:
-    """A value. kind: int, float, str, bool, vec2, vec4, sizes, discs, dt, scalar."""
+    """A value. kind: int, float, str, bool, vec2, vec4, sizes, discs, dt, scalar.
+
+    range: the Range a number must lie in; note: added to its error (e.g. "0: no cap");
+    choices: the strings allowed, read at each check (so a registry, CRITERIA, stays live).
+    """
 
     kind: str
     default: Any = _REQUIRED
-    choices: Collection[str] = ()  # read at each check: a registry (CRITERIA) stays live
-    minimum: float | None = None  # value >= minimum
-    positive: bool = False  # value > 0
+    choices: Collection[str] = ()
+    range: Range | None = None
+    note: str = ""
 
 
 @dataclass(frozen=True)
@@ -99,31 +121,65 @@ class _Free:
 
 _ENGINE_NAMES = ("ball", "pymunk")
 
+_KINDS = {float: "float", int: "int", str: "str", bool: "bool", tuple[float, float]: "vec2"}
 
-_MATERIAL = _Table(
-    {
-        "kn": _Key("float", positive=True),
-        "ks": _Key("float", positive=True),
-        "friction": _Key("float", minimum=0),
-        "cohesion": _Key("float", 0.0, minimum=0),
-        "density": _Key("float", 2000.0, positive=True),
-    }
-)
+
+def _kind_of(tp: Any) -> str | None:
+    """The TOML kind of a field annotation (float | None: float); None when there is none."""
+    args = [a for a in typing.get_args(tp) if a is not type(None)]
+    if len(args) == 1 and type(None) in typing.get_args(tp):
+        tp = args[0]
+    return _KINDS.get(tp)
+
+
+def _model_default(f: dataclasses.Field) -> Any:
+    if f.default is not dataclasses.MISSING:
+        return f.default
+    if f.default_factory is not dataclasses.MISSING:
+        value = f.default_factory()
+        return tuple(float(v) for v in value) if isinstance(value, np.ndarray) else value
+    return _REQUIRED
+
+
+def _from_model(model: type, *names: str, skip: Sequence[str] = (),
+                **override: dict) -> dict[str, Any]:
+    """The schema keys of a model dataclass's fields, in field order (or the order of `names`,
+    default every field but `skip`), keyed by the file's name for each (the field's name
+    without a trailing underscore: Damping.global_ is `global`). Each key's default, Range,
+    note and choices are the field's (crushbed.model.setting); its kind follows from the
+    annotation. A field that is itself a dataclass is a sub-table, placed after the keys.
+
+    override: file key -> _Key fields to replace, where the file differs from the model:
+    {"kind": "str"} for a material given by name, {"default": None} for a default the loader
+    fills in, {"choices": CRITERIA} for names the model cannot see.
+    """
+    hints = typing.get_type_hints(model)
+    known = {f.name: f for f in dataclasses.fields(model)}
+    keys: dict[str, Any] = {}
+    tables: dict[str, Any] = {}
+    for name in names or [n for n in known if n not in skip]:
+        f, key = known[name], name.rstrip("_")
+        tp = hints[name]
+        if dataclasses.is_dataclass(tp):
+            tables[key] = _Table(_from_model(tp))
+            continue
+        node = _Key(_kind_of(tp) or "", _model_default(f), f.metadata.get("choices", ()),
+                    f.metadata.get("range"), f.metadata.get("note", ""))
+        node = dataclasses.replace(node, **override.pop(key, {}))
+        if node.kind not in _EXPECTED:  # pragma: no cover - schema error
+            raise AssertionError(f"{model.__name__}.{name}: no TOML kind for {tp!r}")
+        keys[key] = node
+    if override:  # pragma: no cover - schema error
+        raise AssertionError(f"{model.__name__}: overrides of unknown keys {sorted(override)}")
+    return {**keys, **tables}
+
 
 _SCHEMA = _Table(
     {
-        "scene": _Table(
-            {
-                "name": _Key("str", None),
-                "seed": _Key("int", 0, minimum=0),
-                "cycles": _Key("int", 23000, minimum=0),
-                "sample_interval": _Key("int", 100, minimum=1),
-                "checkpoint_interval": _Key("int", 0, minimum=0),
-                "top_wall": _Key("str", "top"),
-                "engine": _Key("str", "ball"),
-            }
-        ),
-        "materials": _Map(_MATERIAL, required=True),
+        "scene": _Table(_from_model(
+            Scene, "name", "seed", "cycles", "sample_interval", "checkpoint_interval", "top_wall",
+            "engine", name={"default": None})),  # None: the file's stem
+        "materials": _Map(_Table(_from_model(Material, skip=("name",))), required=True),
         "box": _Table(
             {
                 "x0": _Key("float"),
@@ -134,19 +190,8 @@ _SCHEMA = _Table(
             },
             optional=True,
         ),
-        "wall": _Array(
-            _Table(
-                {
-                    "name": _Key("str"),
-                    "point": _Key("vec2"),
-                    "angle": _Key("float"),
-                    "length": _Key("float", positive=True),
-                    "material": _Key("str"),
-                    "velocity": _Key("vec2", (0.0, 0.0)),
-                    "spin": _Key("float", 0.0),
-                }
-            )
-        ),
+        "wall": _Array(_Table(_from_model(
+            Wall, point={"kind": "vec2"}, material={"kind": "str"}, velocity={"kind": "vec2"}))),
         "bed": _Table(
             {
                 "material": _Key("str"),
@@ -157,81 +202,15 @@ _SCHEMA = _Table(
             },
             required=True,
         ),
-        "loading": _Array(
-            _Table(
-                {
-                    "cycle": _Key("int", minimum=0),
-                    "wall": _Key("str"),
-                    "velocity": _Key("vec2"),
-                    "spin": _Key("float", 0.0),
-                }
-            )
-        ),
-        "timestep": _Table(
-            {
-                "frac": _Key("float", 0.2, positive=True),
-                "dt": _Key("dt", "auto"),
-                "after_breakage": _Key("str", "substep", choices=AFTER_BREAKAGE),
-            }
-        ),
-        "damping": _Table(
-            {
-                "global": _Key("float", 0.5, minimum=0),
-                "contact": _Key("float", 0.5, minimum=0),
-            }
-        ),
-        "breakage": _Table(
-            {
-                "enabled": _Key("bool", True),
-                "criterion": _Key("str", "max_normal", choices=CRITERIA),
-                "interval": _Key("int", 250, minimum=1),
-                "start": _Key("int", 0, minimum=0),
-                "orientation": _Key("str", "principal", choices=ORIENTATIONS),
-                "s11_max": _Key("str", "algebraic", choices=("algebraic", "absolute")),
-                "min_diameter": _Key("float", 0.0, minimum=0),
-                "hydrostatic_tol": _Key("float", 0.1, minimum=0),
-                "strength": _Table(
-                    {
-                        "kind": _Key("str", "constant", choices=("constant", "weibull")),
-                        "value": _Key("float", 3.0e7, positive=True),
-                        "d0": _Key("float", 30.0, positive=True),
-                        "modulus": _Key("float", 5.0, positive=True),
-                        "random": _Key("bool", False),
-                    }
-                ),
-            }
-        ),
-        "motion": _Table(
-            {
-                "velocity_cap": _Key("float", 5.0, minimum=0),
-                "gravity": _Key("vec2", (0.0, 0.0)),
-            }
-        ),
-        "platen": _Table(
-            {
-                "wall": _Key("str", "top"),
-                "mode": _Key("str", "kinematic", choices=PLATEN_MODES),
-                "stiffness": _Key("float", 1.0e9, positive=True),
-                "mass": _Key("float", 0.0, minimum=0),
-                "damping": _Key("float", 1.0, minimum=0),
-            }
-        ),
+        "loading": _Array(_Table(_from_model(LoadStep))),
+        "timestep": _Table(_from_model(Timestep, dt={"kind": "dt"})),  # None: "auto"
+        "damping": _Table(_from_model(Damping)),
+        "breakage": _Table(_from_model(Breakage, criterion={"choices": CRITERIA})),
+        "motion": _Table(_from_model(Scene, "velocity_cap", "gravity")),
+        "platen": _Table(_from_model(Platen)),
         "engine": _Free(nested=True),
     }
 )
-
-_EXPECTED = {
-    "int": "an integer",
-    "float": "a number",
-    "str": "a string",
-    "bool": "a boolean (true or false)",
-    "vec2": "a list of 2 numbers",
-    "vec4": "a list of 4 numbers [x0, x1, y0, y1]",
-    "sizes": "a list of [radius, count] pairs",
-    "discs": "a list of [x, y, r] rows",
-    "dt": '"auto" or a positive number',
-    "scalar": "a string, number or boolean",
-}
 
 _DEFAULT_DISC_TOL = 0.01  # explicit beds: overlap allowed, as a fraction of the smaller radius
 
@@ -391,11 +370,9 @@ def _check_value(key: _Key, value: Any, parts: list, ctx: _Ctx) -> Any:
         options = ", ".join(f"'{c}'" for c in key.choices)
         hint = _suggest(out, key.choices)
         raise ctx.error(dotted, f"must be one of {options}; got '{out}'{hint}")
-    if _is_num(out):
-        if key.positive and not out > 0:
-            raise ctx.error(dotted, f"must be positive, got {out}")
-        if key.minimum is not None and not out >= key.minimum:
-            raise ctx.error(dotted, f"must be >= {key.minimum:g}, got {out}")
+    if _is_num(out) and key.range is not None and out not in key.range:
+        note = f" ({key.note})" if key.note else ""
+        raise ctx.error(dotted, f"must be {key.range}{note}, got {out}")
     return out
 
 
@@ -437,7 +414,7 @@ def _validate(node: Any, value: Any, parts: list, ctx: _Ctx) -> Any:
         elif isinstance(sub, _Key):
             if sub.default is _REQUIRED:
                 raise ctx.error(None, f"missing required key '{_dotted(here)}'")
-            out[k] = sub.default if sub.kind != "dt" else _check_value(sub, sub.default, here, ctx)
+            out[k] = sub.default
         elif isinstance(sub, _Array):
             out[k] = []
         elif isinstance(sub, _Free):
