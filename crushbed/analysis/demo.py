@@ -76,13 +76,14 @@ SNAPSHOTS_PER_FRAME = 3
 #: A frame marks (magenta edge) the discs created since this many frames before it.
 MARK_FRAMES = 2
 
-_DISC_FACE = "#d9d9d9"
-_DISC_EDGE = "#3a3a3a"
-_FRAGMENT_FACE = "#f39c34"
-_BROKE_EDGE = "#d000c0"
-_FORCE_COLOUR = "#0b1f66"
-_CURVE_COLOUR = "tab:blue"
-_COUNT_COLOUR = "tab:red"
+# the palette is crushbed.plot's
+_DISC_FACE = plot.DISC_FACE
+_DISC_EDGE = plot.DISC_EDGE
+_FRAGMENT_FACE = plot.FRAGMENT_FACE
+_BROKE_EDGE = plot.BROKE_EDGE_ANIMATION
+_FORCE_COLOUR = plot.FORCE_COLOUR
+_CURVE_COLOUR = plot.CURVE_COLOUR
+_COUNT_COLOUR = plot.COUNT_COLOUR
 
 
 # --------------------------------------------------------------------------------------------

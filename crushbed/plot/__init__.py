@@ -26,8 +26,20 @@ from matplotlib.patches import Patch
 from crushbed.physics.contacts import Contacts
 
 __all__ = [
+    "BROKE_EDGE",
+    "BROKE_EDGE_ANIMATION",
+    "COUNT_COLOUR",
+    "CURVE_COLOUR",
+    "DISC_EDGE",
+    "DISC_FACE",
+    "DPI",
+    "FORCE_COLOUR",
+    "FRAGMENT_FACE",
     "MAX_WIDTH",
     "MIN_WIDTH",
+    "NOTE_COLOUR",
+    "REFRAGMENT_FACE",
+    "WALL_COLOUR",
     "WEAK_FRACTION",
     "bed",
     "force_curve",
@@ -43,12 +55,26 @@ MIN_WIDTH = 0.3
 #: Forces below this fraction of the maximum are dotted (thesis 5.2: "less than ten percent").
 WEAK_FRACTION = 0.1
 
-_DISC_FACE = "#d9d9d9"
-_DISC_EDGE = "#3a3a3a"
-_FRAGMENT_FACE = "#f39c34"
-_BROKE_EDGE = "#c0007a"
-_FORCE_COLOUR = "#0b1f66"
-_WALL_COLOUR = "black"
+# The palette of every crushbed figure and animation (crushbed.analysis.demo,
+# crushbed.studies import these rather than copy them). Matplotlib colours.
+#: Original discs: face and edge.
+DISC_FACE = "#d9d9d9"
+DISC_EDGE = "#3a3a3a"
+#: Fragments (generation >= 1), and fragments of fragments (generation >= 2) where a figure
+#: tells them apart.
+FRAGMENT_FACE = "#f39c34"
+REFRAGMENT_FACE = "#b2182b"
+#: Edge of the discs that broke at the cycle shown; the animation's brighter shade.
+BROKE_EDGE = "#c0007a"
+BROKE_EDGE_ANIMATION = "#d000c0"
+#: The contact-force network, and the walls.
+FORCE_COLOUR = "#0b1f66"
+WALL_COLOUR = "black"
+#: The force curve (top-wall force) and the disc count beside it (with its break ticks).
+CURVE_COLOUR = "tab:blue"
+COUNT_COLOUR = "tab:red"
+#: Notes written on a figure.
+NOTE_COLOUR = "0.25"
 _DOT_ON, _DOT_OFF = 1.5, 1.5  # dotted weak forces: dash and gap, points
 
 
@@ -123,12 +149,12 @@ def force_curve(
     positive = force > 0
     use_log = bool(positive.any())
     shown = np.where(positive, force, np.nan) if use_log else force
-    handles = [ax.plot(xs, shown, color="tab:blue", lw=1.4, label="Top-wall force")[0]]
+    handles = [ax.plot(xs, shown, color=CURVE_COLOUR, lw=1.4, label="Top-wall force")[0]]
     if use_log:
         ax.set_yscale("log")
     ax.set_xlabel("Calculation cycles (x 10^3)" if x == "cycle" else x)
-    ax.set_ylabel("Top-wall force (force units)", color="tab:blue")
-    ax.tick_params(axis="y", colors="tab:blue", which="both")
+    ax.set_ylabel("Top-wall force (force units)", color=CURVE_COLOUR)
+    ax.tick_params(axis="y", colors=CURVE_COLOUR, which="both")
     ax.grid(True, which="major", alpha=0.5)
     ax.grid(True, which="minor", alpha=0.15)
     if len(xs):
@@ -138,10 +164,10 @@ def force_curve(
         n = np.asarray(history["n_discs"], float)
         ax2 = ax.twinx()
         handles.append(
-            ax2.step(xs, n, where="post", color="tab:red", lw=1.6, label="Number of discs")[0]
+            ax2.step(xs, n, where="post", color=COUNT_COLOUR, lw=1.6, label="Number of discs")[0]
         )
-        ax2.set_ylabel("Number of discs", color="tab:red")
-        ax2.tick_params(axis="y", colors="tab:red")
+        ax2.set_ylabel("Number of discs", color=COUNT_COLOUR)
+        ax2.tick_params(axis="y", colors=COUNT_COLOUR)
         ax2.yaxis.get_major_locator().set_params(integer=True)
         if len(n):
             lo, hi = n.min(), n.max()
@@ -150,8 +176,8 @@ def force_curve(
         breaks = break_cycles(xs, n)
         if len(breaks):
             ax.vlines(breaks, 0.0, 0.035, transform=ax.get_xaxis_transform(),
-                      color="tab:red", lw=1.2)
-            handles.append(Line2D([], [], color="tab:red", lw=1.2, marker="|", ls="none",
+                      color=COUNT_COLOUR, lw=1.2)
+            handles.append(Line2D([], [], color=COUNT_COLOUR, lw=1.2, marker="|", ls="none",
                                   markersize=8, label=f"Checks with breaks ({len(breaks)})"))
 
     if x == "cycle" and "top_wall_y" in history and len(xs) > 1:
@@ -295,8 +321,8 @@ def bed(
 
     legend: list = []
     if n:
-        face = np.where(frag, _FRAGMENT_FACE, _DISC_FACE)
-        edge = np.where(now, _BROKE_EDGE, _DISC_EDGE)
+        face = np.where(frag, FRAGMENT_FACE, DISC_FACE)
+        edge = np.where(now, BROKE_EDGE, DISC_EDGE)
         edge_w = float(np.clip(0.6 * np.sqrt(300.0 / n), 0.15, 0.6))  # thinner in big beds
         lw = np.where(now, max(1.6, 3 * edge_w), edge_w)
         discs = EllipseCollection(
@@ -304,22 +330,22 @@ def bed(
             facecolors=face, edgecolors=edge, linewidths=lw, zorder=1,
         )
         ax.add_collection(discs)
-        legend.append(Patch(facecolor=_DISC_FACE, edgecolor=_DISC_EDGE,
+        legend.append(Patch(facecolor=DISC_FACE, edgecolor=DISC_EDGE,
                             label=f"Original disc ({int((~frag).sum())})"))
         if frag.any():
-            legend.append(Patch(facecolor=_FRAGMENT_FACE, edgecolor=_DISC_EDGE,
+            legend.append(Patch(facecolor=FRAGMENT_FACE, edgecolor=DISC_EDGE,
                                 label=f"Fragment ({int(frag.sum())})"))
         if now.any():
-            legend.append(Patch(facecolor="white", edgecolor=_BROKE_EDGE, lw=1.6,
+            legend.append(Patch(facecolor="white", edgecolor=BROKE_EDGE, lw=1.6,
                                 label=f"{marked_label} ({int(now.sum())})"))
         for i, text in (labels or {}).items():
             ax.text(x[i, 0], x[i, 1], text, ha="center", va="center", fontsize=11,
-                    fontweight="bold", color=_BROKE_EDGE, zorder=4)
+                    fontweight="bold", color=BROKE_EDGE, zorder=4)
 
     if len(wall_segs):
-        ax.add_collection(LineCollection(wall_segs, colors=_WALL_COLOUR, linewidths=4.0,
+        ax.add_collection(LineCollection(wall_segs, colors=WALL_COLOUR, linewidths=4.0,
                                          capstyle="round", zorder=3))
-        legend.append(Line2D([], [], color=_WALL_COLOUR, lw=4.0, label="Wall"))
+        legend.append(Line2D([], [], color=WALL_COLOUR, lw=4.0, label="Wall"))
 
     if contacts is not None:
         segs, widths, dotted = network_segments(x, contacts)
@@ -327,7 +353,7 @@ def bed(
             fmax = float(contacts.fn[contacts.unique()].max())
             if (~dotted).any():
                 ax.add_collection(LineCollection(
-                    segs[~dotted], linewidths=widths[~dotted], colors=_FORCE_COLOUR,
+                    segs[~dotted], linewidths=widths[~dotted], colors=FORCE_COLOUR,
                     linestyles="solid", capstyle="butt", zorder=2,
                 ))
             if dotted.any():
@@ -335,12 +361,12 @@ def bed(
                 # merge the dots into a faint solid line; give the pattern in absolute points.
                 w = widths[dotted]
                 ax.add_collection(LineCollection(
-                    segs[dotted], linewidths=w, colors=_FORCE_COLOUR, capstyle="butt",
+                    segs[dotted], linewidths=w, colors=FORCE_COLOUR, capstyle="butt",
                     linestyles=[(0.0, (_DOT_ON / wk, _DOT_OFF / wk)) for wk in w], zorder=2,
                 ))
-            legend.append(Line2D([], [], color=_FORCE_COLOUR, lw=2.5,
+            legend.append(Line2D([], [], color=FORCE_COLOUR, lw=2.5,
                                  label=f"Normal force (max = {fmax:.4g})"))
-            legend.append(Line2D([], [], color=_FORCE_COLOUR, lw=0.8,
+            legend.append(Line2D([], [], color=FORCE_COLOUR, lw=0.8,
                                  ls=(0, (_DOT_ON / 0.8, _DOT_OFF / 0.8)),
                                  label=f"< {100 * WEAK_FRACTION:.0f} % of max (dotted)"))
             ax.text(0.0, -0.01, "line width ~ normal force; "

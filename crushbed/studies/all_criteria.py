@@ -687,11 +687,8 @@ def beds_figure(res: dict, path: Path) -> Path:
     from matplotlib.collections import EllipseCollection, LineCollection
     from matplotlib.patches import Patch
 
-
-    face0 = getattr(plot, "_DISC_FACE", "#d9d9d9")
-    face1 = getattr(plot, "_FRAGMENT_FACE", "#f39c34")
-    face2 = "#b2182b"  # fragments of fragments: darker than plot's fragment orange
-    edge = getattr(plot, "_DISC_EDGE", "#3a3a3a")
+    face0, face1, face2 = plot.DISC_FACE, plot.FRAGMENT_FACE, plot.REFRAGMENT_FACE
+    edge = plot.DISC_EDGE
     fig = plot.new_figure(12.0, 8.0)
     # two columns; three rows (six branches) fill the band from 0.69 down, more rows share it
     scale = min(1.0, 3 / math.ceil(len(NAMES) / 2))

@@ -241,13 +241,14 @@ def squeeze_seed(engine: str = "ball", window: int = 20, t_end: float = 0.3,
 
 # ---------------------------------------------------------------- drawing
 
-#: Default resolution of the figures, dots per inch (as crushbed.plot).
-DPI = 120
-_DISC_FACE = "#d9d9d9"  # as crushbed.plot
-_DISC_EDGE = "#3a3a3a"
-_FORCE_COLOUR = "#0b1f66"
-_WALL_COLOUR = "black"
-_NOTE = "0.25"
+#: Default resolution of the figures, dots per inch (crushbed.plot's).
+DPI = plot.DPI
+# the palette is crushbed.plot's
+_DISC_FACE = plot.DISC_FACE
+_DISC_EDGE = plot.DISC_EDGE
+_FORCE_COLOUR = plot.FORCE_COLOUR
+_WALL_COLOUR = plot.WALL_COLOUR
+_NOTE = plot.NOTE_COLOUR
 
 
 def _scene_walls(scene: Scene) -> list[tuple[np.ndarray, np.ndarray]]:
