@@ -90,7 +90,7 @@ def test_schema_defaults_ranges_and_choices_are_the_models(table):
         assert k.default == want or (k.kind == "vec2" and tuple(k.default) == tuple(want)), key
         assert k.range is f.metadata.get("range"), key
         assert k.note == f.metadata.get("note", ""), key
-        if key != "criterion":
+        if key not in ("criterion", "engine"):  # registries the model cannot see
             assert tuple(k.choices) == tuple(f.metadata.get("choices", ())), key
     # every field of the class is in the file (but Material.name, the table's own name)
     if names is None:

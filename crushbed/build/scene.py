@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from crushbed.build.generate import box_walls, overlapping_pairs, place_discs
+from crushbed.engines import ENGINES
 from crushbed.errors import SceneError
 from crushbed.model import (
     Bed,
@@ -119,7 +120,6 @@ class _Free:
     nested: bool = False
 
 
-_ENGINE_NAMES = ("ball", "pymunk")
 
 _KINDS = {float: "float", int: "int", str: "str", bool: "bool", tuple[float, float]: "vec2"}
 
@@ -178,7 +178,8 @@ _SCHEMA = _Table(
     {
         "scene": _Table(_from_model(
             Scene, "name", "seed", "cycles", "sample_interval", "checkpoint_interval", "top_wall",
-            "engine", name={"default": None})),  # None: the file's stem
+            "engine", name={"default": None},  # None: the file's stem
+            engine={"choices": ENGINES})),
         "materials": _Map(_Table(_from_model(Material, skip=("name",))), required=True),
         "box": _Table(
             {
@@ -391,10 +392,10 @@ def _validate(node: Any, value: Any, parts: list, ctx: _Ctx) -> Any:
         out_free: dict[str, Any] = {}
         for k, v in value.items():
             if isinstance(v, dict) and node.nested:
-                if k not in _ENGINE_NAMES:
+                if k not in ENGINES:
                     raise ctx.error(_dotted([*parts, k]), "engine option tables are named "
-                                    f"after an engine ({', '.join(_ENGINE_NAMES)})"
-                                    f"{_suggest(k, list(_ENGINE_NAMES))}")
+                                    f"after an engine ({', '.join(ENGINES)})"
+                                    f"{_suggest(k, list(ENGINES))}")
                 out_free[k] = _validate(_Free(), v, [*parts, k], ctx)
             else:
                 out_free[k] = _check_value(_Key("scalar"), v, [*parts, k], ctx)
@@ -476,11 +477,11 @@ def _apply_overrides(data: dict, overrides: dict, ctx: _Ctx) -> dict:
             elif isinstance(node, _Map):
                 child = node.item
             elif isinstance(node, _Free):
-                if not last and node.nested and part in _ENGINE_NAMES:
+                if not last and node.nested and part in ENGINES:
                     child = _Free()
                 elif not last:
                     raise ctx.error(_dotted(here), "engine options are values, or tables "
-                                    f"named after an engine ({', '.join(_ENGINE_NAMES)})")
+                                    f"named after an engine ({', '.join(ENGINES)})")
                 else:
                     child = _Key("scalar")
             else:  # _Array

@@ -57,6 +57,7 @@ class Breakage(Updater):
 
     def __init__(self, scene: Scene, rng: np.random.Generator) -> None:
         b = scene.breakage
+        failure.criterion(b.criterion)  # an unknown one is refused before the run starts
         super().__init__(Periodic(b.interval) & After(b.start - 1))
         self.settings = b
         self.rng = rng

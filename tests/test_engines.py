@@ -1,0 +1,45 @@
+"""The engine registry (crushbed.engines.ENGINES): the one list of engines, what each can run,
+and the protocol every engine keeps."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+
+from crushbed.build import scene as scene_mod
+from crushbed.build.scene import load_scene
+from crushbed.engines import ENGINES, make_engine, needed_features, refusal
+from crushbed.errors import SceneError
+
+
+def test_every_list_of_engines_is_the_registry(capsys):
+    from crushbed.cli import main
+
+    assert scene_mod._SCHEMA.keys["scene"].keys["engine"].choices is ENGINES
+    with pytest.raises(SystemExit):
+        main(["run", "standard", "--engine", "nope"])
+    assert "choose from " + ", ".join(repr(e) for e in ENGINES) in capsys.readouterr().err
+
+
+def test_a_scene_an_engine_cannot_run_is_refused_by_name():
+    scene = load_scene("standard")
+    scene.materials = [dataclasses.replace(m, cohesion=1e5) for m in scene.materials]
+    assert "cohesion" in needed_features(scene)
+    assert refusal(scene, "ball") is None
+    with pytest.raises(SceneError, match="pymunk engine cannot run scene 'drlik_standard'.*"
+                                         "cohesion"):
+        make_engine(scene, "pymunk")
+    with pytest.raises(SceneError, match="unknown engine 'nope'; choose one of: ball, pymunk"):
+        make_engine(scene, "nope")
+
+
+def test_every_engine_keeps_the_protocol(engine):
+    eng = make_engine(load_scene("standard"), engine)
+    assert eng.name == engine
+    assert eng.substeps >= 1 and eng.cycles_per_step >= 1
+    assert isinstance(eng.warnings, list) and isinstance(ENGINES[engine].load().compiled, bool)
+    eng.step(2 * eng.cycles_per_step)
+    d = eng.discs()
+    assert d["x"].shape == (eng.n, 2) and len(eng.wall_segments()) == 4
+    assert eng.wall_forces().shape == (4, 2)
