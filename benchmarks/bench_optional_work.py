@@ -4,7 +4,7 @@
     python benchmarks/bench_optional_work.py --quick   # 1 repeat; seeds 0-1
 
 Scenes: the standard scene (ball engine, kinematic top wall, as shipped) and, for pymunk, the
-standard scene with `platen.mode = "spring"` (the loading the README recommends for pymunk; the
+standard scene with `platen.mode = "spring"` (the loading docs/engines.md recommends for pymunk; the
 scene's own `cycles_per_step = 2` is kept, so one pymunk step covers 2 cycles).
 
 A. The loaded phase, 19,000 -> 23,000 cycles, from a checkpoint at 19,000 cycles (seed 0, no

@@ -6,7 +6,7 @@
     python -m scenarios.all_criteria --scheduler local          # on a Dask LocalCluster
     python -m scenarios.all_criteria --scheduler tcp://host:8786   # on a Dask cluster
 
-The study itself (branches, measures, the README table's rules) is crushbed/studies/all_criteria.py;
+The study itself (branches, measures, the study table's rules) is crushbed/studies/all_criteria.py;
 this script is its command line, as is `crushbed study all_criteria`.
 """
 

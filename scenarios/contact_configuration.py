@@ -6,7 +6,7 @@
     python -m scenarios.contact_configuration --scheduler local   # on a Dask LocalCluster
     python -m scenarios.contact_configuration --scheduler tcp://host:8786   # on a Dask cluster
 
-The study itself (branches, measures, the README table's rules) is
+The study itself (branches, measures, the study table's rules) is
 crushbed/studies/contact_configuration.py; this script is its command line, as is
 `crushbed study contact_configuration`.
 """

@@ -6,7 +6,7 @@
     python -m scenarios.loading --scheduler local          # on a Dask LocalCluster
     python -m scenarios.loading --scheduler tcp://host:8786   # on a Dask cluster
 
-The study itself (branches, measures, the README table's rules) is crushbed/studies/loading.py;
+The study itself (branches, measures, the study table's rules) is crushbed/studies/loading.py;
 this script is its command line, as is `crushbed study loading`.
 """
 

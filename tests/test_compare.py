@@ -1,7 +1,7 @@
 """The engine cross-check: its statistics, and the agreement each engine reaches (stated).
 
-The full sweep is `crushbed compare standard --seeds 3` (README); here it runs at smoke size:
-one seed, the standard 23,000 cycles, four configurations.
+The full sweep is `crushbed compare standard --seeds 3` (docs/compare.md); here it runs at smoke
+size: one seed, the standard 23,000 cycles, four configurations.
 """
 
 from __future__ import annotations
@@ -71,7 +71,7 @@ def smoke():
 
 
 def test_agreement_each_engine_reaches(smoke):
-    """Stated tolerances (measured at this smoke size; the README gives the full sweep):
+    """Stated tolerances (measured at this smoke size; docs/compare.md gives the full sweep):
     ball at the thesis's step is within 0.05 decades of the 4-steps-per-cycle reference in
     force before the first break, in either loading mode (measured 0.017 and 0.013); pymunk
     through the spring platen is within 0.4 decades of the soft reference (measured 0.27: its
@@ -92,7 +92,7 @@ def test_agreement_each_engine_reaches(smoke):
 
 def test_breakage_agreement_each_engine_reaches(smoke):
     """Breaks, kinematic wall (seed 0's spring reference does not break before 23K, so the
-    break metrics of the spring runs are undefined at this size; the README's sweep has them):
+    break metrics of the spring runs are undefined at this size; docs/compare.md's sweep has them):
     ball at the thesis's step breaks at the same check as the reference (first-break error
     < 1 %, measured 0), with the disc count within 5 % (measured 0.9 %) and the same share of
     breaks near walls (within 0.1, measured 0.007); pymunk breaks over 5 % of the travel

@@ -80,7 +80,7 @@ def reference(loading: str, substeps: int = REFERENCE_SUBSTEPS) -> Config:
 
 
 def sweep() -> list[Config]:
-    """The configurations the README's charts show."""
+    """The configurations the charts of docs/compare.md show."""
     out = []
     for loading in ("kinematic", "spring"):
         pm = {"scene.engine": "pymunk", "platen.mode": loading}

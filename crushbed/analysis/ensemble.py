@@ -15,7 +15,7 @@ this process, or on a Dask cluster, with the same call:
         forces = ensemble.run_many(final_force, range(8), **ensemble.from_args(args))
         print(ensemble.fmt_stats(ensemble.geo_stats(forces), "force"))
 
-`stats`, `geo_stats` and `fmt_stats` summarise the results for a README table.
+`stats`, `geo_stats` and `fmt_stats` summarise the results for a study table.
 
 What a task function must be: a module-level function (or a `functools.partial` of one) in an
 importable module or in the script being run; tasks and results must pickle. With

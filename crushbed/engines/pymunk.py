@@ -48,7 +48,7 @@ OPTIONS = {
                       "(pymunk default (1 - 0.1)^60)",
     "substeps": "pymunk steps per cycle (1)",
     "cycles_per_step": "cycles one pymunk step covers (1); cycles asked of step() must be a "
-                       "multiple: a coarser, faster rigid solve (see the README's speed table)",
+                       "multiple: a coarser, faster rigid solve (see docs/compare.md)",
     "overlap_warning": "mean overlap / diameter above which the run is flagged unphysical (0.01)",
 }
 

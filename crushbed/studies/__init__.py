@@ -1,9 +1,9 @@
 """The thesis's Chapter 5 studies (Drlik 1987), each runnable over many packings.
 
 Each study module has TITLE, `task((seed, engine, plan))` (one packing: consolidate once, run
-every branch), `findings` (the README table: thesis finding, crushbed's mean and spread over
-seeds, reproduced or not), `per_seed`, `figures` and `main`. `crushbed study NAME` and
-`python -m scenarios.NAME` run them; `crushbed figures` draws their figures.
+every branch), `findings` (the study table, docs/studies.md: thesis finding, crushbed's mean
+and spread over seeds, reproduced or not), `per_seed`, `figures` and `main`. `crushbed study
+NAME` and `python -m scenarios.NAME` run them; `crushbed figures` draws their figures.
 """
 
 from __future__ import annotations

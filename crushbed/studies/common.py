@@ -202,8 +202,9 @@ def share(flags: Sequence[bool]) -> float:
 
 @dataclass
 class Finding:
-    """One row of a study's README table: what the thesis found, what crushbed measures over
-    seeds, and whether that reproduces it (decided by `verdict`, a rule stated in `rule`)."""
+    """One row of a study's table (docs/studies.md): what the thesis found, what crushbed
+    measures over seeds, and whether that reproduces it (decided by `verdict`, a rule stated in
+    `rule`)."""
 
     claim: str
     thesis: str
@@ -292,7 +293,7 @@ def run_study(task: Callable, seeds: Sequence[int], engine: str, plan: Plan,
 
 def write_outputs(out: Path, title: str, findings: Sequence[Finding], seeds: int, engine: str,
                   per_seed: Sequence[Mapping], notes: Sequence[str] = ()) -> Path:
-    """table.md (the README table, with the runs that stopped) and per_seed.csv."""
+    """table.md (the study's table, with the runs that stopped) and per_seed.csv."""
     out.mkdir(parents=True, exist_ok=True)
     text = [f"### {title}", "", table(findings, seeds, engine), ""]
     text += [f"- {n}" for n in notes]
@@ -374,7 +375,7 @@ def crop(history: Mapping[str, np.ndarray], start: float) -> dict:
 
 def main(study, argv: Sequence[str] | None = None) -> int:
     """Run `study` (a module with TITLE, task, findings, per_seed, figures, and optionally
-    notes(results, plan, engine) -> lines for the table) from the command line: the README
+    notes(results, plan, engine) -> lines for the table) from the command line: the study
     table into OUT/table.md, per-seed numbers into OUT/per_seed.csv, the figures of the first
     seed into OUT."""
     from crushbed.analysis import ensemble
