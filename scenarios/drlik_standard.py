@@ -176,9 +176,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seeds", type=int, default=3, help="with --table: seeds 0..N-1")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     args = ap.parse_args(argv)
-    from crushbed.cli import _parse_value
+    from crushbed.cli.common import parse_overrides
+    from crushbed.errors import SceneError
 
-    overrides = {k: _parse_value(v) for k, v in (s.split("=", 1) for s in args.set)}
+    try:
+        overrides = parse_overrides(args.set)
+    except SceneError as exc:
+        ap.error(str(exc))
     if args.table and args.engines:
         print(engines_table(list(range(args.seeds))))
         return 0

@@ -12,7 +12,7 @@ import pytest
 
 from crushbed.build import scene as scene_mod
 from crushbed.build.scene import load_scene
-from crushbed.cli import _parser
+from crushbed.cli.run import parser as run_parser
 from crushbed.errors import SceneError
 from crushbed.model import Breakage
 from crushbed.physics import failure
@@ -54,9 +54,8 @@ interval = 10
 
 
 def _criterion_choices() -> object:
-    run = next(a for a in _parser()._subparsers._group_actions[0].choices["run"]._actions
-               if "--criterion" in a.option_strings)
-    return run.choices
+    criterion = next(a for a in run_parser()._actions if "--criterion" in a.option_strings)
+    return criterion.choices
 
 
 def test_every_criterion_is_complete():
@@ -148,7 +147,7 @@ def test_a_criterion_registered_at_run_time_works_end_to_end(toy, tmp_path):
     assert failure.could_fail(c, np.ones(1), np.array([1e9]), Breakage(criterion="toy")).all()
     # the command line offers it
     assert "toy" in _criterion_choices()
-    assert _parser().parse_args(["run", "standard", "--criterion", "toy"]).criterion == "toy"
+    assert run_parser().parse_args(["standard", "--criterion", "toy"]).criterion == "toy"
     # a scene file uses it, and the run breaks discs by it
     path = tmp_path / "toy.toml"
     path.write_text(textwrap.dedent(SCENE).replace(

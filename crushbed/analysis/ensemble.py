@@ -40,8 +40,8 @@ from typing import Any, TypeVar
 
 import numpy as np
 
-__all__ = ["EnsembleError", "run_many", "add_arguments", "from_args", "stats", "geo_stats",
-           "fmt_stats"]
+__all__ = ["EnsembleError", "run_many", "cores", "add_arguments", "from_args", "stats",
+           "geo_stats", "fmt_stats"]
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -142,7 +142,7 @@ def run_many(func: Callable[[T], R], tasks: Iterable[T], workers: int | None = N
         if scheduler is None and (workers == 1 or len(tasks) == 1):
             _run_serial(func, tasks, results, errors, counter)
         elif scheduler is None:
-            n = min(workers or _cores(), len(tasks))
+            n = min(workers or cores(), len(tasks))
             _run_pool(func, tasks, n, results, errors, counter)
         else:
             _run_dask(func, tasks, workers, scheduler.strip(), results, errors, counter)
@@ -154,7 +154,7 @@ def run_many(func: Callable[[T], R], tasks: Iterable[T], workers: int | None = N
     return results
 
 
-def _cores() -> int:
+def cores() -> int:
     """The CPUs this process may use (its affinity mask, not the whole machine's count)."""
     if hasattr(os, "process_cpu_count"):  # Python 3.13+
         n = os.process_cpu_count()
@@ -240,7 +240,7 @@ def _run_dask(func, tasks, workers, scheduler, results, errors, counter) -> None
         raise ImportError(f"scheduler={scheduler!r} needs Dask distributed: {DASK_HINT}") from exc
     if scheduler.lower() == "local":
         cluster = distributed.LocalCluster(
-            n_workers=min(workers or _cores(), len(tasks)), threads_per_worker=1,
+            n_workers=min(workers or cores(), len(tasks)), threads_per_worker=1,
             processes=True, dashboard_address=None,
         )
         with cluster, distributed.Client(cluster) as client:
@@ -351,7 +351,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> argparse._ArgumentGroup:
         "parallel runs", "how the runs of the ensemble are spread over processes or machines")
     group.add_argument(
         "--workers", type=_positive_int, default=None, metavar="N",
-        help=f"runs at once (default: all {_cores()} cores of this machine). 1 runs them one "
+        help=f"runs at once (default: all {cores()} cores of this machine). 1 runs them one "
              "after another in this process, which is the way to debug a failing run. "
              "With --scheduler local: the number of Dask workers")
     group.add_argument(

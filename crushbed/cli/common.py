@@ -1,0 +1,139 @@
+"""What the subcommands share: value parsing, the ensemble flags, and how errors end a command.
+
+Only crushbed/cli/ builds argument parsers; the library modules it calls take plain keyword
+arguments. Scripts that want the same flags (scenarios/, your own) can use these too:
+
+    parser = argparse.ArgumentParser()
+    add_ensemble_arguments(parser)                  # --workers N, --scheduler ADDRESS|local
+    args = parser.parse_args()
+    ensemble.run_many(func, tasks, **ensemble_kwargs(args))
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from collections.abc import Callable, Iterable, Sequence
+from typing import Any
+
+from crushbed.errors import SceneError, SimulationError
+
+__all__ = ["add_ensemble_arguments", "ensemble_kwargs", "error", "float_range", "guarded",
+           "int_at_least", "parse_overrides", "parse_value", "positive_int"]
+
+
+# ------------------------------------------------------------------------- values
+def parse_value(text: str):
+    """A scene value typed on a command line (`--set KEY=VALUE`): an int, else a float, else
+    true/false (any case) as a bool, else the text itself."""
+    for conv in (int, float):
+        try:
+            return conv(text)
+        except ValueError:
+            pass
+    low = text.lower()
+    if low in ("true", "false"):
+        return low == "true"
+    return text
+
+
+def parse_overrides(items: Iterable[str]) -> dict[str, Any]:
+    """`--set KEY=VALUE` items as scene overrides {KEY: parse_value(VALUE)}, keys and values
+    stripped; SceneError for an item without '='."""
+    overrides = {}
+    for item in items:
+        if "=" not in item:
+            raise SceneError(f"--set needs KEY=VALUE, got {item!r}")
+        key, value = item.split("=", 1)
+        overrides[key.strip()] = parse_value(value.strip())
+    return overrides
+
+
+def positive_int(text: str) -> int:
+    """argparse type: a whole number >= 1."""
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}")
+    return n
+
+
+def int_at_least(low: int) -> Callable[[str], int]:
+    """argparse type: an integer >= `low`."""
+    def conv(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be an integer, got {text!r}") from None
+        if v < low:
+            raise argparse.ArgumentTypeError(f"must be at least {low}, got {v}")
+        return v
+    return conv
+
+
+def float_range(low: float, strict: bool) -> Callable[[str], float]:
+    """argparse type: a finite number >= `low` (> `low` if `strict`)."""
+    def conv(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
+        if not math.isfinite(v) or v < low or (strict and v == low):
+            raise argparse.ArgumentTypeError(
+                f"must be {'>' if strict else '>='} {low:g}, got {text}")
+        return v
+    return conv
+
+
+# ------------------------------------------------------------------------- ensemble flags
+def add_ensemble_arguments(parser: argparse.ArgumentParser) -> argparse._ArgumentGroup:
+    """Add the ensemble flags every study command shares, `--workers N` and
+    `--scheduler ADDRESS|local`, to `parser` (in their own help group, which is returned).
+    Read them back with `ensemble_kwargs`."""
+    from crushbed.analysis import ensemble
+
+    group = parser.add_argument_group(
+        "parallel runs", "how the runs of the ensemble are spread over processes or machines")
+    group.add_argument(
+        "--workers", type=positive_int, default=None, metavar="N",
+        help=f"runs at once (default: all {ensemble.cores()} cores of this machine). 1 runs "
+             "them one after another in this process, which is the way to debug a failing "
+             "run. With --scheduler local: the number of Dask workers")
+    group.add_argument(
+        "--scheduler", default=None, metavar="ADDRESS|local",
+        help="run on Dask instead of a local process pool (needs " + ensemble.DASK_HINT + "): "
+             "'local' starts a Dask cluster on this machine for the duration of the study; "
+             "an address such as tcp://10.0.0.5:8786 uses a running cluster (start it with "
+             "`dask scheduler` and `dask worker ADDRESS` on each machine; crushbed must be "
+             "installed there)")
+    return group
+
+
+def ensemble_kwargs(ns: argparse.Namespace) -> dict[str, Any]:
+    """The `run_many` keywords from flags added by `add_ensemble_arguments`:
+    `run_many(func, tasks, **ensemble_kwargs(args))`."""
+    return {"workers": getattr(ns, "workers", None), "scheduler": getattr(ns, "scheduler", None)}
+
+
+# ------------------------------------------------------------------------- ending a command
+def error(message: object, prog: str = "crushbed") -> int:
+    """Say `prog: error: message` on stderr (one line); the exit code of bad input, 2."""
+    print(f"{prog}: error: {message}", file=sys.stderr)
+    return 2
+
+
+def guarded(body: Callable[[Sequence[str] | None], int | None],
+            argv: Sequence[str] | None) -> int:
+    """`body(argv)` with the library's errors turned into a one-line message and an exit code:
+    2 for bad input (SceneError, a missing file, a bad value), 3 for a run a detector stopped
+    (SimulationError). argparse's own errors exit 2 as they always do."""
+    try:
+        return int(body(argv) or 0)
+    except (SceneError, FileNotFoundError, ValueError) as exc:
+        return error(exc)
+    except SimulationError as exc:
+        print(f"crushbed: the run stopped: {exc}", file=sys.stderr)
+        return 3

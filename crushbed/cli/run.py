@@ -1,0 +1,130 @@
+"""`crushbed run`: run a scene and write its outputs and figures."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+from crushbed.cli import common
+from crushbed.engines import ENGINES
+from crushbed.physics.failure import CRITERIA
+
+
+def parser() -> argparse.ArgumentParser:
+    r = argparse.ArgumentParser(
+        prog="crushbed run",
+        description="Run a scene and write history.csv, events.csv, run.json, the final bed "
+                    "and figures into --out. SCENE is 'standard' or a .toml file "
+                    "(see docs/scene-format.md).",
+    )
+    r.add_argument("scene", help="'standard' or a path to a scene .toml file")
+    r.add_argument("--out", type=Path, default=None,
+                   help="output folder (default: runs/<scene name>)")
+    r.add_argument("--engine", choices=ENGINES, default=None, help="simulation engine")
+    r.add_argument("--seed", type=int, default=None,
+                   help="seed of the generated bed (and of random strengths)")
+    r.add_argument("--cycles", type=int, default=None, help="number of cycles to run")
+    r.add_argument("--friction", type=float, default=None,
+                   help="friction coefficient of every material (thesis: 0.05 low, 1.0 high)")
+    r.add_argument("--criterion", choices=CRITERIA, default=None, help="failure criterion")
+    r.add_argument("--strength", type=float, default=None,
+                   help="strength in the criterion's unit (thesis: sigma_yp = 3.0e7)")
+    r.add_argument("--no-breakage", action="store_true", help="run without breakage")
+    r.add_argument("--bed", type=Path, default=None,
+                   help="run this bed (CSV with header x,y,r) instead of generating one")
+    r.add_argument("--restart", type=Path, default=None,
+                   help="continue from a checkpoint (runs/.../checkpoints/cycle_NNNNNNN)")
+    r.add_argument("--checkpoint-every", type=int, default=None, metavar="N",
+                   help="write a checkpoint every N cycles")
+    r.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override any scene key, e.g. --set damping.contact=0.3 (repeatable)")
+    r.add_argument("--vtk", type=int, default=None, metavar="N",
+                   help="write ParaView files every N cycles into OUT/vtk (docs/vtk.md)")
+    r.add_argument("--no-figures", action="store_true", help="skip the figures")
+    r.add_argument("--quiet", action="store_true", help="no progress bar or summary")
+    return r
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """`crushbed run SCENE [options]`; 0 done, 2 bad input, 3 the run was stopped."""
+    return common.guarded(_main, argv)
+
+
+def _main(argv: Sequence[str] | None) -> int:
+    return run(parser().parse_args(argv))
+
+
+def build_scene(args: argparse.Namespace):
+    """The scene a `crushbed run` command line asks for."""
+    from crushbed.build.scene import load_scene
+
+    overrides = common.parse_overrides(args.set)
+    if args.seed is not None:
+        overrides["scene.seed"] = args.seed
+    if args.cycles is not None:
+        overrides["scene.cycles"] = args.cycles
+    if args.criterion is not None:
+        overrides["breakage.criterion"] = args.criterion
+    if args.strength is not None:
+        overrides["breakage.strength.value"] = args.strength
+    if args.no_breakage:
+        overrides["breakage.enabled"] = False
+    if args.engine is not None:
+        overrides["scene.engine"] = args.engine
+    if args.checkpoint_every is not None:
+        overrides["scene.checkpoint_interval"] = args.checkpoint_every
+    if args.bed is not None:
+        # swap the generated bed for the file; the scene checks it against the walls
+        overrides.update({"bed.region": None, "bed.sizes": None, "bed.discs": None,
+                          "bed.file": str(args.bed.resolve())})
+    scene = load_scene(args.scene, overrides)
+    if args.friction is not None:
+        scene.materials = [dataclasses.replace(m, friction=args.friction)
+                           for m in scene.materials]
+    return scene
+
+
+def run(args: argparse.Namespace) -> int:
+    from crushbed.engines import warm_up
+    from crushbed.sim.simulation import Simulation
+    from crushbed.sim.writers import Figures
+
+    scene = build_scene(args)
+    out = args.out or Path("runs") / scene.name
+    if args.restart is not None:
+        sim = Simulation.from_checkpoint(args.restart, scene, out=out,
+                                         progress=not args.quiet, engine=args.engine)
+        cycles = args.cycles if args.cycles is not None else max(scene.cycles - sim.cycle, 0)
+    else:
+        sim = Simulation(scene, out=out, progress=not args.quiet)
+        cycles = scene.cycles
+    if not args.no_figures:
+        sim.operations.writers.append(Figures(scene, sim.history_writer, out))
+    if args.vtk is not None:
+        from crushbed.sim.vtk import VTK
+        sim.operations.writers.append(VTK(out / "vtk", trigger=args.vtk))
+    if not args.quiet:
+        t = time.perf_counter()
+        warm_up(scene, sim.engine.name)
+        warm = time.perf_counter() - t
+        if warm > 2.0:
+            print(f"crushbed: compiled the engine in {warm:.0f} s (cached: later runs skip it)")
+        print(f"crushbed: {scene.name}, engine {sim.engine.name}, {sim.engine.n} discs, "
+              f"dt = {sim.engine.dt:.4g}, {cycles} cycles -> {out}")
+    sim.run(cycles)
+    for w in sim.engine.warnings:
+        print(f"crushbed: warning: {w}", file=sys.stderr)
+    if not args.quiet:
+        h = sim.history()
+        print(f"crushbed: done in {sim.wall_seconds:.2f} s: cycle {sim.cycle}, "
+              f"top-wall force {h['top_force'][-1] + 0.0:.3g}, {sim.engine.n} discs "
+              f"({sim.n_broken} broken); outputs in {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
