@@ -15,10 +15,10 @@ from crushbed.analysis.compare import (
     RunResult,
     compare,
     ks_distance,
-    main,
     metrics,
     pareto,
 )
+from crushbed.cli.compare import main
 
 
 def test_ks_distance():

@@ -28,7 +28,6 @@ seeds, measured in the same process for every configuration.
 
 from __future__ import annotations
 
-import argparse
 import csv
 import json
 import math
@@ -422,25 +421,14 @@ def write_outputs(result: dict, out: Path) -> list[Path]:
     return written
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="crushbed compare", description=__doc__,
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("scene", nargs="?", default="standard")
-    ap.add_argument("--out", type=Path, default=Path("runs/compare"))
-    ap.add_argument("--seeds", type=int, default=3, help="seeds 0..N-1 (default 3)")
-    ap.add_argument("--smoke", action="store_true",
-                    help="two configurations, one seed, 2,000 cycles past jamming (CI size)")
-    args = ap.parse_args(argv)
-    if args.smoke:
-        base = load_scene(args.scene)
-        dt0 = Simulation(base).engine.dt
-        result = compare(args.scene, configs=[
-            Config("ball FRAC 0.2 (spring)", {"scene.engine": "ball", "platen.mode": "spring"}),
-            Config("pymunk 1 step/2 cycles (spring)", {"scene.engine": "pymunk",
-                                                       "platen.mode": "spring"}),
-        ], seeds=[0], end_time=21000 * dt0, snapshot_time=20000 * dt0, convergence_steps=(1, 2))
-    else:
-        result = compare(args.scene, seeds=list(range(args.seeds)))
-    for p in write_outputs(result, args.out):
-        print(f"wrote {p}")
-    return 0
+def smoke_compare(scene_name: str = "standard", log=print) -> dict:
+    """The CI-size sweep (`crushbed compare --smoke`): two configurations (ball and pymunk, both
+    with the spring platen), seed 0, to 1,000 cycles past the snapshot at 20,000."""
+    base = load_scene(scene_name)
+    dt0 = Simulation(base).engine.dt
+    return compare(scene_name, configs=[
+        Config("ball FRAC 0.2 (spring)", {"scene.engine": "ball", "platen.mode": "spring"}),
+        Config("pymunk 1 step/2 cycles (spring)", {"scene.engine": "pymunk",
+                                                   "platen.mode": "spring"}),
+    ], seeds=[0], end_time=21000 * dt0, snapshot_time=20000 * dt0, convergence_steps=(1, 2),
+        log=log)
