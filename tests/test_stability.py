@@ -12,6 +12,7 @@ from conftest import make_scene, material
 
 from crushbed.analysis import stability as st
 from crushbed.build.generate import box_walls
+from crushbed.cli import stability as stability_cli
 from crushbed.errors import SceneError, SimulationError
 from crushbed.sim.simulation import Simulation
 
@@ -138,7 +139,7 @@ def test_spin_limit_of_a_disc_with_stuck_contacts():
 
 
 def test_smoke_grid_runs_and_names_every_outcome(tmp_path):
-    assert st.main(["--smoke", "--out", str(tmp_path), "--processes", "2"]) == 0
+    assert stability_cli.main(["--smoke", "--out", str(tmp_path), "--processes", "2"]) == 0
     for engine in ("ball", "pymunk"):
         rows = st.read_csv(tmp_path / f"stability_{engine}.csv")
         n_modes = len(st.DEFAULT_MODES[engine])

@@ -40,13 +40,12 @@ it (it hides blow-ups: docs/stability.md).
 `rotation_limit`, `caged_disc` and `caged_disc_growth` check the known fact that a small
 frictional disc with several contacts sits near the edge of the explicit scheme at FRAC 0.2.
 
-    python -m crushbed.analysis.stability --engine ball --out docs/figures
-    (or `crushbed stability`)
+    crushbed stability --engine ball --out docs/figures
+    (or `python -m crushbed.cli.stability`)
 """
 
 from __future__ import annotations
 
-import argparse
 import csv
 import itertools
 import math
@@ -80,11 +79,11 @@ __all__ = [
     "SMOKE_AXES",
     "BedSpec",
     "consolidated_bed",
-    "main",
     "plot_map",
     "run_cell",
     "run_map",
     "write_csv",
+    "write_map",
 ]
 
 #: The standard scene's stiffness (NORMALSTIFF = SHEARSTIFF 1.5E9), density and FRAC.
@@ -750,50 +749,33 @@ def measured_rotation_limit(n: int, zeta: float = 0.5, lo: float = 0.1, hi: floa
     return 0.5 * (lo + hi)
 
 
-def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
-        prog="crushbed stability",
-        description="Map where each engine stays physical over timestep multiple, contact "
-                    "stiffness, mass ratio and wall speed; writes stability_<engine>.png/.csv.")
-    p.add_argument("--engine", choices=(*ENGINES, "all"), default="all")
-    p.add_argument("--out", type=Path, default=Path("docs/figures"), help="output folder")
-    p.add_argument("--smoke", action="store_true", help="a tiny grid (CI)")
-    p.add_argument("--processes", type=int, default=None, help="worker processes (all cores)")
-    p.add_argument("--cycles", type=int, default=None, help="cycles per cell (3000; smoke 600)")
-    p.add_argument("--friction", type=float, default=BedSpec.friction,
-                   help="friction of discs and walls (0.05, the standard low friction)")
-    p.add_argument("--velocity-cap", type=float, default=BedSpec.velocity_cap,
-                   help="velocity cap, length/time (0: off; the standard scene uses 5)")
-    p.add_argument("--dt-reference", choices=("smallest", "largest"),
-                   default=BedSpec.dt_reference,
-                   help="whose FRAC rule f multiplies: the smallest disc (default) or the "
-                        "largest (the step pymunk keeps after breakage)")
-    p.add_argument("--suffix", default="", help="appended to the file names")
-    return p
+def write_map(engine: str, out: str | Path, *, smoke: bool = False, cycles: int | None = None,
+              processes: int | None = None, spec: BedSpec = BedSpec(), suffix: str = "",
+              progress: bool = False) -> dict:
+    """One engine's map at the sizes `crushbed stability` runs (AXES, or SMOKE_AXES if `smoke`;
+    `cycles` per cell, default 3000 or 600 for smoke), written to
+    `out`/stability_<engine><suffix>.csv and .png.
 
-
-def main(argv: list[str] | None = None) -> int:
-    args = _parser().parse_args(argv)
-    axes = SMOKE_AXES if args.smoke else AXES
-    cycles = args.cycles or (600 if args.smoke else 3000)
-    spec = BedSpec(friction=args.friction, velocity_cap=args.velocity_cap,
-                   dt_reference=args.dt_reference)
-    engines = tuple(ENGINES) if args.engine == "all" else (args.engine,)
-    for engine in engines:
-        t0 = time.perf_counter()
-        rows = run_map(engine, **axes, cycles=cycles, processes=args.processes, spec=spec,
-                       progress=sys.stderr.isatty())
-        name = f"stability_{engine}{args.suffix}"
-        write_csv(rows, args.out / f"{name}.csv")
-        plot_map(rows, args.out / f"{name}.png")
-        counts = {}
-        for r in rows:
-            counts[r["outcome"]] = counts.get(r["outcome"], 0) + 1
-        print(f"{engine}: {len(rows)} cells in {time.perf_counter() - t0:.1f} s: "
-              + ", ".join(f"{k} {v}" for k, v in counts.items())
-              + f"; {args.out / name}.png/.csv")
-    return 0
+    Returns:
+        {"rows": the rows of run_map, "counts": outcome -> cells, "seconds": wall seconds,
+        "path": `out`/stability_<engine><suffix> without a suffix}.
+    """
+    axes = SMOKE_AXES if smoke else AXES
+    cycles = cycles or (600 if smoke else 3000)
+    out = Path(out)
+    t0 = time.perf_counter()
+    rows = run_map(engine, **axes, cycles=cycles, processes=processes, spec=spec,
+                   progress=progress)
+    name = f"stability_{engine}{suffix}"
+    write_csv(rows, out / f"{name}.csv")
+    plot_map(rows, out / f"{name}.png")
+    counts: dict[str, int] = {}
+    for r in rows:
+        counts[r["outcome"]] = counts.get(r["outcome"], 0) + 1
+    return {"rows": rows, "counts": counts, "seconds": time.perf_counter() - t0,
+            "path": out / name}
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit("python -m crushbed.analysis.stability is now `crushbed stability` (or "
+                     "python -m crushbed.cli.stability)")
