@@ -8,6 +8,7 @@ from PIL import Image
 
 from crushbed.analysis import demo
 from crushbed.build.scene import load_scene
+from crushbed.cli import demo as demo_cli
 from crushbed.sim.writers import Snapshot
 
 # A run that breaks discs early: at strength 1e4 two discs break at the check of cycle 2000.
@@ -167,7 +168,7 @@ def test_frame_schedule_puts_frames_where_things_happen():
 ])
 def test_bad_command_line_is_refused_by_name(argv, words, capsys):
     with pytest.raises(SystemExit) as exc:
-        demo.main(argv + ["--no-window"])
+        demo_cli.main(argv + ["--no-window"])
     assert exc.value.code == 2
     err = capsys.readouterr().err
     assert "crushbed demo" in err
@@ -198,7 +199,7 @@ def test_mp4_without_ffmpeg_says_so(tmp_path, monkeypatch, capsys):
     scene = load_scene("standard", {"scene.cycles": 100})
     with pytest.raises(ValueError, match="mp4 output needs ffmpeg, and no ffmpeg is on PATH"):
         demo.make_demo(scene, tmp_path / "x.mp4")
-    code = demo.main(["--format", "mp4", "--out", str(tmp_path / "y.mp4"), "--no-window",
+    code = demo_cli.main(["--format", "mp4", "--out", str(tmp_path / "y.mp4"), "--no-window",
                       "--cycles", "100"])
     assert code == 2 and "ffmpeg" in capsys.readouterr().err
     assert not (tmp_path / "y.mp4").exists()
@@ -206,7 +207,7 @@ def test_mp4_without_ffmpeg_says_so(tmp_path, monkeypatch, capsys):
 
 def test_main_writes_the_file_and_reports(tmp_path, capsys):
     out = tmp_path / "d.gif"
-    code = demo.main(["--cycles", "300", "--frames", "3", "--dpi", "30", "--out", str(out),
+    code = demo_cli.main(["--cycles", "300", "--frames", "3", "--dpi", "30", "--out", str(out),
                       "--no-window", "--seed", "2", "--friction", "0.5"])
     assert code == 0
     text = capsys.readouterr().out

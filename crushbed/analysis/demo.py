@@ -24,7 +24,6 @@ From Python:
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import math
 import os
@@ -42,7 +41,7 @@ from matplotlib.patches import Patch
 from crushbed import plot
 from crushbed.build.presets import PHYSICAL_LOADING
 from crushbed.engines import ENGINES, warm_up
-from crushbed.errors import SceneError, SimulationError
+from crushbed.errors import SimulationError
 from crushbed.model import Scene
 from crushbed.sim.triggers import Cycles
 from crushbed.sim.writers import Snapshot, Snapshots
@@ -54,9 +53,9 @@ __all__ = [
     "DPI",
     "FIGSIZE",
     "FORMATS",
+    "demo_scene",
     "display_backend",
     "frame_schedule",
-    "main",
     "make_demo",
     "output_format",
     "record",
@@ -554,117 +553,31 @@ def make_demo(scene: Scene, out_path: str | Path, frames: int = DEFAULT_FRAMES,
 
 
 # --------------------------------------------------------------------------------------------
-# Command line
+# The scene of `crushbed demo`
 # --------------------------------------------------------------------------------------------
 
 
-def _int_at_least(low: int):
-    def conv(text: str) -> int:
-        try:
-            v = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"must be an integer, got {text!r}") from None
-        if v < low:
-            raise argparse.ArgumentTypeError(f"must be at least {low}, got {v}")
-        return v
-    return conv
-
-
-def _float_range(low: float, strict: bool):
-    def conv(text: str) -> float:
-        try:
-            v = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
-        if not math.isfinite(v) or v < low or (strict and v == low):
-            raise argparse.ArgumentTypeError(
-                f"must be {'>' if strict else '>='} {low:g}, got {text}")
-        return v
-    return conv
-
-
-def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
-        prog="crushbed demo",
-        description="Run the standard thesis scene once and write it as an animation.\n\n"
-                    + __doc__.split("\n\n")[2],
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    p.add_argument("--out", type=Path, default=None,
-                   help=f"animation file, .gif or .mp4 (default {DEFAULT_OUT}, or .mp4 with "
-                        "--format mp4)")
-    p.add_argument("--format", choices=FORMATS, default=None,
-                   help="gif (default; Pillow) or mp4 (needs ffmpeg on PATH)")
-    p.add_argument("--seed", type=_int_at_least(0), default=0,
-                   help="seed of the bed (default 0)")
-    p.add_argument("--engine", choices=ENGINES, default=None,
-                   help="simulation engine (default: the scene's, ball)")
-    p.add_argument("--cycles", type=_int_at_least(1), default=None,
-                   help="cycles to run (default: the scene's; 23,000 for standard)")
-    p.add_argument("--frames", type=_int_at_least(2), default=DEFAULT_FRAMES,
-                   help=f"frames in the animation (default {DEFAULT_FRAMES})")
-    p.add_argument("--fps", type=_float_range(0.0, strict=True), default=DEFAULT_FPS,
-                   help=f"frames per second (default {DEFAULT_FPS:g})")
-    p.add_argument("--friction", type=_float_range(0.0, strict=False), default=None,
-                   help="friction coefficient of every material (thesis: 0.05 low, 1.0 high)")
-    p.add_argument("--dpi", type=_int_at_least(10), default=DPI,
-                   help=f"resolution; a frame is {FIGSIZE[0]:g} x {FIGSIZE[1]:g} inches "
-                        f"(default {DPI})")
-    p.add_argument("--no-network", action="store_true", help="do not draw the contact forces")
-    p.add_argument("--no-window", action="store_true",
-                   help="only write the file, even where a display could show it")
-    p.add_argument("--scene", default="standard",
-                   help="'standard' (default) or a scene .toml file")
-    return p
-
-
-def main(argv: list[str] | None = None) -> int:
-    """`crushbed demo [options]`; 0 on success, 2 on a bad argument, 3 if the run stopped."""
-    args = _parser().parse_args(argv)
+def demo_scene(scene: str | Path = "standard", seed: int = 0, cycles: int | None = None,
+               engine: str | None = None, friction: float | None = None) -> Scene:
+    """The scene `crushbed demo` animates: `scene` ('standard' or a .toml file) with its bed
+    seed, cycles and engine replaced where given, and `friction` for every material. An engine
+    with a physical loading (PHYSICAL_LOADING: pymunk) gets it, the spring platen, as in the
+    studies."""
     from crushbed.build.scene import load_scene
 
-    out = args.out
-    if out is None:
-        out = DEFAULT_OUT.with_suffix("." + (args.format or "gif"))
-    overrides: dict = {"scene.seed": args.seed}
-    if args.cycles is not None:
-        overrides["scene.cycles"] = args.cycles
-    if args.engine is not None:
-        overrides["scene.engine"] = args.engine
-    if args.engine is not None and PHYSICAL_LOADING.get(args.engine):
-        overrides.update(PHYSICAL_LOADING[args.engine])
-        _say(f"{args.engine}: the top wall is the spring platen (a load cell), as in the "
-             "studies")
-    try:
-        output_format(out, args.format)  # before the run: a bad name should not cost a run
-        scene = load_scene(args.scene, overrides)
-        if args.friction is not None:
-            scene.materials = [dataclasses.replace(m, friction=args.friction)
-                               for m in scene.materials]
-        info = make_demo(scene, out, frames=args.frames, fps=args.fps, fmt=args.format,
-                         window=not args.no_window, progress=True, dpi=args.dpi,
-                         network=not args.no_network)
-    except (SceneError, ValueError) as exc:
-        print(f"crushbed demo: error: {exc}", file=sys.stderr)
-        return 2
-    w, h = info["size"]
-    _say(f"wrote {info['path']} ({info['frames']} frames, {w} x {h} px, {info['fps']:g} fps, "
-         f"{info['frames'] / info['fps']:.1f} s long)")
-    first = (f", the first at cycle {info['break_cycles'][0]:,}" if info["break_cycles"]
-             else "")
-    _say(f"cycle {info['cycle']:,}: {info['n_discs']} discs, {info['breaks']} broke{first}")
-    _say(f"took {info['seconds']:.1f} s (simulation {info['simulate_seconds']:.1f} s, "
-         f"drawing and encoding {info['render_seconds']:.1f} s)")
-    for w in info["warnings"]:
-        print(f"crushbed demo: warning: {w}", file=sys.stderr)
-    if not args.no_window and not info["window"]:
-        _say(f"{info['why_no_window']}: wrote the file only; open {info['path']} to watch it")
-    if info["status"] != "completed":
-        print(f"crushbed demo: the run stopped: {info['status']}; the animation ends there",
-              file=sys.stderr)
-        return 3
-    return 0
+    overrides: dict = {"scene.seed": seed}
+    if cycles is not None:
+        overrides["scene.cycles"] = cycles
+    if engine is not None:
+        overrides["scene.engine"] = engine
+    if engine is not None and PHYSICAL_LOADING.get(engine):
+        overrides.update(PHYSICAL_LOADING[engine])
+    out = load_scene(scene, overrides)
+    if friction is not None:
+        out.materials = [dataclasses.replace(m, friction=friction) for m in out.materials]
+    return out
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    raise SystemExit("python -m crushbed.analysis.demo is now `crushbed demo` (or python -m "
+                     "crushbed.cli.demo)")

@@ -53,7 +53,7 @@ COMMANDS = {
 }
 
 #: Subcommands whose argument parser still lives in a library module (moving into cli/).
-_LEGACY = {"demo": "crushbed.analysis.demo", "study": "crushbed.studies",
+_LEGACY = {"study": "crushbed.studies",
            "figures": "crushbed.studies.figures"}
 
 
