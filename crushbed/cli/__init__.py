@@ -53,8 +53,7 @@ COMMANDS = {
 }
 
 #: Subcommands whose argument parser still lives in a library module (moving into cli/).
-_LEGACY = {"study": "crushbed.studies",
-           "figures": "crushbed.studies.figures"}
+_LEGACY = {"study": "crushbed.studies"}
 
 
 def parser() -> argparse.ArgumentParser:

@@ -15,13 +15,7 @@ are not built, so there is no figure for it.
 
 from __future__ import annotations
 
-import argparse
-import sys
-import time
 from pathlib import Path
-
-from crushbed.analysis import ensemble
-from crushbed.engines import ENGINES
 
 #: Seeds each study is drawn from (most figures use the first; repeatability, loading and the
 #: fragment sizes average over several, and Figs. 5.12-5.14 need a seed in which a disc breaks
@@ -110,32 +104,3 @@ def gallery(out: Path, paths: list[Path]) -> Path:
     path = out / "GALLERY.md"
     path.write_text("\n".join(lines))
     return path
-
-
-def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="crushbed figures", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--out", type=Path, default=Path("docs/figures"),
-                   help="folder for the PNGs (default docs/figures)")
-    p.add_argument("--engine", choices=ENGINES, default="ball", help="engine (default ball)")
-    p.add_argument("--smoke", action="store_true",
-                   help="run the studies a few hundred cycles only (checks the code paths)")
-    ensemble.add_arguments(p)
-    ns = p.parse_args(argv)
-    if ns.out.exists() and not ns.out.is_dir():
-        p.error(f"--out {ns.out} is a file, not a folder")
-    started = time.perf_counter()
-    try:
-        paths = write_all(ns.out, ns.engine, progress=True, smoke=ns.smoke,
-                          **ensemble.from_args(ns))
-    except (ensemble.EnsembleError, ConnectionError, ImportError, ValueError) as exc:
-        print(f"crushbed figures: error: {exc}", file=sys.stderr)
-        return 1
-    missing = [n for n in CAPTIONS if not (ns.out / n).exists()]
-    g = gallery(ns.out, paths)
-    print(f"crushbed figures: {len(paths)} figures in {ns.out} ({time.perf_counter() - started:.0f}"
-          f" s); captions in {g}")
-    if missing:
-        print(f"crushbed figures: not written: {', '.join(missing)}")
-        return 1
-    return 0
