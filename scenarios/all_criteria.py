@@ -12,7 +12,7 @@ this script is its command line, as is `crushbed study all_criteria`.
 
 import sys
 
-from crushbed.studies.all_criteria import main
+from crushbed.cli.study import main
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(main(["all_criteria", *sys.argv[1:]]))

@@ -12,7 +12,7 @@ this script is its command line, as is `crushbed study columns`.
 
 import sys
 
-from crushbed.studies.columns import main
+from crushbed.cli.study import main
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(main(["columns", *sys.argv[1:]]))

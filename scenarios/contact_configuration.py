@@ -13,7 +13,7 @@ crushbed/studies/contact_configuration.py; this script is its command line, as i
 
 import sys
 
-from crushbed.studies.contact_configuration import main
+from crushbed.cli.study import main
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(main(["contact_configuration", *sys.argv[1:]]))

@@ -12,7 +12,7 @@ this script is its command line, as is `crushbed study criteria`.
 
 import sys
 
-from crushbed.studies.criteria import main
+from crushbed.cli.study import main
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(main(["criteria", *sys.argv[1:]]))

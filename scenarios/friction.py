@@ -12,7 +12,7 @@ this script is its command line, as is `crushbed study friction`.
 
 import sys
 
-from crushbed.studies.friction import main
+from crushbed.cli.study import main
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(main(["friction", *sys.argv[1:]]))

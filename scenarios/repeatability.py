@@ -13,7 +13,7 @@ crushbed/studies/repeatability.py; this script is its command line, as is
 
 import sys
 
-from crushbed.studies.repeatability import main
+from crushbed.cli.study import main
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(main(["repeatability", *sys.argv[1:]]))

@@ -12,7 +12,7 @@ this script is its command line, as is `crushbed study velocity_cap`.
 
 import sys
 
-from crushbed.studies.velocity_cap import main
+from crushbed.cli.study import main
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(main(["velocity_cap", *sys.argv[1:]]))

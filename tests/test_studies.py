@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from crushbed.cli import study as study_cli
 from crushbed.studies import STUDIES, common, contact_configuration, friction, load
 
 
@@ -58,8 +59,8 @@ def test_auc():
 @pytest.mark.parametrize("name", sorted(STUDIES))
 def test_every_study_runs_at_smoke_size(name, tmp_path):
     study = load(name)
-    assert study.main(["--smoke", "--seeds", "2", "--workers", "1",
-                       "--out", str(tmp_path)]) == 0
+    assert study_cli.main([name, "--smoke", "--seeds", "2", "--workers", "1",
+                           "--out", str(tmp_path)]) == 0
     table = (tmp_path / "table.md").read_text()
     assert table.startswith(f"### {study.TITLE}")
     assert table.count("\n|") >= 3  # header, rule, at least one finding

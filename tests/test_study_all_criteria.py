@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pytest
 
+from crushbed.cli import study as study_cli
 from crushbed.studies import all_criteria as ac
 from crushbed.studies import common
 
@@ -130,7 +131,8 @@ def test_findings_and_per_seed_of_one_packing(one_seed):
 # --------------------------------------------------------------- the command line
 def test_main_smoke_writes_table_and_figures(tmp_path, capsys):
     out = tmp_path / "study"
-    assert ac.main(["--smoke", "--seeds", "1", "--workers", "1", "--out", str(out)]) == 0
+    assert study_cli.main(["all_criteria", "--smoke", "--seeds", "1", "--workers", "1",
+                           "--out", str(out)]) == 0
     table = (out / "table.md").read_text()
     assert ac.TITLE in table
     assert "calibrated strengths" in table and "contact_force F_mat" in table

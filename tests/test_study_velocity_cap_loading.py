@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from crushbed.analysis import measures
+from crushbed.cli import study as study_cli
 from crushbed.studies import common, loading, velocity_cap
 from crushbed.studies.common import FULL
 
@@ -118,7 +119,9 @@ def test_cycles_scale_with_the_wall_speed():
 # --------------------------------------------------------------- the command lines
 @pytest.mark.parametrize("study", [velocity_cap, loading], ids=["velocity_cap", "loading"])
 def test_study_main_writes_table_and_figures(study, tmp_path):
-    assert study.main(["--seeds", "1", "--smoke", "--workers", "1", "--out", str(tmp_path)]) == 0
+    name = study.__name__.rsplit(".", 1)[-1]
+    assert study_cli.main([name, "--seeds", "1", "--smoke", "--workers", "1",
+                           "--out", str(tmp_path)]) == 0
     table = (tmp_path / "table.md").read_text()
     assert study.TITLE in table and "| reproduced? |" in table
     rows = [line for line in table.splitlines() if line.startswith("|")]

@@ -52,9 +52,6 @@ COMMANDS = {
     "figures": "regenerate every thesis figure (SPEC 9) into docs/figures/",
 }
 
-#: Subcommands whose argument parser still lives in a library module (moving into cli/).
-_LEGACY = {"study": "crushbed.studies"}
-
 
 def parser() -> argparse.ArgumentParser:
     """The top-level parser: the description and the list of subcommands (their own options
@@ -73,10 +70,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     """`crushbed COMMAND [options]`: the exit code of the subcommand (0 done, 2 bad input, 3 a
     run was stopped); no COMMAND prints the help."""
     argv = sys.argv[1:] if argv is None else list(argv)
-    if argv and argv[0] in _LEGACY:
-        from crushbed.cli import common
-
-        return common.guarded(importlib.import_module(_LEGACY[argv[0]]).main, argv[1:])
     if argv and argv[0] in COMMANDS:
         module = importlib.import_module(f"crushbed.cli.{argv[0]}")
         return int(module.main(argv[1:]) or 0)

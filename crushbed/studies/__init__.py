@@ -2,8 +2,10 @@
 
 Each study module has TITLE, `task((seed, engine, plan))` (one packing: consolidate once, run
 every branch), `findings` (the study table, docs/studies.md: thesis finding, crushbed's mean
-and spread over seeds, reproduced or not), `per_seed`, `figures` and `main`. `crushbed study
-NAME` and `python -m scenarios.NAME` run them; `crushbed figures` draws their figures.
+and spread over seeds, reproduced or not), `per_seed` and `figures`; `common.run_and_write`
+runs one and writes its table, CSV and figures. `crushbed study NAME` and
+`python -m scenarios.NAME` run them (their command line is crushbed/cli/study.py);
+`crushbed figures` draws their figures.
 """
 
 from __future__ import annotations
@@ -26,17 +28,3 @@ def load(name: str):
     if name not in STUDIES:
         raise ValueError(f"unknown study {name!r}; studies are {', '.join(STUDIES)}")
     return importlib.import_module(f"crushbed.studies.{name}")
-
-
-def main(argv: list[str] | None = None) -> int:
-    """`crushbed study NAME [options]`."""
-    import sys
-
-    argv = list(sys.argv[1:] if argv is None else argv)
-    if not argv or argv[0] in ("-h", "--help"):
-        print("usage: crushbed study NAME [--seeds N] [--engine E] [--smoke] [--out DIR] "
-              "[--workers N] [--scheduler ADDRESS]\n\nstudies:")
-        for k, v in STUDIES.items():
-            print(f"  {k:<24} {v}")
-        return 0
-    return load(argv[0]).main(argv[1:])

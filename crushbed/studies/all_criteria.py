@@ -42,7 +42,7 @@ of breaks at a wall against max_normal's, the top-wall force at 23K and the area
 The branches run on to 27K (the end of the thesis's longest run) to see whether more breakage
 changes the answer; the 23K measures are read from the same runs, cut at 23K.
 
-    python -m crushbed.studies.all_criteria --seeds 10     (or: crushbed study all_criteria)
+    crushbed study all_criteria --seeds 10     (or: python -m scenarios.all_criteria)
 """
 
 from __future__ import annotations
@@ -740,14 +740,6 @@ def notes(results: list[dict], plan: Plan, engine: str) -> list[str]:
     return calibration(engine).notes() + CAVEATS
 
 
-def main(argv: list[str] | None = None) -> int:
-    import sys
-
-    return common.main(sys.modules[__name__], argv)
-
-
 if __name__ == "__main__":
-    # run through the package's module, so that workers import `task` by its real name
-    from crushbed.studies import all_criteria
-
-    raise SystemExit(all_criteria.main())
+    raise SystemExit("python -m crushbed.studies.all_criteria is now `crushbed study "
+                     "all_criteria` (or python -m scenarios.all_criteria)")

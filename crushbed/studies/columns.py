@@ -19,7 +19,6 @@ the change of the left half's share of the load).
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 from crushbed.analysis import measures
@@ -106,7 +105,3 @@ def figures(results: list[dict], plan: Plan, out: Path) -> list[Path]:
                      contacts=s.contacts, fragment=s.generation > 0,
                      title=f"Thesis Fig. 5.15: load-bearing columns at {s.cycle / 1e3:.1f}K "
                            f"cycles (low friction, max shear; seed {res['seed']})")]
-
-
-def main(argv: list[str] | None = None) -> int:
-    return common.main(sys.modules[__name__], argv)

@@ -17,7 +17,6 @@ damping (top-wall force below 1e8 for every seed): nothing is loaded in either f
 from __future__ import annotations
 
 import math
-import sys
 import tempfile
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -255,31 +254,6 @@ def statuses(results: Sequence[dict]) -> list[str]:
 
 
 # --------------------------------------------------------------- running a study
-def parser(prog: str, description: str):
-    """The command line every study shares: seeds, engine, size, output, where to run."""
-    import argparse
-
-    from crushbed.analysis import ensemble
-    from crushbed.engines import ENGINES
-
-    p = argparse.ArgumentParser(prog=prog, description=description,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--seeds", type=int, default=10,
-                   help="number of packings (seeds first-seed ... first-seed + N - 1; "
-                        "default 10)")
-    p.add_argument("--first-seed", type=int, default=0, help="first seed (default 0)")
-    p.add_argument("--engine", choices=ENGINES, default="ball", help="engine (default ball)")
-    p.add_argument("--smoke", action="store_true",
-                   help=f"a few hundred cycles ({SMOKE.branch} + {SMOKE.end - SMOKE.branch}): "
-                        "checks the code paths, measures nothing")
-    p.add_argument("--out", type=Path, default=None,
-                   help="output folder for the table, per-seed CSV and figures "
-                        "(default runs/study_<name>)")
-    p.add_argument("--no-figures", action="store_true", help="write the table and CSV only")
-    ensemble.add_arguments(p)
-    return p
-
-
 def run_study(task: Callable, seeds: Sequence[int], engine: str, plan: Plan,
               workers: int | None = None, scheduler: str | None = None,
               progress: bool = False) -> list[dict]:
@@ -373,43 +347,38 @@ def crop(history: Mapping[str, np.ndarray], start: float) -> dict:
     return {k: np.asarray(v)[keep] for k, v in history.items()}
 
 
-def main(study, argv: Sequence[str] | None = None) -> int:
+def run_and_write(study, seeds: Sequence[int], out: Path, engine: str = "ball",
+                  plan: Plan = FULL, figures: bool = True, workers: int | None = None,
+                  scheduler: str | None = None, progress: bool = True) -> dict:
     """Run `study` (a module with TITLE, task, findings, per_seed, figures, and optionally
-    notes(results, plan, engine) -> lines for the table) from the command line: the study
-    table into OUT/table.md, per-seed numbers into OUT/per_seed.csv, the figures of the first
-    seed into OUT."""
-    from crushbed.analysis import ensemble
+    notes(results, plan, engine) -> lines for the table) over `seeds` (`crushbed study NAME`):
+    the study table into OUT/table.md, per-seed numbers into OUT/per_seed.csv, the figures of
+    the first seed into OUT (unless not `figures`).
 
+    Returns:
+        {"table": OUT/table.md, "per_seed": OUT/per_seed.csv, "figures": the figure paths,
+        "seconds": wall seconds of the runs}.
+
+    Raises:
+        what run_study raises: EnsembleError (seeds that failed), ConnectionError,
+        ImportError (a Dask scheduler without Dask), ValueError.
+    """
     name = study.__name__.rsplit(".", 1)[-1]
-    p = parser(f"crushbed study {name}", study.__doc__)
-    ns = p.parse_args(argv)
-    if ns.seeds < 1:
-        p.error(f"--seeds must be at least 1, got {ns.seeds}")
-    if ns.first_seed < 0:
-        p.error(f"--first-seed must be 0 or more, got {ns.first_seed}")
-    plan = SMOKE if ns.smoke else FULL  # a study with its own length maps these in task()
-    seeds = list(range(ns.first_seed, ns.first_seed + ns.seeds))
-    out = ns.out or Path("runs") / f"study_{name}"
-    if out.exists() and not out.is_dir():
-        p.error(f"--out {out} is a file, not a folder")
+    seeds = list(seeds)
+    if not seeds:
+        raise ValueError(f"study {name}: no seeds to run")
     started = time.perf_counter()
-    try:
-        results = run_study(study.task, seeds, ns.engine, plan, progress=True,
-                            **ensemble.from_args(ns))
-    except (ensemble.EnsembleError, ConnectionError, ImportError, ValueError) as exc:
-        # a cluster that cannot be reached, or seeds that failed: say which, without a trace
-        print(f"crushbed study {name}: error: {exc}", file=sys.stderr)
-        return 1
+    results = run_study(study.task, seeds, engine, plan, workers=workers, scheduler=scheduler,
+                        progress=progress)
     seconds = time.perf_counter() - started
     notes = [f"run stopped by a detector: {s}" for s in statuses(results)]
     if hasattr(study, "notes"):  # what the study itself must say (e.g. its calibration)
-        notes += study.notes(results, plan, ns.engine)
+        notes += study.notes(results, plan, engine)
     notes.append(f"{len(seeds)} seeds ({seeds[0]}-{seeds[-1]}), {plan.name} size, "
                  f"{seconds:.0f} s; reproduce: crushbed study {name} --seeds {len(seeds)}"
-                 + (f" --engine {ns.engine}" if ns.engine != "ball" else ""))
+                 + (f" --engine {engine}" if engine != "ball" else ""))
     path = write_outputs(out, study.TITLE, study.findings(results, plan), len(seeds),
-                         ns.engine, study.per_seed(results, plan), notes)
-    figs = [] if ns.no_figures else study.figures(results, plan, out)
-    print(path.read_text())
-    print(f"wrote {path}, {out / 'per_seed.csv'} and {len(figs)} figures in {out}")
-    return 0
+                         engine, study.per_seed(results, plan), notes)
+    figs = study.figures(results, plan, out) if figures else []
+    return {"table": path, "per_seed": out / "per_seed.csv", "figures": figs,
+            "seconds": seconds}

@@ -22,7 +22,6 @@ forces that do not break; their contact tables (Table 5.1's columns) and shear c
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -218,7 +217,3 @@ def figures(results: list[dict], plan: Plan, out: Path) -> list[Path]:
                                   f"({last.cycle / 1e3:.1f}K; seed {res['seed']})"))
         break
     return paths
-
-
-def main(argv: list[str] | None = None) -> int:
-    return common.main(sys.modules[__name__], argv)

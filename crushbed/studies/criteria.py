@@ -20,7 +20,6 @@ criterion's share of such breaks is set beside the share of all discs that touch
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -128,7 +127,3 @@ def figures(results: list[dict], plan: Plan, out: Path) -> list[Path]:
                                       f"force/deflection; {fr} friction, max shear stress "
                                       f"(seed {s})"))
     return paths
-
-
-def main(argv: list[str] | None = None) -> int:
-    return common.main(sys.modules[__name__], argv)

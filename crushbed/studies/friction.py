@@ -126,9 +126,3 @@ def figures(results: list[dict], plan: Plan, out: Path) -> list[Path]:
                                       title=f"Thesis Fig. {name}: force/deflection; "
                                       f"{text} friction, max normal stress (seed {s})"))
     return paths
-
-
-def main(argv: list[str] | None = None) -> int:
-    import sys
-
-    return common.main(sys.modules[__name__], argv)

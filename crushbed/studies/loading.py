@@ -522,9 +522,3 @@ def figures(results: list[dict], plan: Plan, out: Path) -> list[Path]:
                     title="Thesis 5.8.1-5.8.2: force/deflection curves at each wall speed and "
                           f"breakage interval (seed {res['seed']})"),
     ]
-
-
-def main(argv: list[str] | None = None) -> int:
-    import sys
-
-    return common.main(sys.modules[__name__], argv)

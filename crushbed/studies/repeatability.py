@@ -21,7 +21,6 @@ run), and the humps are compared across packings:
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -161,7 +160,3 @@ def figures(results: list[dict], plan: Plan, out: Path) -> list[Path]:
                                     f"{corr.mean():.2f} ± {corr.std():.2f}"
                                     if len(corr) else ""), fontsize=10)
     return [plot.save(fig, out / "fig_repeatability_force_humps.png")]
-
-
-def main(argv: list[str] | None = None) -> int:
-    return common.main(sys.modules[__name__], argv)

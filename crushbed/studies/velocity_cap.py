@@ -369,9 +369,3 @@ def figures(results: list[dict], plan: Plan, out: Path) -> list[Path]:
         title=f"Thesis 5.8.3: fastest disc, every cycle (seed {s}; low friction, max normal "
               "stress)"))
     return paths
-
-
-def main(argv: list[str] | None = None) -> int:
-    import sys
-
-    return common.main(sys.modules[__name__], argv)
