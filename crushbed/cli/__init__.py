@@ -9,6 +9,7 @@
     crushbed demo                              an animation of the standard bed being crushed
     crushbed study friction --seeds 10         a thesis study over many packings
     crushbed figures                           every thesis figure into docs/figures/
+    crushbed microscenes OUT_DIR               thesis Figs. 5.7 and 5.16 alone
 
 Each subcommand is crushbed/cli/<name>.py with `parser()` and `main(argv) -> exit code`; it
 parses its arguments and calls library functions, which take plain keyword arguments (no
@@ -50,6 +51,7 @@ COMMANDS = {
     "study": "re-run one of the thesis's Chapter 5 studies over many packings (crushbed study "
              "--help lists them)",
     "figures": "regenerate every thesis figure (SPEC 9) into docs/figures/",
+    "microscenes": "thesis Figs. 5.7 and 5.16 from the few-disc micro-scenes, into OUT_DIR",
 }
 
 

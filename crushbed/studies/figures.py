@@ -11,6 +11,7 @@ are not built, so there is no figure for it.
 
     crushbed figures                       # into docs/figures/, about a minute
     crushbed figures --out /tmp/figs --engine pymunk
+    crushbed microscenes /tmp/figs         # Figs. 5.7 and 5.16 only
 """
 
 from __future__ import annotations

@@ -18,7 +18,7 @@ builder; they are imported from there and re-exported here.
 
 `figure_5_7` and `figure_5_16` run these scenes (or take runs already made) and draw the
 thesis's figures from the states they reach; `write_figures` writes both. From the shell:
-``python -m crushbed.studies.microscenes OUT_DIR [--engine ball|pymunk]``.
+``crushbed microscenes OUT_DIR [--engine ball|pymunk]`` (crushbed/cli/microscenes.py).
 
 Units are the scenes' own (the thesis's are none): disc radius R = 1, areal density 1, the
 driver moving at 1 length per time unit; forces are in the matching force unit.
@@ -26,7 +26,6 @@ driver moving at 1 length per time unit; forces are in the matching force unit.
 
 from __future__ import annotations
 
-import argparse
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -627,17 +626,6 @@ def write_figures(out_dir: str | Path, engine: str = "ball") -> list[Path]:
             figure_5_16(out / "fig_5_16_watermelon_seed.png", engine).path]
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
-        prog="python -m crushbed.studies.microscenes",
-        description="Write thesis Figs. 5.7 and 5.16 from the micro-scenes.")
-    parser.add_argument("out_dir")
-    parser.add_argument("--engine", default="ball", choices=["ball", "pymunk"])
-    args = parser.parse_args(argv)
-    for p in write_figures(args.out_dir, args.engine):
-        print(p)
-    return 0
-
-
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit("python -m crushbed.studies.microscenes is now `crushbed microscenes "
+                     "OUT_DIR [--engine ball|pymunk]` (or python -m crushbed.cli.microscenes)")
