@@ -7,7 +7,6 @@ unpickle them (pytest puts tests/ on sys.path, and the workers inherit it).
 
 from __future__ import annotations
 
-import argparse
 import io
 import math
 import os
@@ -19,7 +18,6 @@ import time
 import numpy as np
 import pytest
 
-from crushbed.analysis import ensemble
 from crushbed.analysis.ensemble import EnsembleError, fmt_stats, geo_stats, run_many, stats
 
 SEEDS = [3, 1, 2, 5]
@@ -219,19 +217,6 @@ def test_without_distributed_the_error_names_it(monkeypatch):
         with pytest.raises(ImportError, match=r"needs Dask distributed: pip install "
                                               r"'crushbed\[dask\]'"):
             run_many(pid, [1, 2], scheduler=scheduler)
-
-
-# ------------------------------------------------------------------------- flags
-def test_flags():
-    parser = argparse.ArgumentParser()
-    ensemble.add_arguments(parser)
-    assert ensemble.from_args(parser.parse_args([])) == {"workers": None, "scheduler": None}
-    ns = parser.parse_args(["--workers", "3", "--scheduler", "local"])
-    assert ensemble.from_args(ns) == {"workers": 3, "scheduler": "local"}
-    help_text = parser.format_help()
-    assert "--workers N" in help_text and "--scheduler ADDRESS|local" in help_text
-    with pytest.raises(SystemExit):
-        parser.parse_args(["--workers", "0"])
 
 
 # ------------------------------------------------------------------------- statistics

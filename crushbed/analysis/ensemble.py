@@ -10,9 +10,9 @@ this process, or on a Dask cluster, with the same call:
 
     if __name__ == "__main__":                      # needed: workers import this file
         parser = argparse.ArgumentParser()
-        ensemble.add_arguments(parser)              # --workers N, --scheduler ADDRESS|local
-        args = parser.parse_args()
-        forces = ensemble.run_many(final_force, range(8), **ensemble.from_args(args))
+        add_ensemble_arguments(parser)              # --workers N, --scheduler ADDRESS|local
+        args = parser.parse_args()                  # (both from crushbed.cli.common)
+        forces = ensemble.run_many(final_force, range(8), **ensemble_kwargs(args))
         print(ensemble.fmt_stats(ensemble.geo_stats(forces), "force"))
 
 `stats`, `geo_stats` and `fmt_stats` summarise the results for a study table.
@@ -24,7 +24,6 @@ importable module or in the script being run; tasks and results must pickle. Wit
 
 from __future__ import annotations
 
-import argparse
 import functools
 import math
 import multiprocessing
@@ -36,12 +35,11 @@ import time
 from collections.abc import Callable, Iterable
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
-from typing import Any, TypeVar
+from typing import TypeVar
 
 import numpy as np
 
-__all__ = ["EnsembleError", "run_many", "cores", "add_arguments", "from_args", "stats",
-           "geo_stats", "fmt_stats"]
+__all__ = ["EnsembleError", "run_many", "cores", "stats", "geo_stats", "fmt_stats"]
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -330,44 +328,6 @@ class _Progress:
         if self.enabled:
             sys.stderr.write("\n")
             sys.stderr.flush()
-
-
-# ------------------------------------------------------------------------- command line
-def _positive_int(text: str) -> int:
-    try:
-        n = int(text)
-    except ValueError:
-        n = 0
-    if n < 1:
-        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}")
-    return n
-
-
-def add_arguments(parser: argparse.ArgumentParser) -> argparse._ArgumentGroup:
-    """Add the ensemble flags every study script shares, `--workers N` and
-    `--scheduler ADDRESS|local`, to `parser` (in their own help group, which is returned).
-    Read them back with `from_args`."""
-    group = parser.add_argument_group(
-        "parallel runs", "how the runs of the ensemble are spread over processes or machines")
-    group.add_argument(
-        "--workers", type=_positive_int, default=None, metavar="N",
-        help=f"runs at once (default: all {cores()} cores of this machine). 1 runs them one "
-             "after another in this process, which is the way to debug a failing run. "
-             "With --scheduler local: the number of Dask workers")
-    group.add_argument(
-        "--scheduler", default=None, metavar="ADDRESS|local",
-        help="run on Dask instead of a local process pool (needs " + DASK_HINT + "): "
-             "'local' starts a Dask cluster on this machine for the duration of the study; "
-             "an address such as tcp://10.0.0.5:8786 uses a running cluster (start it with "
-             "`dask scheduler` and `dask worker ADDRESS` on each machine; crushbed must be "
-             "installed there)")
-    return group
-
-
-def from_args(ns: argparse.Namespace) -> dict[str, Any]:
-    """The `run_many` keywords from flags added by `add_arguments`:
-    `run_many(func, tasks, **from_args(args))`."""
-    return {"workers": getattr(ns, "workers", None), "scheduler": getattr(ns, "scheduler", None)}
 
 
 # ------------------------------------------------------------------------- statistics
