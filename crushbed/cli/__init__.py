@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 from collections.abc import Sequence
 
@@ -72,13 +73,22 @@ def main(argv: Sequence[str] | None = None) -> int:
     """`crushbed COMMAND [options]`: the exit code of the subcommand (0 done, 2 bad input, 3 a
     run was stopped); no COMMAND prints the help."""
     argv = sys.argv[1:] if argv is None else list(argv)
-    if argv and argv[0] in COMMANDS:
-        module = importlib.import_module(f"crushbed.cli.{argv[0]}")
-        return int(module.main(argv[1:]) or 0)
-    p = parser()
-    p.parse_args(argv)  # --help, or an error naming what is wrong (exit 2)
-    p.print_help()
-    return 0
+    try:
+        if argv and argv[0] in COMMANDS:
+            module = importlib.import_module(f"crushbed.cli.{argv[0]}")
+            code = int(module.main(argv[1:]) or 0)
+        else:
+            p = parser()
+            p.parse_args(argv)  # --help, or an error naming what is wrong (exit 2)
+            p.print_help()
+            code = 0
+        sys.stdout.flush()
+    except BrokenPipeError:
+        # the reader went away (`crushbed study | head -1`): stop without a traceback, and
+        # without another one when Python flushes stdout on the way out
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1
+    return code
 
 
 if __name__ == "__main__":
