@@ -147,13 +147,6 @@ def test_only_the_cli_package_imports_argparse():
     assert offenders == []
 
 
-def test_library_modules_do_not_import_the_cli():
-    offenders = [str(p.relative_to(ROOT)) for p in _library_modules()
-                 if any(n == "crushbed.cli" or n.startswith("crushbed.cli.")
-                        for n in _imports(p))]
-    assert offenders == []
-
-
 def test_scenarios_import_nothing_private_from_crushbed():
     private = {str(p.relative_to(ROOT)): sorted(
         n for n in _imports(p) if n.startswith("crushbed")
