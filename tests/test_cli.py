@@ -244,6 +244,8 @@ def test_microscenes_writes_into_out_dir(tmp_path, monkeypatch, capsys):
 
 
 def test_study_scenario_is_the_study_command(monkeypatch, capsys):
+    # `python -m scenarios.friction` runs from the repository root
+    monkeypatch.syspath_prepend(str(Path(__file__).resolve().parent.parent))
     monkeypatch.setattr(sys, "argv", ["friction.py", "--help"])
     with pytest.raises(SystemExit) as done:
         runpy.run_module("scenarios.friction", run_name="__main__")
