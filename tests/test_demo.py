@@ -6,9 +6,11 @@ import numpy as np
 import pytest
 from PIL import Image
 
+from crushbed import plot
 from crushbed.analysis import demo
 from crushbed.build.scene import load_scene
 from crushbed.cli import demo as demo_cli
+from crushbed.plot import animation
 from crushbed.sim.writers import Snapshot
 
 # A run that breaks discs early: at strength 1e4 two discs break at the check of cycle 2000.
@@ -53,7 +55,7 @@ def test_gif_has_the_frames_size_and_rate_asked(tmp_path, monkeypatch):
     assert out.is_file() and info["path"] == out and info["format"] == "gif"
     with Image.open(out) as im:
         assert im.n_frames == 6
-        assert im.size == (round(demo.FIGSIZE[0] * 40), round(demo.FIGSIZE[1] * 40))
+        assert im.size == (round(animation.FIGSIZE[0] * 40), round(animation.FIGSIZE[1] * 40))
         assert abs(im.info["duration"] - 200) <= 10  # 5 fps, in GIF's 10 ms steps
     assert info["size"] == (400, 160) and info["frames"] == 6
     cyc = info["frame_cycles"]
@@ -72,13 +74,13 @@ def test_breaks_are_reported_and_marked_in_the_frames_after_them(breaking):
     assert info["breaks"] > 0 and info["break_cycles"] == [2000]
     cyc = np.array(info["frame_cycles"])
     first_after = int(np.searchsorted(cyc, 2000))  # the first frame showing the fragments
-    # the frame after the break and the next one (demo.MARK_FRAMES) mark the new discs
-    assert info["break_frames"] == list(range(first_after, first_after + demo.MARK_FRAMES))
+    # the frame after the break and the next one (animation.MARK_FRAMES) mark the new discs
+    assert info["break_frames"] == list(range(first_after, first_after + animation.MARK_FRAMES))
     box = info["bed_pixels"]
     for k, rgb in enumerate(frames):
         bed = _bed(rgb, box)
-        magenta = _count(bed, demo._BROKE_EDGE)
-        orange = _count(bed, demo._FRAGMENT_FACE)
+        magenta = _count(bed, plot.BROKE_EDGE_ANIMATION)
+        orange = _count(bed, plot.FRAGMENT_FACE)
         if k in info["break_frames"]:
             assert magenta > 20, f"frame {k}: the break is not marked in the bed"
         else:
@@ -120,11 +122,11 @@ def test_painter_draws_the_history_up_to_each_frame_and_marks_new_discs():
     snaps = [_snap(0, before, 3, 0), _snap(400, before, 3, 0), _snap(600, after, 7, 1),
              _snap(800, after, 7, 1), _snap(1000, after, 7, 1)]
     events = [{"cycle": 500, "x": 5.0, "y": 2.0, "r": 1.0}]
-    fig = Figure(figsize=demo.FIGSIZE, dpi=30)
+    fig = Figure(figsize=animation.FIGSIZE, dpi=30)
     FigureCanvasAgg(fig)
-    p = demo._Painter(fig, snaps, history, events, "test")
+    p = animation.Painter(fig, snaps, history, events, "test")
     lengths, marked, ringed, titles = [], [], [], []
-    magenta, orange = to_rgba(demo._BROKE_EDGE), to_rgba(demo._FRAGMENT_FACE)
+    magenta, orange = to_rgba(plot.BROKE_EDGE_ANIMATION), to_rgba(plot.FRAGMENT_FACE)
     for i in range(len(snaps)):
         p.draw(i)
         fig.canvas.draw()
@@ -145,17 +147,17 @@ def test_painter_draws_the_history_up_to_each_frame_and_marks_new_discs():
 
 def test_frame_schedule_puts_frames_where_things_happen():
     cycles = np.arange(0, 1001, 10)
-    flat = demo.frame_schedule(cycles, np.zeros(len(cycles)), np.zeros(len(cycles)), 11)
+    flat = animation.frame_schedule(cycles, np.zeros(len(cycles)), np.zeros(len(cycles)), 11)
     assert list(cycles[flat]) == list(range(0, 1001, 100))  # nothing happens: even spacing
     force = np.where(cycles < 800, 1e6, 1e6 * 10 ** ((cycles - 800) / 50.0))
     broken = np.where(cycles >= 900, 4, 0)
-    idx = demo.frame_schedule(cycles, force, broken, 21)
+    idx = animation.frame_schedule(cycles, force, broken, 21)
     assert len(idx) == 21 and idx[0] == 0 and idx[-1] == len(cycles) - 1
     assert np.all(np.diff(idx) > 0)
     late = int(np.sum(cycles[idx] > 800))
     assert late >= 12, f"only {late} of 21 frames in the last fifth, where the force rises"
     # as many frames as snapshots: every snapshot
-    assert list(demo.frame_schedule(cycles[:5], force[:5], broken[:5], 5)) == [0, 1, 2, 3, 4]
+    assert list(animation.frame_schedule(cycles[:5], force[:5], broken[:5], 5)) == [0, 1, 2, 3, 4]
 
 
 @pytest.mark.parametrize("argv, words", [
@@ -195,7 +197,7 @@ def test_bad_values_raise_errors_that_name_them(tmp_path):
 
 
 def test_mp4_without_ffmpeg_says_so(tmp_path, monkeypatch, capsys):
-    monkeypatch.setattr(demo, "_ffmpeg", lambda: None)
+    monkeypatch.setattr(demo, "ffmpeg", lambda: None)
     scene = load_scene("standard", {"scene.cycles": 100})
     with pytest.raises(ValueError, match="mp4 output needs ffmpeg, and no ffmpeg is on PATH"):
         demo.make_demo(scene, tmp_path / "x.mp4")
@@ -238,5 +240,5 @@ def test_no_display_means_no_window(monkeypatch):
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     monkeypatch.setattr(demo.sys, "platform", "linux")
-    backend, why = demo.display_backend()
+    backend, why = animation.display_backend()
     assert backend is None and "DISPLAY" in why and "WAYLAND_DISPLAY" in why

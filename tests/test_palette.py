@@ -18,16 +18,6 @@ def test_the_palette_is_public_and_complete():
             "COUNT_COLOUR", "NOTE_COLOUR"} <= set(PALETTE) <= set(plot.__all__)
 
 
-def test_demo_and_micro_scenes_use_plots_palette():
-    from crushbed.analysis import demo
-    from crushbed.studies import microscenes
-
-    assert demo._DISC_FACE == plot.DISC_FACE and demo._BROKE_EDGE == plot.BROKE_EDGE_ANIMATION
-    assert demo._FORCE_COLOUR == plot.FORCE_COLOUR and demo._CURVE_COLOUR == plot.CURVE_COLOUR
-    assert microscenes._DISC_EDGE == plot.DISC_EDGE and microscenes._NOTE == plot.NOTE_COLOUR
-    assert microscenes._WALL_COLOUR == plot.WALL_COLOUR and microscenes.DPI == plot.DPI
-
-
 def test_no_module_copies_a_palette_colour():
     hexes = {v.lower() for v in PALETTE.values() if v.startswith("#")}
     copies = []

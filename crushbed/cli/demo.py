@@ -12,6 +12,7 @@ from crushbed.build.presets import PHYSICAL_LOADING
 from crushbed.cli import common
 from crushbed.engines import ENGINES
 from crushbed.errors import SceneError
+from crushbed.plot.animation import FIGSIZE
 
 
 def parser() -> argparse.ArgumentParser:
@@ -39,7 +40,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--friction", type=common.float_range(0.0, strict=False), default=None,
                    help="friction coefficient of every material (thesis: 0.05 low, 1.0 high)")
     p.add_argument("--dpi", type=common.int_at_least(10), default=demo.DPI,
-                   help=f"resolution; a frame is {demo.FIGSIZE[0]:g} x {demo.FIGSIZE[1]:g} "
+                   help=f"resolution; a frame is {FIGSIZE[0]:g} x {FIGSIZE[1]:g} "
                         f"inches (default {demo.DPI})")
     p.add_argument("--no-network", action="store_true", help="do not draw the contact forces")
     p.add_argument("--no-window", action="store_true",

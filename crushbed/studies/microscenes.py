@@ -240,14 +240,6 @@ def squeeze_seed(engine: str = "ball", window: int = 20, t_end: float = 0.3,
 
 # ---------------------------------------------------------------- drawing
 
-#: Default resolution of the figures, dots per inch (crushbed.plot's).
-DPI = plot.DPI
-# the palette is crushbed.plot's
-_DISC_FACE = plot.DISC_FACE
-_DISC_EDGE = plot.DISC_EDGE
-_FORCE_COLOUR = plot.FORCE_COLOUR
-_WALL_COLOUR = plot.WALL_COLOUR
-_NOTE = plot.NOTE_COLOUR
 
 
 def _scene_walls(scene: Scene) -> list[tuple[np.ndarray, np.ndarray]]:
@@ -264,16 +256,16 @@ def _draw_state(ax, x, r, walls, contacts: Contacts | None, fmax: float,
     r = np.asarray(r, float)
     ax.add_collection(EllipseCollection(
         2 * r, 2 * r, np.zeros(len(r)), units="xy", offsets=x, offset_transform=ax.transData,
-        facecolors=_DISC_FACE, edgecolors=_DISC_EDGE, linewidths=0.8, zorder=1))
+        facecolors=plot.DISC_FACE, edgecolors=plot.DISC_EDGE, linewidths=0.8, zorder=1))
     segs = np.array([np.stack([np.asarray(a, float), np.asarray(b, float)]) for a, b in walls])
-    ax.add_collection(LineCollection(segs, colors=_WALL_COLOUR, linewidths=4.0,
+    ax.add_collection(LineCollection(segs, colors=plot.WALL_COLOUR, linewidths=4.0,
                                      capstyle="butt", zorder=3))
     if contacts is not None and len(contacts):
         lines, _, _ = network_segments(x, contacts)
         fn = contacts.fn[contacts.unique() & (contacts.fn > 0)]
         if len(lines):
             widths = np.maximum(MAX_WIDTH * fn / fmax, 2 * MIN_WIDTH)
-            ax.add_collection(LineCollection(lines, linewidths=widths, colors=_FORCE_COLOUR,
+            ax.add_collection(LineCollection(lines, linewidths=widths, colors=plot.FORCE_COLOUR,
                                              capstyle="butt", zorder=2))
     for xi, label in zip(x, labels, strict=False):
         ax.text(xi[0], xi[1], label, ha="center", va="center", fontsize=11,
@@ -328,7 +320,7 @@ def _collapse_force(run: ThreeDiscsRun, R: float = 1.0) -> float:
 
 def figure_5_7(path: str | Path, engine: str = "ball", friction: float = 1.0,
                runs: tuple[ThreeDiscsRun, ThreeDiscsRun] | None = None,
-               dpi: float = DPI) -> ThreeDiscsFigure:
+               dpi: float = plot.DPI) -> ThreeDiscsFigure:
     """Thesis 5.3, Fig. 5.7: "Demonstration that friction enables a structure to sustain load
     immediately without collapsing", as a PNG.
 
@@ -388,7 +380,7 @@ def figure_5_7(path: str | Path, engine: str = "ball", friction: float = 1.0,
             fontsize=8.5, va="top")
     ax.set_title("(a) initial configuration", loc="left", fontsize=11)
     ax.set_xlabel("R = 1; the discs just touch; no load", loc="left", fontsize=9,
-                  color=_NOTE)
+                  color=plot.NOTE_COLOUR)
 
     captions = [
         ("(b) without friction (μ = 0): the structure collapses",
@@ -403,7 +395,7 @@ def figure_5_7(path: str | Path, engine: str = "ball", friction: float = 1.0,
         ax = fig.add_subplot(grid[row, 0])
         _draw_state(ax, d["x"], d["r"], walls, c, fmax, lim)
         ax.set_title(title, loc="left", fontsize=11)
-        ax.set_xlabel(note, loc="left", fontsize=9, color=_NOTE)
+        ax.set_xlabel(note, loc="left", fontsize=9, color=plot.NOTE_COLOUR)
 
     ax = fig.add_subplot(grid[:, 1])
     for run, colour, label in ((smooth, "tab:red", "μ = 0"),
@@ -432,7 +424,7 @@ def figure_5_7(path: str | Path, engine: str = "ball", friction: float = 1.0,
     ax.text(0.98, 0.3, "without friction the top disc runs ahead of the platen,\n"
             "which its dashpot holds back behind the driver:\n"
             "the force builds once the platen reaches the lined-up discs",
-            transform=ax.transAxes, ha="right", va="center", fontsize=8.5, color=_NOTE)
+            transform=ax.transAxes, ha="right", va="center", fontsize=8.5, color=plot.NOTE_COLOUR)
 
     fig.suptitle("Thesis Fig. 5.7: Demonstration that friction enables a structure to sustain "
                  "load immediately without collapsing", fontsize=12.5)
@@ -442,7 +434,7 @@ def figure_5_7(path: str | Path, engine: str = "ball", friction: float = 1.0,
         "settle for 2000 cycles\n(without friction the bottom discs keep sliding apart). "
         f"Contact forces: line width ∝ normal force, {MAX_WIDTH:g} pt = {fmax:.4g}.\n"
         "Forces, lengths and times are the scene's units (the thesis gives none).",
-        fontsize=9, color=_NOTE)
+        fontsize=9, color=plot.NOTE_COLOUR)
     plot.save(fig, path, tight=False)
     return result
 
@@ -480,7 +472,7 @@ class SeedFigure:
 
 
 def figure_5_16(path: str | Path, engine: str = "ball", run: SeedRun | None = None,
-                window: int = 20, dpi: float = DPI) -> SeedFigure:
+                window: int = 20, dpi: float = plot.DPI) -> SeedFigure:
     """Thesis 5.7, Fig. 5.16: "Collapse of a force structure within a bed" (the watermelon
     seed), as a PNG.
 
@@ -550,7 +542,7 @@ def figure_5_16(path: str | Path, engine: str = "ball", run: SeedRun | None = No
         ax.set_title(title, loc="left", fontsize=10)
         ax.set_xlabel(f"t = {ts:.3f}; B's offset e = {x[1, 0]:.2f} R\n"
                       f"platen force (window mean): {fj:.4g}", loc="left", fontsize=9,
-                      color=_NOTE)
+                      color=plot.NOTE_COLOUR)
 
     ax = fig.add_subplot(grid[1, :])
     ax.plot(t, f, color="tab:blue", lw=0.6, alpha=0.45, label=f"{engine}: each cycle")
@@ -588,7 +580,7 @@ def figure_5_16(path: str | Path, engine: str = "ball", run: SeedRun | None = No
         f"Snapshots (b)-(d): the middle cycle of a window of {window} cycles, contact "
         f"forces averaged over the window; line width ∝ normal force, {MAX_WIDTH:g} pt = "
         f"{fmax:.4g}.\nForces, lengths and times are the scene's units (the thesis gives "
-        "none).", fontsize=9, color=_NOTE)
+        "none).", fontsize=9, color=plot.NOTE_COLOUR)
     plot.save(fig, path, tight=False)
     return result
 
