@@ -2,7 +2,7 @@
 the engine parameter.
 
 Every physics test that the engines share takes the `engine` fixture, so it runs on each
-registered engine (ARCHITECTURE 9).
+registered engine.
 """
 
 from __future__ import annotations

@@ -76,10 +76,11 @@ def test_an_operation_reading_what_it_did_not_ask_for_is_told_so():
         def write(self, state):
             state.contacts  # noqa: B018
 
+    # at cycle 250 the breakage check fetches the contacts for itself: still not Careless's
     sim = Simulation(load_scene("standard", SHORT))
-    sim.operations.writers.append(Careless(100))
-    with pytest.raises(LookupError, match="'contacts' was not fetched"):
-        sim.run(100)
+    sim.operations.writers.append(Careless(Cycles([250])))
+    with pytest.raises(LookupError, match="'contacts' was not asked for"):
+        sim.run(300)
 
 
 def test_snapshots_follow_breakage_records():
@@ -95,3 +96,53 @@ def test_snapshots_follow_breakage_records():
     assert np.all(s.disc_id[s.generation == 1] >= scene.bed.n)
     np.testing.assert_allclose(np.pi * np.sum(s.r ** 2) + sim.fines_area, scene.bed.area(),
                                rtol=1e-12)
+
+
+def test_triggers_combine_and_refuse_what_is_not_one():
+    from crushbed.sim.triggers import Periodic, as_trigger
+
+    t = Periodic(100) | Cycles([150, 333])
+    assert [c for c in range(0, 401) if t(c)] == [0, 100, 150, 200, 300, 333, 400]
+    assert [t.next_after(c) for c in (0, 100, 149, 150, 333)] == [100, 150, 150, 200, 400]
+    assert as_trigger(np.int64(50)) == Periodic(50)
+    for bad in (True, "100", 2.5):
+        with pytest.raises(TypeError, match="a trigger is a Trigger or a whole number"):
+            as_trigger(bad)
+
+
+def test_a_trigger_that_goes_backwards_is_named_not_a_hang():
+    class Stuck(Cycles):
+        def next_after(self, cycle):
+            return cycle
+
+    sim = Simulation(load_scene("standard", SHORT))
+    sim.operations.writers.append(Recorder(Stuck([1])))
+    with pytest.raises(RuntimeError, match="Recorder: its trigger .* gave cycle 0 as the next"):
+        sim.run(100)
+
+
+def test_a_failing_output_does_not_hide_why_the_run_stopped(tmp_path):
+    """A writer whose finish fails is noted on the SimulationError that stopped the run, which
+    stays the error raised; the other writers still finish (run.json says failed)."""
+    import json
+
+    from crushbed.errors import SimulationError
+    from crushbed.sim.operations import Check
+
+    class BrokenAtEnd(Writer):
+        def finish(self, state, status):
+            raise OSError("disk full")
+
+    class StopAt200(Check):
+        def check(self, state):
+            if state.cycle == 200:
+                raise SimulationError("stopped for the test", "energy")
+
+    sim = Simulation(load_scene("standard", SHORT), out=tmp_path)
+    sim.operations.writers.insert(0, BrokenAtEnd(Cycles([])))
+    sim.operations.checks.append(StopAt200(100))
+    with pytest.raises(SimulationError, match="stopped for the test") as stopped:
+        sim.run()
+    assert stopped.value.kind == "energy"
+    assert any("disk full" in n for n in stopped.value.__notes__)
+    assert json.loads((tmp_path / "run.json").read_text())["status"].startswith("failed")

@@ -102,6 +102,9 @@ def record(sim, cycles: int, frames: int, network: bool = True,
                                                                 sim.engine.cycles_per_step)),
                       contacts=network, at_start=True)
     sim.operations.writers.append(snaps)
+    history = sim.history_writer
+    plain = history.trigger
+    history.trigger = plain | snaps.trigger  # a history row at every snapshot too
     t0 = time.perf_counter()
     warm_up(sim.scene, sim.engine.name)
     if progress and time.perf_counter() - t0 > 2.0:
@@ -113,6 +116,7 @@ def record(sim, cycles: int, frames: int, network: bool = True,
         return snaps.snapshots, str(exc)
     finally:
         sim.operations.writers.remove(snaps)
+        history.trigger = plain
     return snaps.snapshots, None
 
 

@@ -27,15 +27,16 @@ same amount, and a step above the stable limit has the whole run to show itself.
 
 A cell's outcome (OUTCOMES) is "physical" (the run completed, nothing flagged), "flagged" (it
 completed but the engine put a warning in `engine.warnings`: pymunk's jammed rigid bed under a
-kinematic wall), the `SimulationError.kind` that stopped it (`crushbed.sim.checks.KINDS`:
-"energy", "overlap", "escape", "nan", "wall_force", ...) with the cycle it stopped at, or
-"chatter": completed with no detector firing, but a disc's motion flips sign at every step in
-the hold (`chatter_speed`), the mark of an unstable mode held in check by slip or the velocity
-cap, which the runner's detectors do not see. For the ball engine the build-time step check is
-off (engine option check_step = false), so that a step above the stable limit runs and the
-run's own detectors name what happens; whether the check would have refused the step is
-recorded apart (`refused_at_build`). The velocity cap is off unless `BedSpec.velocity_cap` sets
-it (it hides blow-ups: docs/stability.md).
+kinematic wall), the `SimulationError.kind` that stopped it (`crushbed.sim.checks.KINDS`: "energy",
+"overlap", "escape", "nan", "wall_force", ...) with the cycle it stopped at, or "chatter":
+completed with no detector firing, but a disc's motion flips sign at every step in the hold (over
+the CHATTER_STEPS single cycles before mid-hold and before the end, read by a writer;
+`chatter_speed` is the same test on a bare engine), the mark of an unstable mode held in check by
+slip or the velocity cap, which the runner's detectors do not see. For the ball engine the
+build-time step check is off (engine option check_step = false), so that a step above the stable
+limit runs and the run's own detectors name what happens; whether the check would have refused the
+step is recorded apart (`refused_at_build`). The velocity cap is off unless `BedSpec.velocity_cap`
+sets it (it hides blow-ups: docs/stability.md).
 
 `rotation_limit`, `caged_disc` and `caged_disc_growth` check the known fact that a small
 frictional disc with several contacts sits near the edge of the explicit scheme at FRAC 0.2.
@@ -339,11 +340,11 @@ class _Motion(Writer):
 def chatter_speed(engine, steps: int = CHATTER_STEPS) -> float:
     """The largest speed that flips sign at every one of `steps` single steps.
 
-    Advances `engine` by `steps` cycles, one at a time, and follows each disc's surface speed
-    w r and velocity components. A mode whose step is above its stable limit grows with an
-    eigenvalue below -1 (central differences; also the explicit dashpot of an overdamped
-    mode), so it flips sign every step; rattlers, waves and the bed's own motion do not. When
-    slip or the velocity cap bounds the growth, nothing else in the run shows it. Returns the
+    Advances `engine` by steps + 1 cycles, one at a time (`steps` changes between them), and follows
+    each disc's surface speed w r and velocity components. A mode whose step is above its stable
+    limit grows with an eigenvalue below -1 (central differences; also the explicit dashpot of an
+    overdamped mode), so it flips sign every step; rattlers, waves and the bed's own motion do not.
+    When slip or the velocity cap bounds the growth, nothing else in the run shows it. Returns the
     smallest magnitude over the steps of the fastest such speed (0 when none), length/time.
     """
     hist = []
@@ -395,6 +396,8 @@ def run_cell(cell: Cell, bed, spec: BedSpec, cycles: int, travel: float) -> dict
     try:
         sim = Simulation(scene)
         sim.operations.writers.append(motion)
+        # a history row half way through the hold too, as when the run was made in two calls
+        sim.history_writer.trigger = sim.history_writer.trigger | Cycles([mid])
         sim.run(cycles)
         warnings = list(sim.engine.warnings)
         flipping = motion.flipping

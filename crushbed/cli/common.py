@@ -141,4 +141,6 @@ def guarded(body: Callable[[Sequence[str] | None], int | None],
         return error(exc)
     except SimulationError as exc:
         print(f"crushbed: the run stopped: {exc}", file=sys.stderr)
+        for note in getattr(exc, "__notes__", []):
+            print(f"crushbed: {note}", file=sys.stderr)
         return 3

@@ -1,4 +1,4 @@
-"""The engine protocol and the registry of engines (ARCHITECTURE 5).
+"""The engine protocol and the registry of engines (docs/architecture.md).
 
 An engine owns the discs' motion and the contact forces; everything else (stress, failure,
 breakage geometry, triggers, outputs) is shared and lives outside (crushbed.physics,

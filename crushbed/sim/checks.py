@@ -1,4 +1,4 @@
-"""Checks that stop a run going unphysical, the same for every engine (ARCHITECTURE 13).
+"""Checks that stop a run going unphysical, the same for every engine (docs/architecture.md).
 
 The engines stop themselves on what only they can see at every step (a NaN, a disc through a
 wall, an overlap past the limit: SimulationError kinds "nan", "escape", "overlap"). The run loop

@@ -7,7 +7,11 @@ in `Simulation.run`'s docstring):
 - `Updater`: changes the run (wall motion, the bed: crushbed.sim.updaters); it returns True when
   it changed the discs, so the loop fetches the state again for what follows.
 - `Writer`: only observes (history, events, run info, checkpoints, snapshots, figures, VTK:
-  crushbed.sim.writers). Writers never change the bed.
+  crushbed.sim.writers). Writers never change the bed. A writer with its own trigger makes the
+  loop stop more often: the physics does not see it (ball runs byte-identical, pymunk to its
+  rounding), but what is summed per stretch does (the energy budget of checks.EnergyCheck, the
+  run's time to the last digit, and pymunk's jammed-bed flag, which needs two jammed calls in
+  a row).
 
 Each operation has a `trigger` (crushbed.sim.triggers; an int n means Periodic(n)) and `needs`,
 the engine state it reads (crushbed.sim.state.NEEDS). A trigger of None means "at every stop of

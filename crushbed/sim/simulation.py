@@ -1,4 +1,4 @@
-"""The run loop: one Simulation, its operations on triggers (ARCHITECTURE 1-4, 12).
+"""The run loop: one Simulation, its operations on triggers (docs/architecture.md).
 
 Everything periodic is an operation attached to `Simulation.operations` (checks, updaters,
 writers: crushbed.sim.operations); nothing outside this loop advances the engine in chunks. A
@@ -124,15 +124,17 @@ class Simulation:
                 self._advance(target)
         except SimulationError as exc:
             self.status = f"failed at cycle {self.cycle}: {exc}"
-            self._finish(started)
-            raise SimulationError(
+            self._finish_after(exc, started)
+            stopped = SimulationError(
                 f"{exc} (stopped at cycle {self.cycle}; "
                 + (f"history and run.json in {self.out})" if self.out else "no outputs)"),
-                exc.kind,
-            ) from exc
+                exc.kind)
+            for note in getattr(exc, "__notes__", []):
+                stopped.add_note(note)
+            raise stopped from exc
         except BaseException as exc:
             self.status = f"interrupted at cycle {self.cycle}: {type(exc).__name__}"
-            self._finish(started)
+            self._finish_after(exc, started)
             raise
         self.status = "completed"
         self._finish(started)
@@ -145,8 +147,14 @@ class Simulation:
 
     def _advance(self, target: int) -> None:
         ops = self.operations
-        nexts = [op.next_after(self.cycle) for op in ops]
-        stop = min([c for c in nexts if c is not None] + [target])
+        stop = target
+        for op in ops:
+            c = op.next_after(self.cycle)
+            if c is not None and c <= self.cycle:
+                raise RuntimeError(f"{type(op).__name__}: its trigger {op.trigger!r} gave "
+                                   f"cycle {c} as the next after {self.cycle}")
+            if c is not None:
+                stop = min(stop, c)
         k = stop - self.cycle
         dt = self.engine.dt
         self.report = self.engine.step(k)
@@ -158,24 +166,39 @@ class Simulation:
         writers = [op for op in ops.writers if op.due(stop, target)]
         state = self.state(_union(checks + updaters + writers), elapsed)
         for op in checks:
-            op.check(state)
-        for i, op in enumerate(updaters):
+            op.check(state.view(op.needs))
+        for op in updaters:
             before = state.fetched("discs")
             if before is None:
                 before = self.engine.discs()
-            if op.update(state, self.engine):
-                changed = self.state(NEEDS, elapsed)
+            if op.update(state.view(op.needs), self.engine):
+                state = self.state(NEEDS, elapsed)  # the discs changed: read everything anew
                 for other in ops:
-                    other.bed_changed(changed, before)
-                state = self.state(_union(updaters[i + 1:] + writers), elapsed)
+                    other.bed_changed(state, before)
         for op in writers:
-            op.write(state)
+            op.write(state.view(op.needs))
 
     def _finish(self, started: float) -> None:
+        """Every operation's `finish`, each even when another one failed; the first failure is
+        raised after all have run."""
         self.wall_seconds += _time.perf_counter() - started
         state = self.state()
+        failed = None
         for op in self.operations:
-            op.finish(state, self.status)
+            try:
+                op.finish(state, self.status)
+            except Exception as exc:
+                failed = failed or exc
+        if failed is not None:
+            raise failed
+
+    def _finish_after(self, exc: BaseException, started: float) -> None:
+        """_finish on the way out of a failed run: a failure there is noted on `exc`, which
+        stays the error the caller sees."""
+        try:
+            self._finish(started)
+        except Exception as err:
+            exc.add_note(f"and then writing the outputs failed: {type(err).__name__}: {err}")
 
     def state(self, needs=NEEDS, elapsed: float = 0.0) -> State:
         """The run now, with `needs` (default: everything) read from the engine."""

@@ -2,12 +2,14 @@
 
 OpenMM's reporters each say what they need at their next report and the simulation fetches the
 union once; here each operation lists its `needs` (a subset of NEEDS) and the run loop fetches
-their union from the engine at a due cycle into a `State`. Reading a field nobody asked for is
-an error that names it, so an operation cannot silently depend on what another one fetched.
+their union from the engine at a due cycle into a `State`. Each operation then gets a view of it
+that holds only its own `needs`: reading a field it did not ask for is an error that names it,
+so an operation cannot silently depend on what another one fetched.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -80,6 +82,7 @@ class State:
     substeps: int
     n_discs: int
     _fetched: dict = field(default_factory=dict, repr=False)
+    _allowed: frozenset | None = field(default=None, repr=False)
 
     @classmethod
     def fetch(cls, engine, needs: set[str], **kw) -> State:
@@ -102,7 +105,14 @@ class State:
         """Field `name` if it was fetched, else None."""
         return self._fetched.get(name)
 
+    def view(self, needs) -> State:
+        """This state for an operation that asked for `needs` only (the fetched data shared)."""
+        return dataclasses.replace(self, _allowed=frozenset(needs))
+
     def _get(self, name: str):
+        if self._allowed is not None and name not in self._allowed:
+            raise LookupError(f"state field {name!r} was not asked for: add it to the "
+                              "operation's `needs`")
         try:
             return self._fetched[name]
         except KeyError:
@@ -131,7 +141,7 @@ class State:
     @property
     def wall_normal_forces(self) -> np.ndarray:
         """The bed's force on each wall along the wall's outward normal (+ compressive), (W,)."""
+        forces, walls = self.wall_forces, self.walls
         if "wall_normal_forces" not in self._fetched:
-            self._fetched["wall_normal_forces"] = wall_normal_forces(self.wall_forces,
-                                                                     self.walls)
+            self._fetched["wall_normal_forces"] = wall_normal_forces(forces, walls)
         return self._fetched["wall_normal_forces"]

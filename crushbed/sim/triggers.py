@@ -7,6 +7,7 @@ call up to the next cycle at which anything has to happen.
 
 from __future__ import annotations
 
+import numbers
 from dataclasses import dataclass
 
 
@@ -20,6 +21,9 @@ class Trigger:
 
     def __and__(self, other: Trigger) -> Trigger:
         return And(self, other)
+
+    def __or__(self, other: Trigger) -> Trigger:
+        return Or(self, other)
 
 
 @dataclass(frozen=True)
@@ -104,10 +108,27 @@ class And(Trigger):
         raise RuntimeError("trigger search did not converge")
 
 
+@dataclass(frozen=True)
+class Or(Trigger):
+    a: Trigger
+    b: Trigger
+
+    def __call__(self, cycle: int) -> bool:
+        return self.a(cycle) or self.b(cycle)
+
+    def next_after(self, cycle: int) -> int | None:
+        nexts = [n for n in (self.a.next_after(cycle), self.b.next_after(cycle)) if n is not None]
+        return min(nexts, default=None)
+
+
 #: Never fires: for operations that act only at the start or end of a run call.
 NEVER = Cycles(())
 
 
 def as_trigger(t: Trigger | int) -> Trigger:
     """An int is shorthand for Periodic(int)."""
-    return Periodic(int(t)) if isinstance(t, int) else t
+    if isinstance(t, Trigger):
+        return t
+    if isinstance(t, numbers.Integral) and not isinstance(t, bool):
+        return Periodic(int(t))
+    raise TypeError(f"a trigger is a Trigger or a whole number of cycles, got {t!r}")

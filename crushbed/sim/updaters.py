@@ -61,11 +61,9 @@ class Breakage(Updater):
         super().__init__(Periodic(b.interval) & After(b.start - 1))
         self.settings = b
         self.rng = rng
-        self.last_broken = 0
 
     def update(self, state: State, engine) -> bool:
-        self.last_broken = self._break(state, engine)
-        return self.last_broken > 0
+        return self._break(state, engine) > 0
 
     def _break(self, state: State, engine) -> int:
         b, rec = self.settings, state.records
@@ -85,21 +83,23 @@ class Breakage(Updater):
                                                  d["x"][parents], fx)
         nf = fr.size
         fmat = np.repeat(d["material"][parents], 4)
+        # the records after the break, made first: they change only once the engine has the
+        # fragments, so a failure in between leaves records and discs that agree
+        keep = surviving_order(len(d["r"]), parents)
+        strength = np.concatenate([rec.strength[keep],
+                                   b.strength.sample(2.0 * fr.reshape(-1), self.rng)])
+        generation = np.concatenate([rec.generation[keep],
+                                     np.repeat(rec.generation[parents] + 1, 4)])
+        disc_id = np.concatenate([rec.disc_id[keep], np.arange(rec.next_id, rec.next_id + nf)])
+        events = [{
+            "cycle": state.cycle, "disc_id": int(rec.disc_id[p]), "x": d["x"][p, 0],
+            "y": d["x"][p, 1], "r": d["r"][p], "generation": int(rec.generation[p]),
+            "value": ev.value[p], "strength": ev.strength[p], "angle": angle[k],
+        } for k, p in enumerate(parents)]
         engine.replace_discs(parents, fx.reshape(-1, 2), fr.reshape(-1), fv.reshape(-1, 2),
                              fw.reshape(-1), fmat)
-        for k, p in enumerate(parents):
-            rec.events.append({
-                "cycle": state.cycle, "disc_id": int(rec.disc_id[p]), "x": d["x"][p, 0],
-                "y": d["x"][p, 1], "r": d["r"][p], "generation": int(rec.generation[p]),
-                "value": ev.value[p], "strength": ev.strength[p], "angle": angle[k],
-            })
-        keep = surviving_order(len(d["r"]), parents)
-        rec.strength = np.concatenate([rec.strength[keep],
-                                       b.strength.sample(2.0 * fr.reshape(-1), self.rng)])
-        rec.generation = np.concatenate([rec.generation[keep],
-                                         np.repeat(rec.generation[parents] + 1, 4)])
-        rec.disc_id = np.concatenate([rec.disc_id[keep],
-                                      np.arange(rec.next_id, rec.next_id + nf)])
+        rec.strength, rec.generation, rec.disc_id = strength, generation, disc_id
+        rec.events += events
         rec.next_id += nf
         rec.n_broken += len(parents)
         rec.fines_area += float(np.sum(breakage_mod.fines_area(d["r"][parents])))

@@ -231,6 +231,8 @@ class VTK(Writer):
         if sweep_mode not in SWEEP_MODES:
             raise ValueError(f"sweep_mode must be one of {', '.join(SWEEP_MODES)}; "
                              f"got {sweep_mode!r}")
+        if trigger is None:
+            raise ValueError("the VTK writer needs a trigger: every how many cycles to write")
         super().__init__(trigger)
         self.folder = Path(folder)
         self.sweep = sweep

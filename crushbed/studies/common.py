@@ -28,6 +28,7 @@ import numpy as np
 from crushbed.build.presets import PHYSICAL_LOADING
 from crushbed.build.scene import load_scene
 from crushbed.errors import SimulationError
+from crushbed.model import Scene
 from crushbed.sim.operations import Writer
 from crushbed.sim.simulation import Simulation
 from crushbed.sim.triggers import Cycles
@@ -125,23 +126,32 @@ def consolidate(seed: int, engine: str, plan: Plan, folder: Path,
 
 
 def run_branch(checkpoint: Path, seed: int, engine: str, branch: Branch, end: int,
-               snapshots: Sequence[int] = (), writers: Sequence[Writer] = ()) -> BranchResult:
+               snapshots: Sequence[int] = (),
+               writers: Sequence[Callable[[Scene], Writer]] = ()) -> BranchResult:
     """Continue the consolidated bed with `branch`'s settings to cycle `end`, recording the bed
     and its contacts at each cycle of `snapshots`; the last cycle reached (`end`, or where a
-    check stopped the run) is always recorded. `writers` are attached to the run too (a
-    per-cycle trace, say)."""
+    check stopped the run) is always recorded. `writers` make writers for the branch's scene,
+    attached to the run too (a per-cycle trace, say).
+
+    The history has a row at every sample and also at each snapshot cycle and each cycle of the
+    writers' triggers (the cycles the studies' tables were measured with)."""
     sc = scene(seed, engine, {**LOW, **branch.overrides})
     # The checkpoint keeps the consolidation's strengths (3.0e7 each); a branch with its own
     # strength model (another criterion's units, Weibull) draws every disc's strength anew.
     sim = Simulation.from_checkpoint(checkpoint, sc, engine=engine, redraw_strengths=True)
     snaps = Snapshots(sc, Cycles({c for c in snapshots if sim.cycle < c <= end} | {end}))
-    sim.operations.writers += [snaps, *writers]
+    extra = [make(sc) for make in writers]
+    sim.operations.writers += [snaps, *extra]
+    history = sim.history_writer
+    for op in (snaps, *extra):
+        history.trigger = history.trigger | op.trigger
     status = "completed"
     started = time.perf_counter()
     try:
         sim.run(end - sim.cycle)
     except SimulationError as exc:
         status = f"stopped at cycle {sim.cycle} ({exc.kind})"
+    if not snaps.snapshots or snaps.snapshots[-1].cycle != sim.cycle:
         snaps.snapshots.append(sim.snapshot())
     return BranchResult(branch.name, seed, sim.engine.name, sim.history(), list(sim.events),
                         {s.cycle: s for s in snaps.snapshots}, status,

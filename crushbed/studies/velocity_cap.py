@@ -98,9 +98,14 @@ class Trace(Writer):
 def run_traced(checkpoint: Path, seed: int, engine: str, branch: Branch, end: int,
                every: int = 1) -> tuple[BranchResult, dict]:
     """`common.run_branch` (no snapshots but the last) with a `Trace` every `every` cycles."""
-    trace = Trace(common.scene(seed, engine, branch.overrides), every)
+    traces = []
+
+    def trace(scene) -> Trace:
+        traces.append(Trace(scene, every))
+        return traces[-1]
+
     res = common.run_branch(checkpoint, seed, engine, branch, end, writers=[trace])
-    return res, trace.columns()
+    return res, traces[0].columns()
 
 
 def task(args: tuple) -> dict:
