@@ -1,4 +1,7 @@
-"""The two errors a user sees: a scene that cannot be simulated, and a run that went unphysical."""
+"""The errors a user sees: a scene that cannot be simulated, a run that went unphysical, and a
+run stopped by a signal."""
+
+from pathlib import Path
 
 
 class SceneError(ValueError):
@@ -15,3 +18,15 @@ class SimulationError(RuntimeError):
     def __init__(self, message: str, kind: str = "unphysical") -> None:
         super().__init__(message)
         self.kind = kind
+
+
+class Interrupted(KeyboardInterrupt):
+    """The run was stopped by a signal (SIGINT, SIGTERM) at an exact cycle: the stretch under
+    way was finished, and the outputs (a checkpoint included) are those of that cycle."""
+
+    def __init__(self, signal: str, cycle: int, out: Path | None = None) -> None:
+        super().__init__(f"{signal} at cycle {cycle}")
+        self.signal = signal
+        self.cycle = cycle
+        #: the checkpoint of that cycle, where the run had an output folder
+        self.checkpoint = out / "checkpoints" / f"cycle_{cycle:07d}" if out else None

@@ -17,7 +17,7 @@ import sys
 from collections.abc import Callable, Iterable, Sequence
 from typing import Any
 
-from crushbed.errors import SceneError, SimulationError
+from crushbed.errors import Interrupted, SceneError, SimulationError
 
 __all__ = ["add_ensemble_arguments", "ensemble_kwargs", "error", "float_range", "guarded",
            "int_at_least", "parse_overrides", "parse_value", "positive_int"]
@@ -129,7 +129,8 @@ def guarded(body: Callable[[Sequence[str] | None], int | None],
             argv: Sequence[str] | None) -> int:
     """`body(argv)` with the library's errors turned into a one-line message and an exit code:
     2 for bad input (SceneError, a missing file, a bad value, an optional dependency not
-    installed), 3 for a run a detector stopped (SimulationError). argparse's own errors exit 2
+    installed), 3 for a run a detector stopped (SimulationError), 130 for a run stopped by
+    SIGINT or SIGTERM (at an exact cycle, whose checkpoint it names). argparse's own errors exit 2
     as they always do."""
     try:
         return int(body(argv) or 0)
@@ -144,3 +145,11 @@ def guarded(body: Callable[[Sequence[str] | None], int | None],
         for note in getattr(exc, "__notes__", []):
             print(f"crushbed: {note}", file=sys.stderr)
         return 3
+    except Interrupted as exc:
+        again = f"; continue with --restart {exc.checkpoint}" if exc.checkpoint else ""
+        print(f"crushbed: interrupted by {exc.signal} at cycle {exc.cycle}{again}",
+              file=sys.stderr)
+        return 130
+    except KeyboardInterrupt:
+        print("crushbed: interrupted", file=sys.stderr)
+        return 130

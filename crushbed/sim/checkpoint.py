@@ -3,7 +3,9 @@ rest). Loading never executes code (allow_pickle=False)."""
 
 from __future__ import annotations
 
+import contextlib
 import json
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -46,7 +48,11 @@ def save(path: str | Path, ck: Checkpoint) -> Path:
     arrays = {f"engine/{k}": v for k, v in ck.engine_state.items()}
     arrays.update({"sim/strength": rec.strength, "sim/generation": rec.generation,
                    "sim/disc_id": rec.disc_id})
-    np.savez(path.with_suffix(".npz"), **arrays)
+    # each file is written whole under a temporary name, synced, then renamed; the JSON last,
+    # so a checkpoint whose JSON exists is complete (load needs both)
+    path.with_suffix(".json").unlink(missing_ok=True)
+    with atomic(path.with_suffix(".npz")) as f:
+        np.savez(f, **arrays)
     meta = {
         "format": FORMAT,
         "engine": ck.engine,
@@ -61,8 +67,26 @@ def save(path: str | Path, ck: Checkpoint) -> Path:
         "events": rec.events,
         "scene": ck.scene,
     }
-    path.with_suffix(".json").write_text(json.dumps(meta, default=json_default))
+    with atomic(path.with_suffix(".json")) as f:
+        f.write(json.dumps(meta, default=json_default).encode())
     return path
+
+
+@contextlib.contextmanager
+def atomic(path: Path):
+    """A binary file object whose contents replace `path` only when the block ends without an
+    error (written to `path`.tmp, flushed to disk, renamed); on an error `path` is untouched
+    and the temporary file removed."""
+    tmp = path.with_name(path.name + ".tmp")
+    try:
+        with open(tmp, "wb") as f:
+            yield f
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
 
 
 def load(path: str | Path) -> Checkpoint:

@@ -7,6 +7,10 @@ tool that looks at a run every N cycles attaches a writer.
 
 from __future__ import annotations
 
+import contextlib
+import os
+import signal
+import threading
 import time as _time
 import weakref
 from dataclasses import asdict
@@ -15,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from crushbed.engines import PORTABLE, Engine, make_engine
-from crushbed.errors import SimulationError
+from crushbed.errors import Interrupted, SceneError, SimulationError
 from crushbed.model import Scene
 from crushbed.sim import checkpoint as ckpt
 from crushbed.sim.checks import EnergyCheck, EscapeCheck, WallForceCheck
@@ -116,12 +120,19 @@ class Simulation:
         cycles = self.scene.cycles if cycles is None else int(cycles)
         target = self.cycle + cycles
         self._target = target
+        with run_folder_lock(self.out), _signals_stop_the_loop() as signalled:
+            self._run(target, signalled)
+        return self
+
+    def _run(self, target: int, signalled: list) -> None:
         self.status = "running"
         started = _time.perf_counter()
         try:
             self._start()
-            while self.cycle < target:
+            while self.cycle < target and not signalled:
                 self._advance(target)
+            if signalled:  # the stretch under way has finished: this cycle is exact
+                raise Interrupted(signalled[0], self.cycle, self.out)
         except SimulationError as exc:
             self.status = f"failed at cycle {self.cycle}: {exc}"
             self._finish_after(exc, started)
@@ -132,13 +143,18 @@ class Simulation:
             for note in getattr(exc, "__notes__", []):
                 stopped.add_note(note)
             raise stopped from exc
+        except Interrupted as exc:
+            self.status = f"interrupted at cycle {self.cycle}: {exc.signal}"
+            self._finish_after(exc, started)
+            raise
         except BaseException as exc:
-            self.status = f"interrupted at cycle {self.cycle}: {type(exc).__name__}"
+            # raised inside a stretch: the engine may be past self.cycle, so no checkpoint
+            # is written (Checkpoints.finish), only the files that say where it stopped
+            self.status = f"crashed at cycle {self.cycle}: {type(exc).__name__}"
             self._finish_after(exc, started)
             raise
         self.status = "completed"
         self._finish(started)
-        return self
 
     def _start(self) -> None:
         state = self.state()
@@ -324,6 +340,75 @@ class Simulation:
             sim.records.strength = scene.breakage.strength.sample(
                 2.0 * sim.engine.discs()["r"], sim.rng)
         return sim
+
+
+@contextlib.contextmanager
+def _signals_stop_the_loop():
+    """While the loop runs, SIGINT and SIGTERM only ask it to stop: the handler records the
+    signal, the engine finishes the stretch under way (a signal inside compiled code must not
+    raise there), and the loop stops at that exact cycle. The handlers are put back after.
+    In a thread other than the main one (where signals cannot be handled) nothing changes."""
+    signalled: list[str] = []
+    if threading.current_thread() is not threading.main_thread():
+        yield signalled
+        return
+
+    def ask_to_stop(signum, frame):
+        signalled.append(signal.Signals(signum).name)
+
+    old = {s: signal.signal(s, ask_to_stop) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield signalled
+    finally:
+        for s, handler in old.items():
+            signal.signal(s, handler)
+
+
+@contextlib.contextmanager
+def run_folder_lock(folder: Path | None):
+    """One run at a time in an output folder: `folder`/.lock holds the running process's id. A
+    lock left by a process that no longer exists is taken over."""
+    if folder is None:
+        yield
+        return
+    lock = folder / ".lock"
+    folder.mkdir(parents=True, exist_ok=True)
+    for _ in range(2):
+        try:
+            fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+            break
+        except FileExistsError:
+            pid = _lock_owner(lock)
+            if pid is not None and pid != os.getpid() and _alive(pid):
+                raise SceneError(
+                    f"output folder {folder} is in use by another run (process {pid}); wait "
+                    "for it to finish, or choose another --out") from None
+            lock.unlink(missing_ok=True)  # stale: its process is gone
+    else:
+        raise SceneError(f"output folder {folder}: cannot take its lock {lock}")
+    try:
+        os.write(fd, str(os.getpid()).encode())
+        os.close(fd)
+        yield
+    finally:
+        lock.unlink(missing_ok=True)
+
+
+def _lock_owner(lock: Path) -> int | None:
+    try:
+        return int(lock.read_text().strip() or "x")
+    except (OSError, ValueError):
+        return None
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
 
 
 def _weakly(method):

@@ -176,16 +176,16 @@ class RunInfo(Writer):
     def _write(self, status: str) -> None:
         import json
 
-        from crushbed.sim.checkpoint import json_default
+        from crushbed.sim.checkpoint import atomic, json_default
 
-        tmp = self.path.with_suffix(".json.tmp")
-        tmp.write_text(json.dumps(self.info(status), indent=2, default=json_default))
-        tmp.replace(self.path)
+        with atomic(self.path) as f:
+            f.write(json.dumps(self.info(status), indent=2, default=json_default).encode())
 
 
 class Checkpoints(Writer):
     """A checkpoint (checkpoints/cycle_NNNNNNN.npz + .json) every `trigger` cycles and at the end
-    of each run call that did not fail. `save` (the Simulation's) writes one."""
+    of each run call that completed or was interrupted by a signal. `save` (the Simulation's)
+    writes one."""
 
     def __init__(self, folder: Path, save: Callable[[Path], Path],
                  trigger: Trigger | int | None) -> None:
@@ -197,7 +197,9 @@ class Checkpoints(Writer):
         self.save(self.folder / f"cycle_{state.cycle:07d}")
 
     def finish(self, state: State, status: str) -> None:
-        if not status.startswith("failed"):
+        # a run that completed, or was interrupted by a signal at an exact cycle; not one that
+        # failed, nor one an exception left inside a stretch (the engine past the cycle count)
+        if status.startswith(("completed", "interrupted")):
             self.write(state)
 
 

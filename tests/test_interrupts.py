@@ -1,0 +1,102 @@
+"""A run stopped by a signal, a busy output folder and a failed write (issue: outputs never
+lie). Each case asserts the exit code, the one-line message and what survives on disk."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from crushbed.build.scene import load_scene
+from crushbed.errors import SceneError
+from crushbed.sim.simulation import Simulation
+
+CLI = [sys.executable, "-m", "crushbed.cli", "run", "standard", "--quiet", "--no-figures"]
+
+
+def _rows(path: Path) -> dict[int, str]:
+    """history.csv's data lines by cycle."""
+    lines = [ln for ln in path.read_text().splitlines()[2:] if ln]
+    return {int(ln.split(",")[0]): ln for ln in lines}
+
+
+def _run_until_sampled(out: Path, cycle: int, sig: int) -> subprocess.CompletedProcess:
+    """Start a long run into `out`, send `sig` once its history has passed `cycle`."""
+    proc = subprocess.Popen([*CLI, "--cycles", "200000", "--out", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 120
+    while time.time() < deadline and proc.poll() is None:
+        h = out / "history.csv"
+        if h.exists() and any(c >= cycle for c in _rows(h)):
+            break
+        time.sleep(0.005)
+    proc.send_signal(sig)
+    out_, err = proc.communicate(timeout=120)
+    return subprocess.CompletedProcess(proc.args, proc.returncode, out_, err)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_stops_at_an_exact_cycle_and_the_restart_reproduces_the_run(tmp_path, sig):
+    """The stretch under way finishes, the checkpoint is of that cycle, run.json says so, the
+    exit is 130 with one line; restarting from the checkpoint gives the uninterrupted run's
+    history rows byte for byte (ball)."""
+    done = _run_until_sampled(tmp_path / "a", 2000, sig)
+    name = signal.Signals(sig).name
+    assert done.returncode == 130, done.stderr
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"crushbed: interrupted by {name} at cycle ")
+    cycle = int(lines[0].split("at cycle ")[1].split(";")[0])
+    info = json.loads((tmp_path / "a" / "run.json").read_text())
+    assert info["status"] == f"interrupted at cycle {cycle}: {name}" and info["cycle"] == cycle
+    ckpt = tmp_path / "a" / "checkpoints" / f"cycle_{cycle:07d}"
+    assert lines[0].endswith(f"continue with --restart {ckpt}")
+    assert json.loads(ckpt.with_suffix(".json").read_text())["cycle"] == cycle
+
+    more = 1500
+    subprocess.run([*CLI, "--restart", str(ckpt), "--cycles", str(more), "--out",
+                    str(tmp_path / "b")], check=True)
+    subprocess.run([*CLI, "--cycles", str(cycle + more), "--out", str(tmp_path / "ref")],
+                   check=True)
+    ref, again = _rows(tmp_path / "ref" / "history.csv"), _rows(tmp_path / "b" / "history.csv")
+    after = [c for c in ref if c > cycle]
+    assert after and [again[c] for c in after] == [ref[c] for c in after]
+
+
+def test_a_second_run_into_a_busy_folder_is_refused_and_touches_nothing(tmp_path):
+    out = tmp_path / "busy"
+    Simulation(load_scene("standard", {"scene.cycles": 200}), out=out).run()
+    before = {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()}
+    sleeper = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        (out / ".lock").write_text(str(sleeper.pid))
+        with pytest.raises(SceneError, match=f"in use by another run \\(process "
+                                             f"{sleeper.pid}\\); wait"):
+            Simulation(load_scene("standard", {"scene.cycles": 200}), out=out).run()
+        after = {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()}
+        assert after == {**before, ".lock": str(sleeper.pid).encode()}
+    finally:
+        sleeper.kill()
+        sleeper.wait()
+    # the lock's process is gone: the next run takes the folder over, and frees it after
+    Simulation(load_scene("standard", {"scene.cycles": 200}), out=out).run()
+    assert not (out / ".lock").exists()
+
+
+def test_a_checkpoint_write_that_fails_leaves_nothing_that_looks_complete(tmp_path,
+                                                                          monkeypatch):
+    sim = Simulation(load_scene("standard", {"scene.cycles": 100})).run()
+
+    def disk_full(*args, **kwargs):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(np, "savez", disk_full)
+    with pytest.raises(OSError, match="No space left"):
+        sim.save_checkpoint(tmp_path / "ck")
+    assert sorted(os.listdir(tmp_path)) == []
