@@ -18,6 +18,9 @@ class SimulationError(RuntimeError):
     def __init__(self, message: str, kind: str = "unphysical") -> None:
         super().__init__(message)
         self.kind = kind
+        #: set by an engine that stopped inside a stretch of cycles: the cycle of the stretch
+        #: (1 = its first) in which it stopped, so the run reports the exact cycle
+        self.cycle_in_stretch: int | None = None
 
 
 class Interrupted(KeyboardInterrupt):

@@ -100,3 +100,22 @@ def test_a_checkpoint_write_that_fails_leaves_nothing_that_looks_complete(tmp_pa
     with pytest.raises(OSError, match="No space left"):
         sim.save_checkpoint(tmp_path / "ck")
     assert sorted(os.listdir(tmp_path)) == []
+
+
+def test_a_stop_inside_the_engine_reports_its_exact_cycle():
+    """A wall at -50 units/s drives a disc through it: the ball engine stops inside a stretch,
+    and the run reports the cycle it stopped in, whatever the sample interval (the stretches
+    the loop asks for)."""
+    from crushbed.errors import SimulationError
+    from crushbed.model import LoadStep
+
+    stopped = []
+    for interval in (100, 7, 1):
+        scene = load_scene("standard", {"scene.sample_interval": interval})
+        scene.loading = [LoadStep(0, "top", (0.0, -50.0))]
+        sim = Simulation(scene)
+        with pytest.raises(SimulationError, match="passed through wall 'top'") as exc:
+            sim.run(3000)
+        assert f"(stopped at cycle {sim.cycle};" in str(exc.value)
+        stopped.append(sim.cycle)
+    assert len(set(stopped)) == 1 and 0 < stopped[0] < 100, stopped

@@ -173,7 +173,13 @@ class Simulation:
                 stop = min(stop, c)
         k = stop - self.cycle
         dt = self.engine.dt
-        self.report = self.engine.step(k)
+        try:
+            self.report = self.engine.step(k)
+        except SimulationError as exc:
+            if exc.cycle_in_stretch is not None:  # where in the stretch the engine stopped
+                self.cycle += exc.cycle_in_stretch
+                self.time += exc.cycle_in_stretch * dt
+            raise
         self.cycle = stop
         self.time += k * dt
         elapsed = k * dt

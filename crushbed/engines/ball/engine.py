@@ -179,7 +179,7 @@ class BallEngine:
     def step(self, cycles: int) -> StepReport:
         if cycles <= 0:
             return StepReport(0.0, 0.0, 0)
-        diag = np.zeros(6)
+        diag = np.zeros(7)
         h = self._dt / self._substeps
         self._pi, self._pj, self._pfs, self._pfn = kernel.advance(
             cycles * self._substeps, h, self._x, self._v, self._w, self._r, self._mass,
@@ -194,22 +194,28 @@ class BallEngine:
             self._x_force, self._wp_force, self._wang_force, self._wall_force, diag,
         )
         code = int(diag[0])
+        if code != kernel.OK:
+            exc = self._error(code, diag)
+            exc.cycle_in_stretch = int(diag[6]) // self._substeps + 1
+            raise exc
+        return StepReport(float(diag[4]), float(diag[5]), int(diag[3]))
+
+    def _error(self, code: int, diag: np.ndarray) -> SimulationError:
+        """The SimulationError of kernel code `code` (diag: the kernel's diagnostics)."""
         if code == kernel.NAN:
-            raise SimulationError(f"disc {int(diag[1])}: velocity became NaN or infinite",
-                                  "nan")
+            return SimulationError(f"disc {int(diag[1])}: velocity became NaN or infinite",
+                                   "nan")
         if code == kernel.ESCAPE:
-            raise SimulationError(
+            return SimulationError(
                 f"disc {int(diag[1])} passed through wall {self.wall_names[int(diag[2])]!r} "
                 f"(at x = {self._x[int(diag[1])].round(3).tolist()}): the step is too large for "
                 "its speed, or the wall moves too fast", "escape"
             )
-        if code == kernel.OVERLAP:
-            raise SimulationError(
-                f"runaway overlap: {diag[2]:.3f} of the smaller radius (limit "
-                f"{self._overlap_limit}); the bed is loaded beyond what the contact stiffness "
-                "can carry, or the timestep is unstable", "overlap"
-            )
-        return StepReport(float(diag[4]), float(diag[5]), int(diag[3]))
+        return SimulationError(  # kernel.OVERLAP
+            f"runaway overlap: {diag[2]:.3f} of the smaller radius (limit "
+            f"{self._overlap_limit}); the bed is loaded beyond what the contact stiffness "
+            "can carry, or the timestep is unstable", "overlap"
+        )
 
     def discs(self) -> dict[str, np.ndarray]:
         return {"x": self._x.copy(), "r": self._r.copy(), "v": self._v.copy(),

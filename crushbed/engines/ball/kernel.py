@@ -135,7 +135,8 @@ def advance(
 ):
     """Advance `steps` steps of length h. Arrays are updated in place except the pair list, which
     is returned (it may be rebuilt). diag receives [code, disc, value, rebuilds, max_overlap_ratio,
-    kinetic_energy].
+    kinetic_energy, step]: step is the index of the step under way, the one that stopped the
+    advance when code is not OK.
 
     Shapes: x, v (N,2); w, r, mass, inertia, kn, ks, mu, coh (N,); walls wp, wvel (W,2); wang,
     wlen, wspin, wkn, wks, wmu, wcoh (W,); pairs pi, pj, pfs, pfn (P,); wfs, wfn (N,W);
@@ -161,6 +162,7 @@ def advance(
     max_ratio = 0.0
     wf = np.zeros((nw, 2))
     for step in range(steps):
+        diag[6] = step
         # Rebuild the Verlet list when any disc has moved more than half the skin.
         far = 0.0
         for i in range(n):
