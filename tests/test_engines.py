@@ -43,3 +43,19 @@ def test_every_engine_keeps_the_protocol(engine):
     d = eng.discs()
     assert d["x"].shape == (eng.n, 2) and len(eng.wall_segments()) == 4
     assert eng.wall_forces().shape == (4, 2)
+
+
+@pytest.mark.parametrize("key, value, why", [
+    ("engine.ball.substeps", 2.5, "must be a whole number >= 1 and <= 1000"),
+    ("engine.ball.substeps", 1e9, "must be a whole number >= 1 and <= 1000"),
+    ("engine.ball.substeps", True, "must be a whole number"),
+    ("engine.ball.skin", -1.0, "must be a finite number > 0"),
+    ("engine.ball.rotation", 1, "must be true or false"),
+    ("engine.pymunk.collision_slop", -1.0, "must be a finite number >= 0"),
+    ("engine.pymunk.iterations", "ten", "must be a whole number"),
+])
+def test_engine_options_are_typed_and_ranged(key, value, why):
+    engine = key.split(".")[1]
+    scene = load_scene("standard", {key: value, "scene.engine": engine})
+    with pytest.raises(SceneError, match=f"engine option {key} {why}"):
+        make_engine(scene)

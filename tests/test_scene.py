@@ -150,9 +150,16 @@ def test_overrides():
     assert s.engine_options == {"skin": 0.3, "pymunk": {"cycles_per_step": 2},
                                 "ball": {"overlap_limit": 0.8}}
     from crushbed.engines import engine_options
+    from crushbed.engines.ball.engine import OPTIONS as BALL
+    from crushbed.engines.pymunk import OPTIONS as PYMUNK
 
-    assert engine_options(s, "ball") == {"skin": 0.3, "overlap_limit": 0.8}
-    assert engine_options(s, "pymunk") == {"skin": 0.3, "cycles_per_step": 2}
+    # flat keys go to the engine that runs, its own table on top, the rest its defaults
+    ball = engine_options(s, "ball", BALL)
+    assert ball == {**{k: o.default for k, o in BALL.items()}, "skin": 0.3, "overlap_limit": 0.8}
+    with pytest.raises(SceneError, match=r"unknown pymunk engine option\(s\) \['skin'\]"):
+        engine_options(s, "pymunk", PYMUNK)
+    s.engine_options = {"pymunk": {"cycles_per_step": 2}, "ball": {"overlap_limit": 0.8}}
+    assert engine_options(s, "pymunk", PYMUNK)["cycles_per_step"] == 2
 
 
 def test_override_none_removes_key(tmp_path):

@@ -14,6 +14,8 @@ discs, which keep their relative order (`surviving_order`). Everyone that keeps 
 
 from __future__ import annotations
 
+import math
+import numbers
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -113,18 +115,53 @@ class Engine(Protocol):
 PORTABLE = ("x", "r", "v", "w", "mat", "wall_p0", "wall_angle", "wall_velocity", "wall_spin")
 
 
-def engine_options(scene: Scene, name: str, known: dict | None = None) -> dict:
-    """The options engine `name` reads: the scene's flat [engine] values, overridden by its own
-    [engine.<name>] table (the other engines' tables are theirs). With `known` (option ->
-    meaning), an unknown option is a SceneError that lists the known ones."""
-    opts = {k: v for k, v in scene.engine_options.items() if not isinstance(v, dict)}
-    opts.update(scene.engine_options.get(name, {}))
-    unknown = set(opts) - set(known or opts)
+@dataclass(frozen=True)
+class Option:
+    """One engine option: its default (whose type is the option's: bool, int or float), what
+    it means, and its range (inclusive bounds; `above` excludes `low` itself)."""
+
+    default: bool | int | float
+    meaning: str
+    low: float | None = None
+    high: float | None = None
+    above: bool = False
+
+    def check(self, key: str, value):
+        """`value` as this option's type, or a SceneError naming `key`."""
+        kind = type(self.default)
+        ok = isinstance(value, bool) if kind is bool else (
+            isinstance(value, numbers.Integral) and not isinstance(value, bool) if kind is int
+            else isinstance(value, numbers.Real) and not isinstance(value, bool)
+            and math.isfinite(value))
+        if ok and kind is not bool:
+            ok = self.low is None or (value > self.low if self.above else value >= self.low)
+            ok = ok and (self.high is None or value <= self.high)
+        if not ok:
+            what = {bool: "true or false", int: "a whole number",
+                    float: "a finite number"}[kind]
+            if kind is not bool and self.low is not None:
+                what += f" {'>' if self.above else '>='} {self.low:g}"
+            if kind is not bool and self.high is not None:
+                what += f" and <= {self.high:g}"
+            raise SceneError(f"engine option {key} must be {what} ({self.meaning}); "
+                             f"got {value!r}")
+        return kind(value)
+
+
+def engine_options(scene: Scene, name: str, known: dict[str, Option]) -> dict:
+    """The options engine `name` reads, every one of `known` with its value: the scene's flat
+    [engine] values, overridden by its own [engine.<name>] table (the other engines' tables
+    are theirs), else the option's default. An unknown option, or a value of the wrong type or
+    out of range, is a SceneError that names it."""
+    given = {k: v for k, v in scene.engine_options.items() if not isinstance(v, dict)}
+    given.update(scene.engine_options.get(name, {}))
+    unknown = set(given) - set(known)
     if unknown:
         raise SceneError(
             f"unknown {name} engine option(s) {sorted(unknown)}; known: {sorted(known)}"
         )
-    return opts
+    return {k: opt.check(f"engine.{name}.{k}", given[k]) if k in given else opt.default
+            for k, opt in known.items()}
 
 
 @dataclass(frozen=True)

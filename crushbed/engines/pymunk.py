@@ -31,7 +31,7 @@ import numpy as np
 import pymunk
 import pymunk.batch as pb
 
-from crushbed.engines import StepReport, engine_options
+from crushbed.engines import Option, StepReport, engine_options
 from crushbed.errors import SceneError, SimulationError
 from crushbed.model import Scene, disc_masses
 from crushbed.physics import contacts as contacts_mod
@@ -41,15 +41,19 @@ from crushbed.physics.timestep import frac_step
 from crushbed.physics.walls import discs_behind_walls, platen_settings
 
 OPTIONS = {
-    "iterations": "solver iterations per step (pymunk default 10)",
-    "collision_slop": "allowed overlap before position correction, as a fraction of the smallest "
-                      "initial radius (0.01: pymunk's default 0.1 for the standard bed)",
-    "collision_bias": "fraction of overlap left after 1 time unit of correction "
-                      "(pymunk default (1 - 0.1)^60)",
-    "substeps": "pymunk steps per cycle (1)",
-    "cycles_per_step": "cycles one pymunk step covers (1); cycles asked of step() must be a "
-                       "multiple: a coarser, faster rigid solve (see docs/compare.md)",
-    "overlap_warning": "mean overlap / diameter above which the run is flagged unphysical (0.01)",
+    "iterations": Option(10, "solver iterations per step (pymunk's default)", 1, 10000),
+    "collision_slop": Option(0.01, "allowed overlap before position correction, as a fraction "
+                                   "of the smallest initial radius (pymunk's default 0.1 for "
+                                   "the standard bed)", 0.0, 1.0),
+    "collision_bias": Option((1.0 - 0.1) ** 60, "fraction of overlap left after 1 time unit "
+                                                "of correction (pymunk's default)", 0.0, 1.0,
+                             above=True),
+    "substeps": Option(1, "pymunk steps per cycle", 1, 1000),
+    "cycles_per_step": Option(1, "cycles one pymunk step covers; cycles asked of step() must "
+                                 "be a multiple: a coarser, faster rigid solve (see "
+                                 "docs/compare.md)", 1, 1000),
+    "overlap_warning": Option(0.01, "mean overlap / diameter above which the run is flagged "
+                                    "unphysical", 0.0, 1.0, above=True),
 }
 
 _BF = pb.BodyFields
@@ -75,21 +79,18 @@ class PymunkEngine:
         self.scene = scene
         bed = scene.bed
         self._materials = scene.materials
-        self._iterations = int(opts.get("iterations", 10))
-        self._substeps = int(opts.get("substeps", 1))
-        self._cycles_per_step = int(opts.get("cycles_per_step", 1))
+        self._iterations = opts["iterations"]
+        self._substeps = opts["substeps"]
+        self._cycles_per_step = opts["cycles_per_step"]
         if self._substeps > 1 and self._cycles_per_step > 1:
             raise SceneError("pymunk options substeps and cycles_per_step cannot both be > 1")
-        if self._cycles_per_step < 1:
-            raise SceneError("pymunk option cycles_per_step must be >= 1")
-        self._overlap_warning = float(opts.get("overlap_warning", 0.01))
-        if self._iterations < 1 or self._substeps < 1:
-            raise SceneError("pymunk options iterations and substeps must be >= 1")
+        self._overlap_warning = opts["overlap_warning"]
         r_min = float(bed.r.min())
-        self._slop = float(opts.get("collision_slop", 0.01)) * r_min
-        self._bias = float(opts.get("collision_bias", (1.0 - 0.1) ** 60))
-        if not 0 < self._bias < 1:
-            raise SceneError(f"pymunk option collision_bias must be in (0, 1), got {self._bias}")
+        self._slop = opts["collision_slop"] * r_min
+        self._bias = opts["collision_bias"]
+        if self._bias == 1.0:
+            raise SceneError("engine option engine.pymunk.collision_bias must be < 1 (1 never "
+                             "corrects an overlap); got 1.0")
         self._e = restitution(scene.damping.contact)
         self._alpha = scene.damping.global_
         self._vcap = float(scene.velocity_cap or 0.0)

@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from crushbed.engines import StepReport, engine_options
+from crushbed.engines import Option, StepReport, engine_options
 from crushbed.engines.ball import kernel
 from crushbed.errors import SceneError, SimulationError
 from crushbed.model import Scene, disc_masses
@@ -24,12 +24,16 @@ from crushbed.physics.timestep import critical_step, frac_step, stuck_spin_step
 from crushbed.physics.walls import platen_settings
 
 OPTIONS = {
-    "skin": "Verlet skin, as a fraction of the smallest initial radius (default 0.5)",
-    "overlap_limit": "stop when an overlap exceeds this fraction of the smaller radius (1.0)",
-    "substeps": "integration steps per cycle from the start (1): a finer step, same cycles",
-    "rotation": "integrate spins (true); false holds every disc's spin at 0",
-    "check_step": "refuse a step above the stable limit at build (true); false lets stability "
-                  "studies run past it and see the run's own detectors fire",
+    "skin": Option(0.5, "Verlet skin, as a fraction of the smallest initial radius", 0.0, 10.0,
+                   above=True),
+    "overlap_limit": Option(1.0, "stop when an overlap exceeds this fraction of the smaller "
+                                 "radius", 0.0, 10.0, above=True),
+    "substeps": Option(1, "integration steps per cycle from the start: a finer step, same "
+                          "cycles", 1, 1000),
+    "rotation": Option(True, "integrate spins; false holds every disc's spin at 0"),
+    "check_step": Option(True, "refuse a step above the stable limit at build; false lets "
+                               "stability studies run past it and see the run's own detectors "
+                               "fire"),
 }
 
 
@@ -54,12 +58,10 @@ class BallEngine:
         self._alpha = scene.damping.global_
         self._vcap = float(scene.velocity_cap or 0.0)
         self._gravity = np.asarray(scene.gravity, dtype=float)
-        self._overlap_limit = float(opts.get("overlap_limit", 1.0))
-        self._skin = float(opts.get("skin", 0.5)) * float(bed.r.min())
-        self._rotation = bool(opts.get("rotation", True))
-        self._check_step = bool(opts.get("check_step", True))
-        if not self._skin > 0:
-            raise SceneError("ball engine option skin must be positive")
+        self._overlap_limit = opts["overlap_limit"]
+        self._skin = opts["skin"] * float(bed.r.min())
+        self._rotation = opts["rotation"]
+        self._check_step = opts["check_step"]
 
         self._set_discs(bed.x, bed.r, bed.v, bed.w, bed.material)
         walls = scene.walls
@@ -108,9 +110,7 @@ class BallEngine:
         h_auto = frac_step(self._m_min(), self._k_max(), ts.frac)
         self._dt = float(ts.dt) if ts.dt is not None else h_auto
         self._dt_pinned = ts.dt is not None
-        self._substeps = int(opts.get("substeps", 1))
-        if self._substeps < 1:
-            raise SceneError(f"ball engine option substeps must be >= 1, got {self._substeps}")
+        self._substeps = opts["substeps"]
         self.warnings: list[str] = []
         self._warn_stuck_spin()
         limit = self.stable_step()
