@@ -128,14 +128,17 @@ def error(message: object, prog: str = "crushbed") -> int:
 def guarded(body: Callable[[Sequence[str] | None], int | None],
             argv: Sequence[str] | None) -> int:
     """`body(argv)` with the library's errors turned into a one-line message and an exit code:
-    2 for bad input (SceneError, a missing file, a bad value, an optional dependency not
-    installed), 3 for a run a detector stopped (SimulationError), 130 for a run stopped by
-    SIGINT or SIGTERM (at an exact cycle, whose checkpoint it names). argparse's own errors exit 2
-    as they always do."""
+    2 for bad input (SceneError, a missing file, a bad value, an output path that cannot be
+    written, an optional dependency not installed), 3 for a run a detector stopped
+    (SimulationError), 130 for a run stopped by SIGINT or SIGTERM (at an exact cycle, whose
+    checkpoint it names). argparse's own errors exit 2 as they always do."""
     try:
         return int(body(argv) or 0)
     except (SceneError, FileNotFoundError, ValueError) as exc:
         return error(exc)
+    except OSError as exc:  # an output path that is a file, under a file, read-only, full
+        where = f"{exc.filename}: " if exc.filename else ""
+        return error(f"{where}{exc.strerror or exc}")
     except ImportError as exc:
         if "pip install" not in str(exc):  # not a missing optional dependency: a bug
             raise
