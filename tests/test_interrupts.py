@@ -119,3 +119,19 @@ def test_a_stop_inside_the_engine_reports_its_exact_cycle():
         assert f"(stopped at cycle {sim.cycle};" in str(exc.value)
         stopped.append(sim.cycle)
     assert len(set(stopped)) == 1 and 0 < stopped[0] < 100, stopped
+
+
+def test_checkpoints_do_not_grow_with_the_run_and_a_restart_cuts_the_history_back(tmp_path):
+    out = tmp_path / "run"
+    scene = load_scene("standard", {"scene.cycles": 6000, "scene.checkpoint_interval": 1000})
+    Simulation(scene, out=out).run()
+    sizes = [(out / "checkpoints" / f"cycle_{c:07d}.json").stat().st_size
+             for c in range(1000, 7000, 1000)]
+    assert max(sizes) < 1.2 * min(sizes), sizes  # the rows stay in history.csv
+    again = Simulation.from_checkpoint(out / "checkpoints" / "cycle_0002000", scene, out=out)
+    again.run(500)
+    cycles = [int(c) for c in _rows(out / "history.csv")]
+    assert cycles == sorted(set(cycles)) and cycles[-1] == 2500 and 2000 in cycles
+    # the 6000-cycle checkpoint's history has been cut away: said, not misread
+    with pytest.raises(ValueError, match="rows, 61 expected"):
+        Simulation.from_checkpoint(out / "checkpoints" / "cycle_0006000", scene)

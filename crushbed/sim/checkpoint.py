@@ -4,6 +4,7 @@ rest). Loading never executes code (allow_pickle=False)."""
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import json
 import os
 from dataclasses import dataclass
@@ -11,9 +12,12 @@ from pathlib import Path
 
 import numpy as np
 
+from crushbed.sim.history import read_rows, row_lines
 from crushbed.sim.state import Records
 
-FORMAT = 1
+#: 2: the history rows are not in the checkpoint but in a CSV beside it (the run's
+#: history.csv, or `name`.history.csv), so a checkpoint's size does not grow with the run.
+FORMAT = 2
 
 
 @dataclass
@@ -27,6 +31,8 @@ class Checkpoint:
         records: the bed's bookkeeping (strengths, generations, ids, counters, events).
         rng: the strength stream's bit-generator state.
         rows: the history rows so far.
+        history: the CSV log that holds `rows` as its first rows (the run's history.csv), or
+            None: the checkpoint writes them beside itself.
         scene: the scene summary of the run that wrote it (for reading, not for restoring).
     """
 
@@ -38,6 +44,7 @@ class Checkpoint:
     rng: dict
     rows: list[dict]
     scene: dict
+    history: Path | None = None
 
 
 def save(path: str | Path, ck: Checkpoint) -> Path:
@@ -63,13 +70,46 @@ def save(path: str | Path, ck: Checkpoint) -> Path:
         "fines_area": rec.fines_area,
         "initial_area": rec.initial_area,
         "rng": ck.rng,
-        "rows": ck.rows,
+        "history": _save_history(path, ck),
         "events": rec.events,
         "scene": ck.scene,
     }
     with atomic(path.with_suffix(".json")) as f:
         f.write(json.dumps(meta, default=json_default).encode())
     return path
+
+
+def _save_history(path: Path, ck: Checkpoint) -> dict:
+    """Where the checkpoint's history rows are: the run's own log when it holds them, else a
+    file `path`.history.csv written now; with a hash of their lines, so a log that another run
+    has since rewritten is not taken for this one's."""
+    lines = row_lines(ck.rows)
+    if ck.history is not None and ck.history.exists():
+        file = Path(os.path.relpath(ck.history, path.parent))
+    else:
+        file = Path(path.name + ".history.csv")
+        with atomic(path.parent / file) as f:
+            f.write("".join(ln + "\n" for ln in lines).encode())
+    return {"file": str(file), "rows": len(ck.rows), "sha256": _digest(lines)}
+
+
+def _digest(lines: list[str]) -> str:
+    return hashlib.sha256("\n".join(lines).encode()).hexdigest()
+
+
+def _load_history(path: Path, meta: dict) -> list[dict]:
+    """The history rows of checkpoint `path` (format 1 kept them in its JSON)."""
+    if meta["format"] == 1:
+        return meta["rows"]
+    h = meta["history"]
+    file = path.parent / h["file"]
+    if not file.exists():
+        raise FileNotFoundError(f"checkpoint {path}: its history {file} is missing")
+    rows = read_rows(file, int(h["rows"]))
+    if _digest(row_lines(rows)) != h["sha256"]:
+        raise ValueError(f"checkpoint {path}: {file} is not the history it was written with "
+                         "(another run into the same folder has rewritten it)")
+    return rows
 
 
 @contextlib.contextmanager
@@ -98,7 +138,7 @@ def load(path: str | Path) -> Checkpoint:
     if not meta_path.exists() or not path.with_suffix(".npz").exists():
         raise FileNotFoundError(f"checkpoint {path}: needs both {path}.npz and {path}.json")
     meta = json.loads(meta_path.read_text())
-    if meta.get("format") != FORMAT:
+    if meta.get("format") not in (1, FORMAT):
         raise ValueError(f"checkpoint {path}: unknown format {meta.get('format')}")
     with np.load(path.with_suffix(".npz"), allow_pickle=False) as z:
         state = {k[len("engine/"):]: z[k] for k in z.files if k.startswith("engine/")}
@@ -108,7 +148,7 @@ def load(path: str | Path) -> Checkpoint:
             n_broken=int(meta["n_broken"]), fines_area=float(meta["fines_area"]),
             initial_area=float(meta["initial_area"]), events=meta["events"])
     return Checkpoint(meta["engine"], state, int(meta["cycle"]), float(meta["time"]), records,
-                      meta["rng"], meta["rows"], meta.get("scene", {}))
+                      meta["rng"], _load_history(path, meta), meta.get("scene", {}))
 
 
 def json_default(o):

@@ -62,6 +62,28 @@ class CsvLog:
             self._file.close()
 
 
+def row_lines(rows: list[dict]) -> list[str]:
+    """`rows` as the data lines of a CSV log (header first), exactly as CsvLog writes them."""
+    if not rows:
+        return []
+    columns = list(rows[0])
+    return [",".join(columns)] + [",".join(_fmt(r[c]) for c in columns) for r in rows]
+
+
+def read_rows(path: str | Path, n: int) -> list[dict]:
+    """The first `n` rows of a CSV log as dicts, integers as int and the rest as float, so that
+    written again they are the same text (CsvLog)."""
+    with open(path, newline="") as f:
+        lines = [ln for ln in csv.reader(ln for ln in f if not ln.startswith("#")) if ln]
+    have = max(len(lines) - 1, 0)
+    if have < n:
+        raise ValueError(f"{path}: has {have} rows, {n} expected")
+    header = lines[0] if lines else []
+    return [{c: int(v) if v.lstrip("-").isdigit() else float(v) for c, v in zip(header, ln,
+                                                                               strict=True)}
+            for ln in lines[1:n + 1]]
+
+
 def _fmt(value) -> str:
     if isinstance(value, (int, np.integer)):
         return str(int(value))

@@ -317,7 +317,8 @@ class Simulation:
         loading never executes code."""
         return ckpt.save(path, ckpt.Checkpoint(
             self.engine.name, self.engine.get_state(), self.cycle, self.time, self.records,
-            self.rng.bit_generator.state, self.rows, scene_summary(self.scene)))
+            self.rng.bit_generator.state, self.rows, scene_summary(self.scene),
+            self.out / "history.csv" if self.history_writer.out is not None else None))
 
     @classmethod
     def from_checkpoint(cls, path: str | Path, scene: Scene, out: str | Path | None = None,
