@@ -22,6 +22,7 @@ import numpy as np
 from crushbed.errors import SceneError
 from crushbed.model import Scene
 from crushbed.physics.contacts import Contacts
+from crushbed.physics.state_arrays import StateArrays, check_discs
 
 
 @dataclass
@@ -95,8 +96,17 @@ class Engine(Protocol):
     def get_state(self) -> dict[str, np.ndarray]:
         """Everything needed to continue bit for bit, as plain arrays."""
 
+    @staticmethod
+    def check_state(state: dict[str, np.ndarray], scene: Scene | None = None,
+                    prefix: str = "engine/") -> dict[str, np.ndarray]:
+        """`state` (get_state's arrays, from an untrusted checkpoint) checked before any of it
+        reaches compiled code: every array set_state reads, with its dtype kind, shape, index
+        range and finite values, and with `scene` its walls and materials. Returns the arrays
+        as set_state uses them; a SceneError names the first that is wrong
+        (crushbed.physics.state_arrays)."""
+
     def set_state(self, state: dict[str, np.ndarray]) -> None:
-        """Restore what get_state returned."""
+        """Restore what get_state returned (check_state first)."""
 
     def settings(self) -> dict:
         """Every parameter actually used, for run.json."""
@@ -105,12 +115,30 @@ class Engine(Protocol):
         """The state any engine can start from (PORTABLE keys): discs and walls, no contacts."""
 
     def load_portable(self, state: dict[str, np.ndarray]) -> None:
-        """Start from another engine's portable_state (contact histories start empty)."""
+        """Start from another engine's portable_state (contact histories start empty); the
+        arrays are checked first (`check_portable`)."""
 
 
 # Keys of Engine.portable_state: x (N,2), r, v (N,2), w, mat (N,); wall_p0 (W,2), wall_angle
 # (W,) radians, wall_velocity (W,2), wall_spin (W,).
 PORTABLE = ("x", "r", "v", "w", "mat", "wall_p0", "wall_angle", "wall_velocity", "wall_spin")
+
+
+def check_portable(state, scene: Scene | None = None, prefix: str = "engine/portable/",
+                   n_discs: int | None = None) -> dict:
+    """The PORTABLE arrays checked, as float64 / int64 copies: discs x, r,
+    v, w, mat; walls wall_p0 (W,2), wall_angle (W,), wall_velocity (W,2), wall_spin (W,).
+    With `scene` (the one that takes them) the walls must be its walls and the material
+    indices name its materials; with `n_discs` (the engine arrays'), the discs must be as
+    many."""
+    sizes = {} if n_discs is None else {"N": n_discs}
+    arrays = StateArrays(state, prefix, scene, sizes, {"N": "the engine arrays"})
+    out = check_discs(arrays)
+    out["wall_p0"] = arrays.get("wall_p0", "f", ("W", 2))
+    out["wall_angle"] = arrays.get("wall_angle", "f", ("W",))
+    out["wall_velocity"] = arrays.get("wall_velocity", "f", ("W", 2))
+    out["wall_spin"] = arrays.get("wall_spin", "f", ("W",))
+    return out
 
 
 def engine_options(scene: Scene, name: str, known: dict | None = None) -> dict:

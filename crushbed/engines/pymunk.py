@@ -31,12 +31,13 @@ import numpy as np
 import pymunk
 import pymunk.batch as pb
 
-from crushbed.engines import StepReport, engine_options
+from crushbed.engines import StepReport, check_portable, engine_options
 from crushbed.errors import SceneError, SimulationError
 from crushbed.model import Scene, disc_masses
 from crushbed.physics import contacts as contacts_mod
 from crushbed.physics.breakage import surviving_order
 from crushbed.physics.contact_law import restitution
+from crushbed.physics.state_arrays import MAX_SUBSTEPS, StateArrays, check_discs, whole
 from crushbed.physics.timestep import frac_step
 from crushbed.physics.walls import discs_behind_walls, platen_settings
 
@@ -534,7 +535,9 @@ class PymunkEngine:
                 "wall_spin": np.array([b.angular_velocity for b in wb]).reshape(-1)}
 
     def load_portable(self, state: dict[str, np.ndarray]) -> None:
-        """Start from another engine's state; a platen's spring starts relaxed."""
+        """Start from another engine's state; a platen's spring starts relaxed. The arrays are
+        checked first (engines.check_portable): the walls must be the scene's."""
+        state = check_portable(state, self.scene)
         self.set_state({
             "x": state["x"], "r": state["r"], "v": state["v"], "w": state["w"],
             "mat": state["mat"], "angle": np.zeros(len(state["r"])),
@@ -549,7 +552,32 @@ class PymunkEngine:
             self._platen["driver"].position = tuple(
                 np.asarray(state["wall_p0"][k]) - reach * self._walls_init[k].normal)
 
+    @staticmethod
+    def check_state(state: dict[str, np.ndarray], scene: Scene | None = None,
+                    prefix: str = "engine/") -> dict[str, np.ndarray]:
+        """`state` (as get_state wrote it; a checkpoint is untrusted) checked before any of it
+        reaches Chipmunk; returns the arrays as float64 / int64 copies. Every array set_state
+        reads must be there with its kind and shape (N discs, W walls), finite, radii
+        positive, the timestep positive with whole sub-steps and steps. With `scene` (the one
+        that continues the run) the walls must be its walls, the material indices name its
+        materials and the masses be positive; a "driver" array is read where the scene has a
+        spring platen (or without a scene). A SceneError names the first array that is not."""
+        a = StateArrays(state, prefix, scene)
+        out = check_discs(a, angle=True)
+        for key, shape in (("wall_position", ("W", 2)), ("wall_velocity", ("W", 2)),
+                           ("wall_angle", ("W",)), ("wall_spin", ("W",))):
+            out[key] = a.get(key, "f", shape)
+        ts = out["timestep"] = a.get("timestep", "f", (3,))
+        if not ts[0] > 0:
+            a.fail("timestep", f"dt {float(ts[0])!r} must be > 0")
+        whole(a, "timestep", ts[1], "substeps", 1, MAX_SUBSTEPS)
+        whole(a, "timestep", ts[2], "steps done", 0, 2**53)
+        if a.has("driver") and (scene is None or scene.platen.mode == "spring"):
+            out["driver"] = a.get("driver", "f", (4,))
+        return out
+
     def set_state(self, state: dict[str, np.ndarray]) -> None:
+        state = self.check_state(state, self.scene)
         self._build_space()
         self._add_walls()
         for k, b in enumerate(self._wall_bodies):

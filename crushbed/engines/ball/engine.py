@@ -14,12 +14,13 @@ import math
 
 import numpy as np
 
-from crushbed.engines import StepReport, engine_options
+from crushbed.engines import StepReport, check_portable, engine_options
 from crushbed.engines.ball import kernel
 from crushbed.errors import SceneError, SimulationError
 from crushbed.model import Scene, disc_masses
 from crushbed.physics import contacts as contacts_mod
 from crushbed.physics.breakage import surviving_order
+from crushbed.physics.state_arrays import MAX_SUBSTEPS, StateArrays, check_discs, whole
 from crushbed.physics.timestep import critical_step, frac_step, stuck_spin_step
 from crushbed.physics.walls import platen_settings
 
@@ -299,10 +300,52 @@ class BallEngine:
         state["timestep"] = np.array([self._dt, self._substeps], dtype=float)
         return state
 
+    @staticmethod
+    def check_state(state: dict[str, np.ndarray], scene: Scene | None = None,
+                    prefix: str = "engine/") -> dict[str, np.ndarray]:
+        """`state` (as get_state wrote it; a checkpoint is untrusted) checked before any of it
+        reaches the kernel, which reads without bounds checks; returns the arrays as the
+        kernel's dtypes (float64, int64), contiguous copies. Every array set_state reads must
+        be there with its kind and shape (N discs, P pairs, W walls), the pairs sorted with
+        0 <= i < j < N, the floats finite (xref may hold inf: a list build is due), radii
+        positive, the timestep positive with whole sub-steps. With `scene` (the one that
+        continues the run) the walls must be its walls, the material indices name its
+        materials and the masses be positive. A SceneError names the first array that is
+        not."""
+        a = StateArrays(state, prefix, scene)
+        out = check_discs(a)
+        n = a.size("N")
+        pi = out["pi"] = a.index("pi", ("P",), "N", "pair index")
+        pj = out["pj"] = a.index("pj", ("P",), "N", "pair index")
+        if np.any(pi >= pj):
+            k = int(np.flatnonzero(pi >= pj)[0])
+            a.fail("pj", f"pair {k} is ({pi[k]}, {pj[k]}): the first index must be smaller")
+        if np.any(np.diff(pi * n + pj) <= 0):
+            k = int(np.flatnonzero(np.diff(pi * n + pj) <= 0)[0]) + 1
+            a.fail("pi", f"pair {k} ({pi[k]}, {pj[k]}) is out of order or repeated (the kernel "
+                         "merges sorted lists)")
+        for key in ("pfs", "pfn"):
+            out[key] = a.get(key, "f", ("P",))
+        for key in ("wfs", "wfn"):
+            out[key] = a.get(key, "f", ("N", "W"))
+        out["xref"] = a.get("xref", "f", ("N", 2), finite=False)
+        out["x_force"] = a.get("x_force", "f", ("N", 2))
+        for key, shape in (("wp", ("W", 2)), ("wang", ("W",)), ("wvel", ("W", 2)),
+                           ("wspin", ("W",)), ("wp_force", ("W", 2)), ("wang_force", ("W",)),
+                           ("wall_force", ("W", 2)), ("wdrive", ("W", 2)),
+                           ("wdrive_vel", ("W", 2))):
+            out[key] = a.get(key, "f", shape)
+        ts = out["timestep"] = a.get("timestep", "f", (2,))
+        if not ts[0] > 0:
+            a.fail("timestep", f"dt {float(ts[0])!r} must be > 0")
+        whole(a, "timestep", ts[1], "substeps", 1, MAX_SUBSTEPS)
+        return out
+
     def set_state(self, state: dict[str, np.ndarray]) -> None:
+        state = self.check_state(state, self.scene)
         self._set_discs(state["x"], state["r"], state["v"], state["w"], state["mat"])
         for name in self._STATE[5:]:
-            setattr(self, name, np.array(state[name.lstrip("_")]))
+            setattr(self, name, state[name.lstrip("_")])
         self._dt = float(state["timestep"][0])
         # the checkpoint's sub-steps (raised by breakage) or more, if the scene that continues
         # it asks for more (a branch at higher friction: docs/stability.md)
@@ -317,12 +360,14 @@ class BallEngine:
 
     def load_portable(self, state: dict[str, np.ndarray]) -> None:
         """Start from another engine's state: no contacts yet (the first step finds them, with
-        zero shear history); a platen's spring starts relaxed."""
+        zero shear history); a platen's spring starts relaxed. The arrays are checked first
+        (engines.check_portable): the walls must be the scene's."""
+        state = check_portable(state, self.scene)
         self._set_discs(state["x"], state["r"], state["v"], state["w"], state["mat"])
-        self._wp = np.array(state["wall_p0"], dtype=float)
-        self._wang = np.array(state["wall_angle"], dtype=float)
-        self._wvel = np.array(state["wall_velocity"], dtype=float)
-        self._wspin = np.array(state["wall_spin"], dtype=float)
+        self._wp = state["wall_p0"]
+        self._wang = state["wall_angle"]
+        self._wvel = state["wall_velocity"]
+        self._wspin = state["wall_spin"]
         self._wdrive = self._wp.copy()
         self._pi = np.zeros(0, np.int64)
         self._pj = np.zeros(0, np.int64)
