@@ -9,9 +9,18 @@ from pathlib import Path
 
 import numpy as np
 
+from crushbed.engines import ENGINES, check_portable
+from crushbed.errors import SceneError
+from crushbed.model import Scene
+from crushbed.physics.state_arrays import StateArrays
+from crushbed.sim.history import EVENT_UNITS
 from crushbed.sim.state import Records
 
 FORMAT = 1
+
+#: The largest cycle, id or count a checkpoint may hold (2**53: exact as a float, and far
+#: beyond any run).
+MAX_COUNT = 2**53
 
 
 @dataclass
@@ -26,6 +35,7 @@ class Checkpoint:
         rng: the strength stream's bit-generator state.
         rows: the history rows so far.
         scene: the scene summary of the run that wrote it (for reading, not for restoring).
+        path: where it was read from (no suffix), for messages; None if it was not read.
     """
 
     engine: str
@@ -36,6 +46,11 @@ class Checkpoint:
     rng: dict
     rows: list[dict]
     scene: dict
+    path: Path | None = None
+
+    def where(self, suffix: str) -> str:
+        """Its file with `suffix` (".npz", ".json"), for messages."""
+        return str(self.path.with_suffix(suffix)) if self.path else "(not from a file)"
 
 
 def save(path: str | Path, ck: Checkpoint) -> Path:
@@ -65,26 +80,215 @@ def save(path: str | Path, ck: Checkpoint) -> Path:
     return path
 
 
-def load(path: str | Path) -> Checkpoint:
-    """Read the checkpoint at `path` (with or without its .npz / .json suffix)."""
+def load(path: str | Path, scene: Scene | None = None) -> Checkpoint:
+    """Read the checkpoint at `path` (with or without its .npz / .json suffix).
+
+    A checkpoint is untrusted input: every JSON key and every array is checked (`check`),
+    with `scene`, the one that is to continue the run, against its walls and materials too,
+    before anything is built from it. What is wrong is a SceneError that names the file and
+    the key or array; a missing file is a FileNotFoundError."""
     path = Path(path)
     if path.suffix in (".npz", ".json"):
         path = path.with_suffix("")
-    meta_path = path.with_suffix(".json")
-    if not meta_path.exists() or not path.with_suffix(".npz").exists():
+    meta_path, npz_path = path.with_suffix(".json"), path.with_suffix(".npz")
+    if not meta_path.exists() or not npz_path.exists():
         raise FileNotFoundError(f"checkpoint {path}: needs both {path}.npz and {path}.json")
-    meta = json.loads(meta_path.read_text())
-    if meta.get("format") != FORMAT:
-        raise ValueError(f"checkpoint {path}: unknown format {meta.get('format')}")
-    with np.load(path.with_suffix(".npz"), allow_pickle=False) as z:
-        state = {k[len("engine/"):]: z[k] for k in z.files if k.startswith("engine/")}
-        records = Records(
-            strength=z["sim/strength"].copy(), generation=z["sim/generation"].copy(),
-            disc_id=z["sim/disc_id"].copy(), next_id=int(meta["next_id"]),
-            n_broken=int(meta["n_broken"]), fines_area=float(meta["fines_area"]),
-            initial_area=float(meta["initial_area"]), events=meta["events"])
-    return Checkpoint(meta["engine"], state, int(meta["cycle"]), float(meta["time"]), records,
-                      meta["rng"], meta["rows"], meta.get("scene", {}))
+    meta = _read_json(meta_path)
+    arrays = _read_npz(npz_path)
+    return check(meta, arrays, path, scene)
+
+
+def _read_json(path: Path) -> dict:
+    try:
+        meta = json.loads(path.read_bytes().decode("utf-8"))
+    except OSError as exc:
+        raise SceneError(f"checkpoint {path}: cannot read it: {exc.strerror or exc}") from exc
+    except UnicodeDecodeError as exc:
+        raise SceneError(f"checkpoint {path}: not UTF-8 text (byte {exc.start}): the file is "
+                         "damaged") from exc
+    except (ValueError, RecursionError) as exc:  # json.JSONDecodeError is a ValueError
+        raise SceneError(f"checkpoint {path}: not valid JSON ({exc}): the file is truncated or "
+                         "damaged") from exc
+    if not isinstance(meta, dict):
+        raise SceneError(f"checkpoint {path}: not a JSON object but a {type(meta).__name__}")
+    return meta
+
+
+def _read_npz(path: Path) -> dict[str, np.ndarray]:
+    try:
+        z = np.load(path, allow_pickle=False)
+        if not isinstance(z, np.lib.npyio.NpzFile):
+            raise ValueError("an .npy array, not an .npz archive")
+        with z:
+            return {k: z[k] for k in z.files}
+    except Exception as exc:
+        # Only numpy's and zipfile's readers run here, on bytes that may be anything: a
+        # truncated or damaged archive shows as BadZipFile, EOFError, ValueError, OSError,
+        # zlib.error, MemoryError (a header that claims a huge array), NotImplementedError (a
+        # flag bit flipped)..., all the same to the user.
+        what = str(exc).split(". ")[0].splitlines()[0] if str(exc) else type(exc).__name__
+        raise SceneError(f"checkpoint {path}: cannot read the arrays ({what}): the file is "
+                         "truncated or damaged") from exc
+
+
+def check(meta: dict, arrays: dict[str, np.ndarray], path: str | Path = "?",
+          scene: Scene | None = None) -> Checkpoint:
+    """The checkpoint of JSON `meta` and npz `arrays`, every key and array checked first (a
+    SceneError naming `path`.json or `path`.npz and the key or array):
+
+    - format, engine (a known one), cycle (an int >= 0), time (finite, >= 0), next_id,
+      n_broken (ints >= 0), fines_area, initial_area (finite, >= 0), rng (a state of the run's
+      bit generator), events (dicts of numbers, with the columns of EVENT_UNITS), and where
+      they are present rows (dicts of numbers) and scene (a dict);
+    - the engine's arrays (its `check_state`) and the portable ones (engines.check_portable,
+      for the same discs), with `scene` against its walls and materials: whichever engine
+      continues the run, its arrays are sound;
+    - sim/strength (finite, >= 0), sim/generation (>= 0), sim/disc_id (unique, < next_id),
+      one per disc.
+    """
+    path = Path(path)
+    json_file, npz_file = path.with_suffix(".json"), path.with_suffix(".npz")
+    js, npz = f"checkpoint {json_file}", f"checkpoint {npz_file}"
+    m = _Keys(meta, js)
+    fmt = m.get("format", (int,))
+    if fmt != FORMAT:
+        m.fail("format", f"unknown format {fmt!r} (this version reads format {FORMAT})")
+    engine = m.get("engine", (str,))
+    if engine not in ENGINES:
+        m.fail("engine", f"unknown engine {engine!r}; choose one of: {', '.join(ENGINES)}")
+    cycle = m.integer("cycle")
+    time = m.number("time")
+    next_id = m.integer("next_id")
+    n_broken = m.integer("n_broken")
+    fines_area = m.number("fines_area")
+    initial_area = m.number("initial_area")
+    rng = m.get("rng", (dict,))
+    check_rng(rng, f"{js}: key 'rng'")
+    events = m.records("events", required=EVENT_UNITS)
+    rows = m.records("rows", optional=True)
+    summary = m.get("scene", (dict,), optional=True, default={})
+
+    state = {k[len("engine/"):]: v for k, v in arrays.items() if k.startswith("engine/")}
+    try:
+        n = len(ENGINES[engine].load().check_state(state, scene)["r"])
+        check_portable({k[len("portable/"):]: v for k, v in state.items()
+                        if k.startswith("portable/")}, scene, n_discs=n)
+        sim = StateArrays({k[len("sim/"):]: v for k, v in arrays.items()
+                           if k.startswith("sim/")}, "sim/", sizes={"N": n},
+                          why={"N": "'engine/r'"})
+        strength = sim.get("strength", "f", ("N",), low=0.0)
+        generation = sim.get("generation", "i", ("N",), low=0)
+        disc_id = sim.get("disc_id", "i", ("N",), low=0)
+    except SceneError as exc:
+        raise SceneError(f"{npz}: {exc}") from exc
+    if next_id < n:
+        m.fail("next_id", f"{next_id} is below the number of discs ({n}, in {npz_file})")
+    if disc_id.max() >= next_id:
+        raise SceneError(f"{npz}: array 'sim/disc_id': id {int(disc_id.max())} is not below "
+                         f"next_id {next_id} (in {json_file})")
+    ids, counts = np.unique(disc_id, return_counts=True)
+    if np.any(counts > 1):
+        raise SceneError(f"{npz}: array 'sim/disc_id': id {int(ids[counts > 1][0])} is "
+                         "repeated")
+    records = Records(strength=strength, generation=generation, disc_id=disc_id,
+                      next_id=next_id, n_broken=n_broken, fines_area=fines_area,
+                      initial_area=initial_area, events=events)
+    return Checkpoint(engine, state, cycle, time, records, rng, rows, summary, path)
+
+
+class _Keys:
+    """Reads checked values out of a checkpoint's JSON; a SceneError names the file and key."""
+
+    def __init__(self, meta: dict, where: str) -> None:
+        self.meta, self.where = meta, where
+
+    def fail(self, key: str, what: str):
+        raise SceneError(f"{self.where}: key {key!r}: {what}")
+
+    def get(self, key: str, types: tuple, optional: bool = False, default=None):
+        if key not in self.meta:
+            if optional:
+                return default
+            raise SceneError(f"{self.where}: key {key!r} is missing")
+        v = self.meta[key]
+        if not isinstance(v, types) or isinstance(v, bool):
+            names = " or ".join(t.__name__ for t in types)
+            self.fail(key, f"expected {names}, got {_show(v)}")
+        return v
+
+    def integer(self, key: str) -> int:
+        v = self.get(key, (int,))
+        if not 0 <= v <= MAX_COUNT:
+            self.fail(key, f"{v} must be in [0, {MAX_COUNT}]")
+        return v
+
+    def number(self, key: str) -> float:
+        v = float(self.get(key, (int, float)))
+        if not np.isfinite(v) or v < 0:
+            self.fail(key, f"{v!r} must be finite and >= 0")
+        return v
+
+    def records(self, key: str, required=None, optional: bool = False) -> list[dict]:
+        """A list of dicts of numbers: each with the keys `required`, or (without) each with
+        the first one's keys."""
+        v = self.get(key, (list,), optional=optional, default=[])
+        keys = set(required or (v[0] if v and isinstance(v[0], dict) else ()))
+        for k, rec in enumerate(v):
+            if not isinstance(rec, dict):
+                self.fail(key, f"entry {k} is {_show(rec)}, not a dict")
+            missing = keys - set(rec)
+            if missing:
+                self.fail(key, f"entry {k} lacks {sorted(missing)}")
+            for name, x in rec.items():
+                if not isinstance(x, (int, float)) or isinstance(x, bool):
+                    self.fail(key, f"entry {k}: {name!r} is {_show(x)}, not a number")
+        return v
+
+
+def _show(v) -> str:
+    text = repr(v)
+    return f"{type(v).__name__} {text if len(text) <= 40 else text[:37] + '...'}"
+
+
+#: The bit generator of a run's strength stream (Simulation.rng: numpy's default_rng).
+BIT_GENERATOR = type(np.random.default_rng(0).bit_generator)
+
+
+def check_rng(state, where: str) -> None:
+    """SceneError(where: ...) unless `state` is a state of BIT_GENERATOR, as numpy's own
+    `bit_generator.state` gives it: its name, and whole numbers numpy keeps as they are."""
+    name = BIT_GENERATOR.__name__
+    if not isinstance(state, dict):
+        raise SceneError(f"{where}: expected a dict (a {name} state), got {_show(state)}")
+    if state.get("bit_generator") != name:
+        raise SceneError(f"{where}: not a state of numpy's {name} (its 'bit_generator' is "
+                         f"{state.get('bit_generator')!r})")
+
+    def whole(v) -> bool:
+        if isinstance(v, dict):
+            return all(whole(x) for x in v.values())
+        return isinstance(v, int) and not isinstance(v, bool) and v >= 0
+
+    if not all(whole(v) for k, v in state.items() if k != "bit_generator"):
+        raise SceneError(f"{where}: the {name} state must hold whole numbers >= 0")
+    probe = BIT_GENERATOR()
+    try:
+        probe.state = state
+    except (TypeError, ValueError, KeyError, OverflowError) as exc:
+        why = f"it lacks {exc}" if isinstance(exc, KeyError) else str(exc)
+        raise SceneError(f"{where}: numpy refuses it as a {name} state: {why}") from exc
+    if probe.state != state:
+        raise SceneError(f"{where}: numpy does not keep it as a {name} state (out of range)")
+
+
+def restore_rng(rng: np.random.Generator, ck: Checkpoint) -> None:
+    """Set `rng`'s bit generator to `ck`'s state; a state it refuses is a SceneError that
+    names the checkpoint."""
+    where = f"checkpoint {ck.where('.json')}: key 'rng'"
+    try:
+        rng.bit_generator.state = ck.rng
+    except (TypeError, ValueError, KeyError, OverflowError) as exc:
+        raise SceneError(f"{where}: {exc}") from exc
 
 
 def json_default(o):

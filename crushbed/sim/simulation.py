@@ -308,7 +308,7 @@ class Simulation:
         with no contact history, so that engines can be compared from one consolidated bed.
         `redraw_strengths` draws every disc's strength anew from the scene's strength model (a
         branch with another criterion's units, or Weibull strengths)."""
-        ck = ckpt.load(path)
+        ck = ckpt.load(path, scene)  # checked against the scene that continues it
         sim = cls(scene, engine=engine or ck.engine, out=out, progress=progress)
         if sim.engine.name == ck.engine:
             sim.engine.set_state(ck.engine_state)
@@ -316,7 +316,7 @@ class Simulation:
             sim.engine.load_portable({k: ck.engine_state[f"portable/{k}"] for k in PORTABLE})
         sim.records = ck.records
         sim.cycle, sim.time = ck.cycle, ck.time
-        sim.rng.bit_generator.state = ck.rng
+        ckpt.restore_rng(sim.rng, ck)
         sim.history_writer.rows = ck.rows
         # Loading steps already passed stay in force: re-apply the latest one for each wall.
         sim.loading.apply_through(sim.engine, sim.cycle)
