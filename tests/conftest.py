@@ -93,3 +93,11 @@ def ceiling(y, x1=100.0, length=200.0, mat=0, name="ceiling"):
     (SceneBuilder.ceiling)."""
     return functools.partial(SceneBuilder.ceiling, y=y, x0=x1 - length, x1=x1, material=mat,
                              name=name)
+
+
+def pytest_sessionfinish(session, exitstatus):
+    """Free the engines the tests left in reference cycles while pymunk's C library is still
+    loaded (at interpreter exit its Space finalisers would fail, noisily but harmlessly)."""
+    import gc
+
+    gc.collect()
