@@ -492,3 +492,9 @@ class Scene:
 
     def wall_index(self, name: str) -> int:
         return [w.name for w in self.walls].index(name)
+
+    @property
+    def top_index(self) -> int | None:
+        """Index of the top wall (the one whose force the history reports); None without
+        walls."""
+        return self.wall_index(self.top_wall) if self.walls else None

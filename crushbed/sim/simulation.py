@@ -287,8 +287,7 @@ class Simulation:
 
     def snapshot(self, contacts: bool = True) -> Snapshot:
         """A copy of the bed now (crushbed.sim.writers.Snapshot)."""
-        top = self.scene.wall_index(self.scene.top_wall) if self.scene.walls else None
-        return snapshot(self.state(), top, contacts)
+        return snapshot(self.state(), self.scene.top_index, contacts)
 
     def write_bed(self, path: str | Path) -> Path:
         """The current bed as CSV: x,y,r, material (name), vx,vy,w when moving, then

@@ -42,7 +42,7 @@ class History(Writer):
     def __init__(self, scene: Scene, trigger: Trigger | int, out: Path | None = None) -> None:
         super().__init__(trigger)
         self.wall_names = [w.name for w in scene.walls]
-        self.top = scene.wall_index(scene.top_wall) if scene.walls else None
+        self.top = scene.top_index
         self.out = out
         self.rows: list[dict] = []
         self._log: CsvLog | None = None
@@ -271,7 +271,7 @@ class Snapshots(Writer):
     def __init__(self, scene: Scene, trigger: Trigger | int, contacts: bool = True,
                  at_start: bool = False) -> None:
         super().__init__(trigger)
-        self.top = scene.wall_index(scene.top_wall) if scene.walls else None
+        self.top = scene.top_index
         self.keep_contacts = contacts
         self.at_start = at_start
         self.snapshots: list[Snapshot] = []
