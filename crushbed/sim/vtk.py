@@ -55,6 +55,7 @@ import numpy as np
 
 from crushbed.physics.contacts import Contacts
 from crushbed.physics.stress import SWEEP_MODES, love_weber, plane_sweep
+from crushbed.sim.checkpoint import atomic
 from crushbed.sim.operations import Writer
 from crushbed.sim.state import Records, State
 from crushbed.sim.triggers import Trigger
@@ -192,9 +193,8 @@ def write_pvd(path: Path, entries: list[tuple[int, float, str]]) -> Path:
         ET.SubElement(coll, "DataSet", timestep=repr(float(t)), group="", part="0", file=name)
     tree = ET.ElementTree(root)
     ET.indent(tree)
-    tmp = path.with_name(path.name + ".tmp")
-    tree.write(tmp, encoding="utf-8", xml_declaration=True)
-    os.replace(tmp, path)
+    with atomic(path) as f:
+        tree.write(f, encoding="utf-8", xml_declaration=True)
     return path
 
 
