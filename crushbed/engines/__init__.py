@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 import numbers
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
@@ -200,12 +200,14 @@ class EngineEntry:
         module, cls: where the engine class lives (imported only when it is used).
         can: the scene features it can run (`FEATURES`).
         about: one line for the command line's help.
+        why_not: for a feature it cannot run, why (said when a scene is refused).
     """
 
     module: str
     cls: str
     can: frozenset[str]
     about: str
+    why_not: dict[str, str] = field(default_factory=dict)
 
     def load(self) -> type:
         import importlib
@@ -226,7 +228,8 @@ ENGINES: dict[str, EngineEntry] = {
                         "the BALL soft-contact law (Cundall-Strack), compiled: the reference"),
     "pymunk": EngineEntry("crushbed.engines.pymunk", "PymunkEngine",
                           frozenset({"spring_platen", "gravity"}),
-                          "Chipmunk2D rigid bodies, contact impulses read as forces"),
+                          "Chipmunk2D rigid bodies, contact impulses read as forces",
+                          {"cohesion": "Chipmunk's friction is pure Coulomb"}),
 }
 
 
@@ -249,11 +252,12 @@ def refusal(scene: Scene, name: str) -> str | None:
     missing = sorted(needed_features(scene) - ENGINES[name].can)
     if not missing:
         return None
-    what = "; ".join(FEATURES[f] for f in missing)
-    hint = "; use the ball engine" if name != "ball" else ""
-    if "cohesion" in missing:
-        hint += " (Chipmunk's friction is pure Coulomb), or cohesion = 0"
-    return f"the {name} engine cannot run scene {scene.name!r}: it has no {what}{hint}"
+    entry = ENGINES[name]
+    what = "; ".join(FEATURES[f] + (f" ({entry.why_not[f]})" if f in entry.why_not else "")
+                     for f in missing)
+    others = [e for e, other in ENGINES.items() if set(missing) <= other.can]
+    hint = f"; use the {' or '.join(others)} engine, or a scene without it" if others else ""
+    return f"the {name} engine cannot run scene {scene.name!r}: it cannot run {what}{hint}"
 
 
 def make_engine(scene: Scene, name: str | None = None) -> Engine:
