@@ -7,7 +7,7 @@
 
 import sys
 
-from crushbed.analysis.ensemble import fmt_stats, run_many, stats
+from crushbed.analysis.ensemble import fmt_stats, geo_stats, run_many
 from crushbed.build.scene import load_scene
 from crushbed.sim.simulation import Simulation
 
@@ -22,4 +22,4 @@ def final_force(seed: int) -> float:
 
 if __name__ == "__main__":  # worker processes import this file: run only in the parent
     forces = run_many(final_force, range(2 if SMOKE else 8), workers=2 if SMOKE else None)
-    print(f"top-wall force at the end over {len(forces)} seeds: {fmt_stats(stats(forces))}")
+    print(f"top-wall force at the end over {len(forces)} seeds: {fmt_stats(geo_stats(forces))}")
