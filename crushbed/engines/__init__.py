@@ -88,6 +88,15 @@ class Engine(Protocol):
     def wall_segments(self) -> list[tuple[np.ndarray, np.ndarray]]:
         """Current end points of each wall."""
 
+    def energy(self) -> dict:
+        """The energy budget's terms (force x length), those the engine can give:
+        "kinetic" and "elastic" (stored in the contact springs) now; and summed since the run
+        began (kept in checkpoints): "wall_work" (W,), the work each wall did on the bed;
+        "gravity_work"; the losses "global_damping", "contact_damping", "slip" (friction
+        force times slip) and "velocity_cap" (what the cap took off). An engine without
+        springs or dashpots (pymunk) leaves those out: its solver's losses are the budget's
+        residual (crushbed.sim.history)."""
+
     def set_wall_motion(self, wall: int, velocity: np.ndarray, spin: float) -> None:
         """Prescribe a wall's velocity (length/time) and spin (rad/time)."""
 

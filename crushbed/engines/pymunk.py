@@ -125,6 +125,11 @@ class PymunkEngine:
         self.warnings: list[str] = []
         self._unphysical_since: int | None = None
         self._steps_done = 0
+        # the energy budget's inputs, summed since the run began (`energy`)
+        self._wall_work = np.zeros(len(self._wall_bodies))
+        self._gravity_work = 0.0
+        self._force_then = np.zeros((len(self._wall_bodies), 2))
+        self._mark_energy()
 
     # ----------------------------------------------------------------- building
     def _build_space(self) -> None:
@@ -362,10 +367,42 @@ class PymunkEngine:
         """One pymunk step: dt / substeps, or cycles_per_step * dt."""
         return self._dt * self._cycles_per_step / self._substeps
 
+    def _mark_energy(self) -> None:
+        """Where the discs and walls are, as the next stretch's work is counted from."""
+        self._x_then = self.discs()["x"]
+        self._mid_then = np.array([0.5 * (a + b) for a, b in self.wall_segments()]).reshape(-1, 2)
+
+    def _account_energy(self) -> None:
+        """The walls' and gravity's work over the stretch just ended. Chipmunk's contact forces
+        are read only at the ends of stretches (reading them every step is what costs,
+        benchmarks/bench_optional_work.py), so a wall's work is its mean force at the two
+        ends times its midpoint's travel (quasi-static, as checks.EnergyCheck counts it), and
+        gravity's is m g times each disc's travel (exact: constant force)."""
+        force = -self.wall_forces()  # on the bed, from each wall
+        mid = np.array([0.5 * (a + b) for a, b in self.wall_segments()]).reshape(-1, 2)
+        self._wall_work += np.sum(0.5 * (force + self._force_then) * (mid - self._mid_then),
+                                  axis=1)
+        x = self.discs()["x"]
+        g = np.asarray(self.scene.gravity, dtype=float)
+        self._gravity_work += float(np.sum(self._m[:, None] * g * (x - self._x_then)))
+        self._force_then = force
+        self._mark_energy()
+
+    def energy(self) -> dict:
+        """Kinetic energy now, and the walls' and gravity's work since the run began; a rigid
+        solver has no springs or dashpots to report, so its losses are the budget's
+        residual (Engine.energy)."""
+        d = self.discs()
+        ke = 0.5 * float(np.sum(self._m * np.sum(d["v"] ** 2, axis=1))
+                         + np.sum(0.5 * self._m * self._r**2 * d["w"] ** 2))
+        return {"kinetic": ke, "wall_work": self._wall_work.copy(),
+                "gravity_work": self._gravity_work}
+
     def _check(self) -> StepReport:
         """At the end of a stretch (NaN and a disc through a wall are caught after every step,
-        `_after_step`): the report, and a flag on a jammed rigid bed under displacement control
-        (overlaps beyond what the solver can hold)."""
+        `_after_step`): the energy budget's work terms, the report, and a flag on a jammed
+        rigid bed under displacement control (overlaps beyond what the solver can hold)."""
+        self._account_energy()
         d = self.discs()
         ca, cb, _, _, cnt, dist = self._arbiters()
         live = (cnt > 0) & ((ca >= 0) | (cb >= 0))
@@ -561,6 +598,7 @@ class PymunkEngine:
         self._mat = self._mat[keep]
         self._add_discs(x, r, v, w, material)
         self._index()
+        self._x_then = self.discs()["x"]  # gravity's work on the fragments counts from here
 
     # ----------------------------------------------------------------- checkpoints
     def get_state(self) -> dict[str, np.ndarray]:
@@ -581,6 +619,8 @@ class PymunkEngine:
             "wall_angle": np.array([b.angle for b in wb]).reshape(-1),
             "wall_spin": np.array([b.angular_velocity for b in wb]).reshape(-1),
             "timestep": np.array([self._dt, self._substeps, self._steps_done], dtype=float),
+            "wall_work": self._wall_work.copy(), "gravity_work": np.array([self._gravity_work]),
+            "wall_force_then": self._force_then.copy(),
         }
         if self._platen is not None:
             drv = self._platen["driver"]
@@ -637,6 +677,10 @@ class PymunkEngine:
         whole(a, "timestep", ts[2], "steps done", 0, 2**53)
         if a.has("driver") and (scene is None or scene.platen.mode == "spring"):
             out["driver"] = a.get("driver", "f", (4,))
+        if a.has("wall_work"):  # the energy budget (absent in older checkpoints: from 0)
+            out["wall_work"] = a.get("wall_work", "f", ("W",))
+            out["gravity_work"] = a.get("gravity_work", "f", (1,))
+            out["wall_force_then"] = a.get("wall_force_then", "f", ("W", 2))
         return out
 
     def set_state(self, state: dict[str, np.ndarray]) -> None:
@@ -664,6 +708,11 @@ class PymunkEngine:
         self._dt = float(state["timestep"][0])
         self._substeps = int(state["timestep"][1])
         self._steps_done = int(state["timestep"][2])
+        nw = len(self._wall_bodies)
+        self._wall_work = state.get("wall_work", np.zeros(nw)).copy()
+        self._gravity_work = float(state.get("gravity_work", [0.0])[0])
+        self._force_then = state.get("wall_force_then", np.zeros((nw, 2))).copy()
+        self._mark_energy()
 
     def settings(self) -> dict:
         masses = np.ones(len(self._wall_bodies))

@@ -6,6 +6,8 @@
   normal force and forces under 10 % of the maximum dotted (Figs. 5.1-5.4, 5.8, 5.9, 5.12, 5.13,
   5.15).
 * `shear_curve`: shear resultant against the angle of the plane for chosen discs (Fig. 5.14).
+* `energy_budget`: where the work put into the bed went, over the run (history.csv's energy
+  columns, crushbed.sim.history).
 
 Everything is drawn on a `matplotlib.figure.Figure` with an explicit Agg canvas; pyplot and its
 global state are never touched, so the functions work headless and from several threads.
@@ -42,6 +44,7 @@ __all__ = [
     "WALL_COLOUR",
     "WEAK_FRACTION",
     "bed",
+    "energy_budget",
     "force_curve",
     "network_segments",
     "shear_curve",
@@ -193,6 +196,66 @@ def force_curve(
             top.tick_params(labelsize=8, colors="0.35")
 
     ax.legend(handles=handles, loc="upper left", fontsize=9, framealpha=0.9)
+    if title:
+        ax.set_title(title)
+    return save(fig, path)
+
+
+#: The energy budget's sinks, bottom to top: history column (or how to make it) and label.
+ENERGY_SINKS = (
+    ("energy_elastic", "elastic (contact springs)", "#4c72b0"),
+    ("energy_kinetic", "kinetic", "#dd8452"),
+    ("loss_global_damping", "global damping", "#55a868"),
+    ("loss_contact_damping", "contact dashpots", "#8172b3"),
+    ("loss_slip", "friction (slip)", "#937860"),
+    ("loss_velocity_cap", "velocity cap", "#da8bc3"),
+    ("released_by_breaks", "released by breaks (springs and fines)", "#8c8c8c"),
+)
+
+
+def energy_budget(history: Mapping[str, np.ndarray], path: str | Path, title: str = "") -> Path:
+    """Where the work put into the bed went: the budget's sinks stacked over cycles, the work
+    put in (walls and gravity) as a line over them, and what is not accounted for (the
+    residual) below (SPEC 2-3; crushbed.sim.history's energy columns). Sinks an engine does
+    not report are left out; then the residual is their sum, and the legend says so.
+
+    Everything is measured from the first row: the stored energy at its cycle is the zero.
+    """
+    cols = {k: np.asarray(v, float) for k, v in history.items()}
+    if "energy_kinetic" not in cols:
+        raise KeyError("history has no energy columns (energy_kinetic, ...): run it again with "
+                       "this version of crushbed")
+    xs = cols["cycle"] / 1e3
+    inputs = sum((v - v[0] for k, v in cols.items()
+                  if k.startswith("work_") or k == "gravity_work"), np.zeros(len(xs)))
+    released = np.zeros(len(xs))
+    for key in ("energy_breakage", "energy_fines"):
+        if key in cols:
+            released -= cols[key] - cols[key][0]
+    cols["released_by_breaks"] = released
+    fig = new_figure(8.0, 6.0)
+    ax, res = fig.subplots(2, 1, sharex=True, height_ratios=(3, 1))
+    bottom = np.zeros(len(xs))
+    for key, label, colour in ENERGY_SINKS:
+        if key not in cols:
+            continue
+        part = cols[key] - cols[key][0]
+        ax.fill_between(xs, bottom, bottom + part, color=colour, lw=0, label=label, step=None)
+        bottom = bottom + part
+    ax.plot(xs, inputs, color="black", lw=1.4, label="work put in (walls, gravity)")
+    ax.set_ylabel("Energy since the first row (force x length)")
+    ax.grid(True, alpha=0.4)
+    ax.legend(loc="upper left", fontsize=8, framealpha=0.9)
+    if "energy_residual" in cols:
+        resid = cols["energy_residual"] - cols["energy_residual"][0]
+        scale = max(float(np.abs(inputs).max()), 1e-300)
+        known = all(k in cols for k, _, _ in ENERGY_SINKS[:6])
+        res.plot(xs, 100.0 * resid / scale, color=NOTE_COLOUR, lw=1.2)
+        res.set_ylabel("residual, % of\nwork put in" if known else
+                       "not accounted for\n(the solver's own\nlosses), % of work in",
+                       fontsize=8)
+        res.grid(True, alpha=0.4)
+    res.set_xlabel("Calculation cycles (x 10^3)")
     if title:
         ax.set_title(title)
     return save(fig, path)

@@ -26,6 +26,30 @@ HISTORY_UNITS = {
     "substeps": "- (integration steps per cycle)",
 }
 
+#: The energy budget's columns, after the force_<wall> columns (work_<wall> for each wall comes
+#: between energy_elastic and gravity_work). All force*length; the stored energies are as they
+#: are at the row, the rest summed since the run began. The budget: energy_kinetic +
+#: energy_elastic - (their first row) = work put in (work_* + gravity_work) - losses (loss_*)
+#: + energy_breakage + energy_fines + energy_residual, each term from its first row.
+ENERGY_UNITS = {
+    "energy_kinetic": "force*length (translation and rotation)",
+    "energy_elastic": "force*length (in the contact springs, normal and shear)",
+    "gravity_work": "force*length (by gravity, summed)",
+    "loss_global_damping": "force*length (taken by global damping, summed)",
+    "loss_contact_damping": "force*length (taken by the contact dashpots, summed)",
+    "loss_slip": "force*length (friction force times slip, summed)",
+    "loss_velocity_cap": "force*length (taken off by the velocity cap, summed)",
+    "energy_breakage": "force*length (added to the springs by breaks: fragments' less parents')",
+    "energy_fines": "force*length (added to the motion by breaks: fragments' less parents')",
+    "energy_residual": "force*length (what the budget leaves unaccounted, from the first row)",
+}
+#: The engine's energy() key of each loss column.
+LOSSES = {"loss_global_damping": "global_damping", "loss_contact_damping": "contact_damping",
+          "loss_slip": "slip", "loss_velocity_cap": "velocity_cap"}
+#: energy_residual's unit line when an engine reports no losses (pymunk): they are in it.
+SOLVER_RESIDUAL = ("force*length (unaccounted: the solver's own losses, since the engine "
+                   "reports no damping terms; from the first row)")
+
 EVENT_UNITS = {
     "cycle": "-",
     "disc_id": "-",

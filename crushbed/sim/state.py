@@ -19,8 +19,9 @@ from crushbed.physics.contacts import Contacts
 from crushbed.physics.walls import wall_normal_forces
 
 #: What an operation may ask of the engine: the discs (x, r, v, w, material), the contact
-#: records (SPEC 4), the wall forces (W, 2) and the walls' end points.
-NEEDS = frozenset({"discs", "contacts", "wall_forces", "walls"})
+#: records (SPEC 4), the wall forces (W, 2), the walls' end points and the energy budget's
+#: terms (`Engine.energy`).
+NEEDS = frozenset({"discs", "contacts", "wall_forces", "walls", "energy"})
 
 
 @dataclass
@@ -106,6 +107,8 @@ class State:
             got["wall_forces"] = engine.wall_forces()
         if "walls" in needs:
             got["walls"] = engine.wall_segments()
+        if "energy" in needs:
+            got["energy"] = engine.energy()
         return cls(_fetched=got, **kw)
 
     def fetched(self, name: str):
@@ -144,6 +147,11 @@ class State:
     def walls(self) -> list[tuple[np.ndarray, np.ndarray]]:
         """Each wall's end points, length."""
         return self._get("walls")
+
+    @property
+    def energy(self) -> dict:
+        """The engine's energy terms now (`Engine.energy`: kinetic, elastic, wall_work, ...)."""
+        return self._get("energy")
 
     @property
     def wall_normal_forces(self) -> np.ndarray:

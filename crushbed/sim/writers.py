@@ -17,7 +17,14 @@ import numpy as np
 
 from crushbed.model import Bed, Scene
 from crushbed.physics.contacts import Contacts
-from crushbed.sim.history import EVENT_UNITS, HISTORY_UNITS, CsvLog
+from crushbed.sim.history import (
+    ENERGY_UNITS,
+    EVENT_UNITS,
+    HISTORY_UNITS,
+    LOSSES,
+    SOLVER_RESIDUAL,
+    CsvLog,
+)
 from crushbed.sim.operations import Writer
 from crushbed.sim.state import State
 from crushbed.sim.triggers import NEVER, Trigger
@@ -36,7 +43,7 @@ class History(Writer):
         out: folder of history.csv; None keeps the rows in memory only (`rows`).
     """
 
-    needs = frozenset({"discs", "wall_forces", "walls"})
+    needs = frozenset({"discs", "wall_forces", "walls", "energy"})
     at_end = True
 
     def __init__(self, scene: Scene, trigger: Trigger | int, out: Path | None = None) -> None:
@@ -69,7 +76,32 @@ class History(Writer):
         }
         for name, f in zip(self.wall_names, forces, strict=True):
             row[f"force_{name}"] = float(f)
+        row.update(self._energy(state))
         return row
+
+    def _energy(self, state: State) -> dict:
+        """The energy budget's columns (crushbed.sim.history.ENERGY_UNITS) of this row."""
+        e, rec = state.energy, state.records
+        cols = {"energy_kinetic": float(e["kinetic"])}
+        if "elastic" in e:
+            cols["energy_elastic"] = float(e["elastic"])
+        for name, w in zip(self.wall_names, e["wall_work"], strict=True):
+            cols[f"work_{name}"] = float(w)
+        if "gravity_work" in e:
+            cols["gravity_work"] = float(e["gravity_work"])
+        for col, key in LOSSES.items():
+            if key in e:
+                cols[col] = float(e[key])
+        cols["energy_breakage"] = rec.breakage_energy
+        cols["energy_fines"] = rec.fines_energy
+        first = self.rows[0] if self.rows else cols
+        gained = {k: v - first[k] for k, v in cols.items()}
+        put_in = sum(v for k, v in gained.items() if k.startswith("work_") or k == "gravity_work")
+        lost = sum(v for k, v in gained.items() if k.startswith("loss_"))
+        stored = gained["energy_kinetic"] + gained.get("energy_elastic", 0.0)
+        cols["energy_residual"] = (stored - put_in + lost - gained["energy_breakage"]
+                                   - gained["energy_fines"])
+        return cols
 
     def start(self, state: State) -> None:
         if self.out is not None and self.rows:  # rows from before (a restart, an earlier call)
@@ -89,7 +121,11 @@ class History(Writer):
 
     def _open(self, columns: list[str]) -> None:
         units = dict(HISTORY_UNITS, **{f"force_{n}": "force, + compressive"
-                                       for n in self.wall_names})
+                                       for n in self.wall_names},
+                     **ENERGY_UNITS, **{f"work_{n}": "force*length (by the wall on the bed, "
+                                        "summed)" for n in self.wall_names})
+        if not any(c.startswith("loss_") for c in columns):
+            units["energy_residual"] = SOLVER_RESIDUAL
         self._log = CsvLog(self.out / "history.csv", columns, units)
 
     def finish(self, state: State, status: str) -> None:
@@ -322,8 +358,11 @@ class Figures(Writer):
 
         if not self.history.rows:
             return
-        plot.force_curve(self.history.columns(), self.out / "force_curve.png",
+        columns = self.history.columns()
+        plot.force_curve(columns, self.out / "force_curve.png",
                          title=f"{self.name}: top-wall force and disc count")
+        plot.energy_budget(columns, self.out / "energy.png",
+                           title=f"{self.name}: where the work put into the bed went")
         d = state.discs
         plot.bed(d["x"], d["r"], state.walls, self.out / "bed_final.png",
                  contacts=state.contacts, fragment=state.records.generation > 0,
