@@ -1,7 +1,7 @@
 """The energy budget in history.csv closes (issue 11; crushbed.sim.history.ENERGY_UNITS).
 
-Each case has an answer worked by hand: a disc pressed into a wall and let go gives its spring
-energy back as motion and dashpot losses; a disc sliding on a floor loses m v0^2 / 6 to
+Each case has an answer worked by hand: a disc thrown at a wall gives its energy to the spring
+and back, less what the dashpots take; a disc sliding on a floor loses m v0^2 / 6 to
 friction before it rolls; the standard scene's budget closes to 1 % of the walls' work at both
 frictions. The ball engine reports every term; pymunk reports the kinetic energy and the walls'
 work, and its solver's losses are the residual.
@@ -26,22 +26,24 @@ def budget(sim: Simulation) -> dict[str, np.ndarray]:
             if k.startswith(("energy_", "work_", "loss_", "gravity_work"))}
 
 
-def test_a_pressed_disc_let_go_gives_its_spring_energy_back():
-    """A disc of radius 1 pressed 0.05 into a floor (k_n = 1e6 each side, so 5e5 in series)
-    starts with 0.5 * 5e5 * 0.05^2 = 625 in its spring; let go, with contact damping 0.3 and no
-    walls moving, that energy leaves as motion and dashpot losses, and the budget's residual is
-    a small part of it."""
-    scene = make_scene([[0.0, 0.95]], [1.0], walls=[floor()], materials=[material(kn=1e6)],
-                       zeta=0.3, frac=0.1, sample_interval=1, check_geometry=False)
+def test_a_disc_thrown_at_a_floor_gives_its_energy_to_the_spring_and_the_dashpots():
+    """A disc of radius 1 and mass pi thrown at a floor at 2 (kinetic energy 2 pi) with contact
+    damping 0.3 and no wall moving: while it touches, its energy is in the spring, and what
+    it keeps after the bounce is what the dashpots did not take; the residual stays a small
+    part of the energy it came with."""
+    scene = make_scene([[0.0, 1.5]], [1.0], v=[[0.0, -2.0]], walls=[floor()],
+                       materials=[material(kn=1e6)], zeta=0.3, frac=0.1, sample_interval=1)
     sim = Simulation(scene)
-    first = sim.history_writer.row(sim.state())
-    assert first["energy_elastic"] == pytest.approx(0.5 * 5e5 * 0.05**2, rel=1e-12)
-    sim.run(400)
+    e0 = 0.5 * math.pi * 2.0**2
+    sim.run(4000)  # 0.5 to the floor at 2, then the bounce
+    h = sim.history()
     b = budget(sim)
-    e0 = first["energy_elastic"]
-    assert b["energy_elastic"][-1] == pytest.approx(-e0, rel=1e-6)  # let go: no spring left
-    assert b["loss_contact_damping"][-1] > 0.05 * e0
-    assert b["energy_kinetic"][-1] > 0.05 * e0
+    assert h["energy_kinetic"][0] == pytest.approx(e0, rel=1e-12)
+    assert h["energy_elastic"].max() > 0.2 * e0  # in the spring at the bottom of the bounce
+    assert b["energy_elastic"][-1] == 0.0  # and none left after it
+    assert 0.1 * e0 < b["loss_contact_damping"][-1] < e0
+    assert h["energy_kinetic"][-1] == pytest.approx(e0 - b["loss_contact_damping"][-1],
+                                                     rel=0.01)
     assert b["work_floor"][-1] == 0.0  # a wall that does not move does no work
     assert np.abs(b["energy_residual"]).max() < 0.01 * e0
 

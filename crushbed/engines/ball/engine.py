@@ -25,6 +25,7 @@ from crushbed.engines.ball import kernel
 from crushbed.errors import SceneError, SimulationError
 from crushbed.model import Scene, disc_masses
 from crushbed.physics import contacts as contacts_mod
+from crushbed.physics import energy as energy_mod
 from crushbed.physics.breakage import surviving_order
 from crushbed.physics.state_arrays import MAX_SUBSTEPS, StateArrays, check_discs, whole
 from crushbed.physics.timestep import critical_step, frac_step, stuck_spin_step
@@ -118,6 +119,13 @@ class BallEngine:
         self._wp_force = self._wp.copy()
         self._wang_force = self._wang.copy()
         self._wall_force = np.zeros((nw, 2))
+        # the energy budget's sums since the run began (kernel.advance: gravity's work,
+        # global damping, dashpots, slip, velocity cap) and each wall's work
+        self._energy = np.zeros(5)
+        self._wall_work = np.zeros(nw)
+        # discs whose contacts the kernel has not evaluated yet (all at the start, the
+        # fragments after a break): energy() takes their springs from the geometry
+        self._unevaluated = np.arange(len(self._r))
 
         ts = scene.timestep
         self._frac = ts.frac
@@ -221,8 +229,10 @@ class BallEngine:
             self._skin, self._alpha, self._zeta, self._vcap,
             float(self._gravity[0]), float(self._gravity[1]), self._overlap_limit,
             self._rotation, self._dashpot, self._sweeps,
-            self._x_force, self._wp_force, self._wang_force, self._wall_force, diag,
+            self._x_force, self._wp_force, self._wang_force, self._wall_force,
+            self._energy, self._wall_work, diag,
         )
+        self._unevaluated = np.zeros(0, np.int64)
         code = int(diag[0])
         if code != kernel.OK:
             exc = self._error(code, diag)
@@ -303,6 +313,7 @@ class BallEngine:
         self._wfn = np.concatenate([self._wfn[keep], pad])
         self._xref = np.full_like(self._x, np.inf)
         self._x_force = np.concatenate([self._x_force[keep], x])
+        self._unevaluated = np.arange(len(keep), self.n)
         self._adapt_timestep()
 
     def _adapt_timestep(self) -> None:
@@ -333,6 +344,8 @@ class BallEngine:
         state = {name.lstrip("_"): getattr(self, name).copy() for name in self._STATE}
         state.update({f"portable/{k}": v for k, v in self.portable_state().items()})
         state["timestep"] = np.array([self._dt, self._substeps], dtype=float)
+        state["energy"] = self._energy.copy()
+        state["wall_work"] = self._wall_work.copy()
         return state
 
     @staticmethod
@@ -374,6 +387,9 @@ class BallEngine:
         if not ts[0] > 0:
             a.fail("timestep", f"dt {float(ts[0])!r} must be > 0")
         whole(a, "timestep", ts[1], "substeps", 1, MAX_SUBSTEPS)
+        if a.has("energy"):  # the energy budget (absent in older checkpoints: from 0)
+            out["energy"] = a.get("energy", "f", (5,))
+            out["wall_work"] = a.get("wall_work", "f", ("W",))
         return out
 
     def set_state(self, state: dict[str, np.ndarray]) -> None:
@@ -385,7 +401,32 @@ class BallEngine:
         # the checkpoint's sub-steps (raised by breakage) or more, if the scene that continues
         # it asks for more (a branch at higher friction: docs/stability.md)
         self._substeps = max(int(state["timestep"][1]), self._substeps)
+        self._unevaluated = np.zeros(0, np.int64)  # the checkpoint's springs are stored
+        self._energy = state.get("energy", np.zeros(5)).copy()
+        self._wall_work = state.get("wall_work", np.zeros(len(self._wp))).copy()
         self._warn_stuck_spin()
+
+    def energy(self) -> dict:
+        """The energy budget's terms (Engine.energy). The springs' energy is the stored
+        forces' (k_n d^2 / 2 as Fn^2 / (2 k_n), and Fs^2 / (2 k_s)); before the first step,
+        when no contact has been evaluated yet, the normal springs' from the geometry."""
+        kin = 0.5 * float(np.sum(self._mass * np.sum(self._v**2, axis=1))
+                          + np.sum(self._inertia * self._w**2))
+        i, j = self._pi, self._pj
+        kn = energy_mod.series(self._kn[i], self._kn[j])
+        ks = energy_mod.series(self._ks[i], self._ks[j])
+        elastic = float(np.sum(self._pfn**2 / (2 * kn)) + np.sum(self._pfs**2 / (2 * ks)))
+        kw = energy_mod.series(self._kn[:, None], self._wkn[None, :])
+        sw = energy_mod.series(self._ks[:, None], self._wks[None, :])
+        elastic += float(np.sum(self._wfn**2 / (2 * kw)) + np.sum(self._wfs**2 / (2 * sw)))
+        if len(self._unevaluated):
+            elastic += energy_mod.normal_energy(
+                self._x, self._r, self._mat, self._materials, self.wall_segments(),
+                [w.material for w in self.scene.walls], self._unevaluated)
+        g, glob, dash, slip, cap = (float(v) for v in self._energy)
+        return {"kinetic": kin, "elastic": elastic, "wall_work": self._wall_work.copy(),
+                "gravity_work": g, "global_damping": glob, "contact_damping": dash,
+                "slip": slip, "velocity_cap": cap}
 
     def portable_state(self) -> dict[str, np.ndarray]:
         return {"x": self._x.copy(), "r": self._r.copy(), "v": self._v.copy(),
@@ -408,6 +449,7 @@ class BallEngine:
         self._pj = np.zeros(0, np.int64)
         self._pfs = np.zeros(0)
         self._pfn = np.zeros(0)
+        self._unevaluated = np.arange(self.n)
         self._wfs = np.zeros((self.n, len(self._wp)))
         self._wfn = np.zeros((self.n, len(self._wp)))
         self._xref = np.full_like(self._x, np.inf)

@@ -125,6 +125,14 @@ def _apply(inv, i, b0, b1, b2):
             inv[i, 3] * b0 + inv[i, 4] * b1 + inv[i, 5] * b2)
 
 
+@njit(cache=True, inline="always")
+def _slip_loss(trial, fs, k_s):
+    """What slip loses in one step: the Coulomb limit |fs| times the slip (|trial| - |fs|) /
+    k_s, where trial is the shear spring before it was held to the limit (0 if it held)."""
+    over = abs(trial) - abs(fs)
+    return abs(fs) * over / k_s if over > 0.0 and k_s > 0.0 else 0.0
+
+
 @njit(cache=True)
 def build_pairs(x, r, skin, old_i, old_j, old_fs, old_n):
     """Verlet list: all pairs closer than r_i + r_j + skin, from a uniform cell grid (O(N)).
@@ -221,7 +229,7 @@ def advance(
     wmode, wmass, wspring, wdamp, wdrive, wdrive_vel,
     pi, pj, pfs, pfn, wfs, wfn, xref, skin,
     alpha, zeta, vcap, gx, gy, overlap_limit, rotation, dashpot, iterations,
-    x_force, wp_force, wang_force, wall_force, diag,
+    x_force, wp_force, wang_force, wall_force, energy, wall_work, diag,
 ):
     """Advance `steps` steps of length h. Arrays are updated in place except the pair list, which
     is returned (it may be rebuilt). diag receives [code, disc, value, rebuilds, max_overlap_ratio,
@@ -265,12 +273,26 @@ def advance(
     cell (model.Platen): a body of mass wmass moving along its normal only, pulled by a spring
     wspring towards the driver point wdrive (which moves at wdrive_vel) and slowed by a dashpot
     wdamp to ground; the bed's force on it comes from the contacts of the same step.
+
+    The energy budget (crushbed.sim.history.ENERGY_UNITS) is summed into energy = [gravity's
+    work, global damping's loss, the contact dashpots' loss, slip's loss, the velocity cap's
+    cut] and wall_work (W,), the work each wall does on the bed. Each disc's kinetic energy
+    changes over a step by exactly h F.q_mid, F the force the update applied and q_mid the
+    mean of its velocity before and after (central differences); F is split into the springs'
+    forces, gravity, global damping -alpha M q_mid, and the dashpots (the rest: the explicit
+    part and, with implicit dashpots, the solve's), each giving its share of h F.q_mid. A wall
+    contact's forces work at the wall's point velocity; slip loses the Coulomb limit times the
+    slip (|Fs trial| - limit) / k_s; the cap, what it cut from 1/2 m v^2.
     """
     n = x.shape[0]
     nw = wp.shape[0]
     fx = np.zeros(n)
     fy = np.zeros(n)
     mz = np.zeros(n)
+    # the springs' part of each disc's force, for the energy budget
+    sfx = np.zeros(n)
+    sfy = np.zeros(n)
+    smz = np.zeros(n)
     da = 1.0 - 0.5 * alpha * h
     db = 1.0 / (1.0 + 0.5 * alpha * h)
     implicit = dashpot != EXPLICIT
@@ -314,6 +336,9 @@ def advance(
             fx[i] = mass[i] * gx
             fy[i] = mass[i] * gy
             mz[i] = 0.0
+            sfx[i] = 0.0
+            sfy[i] = 0.0
+            smz[i] = 0.0
             if implicit:
                 for q in range(6):
                     adp[i, q] = 0.0
@@ -350,12 +375,23 @@ def advance(
             rvy = v[j, 1] - v[i, 1]
             vn = rvx * nx + rvy * ny
             vt = rvx * tx + rvy * ty - w[i] * r[i] - w[j] * r[j]
+            k_s = ks[i] * ks[j] / (ks[i] + ks[j])
+            fs_old = pfs[p]
             fn, fs, fn_t, fs_t, c_n, c_s = contact_law(
-                d, vn, vt, kn[i] * kn[j] / (kn[i] + kn[j]), ks[i] * ks[j] / (ks[i] + ks[j]),
+                d, vn, vt, kn[i] * kn[j] / (kn[i] + kn[j]), k_s,
                 mass[i] * mass[j] / (mass[i] + mass[j]), min(mu[i], mu[j]),
-                min(coh[i], coh[j]), pfs[p], h, zeta)
+                min(coh[i], coh[j]), fs_old, h, zeta)
             pfs[p] = fs
             pfn[p] = fn
+            energy[3] += _slip_loss(fs_old + k_s * vt * h, fs, k_s)
+            sx = -fn * nx + fs * tx
+            sy = -fn * ny + fs * ty
+            sfx[i] += sx
+            sfy[i] += sy
+            sfx[j] -= sx
+            sfy[j] -= sy
+            smz[i] += fs * r[i]
+            smz[j] += fs * r[j]
             if implicit:
                 # each disc's share weighted by m_i / m* = 1 + m_i / m_j (see the docstring)
                 lam = mass[i] * inv_m[j]
@@ -422,12 +458,19 @@ def advance(
                 rvy = wvy - v[i, 1]
                 vn = rvx * nx + rvy * ny
                 vt = rvx * tx + rvy * ty - w[i] * r[i]
+                k_s = ks[i] * wks[k] / (ks[i] + wks[k])
+                fs_old = wfs[i, k]
                 fn, fs, fn_t, fs_t, c_n, c_s = contact_law(
-                    d, vn, vt, kn[i] * wkn[k] / (kn[i] + wkn[k]),
-                    ks[i] * wks[k] / (ks[i] + wks[k]), mass[i], min(mu[i], wmu[k]),
-                    min(coh[i], wcoh[k]), wfs[i, k], h, zeta)
+                    d, vn, vt, kn[i] * wkn[k] / (kn[i] + wkn[k]), k_s, mass[i],
+                    min(mu[i], wmu[k]), min(coh[i], wcoh[k]), fs_old, h, zeta)
                 wfs[i, k] = fs
                 wfn[i, k] = fn
+                energy[3] += _slip_loss(fs_old + k_s * vt * h, fs, k_s)
+                sx = -fn * nx + fs * tx
+                sy = -fn * ny + fs * ty
+                sfx[i] += sx
+                sfy[i] += sy
+                smz[i] += fs * r[i]
                 if implicit:
                     # a wall is not integrated with the discs: its dashpots are the disc's alone
                     _add_dashpots(adp, i, 1.0, c_n, c_s, nx, ny, tx, ty, r[i])
@@ -444,6 +487,10 @@ def advance(
                 mz[i] += fs_t * r[i]
                 wf[k, 0] -= ex
                 wf[k, 1] -= ey
+                # the wall's work on the bed at its point's velocity; its dashpot's part is
+                # also the wall side of that dashpot's loss
+                wall_work[k] += h * (ex * wvx + ey * wvy)
+                energy[2] += h * ((ex - sx) * wvx + (ey - sy) * wvy)
         if max_ratio > overlap_limit:
             diag[0] = OVERLAP
             diag[2] = max_ratio
@@ -529,6 +576,9 @@ def advance(
                         dq[i, 1] = dq0[i, 1] + c1
                         dq[i, 2] = dq0[i, 2] + c2
         for i in range(n):
+            vxo = v[i, 0]
+            vyo = v[i, 1]
+            wo = w[i]
             if implicit:
                 if sweeps and adp[i, 0] + adp[i, 2] != 0.0:  # the last sweep's solve
                     c0, c1, c2 = _apply(pinv, i, hh * corr[i, 0], hh * corr[i, 1],
@@ -548,9 +598,23 @@ def advance(
                 vx = (v[i, 0] * da + h * fx[i] / mass[i]) * db
                 vy = (v[i, 1] * da + h * fy[i] / mass[i]) * db
                 wi = (w[i] * da + h * mz[i] / inertia[i]) * db if rotation else 0.0
+            # the step's work, by kind, at the mid-step velocity (see the docstring)
+            mvx = 0.5 * (vxo + vx)
+            mvy = 0.5 * (vyo + vy)
+            mw = 0.5 * (wo + wi)
+            total = (mass[i] * ((vx - vxo) * mvx + (vy - vyo) * mvy)
+                     + inertia[i] * (wi - wo) * mw)
+            grav = h * mass[i] * (gx * mvx + gy * mvy)
+            glob = h * alpha * (mass[i] * (mvx * mvx + mvy * mvy) + inertia[i] * mw * mw)
+            spring = h * (sfx[i] * mvx + sfy[i] * mvy + smz[i] * mw)
+            energy[0] += grav
+            energy[1] += glob
+            energy[2] -= total - spring - grav + glob
             if vcap > 0.0:
+                ke_u = vx * vx + vy * vy
                 vx = min(max(vx, -vcap), vcap)
                 vy = min(max(vy, -vcap), vcap)
+                energy[4] += 0.5 * mass[i] * (ke_u - vx * vx - vy * vy)
             if not (math.isfinite(vx) and math.isfinite(vy) and math.isfinite(wi)):
                 diag[0] = NAN
                 diag[1] = i
@@ -565,10 +629,14 @@ def advance(
         for c in range(nwc):
             i = wc_i[c]
             k = wc_k[c]
-            wf[k, 0] += 0.5 * (wc_a[c, 0] * dq[i, 0] + wc_a[c, 1] * dq[i, 1]
-                               + wc_a[c, 3] * dq[i, 2])
-            wf[k, 1] += 0.5 * (wc_a[c, 1] * dq[i, 0] + wc_a[c, 2] * dq[i, 1]
-                               + wc_a[c, 4] * dq[i, 2])
+            cx = 0.5 * (wc_a[c, 0] * dq[i, 0] + wc_a[c, 1] * dq[i, 1] + wc_a[c, 3] * dq[i, 2])
+            cy = 0.5 * (wc_a[c, 1] * dq[i, 0] + wc_a[c, 2] * dq[i, 1] + wc_a[c, 4] * dq[i, 2])
+            wf[k, 0] += cx
+            wf[k, 1] += cy
+            # on the disc -c: its work at the wall's velocity (translation; the wall's spin
+            # is left out of this small part)
+            wall_work[k] -= h * (cx * wvel[k, 0] + cy * wvel[k, 1])
+            energy[2] -= h * (cx * wvel[k, 0] + cy * wvel[k, 1])
         for k in range(nw):
             if wmode[k] == 1:
                 # the platen: its normal motion under bed, spring and dashpot (central
