@@ -42,7 +42,7 @@ from crushbed.physics.breakage import surviving_order
 from crushbed.physics.contact_law import restitution
 from crushbed.physics.state_arrays import MAX_SUBSTEPS, StateArrays, check_discs, whole
 from crushbed.physics.timestep import frac_step
-from crushbed.physics.walls import discs_behind_walls, platen_settings
+from crushbed.physics.walls import discs_behind_walls, platen_settings, wall_midpoints
 
 OPTIONS = {
     "iterations": Option(10, "solver iterations per step (pymunk's default)", 1, 10000),
@@ -370,7 +370,7 @@ class PymunkEngine:
     def _mark_energy(self) -> None:
         """Where the discs and walls are, as the next stretch's work is counted from."""
         self._x_then = self.discs()["x"]
-        self._mid_then = np.array([0.5 * (a + b) for a, b in self.wall_segments()]).reshape(-1, 2)
+        self._mid_then = wall_midpoints(self.wall_segments())
 
     def _account_energy(self) -> None:
         """The walls' and gravity's work over the stretch just ended. Chipmunk's contact forces
@@ -379,7 +379,7 @@ class PymunkEngine:
         ends times its midpoint's travel (quasi-static, as checks.EnergyCheck counts it), and
         gravity's is m g times each disc's travel (exact: constant force)."""
         force = -self.wall_forces()  # on the bed, from each wall
-        mid = np.array([0.5 * (a + b) for a, b in self.wall_segments()]).reshape(-1, 2)
+        mid = wall_midpoints(self.wall_segments())
         self._wall_work += np.sum(0.5 * (force + self._force_then) * (mid - self._mid_then),
                                   axis=1)
         x = self.discs()["x"]
@@ -677,7 +677,8 @@ class PymunkEngine:
         whole(a, "timestep", ts[2], "steps done", 0, 2**53)
         if a.has("driver") and (scene is None or scene.platen.mode == "spring"):
             out["driver"] = a.get("driver", "f", (4,))
-        if a.has("wall_work"):  # the energy budget (absent in older checkpoints: from 0)
+        if any(a.has(k) for k in ("wall_work", "gravity_work", "wall_force_then")):
+            # the energy budget (older checkpoints have none: it starts from 0), all or an error
             out["wall_work"] = a.get("wall_work", "f", ("W",))
             out["gravity_work"] = a.get("gravity_work", "f", (1,))
             out["wall_force_then"] = a.get("wall_force_then", "f", ("W", 2))

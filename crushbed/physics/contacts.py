@@ -213,3 +213,30 @@ def overlapping_pairs(x: np.ndarray, r: np.ndarray, tol: float = 1e-9) -> np.nda
             found.append(np.stack([i[bad], j[bad]], axis=1))
     pairs = np.concatenate(found) if found else np.empty((0, 2), dtype=np.int64)
     return pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]
+
+
+def overlapping_pairs_of(x: np.ndarray, r: np.ndarray, of: np.ndarray) -> np.ndarray:
+    """The overlapping pairs (i < j, sorted; any overlap) that involve a disc of `of`
+    (indices), found among the discs near them only (`_near`): a few discs' contacts in a
+    large bed, as after a break."""
+    x, r = np.asarray(x, float).reshape(-1, 2), np.asarray(r, float).reshape(-1)
+    of = np.asarray(of, np.int64)
+    near = _near(x, r, of)
+    pairs = near[overlapping_pairs(x[near], r[near], tol=0.0)]
+    inside = np.zeros(len(r), bool)
+    inside[of] = True
+    return pairs[inside[pairs[:, 0]] | inside[pairs[:, 1]]]
+
+
+def _near(x: np.ndarray, r: np.ndarray, of: np.ndarray) -> np.ndarray:
+    """The discs in the cells (one largest diameter wide) of the discs `of` and their
+    neighbouring cells: every disc that can touch one of them (`of` included)."""
+    if not len(of):
+        return of
+    cell = 2.0 * float(r.max())
+    c = np.floor((x - x.min(axis=0)) / cell).astype(np.int64)
+    ny = int(c[:, 1].max()) + 3
+    key = (c[:, 0] + 1) * ny + (c[:, 1] + 1)
+    wanted = (key[of][:, None] + (np.array([-1, 0, 1])[:, None] * ny
+                                  + np.array([-1, 0, 1])[None, :]).reshape(1, -1)).reshape(-1)
+    return np.flatnonzero(np.isin(key, wanted))

@@ -13,7 +13,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from crushbed.model import Material
-from crushbed.physics.contacts import overlapping_pairs
+from crushbed.physics.contacts import overlapping_pairs, overlapping_pairs_of
 from crushbed.physics.walls import segment_offsets
 
 __all__ = ["kinetic_energy", "normal_energy", "series", "shear_energy", "spring_energy"]
@@ -46,11 +46,7 @@ def normal_energy(x: np.ndarray, r: np.ndarray, material: np.ndarray,
         pairs = overlapping_pairs(x, r, tol=0.0)  # on a cell grid: any bed size
     else:
         of = np.asarray(of, np.int64)
-        near = _near(x, r, of)
-        pairs = near[overlapping_pairs(x[near], r[near], tol=0.0)]
-        inside = np.zeros(len(r), bool)
-        inside[of] = True
-        pairs = pairs[inside[pairs[:, 0]] | inside[pairs[:, 1]]]
+        pairs = overlapping_pairs_of(x, r, of)
     i, j = pairs[:, 0], pairs[:, 1]
     d = r[i] + r[j] - np.hypot(*(x[j] - x[i]).T)
     total = float(np.sum(0.5 * series(kn[i], kn[j]) * d**2))
@@ -59,20 +55,6 @@ def normal_energy(x: np.ndarray, r: np.ndarray, material: np.ndarray,
         k = series(kn[of], materials[m].kn)
         total += float(np.sum(np.where(d > 0, 0.5 * k * d**2, 0.0)))
     return total
-
-
-def _near(x: np.ndarray, r: np.ndarray, of: np.ndarray) -> np.ndarray:
-    """The discs in the cells (one largest diameter wide) of the discs `of` and their
-    neighbouring cells: every disc that can touch one of them (`of` included)."""
-    if not len(of):
-        return of
-    cell = 2.0 * float(r.max())
-    c = np.floor((x - x.min(axis=0)) / cell).astype(np.int64)
-    ny = int(c[:, 1].max()) + 3
-    key = (c[:, 0] + 1) * ny + (c[:, 1] + 1)
-    wanted = (key[of][:, None] + (np.array([-1, 0, 1])[:, None] * ny
-                                  + np.array([-1, 0, 1])[None, :]).reshape(1, -1)).reshape(-1)
-    return np.flatnonzero(np.isin(key, wanted))
 
 
 def shear_energy(contacts, material: np.ndarray, materials: Sequence[Material],

@@ -350,6 +350,8 @@ class Simulation:
                                      "[bed] is not used)"}
         ckpt.restore_rng(sim.rng, ck)
         sim.history_writer.rows = ck.rows
+        if sim.engine.name != ck.engine:
+            sim.history_writer.engine_changed(sim.state({"energy"}))
         # Loading steps already passed stay in force: re-apply the latest one for each wall.
         sim.loading.apply_through(sim.engine, sim.cycle)
         if redraw_strengths:

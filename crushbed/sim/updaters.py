@@ -9,9 +9,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from crushbed.model import Scene, disc_masses
+from crushbed.model import Scene
 from crushbed.physics import breakage as breakage_mod
-from crushbed.physics import energy, failure, stress
+from crushbed.physics import failure, stress
 from crushbed.physics.breakage import surviving_order
 from crushbed.sim.operations import Updater
 from crushbed.sim.state import State
@@ -107,33 +107,18 @@ class Breakage(Updater):
             "y": d["x"][p, 1], "r": d["r"][p], "generation": int(rec.generation[p]),
             "value": ev.value[p], "strength": ev.strength[p], "angle": angle[k],
         } for k, p in enumerate(parents)]
-        springs, motion = self._energy_change(state, parents, keep, fx, fr, fv, fw, fmat)
+        # what the break does to the energy budget (thesis 4.3: the cluster replaces the
+        # parent), as the engine counts it: the springs' energy and the kinetic energy after it
+        # less before (an engine without springs, pymunk, reports the kinetic part only)
+        before = engine.energy()
         engine.replace_discs(parents, fx.reshape(-1, 2), fr.reshape(-1), fv.reshape(-1, 2),
                              fw.reshape(-1), fmat)
-        rec.breakage_energy += springs
-        rec.fines_energy += motion
+        after = engine.energy()
+        rec.breakage_energy += after.get("elastic", 0.0) - before.get("elastic", 0.0)
+        rec.fines_energy += after["kinetic"] - before["kinetic"]
         rec.strength, rec.generation, rec.disc_id = strength, generation, disc_id
         rec.events += events
         rec.next_id += nf
         rec.n_broken += len(parents)
         rec.fines_area += float(np.sum(breakage_mod.fines_area(d["r"][parents])))
         return len(parents)
-
-    def _energy_change(self, state: State, parents, keep, fx, fr, fv, fw, fmat):
-        """What the break does to the energy budget (thesis 4.3: the cluster replaces the
-        parent): the springs' energy of the fragments' contacts just after it less the
-        parents' just before, and the fragments' kinetic energy less the parents'."""
-        d, mats = state.discs, self.materials
-        wmat = [w.material for w in self.walls]
-        before = energy.spring_energy(d, state.contacts, mats, state.walls, wmat, parents)
-        x = np.concatenate([d["x"][keep], fx.reshape(-1, 2)])
-        r = np.concatenate([d["r"][keep], fr.reshape(-1)])
-        frags = np.arange(len(keep), len(r))
-        after = energy.normal_energy(x, r, np.concatenate([d["material"][keep], fmat]), mats,
-                                     state.walls, wmat, frags)
-        mass = disc_masses(mats, d["r"][parents], d["material"][parents])
-        fmass = disc_masses(mats, fr.reshape(-1), fmat)
-        moving = (energy.kinetic_energy(fmass, fr.reshape(-1), fv.reshape(-1, 2), fw.reshape(-1))
-                  - energy.kinetic_energy(mass, d["r"][parents], d["v"][parents],
-                                          d["w"][parents]))
-        return after - before, moving

@@ -30,6 +30,20 @@ from crushbed.sim.state import State
 from crushbed.sim.triggers import NEVER, Trigger
 
 
+def _summed(column: str) -> bool:
+    """An energy column that is a sum since the run began (the rest are stored energies)."""
+    return column.startswith(("work_", "loss_")) or column == "gravity_work"
+
+
+def _unaccounted(cols: dict) -> float:
+    """Stored energy less what was put in, plus what was lost and less what breaks added:
+    the budget's residual but for a constant (ENERGY_UNITS)."""
+    put_in = sum(v for k, v in cols.items() if k.startswith("work_") or k == "gravity_work")
+    lost = sum(v for k, v in cols.items() if k.startswith("loss_"))
+    return (cols["energy_kinetic"] + cols.get("energy_elastic", 0.0) - put_in + lost
+            - cols.get("energy_breakage", 0.0) - cols.get("energy_fines", 0.0))
+
+
 class History(Writer):
     """The history rows (history.csv): every `trigger` cycles and at the end of each run call.
 
@@ -53,6 +67,8 @@ class History(Writer):
         self.out = out
         self.rows: list[dict] = []
         self._log: CsvLog | None = None
+        self._constant: float | None = None  # the energy residual's (`_energy`)
+        self._carried: dict[str, float] = {}  # sums carried over a switch of engine
 
     def row(self, state: State) -> dict:
         """The history row for `state` (see HISTORY_UNITS)."""
@@ -77,10 +93,24 @@ class History(Writer):
         for name, f in zip(self.wall_names, forces, strict=True):
             row[f"force_{name}"] = float(f)
         row.update(self._energy(state))
+        if self.rows:  # the columns stay the first row's (`engine_changed`)
+            last = self.rows[-1]
+            row = {c: row[c] if c in row else last[c] if _summed(c) else 0.0 for c in last}
         return row
 
     def _energy(self, state: State) -> dict:
         """The energy budget's columns (crushbed.sim.history.ENERGY_UNITS) of this row."""
+        if self.rows and "energy_residual" not in self.rows[0]:
+            return {}  # rows from a checkpoint older than the budget: it is not kept
+        cols = self._terms(state)
+        if self._constant is None:  # the residual is counted from the first row
+            self._constant = -_unaccounted(self.rows[0] if self.rows else cols)
+        cols["energy_residual"] = _unaccounted(cols) + self._constant
+        return cols
+
+    def _terms(self, state: State) -> dict:
+        """The budget's terms now: the engine's (its sums since the switch from another engine
+        carried on from where that one left them, `engine_changed`) and the breaks'."""
         e, rec = state.energy, state.records
         cols = {"energy_kinetic": float(e["kinetic"])}
         if "elastic" in e:
@@ -92,16 +122,24 @@ class History(Writer):
         for col, key in LOSSES.items():
             if key in e:
                 cols[col] = float(e[key])
+        for k, v in self._carried.items():
+            if k in cols:
+                cols[k] += v
         cols["energy_breakage"] = rec.breakage_energy
         cols["energy_fines"] = rec.fines_energy
-        first = self.rows[0] if self.rows else cols
-        gained = {k: v - first[k] for k, v in cols.items()}
-        put_in = sum(v for k, v in gained.items() if k.startswith("work_") or k == "gravity_work")
-        lost = sum(v for k, v in gained.items() if k.startswith("loss_"))
-        stored = gained["energy_kinetic"] + gained.get("energy_elastic", 0.0)
-        cols["energy_residual"] = (stored - put_in + lost - gained["energy_breakage"]
-                                   - gained["energy_fines"])
         return cols
+
+    def engine_changed(self, state: State) -> None:
+        """The run continues on another engine (Simulation.from_checkpoint), whose sums start
+        at 0: they are carried on from the last row, and the residual continues from the last
+        row's. The history keeps the first engine's columns: a sum the new engine does not
+        report stays where it was, a stored energy it does not report (pymunk has no springs)
+        is 0, and a term only the new engine reports is in the residual."""
+        if not self.rows or "energy_residual" not in self.rows[-1]:
+            return
+        last = self.rows[-1]
+        self._carried = {k: float(v) for k, v in last.items() if _summed(k)}
+        self._constant = float(last["energy_residual"]) - _unaccounted(self._terms(state))
 
     def start(self, state: State) -> None:
         if self.out is not None and self.rows:  # rows from before (a restart, an earlier call)

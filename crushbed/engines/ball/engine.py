@@ -29,7 +29,7 @@ from crushbed.physics import energy as energy_mod
 from crushbed.physics.breakage import surviving_order
 from crushbed.physics.state_arrays import MAX_SUBSTEPS, StateArrays, check_discs, whole
 from crushbed.physics.timestep import critical_step, frac_step, stuck_spin_step
-from crushbed.physics.walls import platen_settings
+from crushbed.physics.walls import platen_settings, segment_offsets
 
 OPTIONS = {
     "skin": Option(0.5, "Verlet skin, as a fraction of the smallest initial radius", 0.0, 10.0,
@@ -387,7 +387,8 @@ class BallEngine:
         if not ts[0] > 0:
             a.fail("timestep", f"dt {float(ts[0])!r} must be > 0")
         whole(a, "timestep", ts[1], "substeps", 1, MAX_SUBSTEPS)
-        if a.has("energy"):  # the energy budget (absent in older checkpoints: from 0)
+        if a.has("energy") or a.has("wall_work"):  # the energy budget (older checkpoints
+            # have neither: it starts from 0), both or a one-line error
             out["energy"] = a.get("energy", "f", (5,))
             out["wall_work"] = a.get("wall_work", "f", ("W",))
         return out
@@ -407,26 +408,62 @@ class BallEngine:
         self._warn_stuck_spin()
 
     def energy(self) -> dict:
-        """The energy budget's terms (Engine.energy). The springs' energy is the stored
-        forces' (k_n d^2 / 2 as Fn^2 / (2 k_n), and Fs^2 / (2 k_s)); before the first step,
-        when no contact has been evaluated yet, the normal springs' from the geometry."""
+        """The energy budget's terms (Engine.energy), kinetic at the stored velocities and the
+        springs' as the kernel's central-difference steps count their work (`_springs`)."""
         kin = 0.5 * float(np.sum(self._mass * np.sum(self._v**2, axis=1))
                           + np.sum(self._inertia * self._w**2))
-        i, j = self._pi, self._pj
-        kn = energy_mod.series(self._kn[i], self._kn[j])
-        ks = energy_mod.series(self._ks[i], self._ks[j])
-        elastic = float(np.sum(self._pfn**2 / (2 * kn)) + np.sum(self._pfs**2 / (2 * ks)))
-        kw = energy_mod.series(self._kn[:, None], self._wkn[None, :])
-        sw = energy_mod.series(self._ks[:, None], self._wks[None, :])
-        elastic += float(np.sum(self._wfn**2 / (2 * kw)) + np.sum(self._wfs**2 / (2 * sw)))
-        if len(self._unevaluated):
-            elastic += energy_mod.normal_energy(
-                self._x, self._r, self._mat, self._materials, self.wall_segments(),
-                [w.material for w in self.scene.walls], self._unevaluated)
         g, glob, dash, slip, cap = (float(v) for v in self._energy)
-        return {"kinetic": kin, "elastic": elastic, "wall_work": self._wall_work.copy(),
+        return {"kinetic": kin, "elastic": self._springs(), "wall_work": self._wall_work.copy(),
                 "gravity_work": g, "global_damping": glob, "contact_damping": dash,
                 "slip": slip, "velocity_cap": cap}
+
+    def _springs(self) -> float:
+        """The energy in the contact springs, such that its change is exactly the work the
+        kernel's steps take from the springs (kernel.advance: h F.q_mid, q_mid the mean of the
+        velocities before and after the step). A contact whose force the last step found from
+        the overlap d_n, at positions one step older than the stored ones, holds k d_n d_{n+1}
+        / 2 with d_{n+1} the overlap now: the steps' sum of k d_m (d_{m+1} - d_{m-1}) / 2
+        telescopes to it. Its shear spring likewise holds Fs (Fs + k_s vt h) / (2 k_s), vt
+        the sliding speed now. A contact the kernel has not evaluated yet (at the start, the
+        fragments' after a break) holds k d (d + vn h) / 2, d_{-1} taken back along the velocity
+        now. What is left is the error of a contact's first and last step, at most about
+        k (vn h)^2 / 8 each (tests/test_energy.py)."""
+        h = self._dt / self._substeps
+        total = kernel.stored_spring_energy(
+            self._x, self._v, self._w, self._r, self._ks, self._pi, self._pj, self._pfn,
+            self._pfs, self._wp, self._wang, self._wlen, self._wvel, self._wspin, self._wks,
+            self._wfn, self._wfs, h)
+        new = self._unevaluated
+        if len(new):
+            kn = self._kn
+            i, j = contacts_mod.overlapping_pairs_of(self._x, self._r, new).T
+            d, vn = self._pair_approach(i, j)
+            total += np.sum(0.5 * energy_mod.series(kn[i], kn[j]) * d * (d + vn * h))
+            for k in range(len(self._wp)):
+                d, vn = self._wall_approach(k, new)
+                total += np.sum(np.where(d > 0, 0.5 * energy_mod.series(kn[new], self._wkn[k])
+                                         * d * (d + vn * h), 0.0))
+        return float(total)
+
+    def _pair_approach(self, i: np.ndarray, j: np.ndarray):
+        """Disc pairs' overlap now and their normal speed (+ separating)."""
+        dx = self._x[j] - self._x[i]
+        dist = np.hypot(dx[:, 0], dx[:, 1])
+        n = dx / np.where(dist > 0, dist, 1.0)[:, None]
+        vn = np.sum((self._v[j] - self._v[i]) * n, axis=1)
+        return self._r[i] + self._r[j] - dist, vn
+
+    def _wall_approach(self, k: int, i: np.ndarray):
+        """Discs' overlap now with wall k and their normal speed (+ separating) against the
+        wall's material point."""
+        p0 = self._wp[k]
+        p1 = p0 + self._wlen[k] * np.array([np.cos(self._wang[k]), np.sin(self._wang[k])])
+        off = segment_offsets(self._x[i], p0, p1)  # the disc less its nearest wall point q
+        dist = np.hypot(off[:, 0], off[:, 1])
+        n = -off / np.where(dist > 0, dist, 1.0)[:, None]
+        q = self._x[i] - off
+        wv = self._wvel[k] + self._wspin[k] * np.stack([-(q[:, 1] - p0[1]), q[:, 0] - p0[0]], 1)
+        return self._r[i] - dist, np.sum((wv - self._v[i]) * n, axis=1)
 
     def portable_state(self) -> dict[str, np.ndarray]:
         return {"x": self._x.copy(), "r": self._r.copy(), "v": self._v.copy(),

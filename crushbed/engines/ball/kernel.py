@@ -134,6 +134,59 @@ def _slip_loss(trial, fs, k_s):
 
 
 @njit(cache=True)
+def stored_spring_energy(x, v, w, r, ks, pi, pj, pfn, pfs, wp, wang, wlen, wvel, wspin, wks,
+                         wfn, wfs, h):
+    """The energy in the springs of the contacts the last step evaluated, as its steps' work
+    telescopes (BallEngine._springs): Fn d / 2 with d the overlap now, and Fs (Fs + k_s vt h)
+    / (2 k_s) with vt the sliding speed now, measured as `advance` measures them."""
+    total = 0.0
+    for p in range(pi.shape[0]):
+        fn = pfn[p]
+        fs = pfs[p]
+        if fn == 0.0 and fs == 0.0:
+            continue
+        i = pi[p]
+        j = pj[p]
+        dx = x[j, 0] - x[i, 0]
+        dy = x[j, 1] - x[i, 1]
+        dist = math.sqrt(dx * dx + dy * dy)
+        if dist == 0.0:
+            continue
+        nx = dx / dist
+        ny = dy / dist
+        rvx = v[j, 0] - v[i, 0]
+        rvy = v[j, 1] - v[i, 1]
+        vt = -rvx * ny + rvy * nx - w[i] * r[i] - w[j] * r[j]
+        k_s = ks[i] * ks[j] / (ks[i] + ks[j])
+        total += 0.5 * fn * (r[i] + r[j] - dist) + fs * (fs + k_s * vt * h) / (2.0 * k_s)
+    for k in range(wp.shape[0]):
+        ux = math.cos(wang[k])
+        uy = math.sin(wang[k])
+        for i in range(x.shape[0]):
+            fn = wfn[i, k]
+            fs = wfs[i, k]
+            if fn == 0.0 and fs == 0.0:
+                continue
+            s = (x[i, 0] - wp[k, 0]) * ux + (x[i, 1] - wp[k, 1]) * uy
+            sc = min(max(s, 0.0), wlen[k])
+            qx = wp[k, 0] + sc * ux
+            qy = wp[k, 1] + sc * uy
+            ddx = qx - x[i, 0]
+            ddy = qy - x[i, 1]
+            dist = math.sqrt(ddx * ddx + ddy * ddy)
+            if dist == 0.0:
+                continue
+            nx = ddx / dist
+            ny = ddy / dist
+            rvx = wvel[k, 0] - wspin[k] * (qy - wp[k, 1]) - v[i, 0]
+            rvy = wvel[k, 1] + wspin[k] * (qx - wp[k, 0]) - v[i, 1]
+            vt = -rvx * ny + rvy * nx - w[i] * r[i]
+            k_s = ks[i] * wks[k] / (ks[i] + wks[k])
+            total += 0.5 * fn * (r[i] - dist) + fs * (fs + k_s * vt * h) / (2.0 * k_s)
+    return total
+
+
+@njit(cache=True)
 def build_pairs(x, r, skin, old_i, old_j, old_fs, old_n):
     """Verlet list: all pairs closer than r_i + r_j + skin, from a uniform cell grid (O(N)).
 
@@ -277,12 +330,15 @@ def advance(
     The energy budget (crushbed.sim.history.ENERGY_UNITS) is summed into energy = [gravity's
     work, global damping's loss, the contact dashpots' loss, slip's loss, the velocity cap's
     cut] and wall_work (W,), the work each wall does on the bed. Each disc's kinetic energy
-    changes over a step by exactly h F.q_mid, F the force the update applied and q_mid the
-    mean of its velocity before and after (central differences); F is split into the springs'
-    forces, gravity, global damping -alpha M q_mid, and the dashpots (the rest: the explicit
-    part and, with implicit dashpots, the solve's), each giving its share of h F.q_mid. A wall
-    contact's forces work at the wall's point velocity; slip loses the Coulomb limit times the
-    slip (|Fs trial| - limit) / k_s; the cap, what it cut from 1/2 m v^2.
+    changes over a step by exactly h F.q_mid, F the force the update applied (the cap's
+    impulse included) and q_mid the mean of its velocity before and after (central
+    differences; the disc moves at the capped velocity, so q_mid is taken with it). F is split
+    into the springs' forces, gravity, global damping (-alpha M times the mean of the old and
+    the uncapped velocity), the cap and the dashpots (the rest: the explicit part and, with
+    implicit dashpots, the solve's), each giving its share of h F.q_mid. A wall contact's
+    forces work at the wall's point velocity; slip loses the Coulomb limit times the slip
+    (|Fs trial| - limit) / k_s. BallEngine._springs states the springs' energy that this
+    work telescopes to.
     """
     n = x.shape[0]
     nw = wp.shape[0]
@@ -598,23 +654,29 @@ def advance(
                 vx = (v[i, 0] * da + h * fx[i] / mass[i]) * db
                 vy = (v[i, 1] * da + h * fy[i] / mass[i]) * db
                 wi = (w[i] * da + h * mz[i] / inertia[i]) * db if rotation else 0.0
-            # the step's work, by kind, at the mid-step velocity (see the docstring)
+            # the cap, an impulse m (v_capped - v) at the step's end: the disc moves at the
+            # capped velocity, so every force's work is at the mid-step velocity between the
+            # old and the capped one (see the docstring)
+            vxu = vx
+            vyu = vy
+            if vcap > 0.0:
+                vx = min(max(vx, -vcap), vcap)
+                vy = min(max(vy, -vcap), vcap)
             mvx = 0.5 * (vxo + vx)
             mvy = 0.5 * (vyo + vy)
             mw = 0.5 * (wo + wi)
             total = (mass[i] * ((vx - vxo) * mvx + (vy - vyo) * mvy)
                      + inertia[i] * (wi - wo) * mw)
             grav = h * mass[i] * (gx * mvx + gy * mvy)
-            glob = h * alpha * (mass[i] * (mvx * mvx + mvy * mvy) + inertia[i] * mw * mw)
+            # global damping's force is -alpha m times the mean of the old and uncapped velocity
+            glob = h * alpha * (mass[i] * (0.5 * (vxo + vxu) * mvx + 0.5 * (vyo + vyu) * mvy)
+                                + inertia[i] * mw * mw)
             spring = h * (sfx[i] * mvx + sfy[i] * mvy + smz[i] * mw)
+            cap = mass[i] * ((vxu - vx) * mvx + (vyu - vy) * mvy)
             energy[0] += grav
             energy[1] += glob
-            energy[2] -= total - spring - grav + glob
-            if vcap > 0.0:
-                ke_u = vx * vx + vy * vy
-                vx = min(max(vx, -vcap), vcap)
-                vy = min(max(vy, -vcap), vcap)
-                energy[4] += 0.5 * mass[i] * (ke_u - vx * vx - vy * vy)
+            energy[2] -= total + cap - spring - grav + glob
+            energy[4] += cap
             if not (math.isfinite(vx) and math.isfinite(vy) and math.isfinite(wi)):
                 diag[0] = NAN
                 diag[1] = i
