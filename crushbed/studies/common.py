@@ -39,8 +39,7 @@ LOW = {"materials.disc.friction": 0.05, "materials.wall.friction": 0.05}
 #: High friction. With BALL's explicit dashpots the ball engine needed 2 steps a cycle here (at
 #: FRAC 0.2 a small disc with 4 or more stuck contacts spun unstably and the force came out 3x
 #: low); its implicit dashpots hold at the thesis's step (docs/stability.md, "Implicit contact
-#: dashpots"). The study tables in docs/studies were made with the explicit dashpots and 2
-#: steps a cycle.
+#: dashpots"), so high friction runs at the scene's step like low friction.
 HIGH = {"materials.disc.friction": 1.0, "materials.wall.friction": 1.0}
 
 
