@@ -396,13 +396,16 @@ class Damping:
         check_settings(self, "damping ")
 
 
-PLATEN_MODES = ("kinematic", "spring")
+PLATEN_MODES = ("auto", "kinematic", "spring")
 
 
 @dataclass(frozen=True)
 class Platen:
     """How the loading wall is driven (the thesis moves it kinematically, 3.1).
 
+    mode "auto" (the default): the mode that makes the engine's force physical, kinematic on
+        the ball engine and spring on pymunk (crushbed.engines.resolve_loading; run.json says
+        which was used and why). A scene without its platen wall is kinematic.
     mode "kinematic": the wall moves at its prescribed velocity whatever the bed pushes back
         with (displacement control, the thesis's way). On a soft-contact engine the force then
         follows from the contact stiffness; on a rigid solver (pymunk) a jammed bed has no
@@ -423,7 +426,7 @@ class Platen:
     """
 
     wall: str = "top"
-    mode: str = setting("kinematic", choices=PLATEN_MODES)
+    mode: str = setting("auto", choices=PLATEN_MODES)
     stiffness: float = setting(1.0e9, range=POSITIVE)
     mass: float = setting(0.0, range=NON_NEGATIVE, note="0: the bed's mass")
     damping: float = setting(1.0, range=NON_NEGATIVE)
@@ -491,7 +494,7 @@ class Scene:
         for step in self.loading:
             if step.wall not in names:
                 raise SceneError(f"loading refers to wall {step.wall!r}; walls are {names}")
-        if self.platen.mode != "kinematic" and self.platen.wall not in names:
+        if self.platen.mode == "spring" and self.platen.wall not in names:
             raise SceneError(f"platen wall {self.platen.wall!r} is not a wall; walls are {names}")
         if self.walls and self.top_wall not in names:
             raise SceneError(f"top_wall {self.top_wall!r} is not a wall; walls are {names}")

@@ -5,6 +5,8 @@
     python scenarios/drlik_standard.py --table --seeds 5  # thesis vs crushbed over seeds 0..4
     python scenarios/drlik_standard.py --table --engines --seeds 5   # ball and pymunk, both
                                                                      # loading modes
+    python scenarios/drlik_standard.py --table --defaults --seeds 10 # each engine's defaults,
+                                                                     # with and without breakage
 
 The scene itself is scenarios/standard.toml (an editable copy of the packaged one): change it, or
 pass --set KEY=VALUE, e.g. --set materials.disc.friction=1.0 --set materials.wall.friction=1.0
@@ -44,10 +46,18 @@ def run(seed: int = 0, cycles: int | None = None, out: Path | None = None,
     from crushbed.sim.writers import Figures
 
     scene = load_scene(SCENE, {"scene.seed": seed, **(overrides or {})})
+    from crushbed.errors import SimulationError
+
     sim = Simulation(scene, out=out, progress=not quiet)
     if out is not None:
         sim.operations.writers.append(Figures(scene, sim.history_writer, Path(out)))
-    sim.run(cycles)
+    sim.stopped = None
+    try:
+        sim.run(cycles)
+    except SimulationError as exc:  # a detector stopped it: keep what it computed
+        if not quiet:
+            raise
+        sim.stopped = str(exc)
     return sim
 
 
@@ -81,6 +91,7 @@ def summarise(sim) -> dict:
         "height_23k": float((h["top_wall_y"][min(k23, len(c) - 1)] - box_bottom)
                             / (y0 - box_bottom)),
         "seconds": sim.wall_seconds,
+        "clean": float(not getattr(sim, "stopped", None) and not sim.engine.warnings),
     }
 
 
@@ -121,10 +132,18 @@ def table(seeds: list[int], overrides: dict | None = None) -> str:
 
 
 CONFIGS = {
-    "ball, kinematic": {"scene.engine": "ball"},
+    "ball, kinematic": {"scene.engine": "ball", "platen.mode": "kinematic"},
     "ball, spring": {"scene.engine": "ball", "platen.mode": "spring"},
-    "pymunk, kinematic": {"scene.engine": "pymunk"},
+    "pymunk, kinematic": {"scene.engine": "pymunk", "platen.mode": "kinematic"},
     "pymunk, spring": {"scene.engine": "pymunk", "platen.mode": "spring"},
+}
+#: Each engine on its defaults (platen.mode "auto": ball's kinematic wall, pymunk's spring
+#: platen), with and without breakage: what a newcomer's `crushbed run standard` gives.
+DEFAULTS = {
+    "ball": {"scene.engine": "ball"},
+    "pymunk": {"scene.engine": "pymunk"},
+    "ball, no breakage": {"scene.engine": "ball", "breakage.enabled": False},
+    "pymunk, no breakage": {"scene.engine": "pymunk", "breakage.enabled": False},
 }
 
 
@@ -133,11 +152,12 @@ def engines_table(seeds: list[int], configs: dict[str, dict] | None = None) -> s
     seeds (geometric for forces) with the range in brackets."""
     configs = configs or CONFIGS
     keys = ["jammed", "force_20k", "force_22k", "force_23k", "peak", "first_break",
-            "n_discs_23k", "seconds"]
+            "n_discs_23k", "clean", "seconds"]
     names = {"jammed": "force stays > 1e8 from (cycle)", "force_20k": "top force at 20K",
              "force_22k": "top force at 22K", "force_23k": "top force at 23K",
              "peak": "peak top force to 23K", "first_break": "first break (cycle)",
-             "n_discs_23k": "discs at 23K", "seconds": "run time (s)"}
+             "n_discs_23k": "discs at 23K",
+             "clean": "runs with no detector stop and no warning", "seconds": "run time (s)"}
     results = {c: [summarise(run(s, overrides=o, quiet=True)) for s in seeds]
                for c, o in configs.items()}
 
@@ -152,9 +172,11 @@ def engines_table(seeds: list[int], configs: dict[str, dict] | None = None) -> s
             return f"{v.mean() / 1000:.2f}K ({v.min() / 1000:.2f}-{v.max() / 1000:.2f})"
         if k == "seconds":
             return f"{np.median(v):.2f}"
+        if k == "clean":
+            return f"{int(v.sum())} of {len(vals)}"
         return f"{v.mean():.0f} ({v.min():.0f}-{v.max():.0f})"
 
-    thesis = dict(THESIS, seconds="-")
+    thesis = dict(THESIS, seconds="-", clean="-")
     lines = ["| quantity | thesis | " + " | ".join(configs) + " |",
              "|" + "---|" * (len(configs) + 2)]
     for k in keys:
@@ -173,6 +195,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--table", action="store_true", help="print thesis vs crushbed")
     ap.add_argument("--engines", action="store_true",
                     help="with --table: the thesis against both engines and loading modes")
+    ap.add_argument("--defaults", action="store_true",
+                    help="with --table: each engine on its defaults, with and without breakage")
     ap.add_argument("--seeds", type=int, default=3, help="with --table: seeds 0..N-1")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     args = ap.parse_args(argv)
@@ -183,8 +207,8 @@ def main(argv: list[str] | None = None) -> int:
         overrides = parse_overrides(args.set)
     except SceneError as exc:
         ap.error(str(exc))
-    if args.table and args.engines:
-        print(engines_table(list(range(args.seeds))))
+    if args.table and (args.engines or args.defaults):
+        print(engines_table(list(range(args.seeds)), DEFAULTS if args.defaults else CONFIGS))
         return 0
     if args.table:
         print(table(list(range(args.seeds)), overrides))

@@ -119,8 +119,11 @@ class Cases:
                              names=names, engine=eng)
                 self.add(f"tostr:{key}{tag}", self.with_array(key, a.astype(str)), names=names,
                          engine=eng)
-                self.add(f"missing:{key}{tag}", self.with_array(key, None), names=names,
-                         engine=eng)
+                # the platen's driver may be absent: the spring then starts relaxed
+                optional = key == "engine/driver"
+                self.add(f"missing:{key}{tag}", self.with_array(key, None),
+                         names=[] if optional else names, engine=eng,
+                         expect="ok" if optional else "error")
                 other_rank = a.reshape(-1) if a.ndim > 1 else a.reshape(-1, 1)
                 self.add(f"rank:{key}{tag}", self.with_array(key, other_rank), names=names,
                          engine=eng)

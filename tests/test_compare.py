@@ -60,10 +60,10 @@ def smoke():
 
     dt = Simulation(load_scene("standard")).engine.dt
     cfgs = [
-        Config("ball FRAC 0.2 (kinematic)", {"scene.engine": "ball"}),
+        Config("ball FRAC 0.2 (kinematic)", {"scene.engine": "ball", "platen.mode": "kinematic"}),
         Config("ball FRAC 0.2 (spring)", {"scene.engine": "ball", "platen.mode": "spring"}),
         Config("pymunk (spring)", {"scene.engine": "pymunk", "platen.mode": "spring"}),
-        Config("pymunk (kinematic)", {"scene.engine": "pymunk"}),
+        Config("pymunk (kinematic)", {"scene.engine": "pymunk", "platen.mode": "kinematic"}),
     ]
     result = compare("standard", cfgs, seeds=[0], end_time=23000 * dt,
                      snapshot_time=20000 * dt, convergence_steps=(1, 2), log=lambda s: None)

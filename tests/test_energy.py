@@ -118,7 +118,8 @@ def test_a_run_continued_on_another_engine_carries_its_budget_on(first, then, tm
     the walls' work goes on from where it was (the new engine's sums start at 0), the losses
     only the first engine reports stay where they were, and the residual goes on from the
     last row's."""
-    scene = load_scene("standard", {"breakage.enabled": False})
+    # one loading for both (the kinematic wall), so that only the engine changes
+    scene = load_scene("standard", {"breakage.enabled": False, "platen.mode": "kinematic"})
     a = Simulation(scene, engine=first).run(1000)
     ck = a.save_checkpoint(tmp_path / "ck")
     b = Simulation.from_checkpoint(ck, scene, engine=then).run(1000)

@@ -138,6 +138,7 @@ def test_pymunk_stops_at_the_exact_step(options, intervals, speed):
     stopped = []
     for interval in intervals:
         scene = load_scene("standard", {"scene.sample_interval": interval,
+                                        "platen.mode": "kinematic",  # the wall, driven through
                                         **{f"engine.pymunk.{k}": v for k, v in options.items()}})
         scene.loading = [LoadStep(0, "top", (0.0, -speed))]
         sim = Simulation(scene, engine="pymunk")

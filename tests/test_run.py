@@ -211,8 +211,8 @@ def test_rigid_kinematic_wall_is_flagged_and_spring_platen_is_not(consolidated, 
     so in run.json; through the spring platen the force stays bounded by the spring."""
     ckpt, _ = consolidated
     kin = Simulation.from_checkpoint(
-        ckpt, load_scene("standard", {"breakage.enabled": False}), engine="pymunk",
-        out=tmp_path / "kin").run(2000)
+        ckpt, load_scene("standard", {"breakage.enabled": False, "platen.mode": "kinematic"}),
+        engine="pymunk", out=tmp_path / "kin").run(2000)
     spring = Simulation.from_checkpoint(
         ckpt, load_scene("standard", {"breakage.enabled": False, "platen.mode": "spring"}),
         engine="pymunk", out=tmp_path / "spring").run(2000)
@@ -257,3 +257,26 @@ def test_high_friction_above_the_stuck_contact_limit_is_flagged():
     assert make_engine(load_scene("standard", {**old, "engine.ball.substeps": 2})).warnings == []
     assert make_engine(load_scene("standard", high)).warnings == []
     assert make_engine(load_scene("standard", {**high, "timestep.frac": 0.4})).warnings
+
+
+def test_auto_loading_is_each_engines_physical_choice_and_run_json_says_so(tmp_path):
+    """platen.mode "auto" (the standard scene's): ball drives the thesis's kinematic wall,
+    pymunk the spring platen (a rigid bed has no stiffness, docs/loading-modes.md); a scene
+    that names its mode keeps it on either engine; run.json records the choice and why."""
+    from crushbed.engines import resolve_loading
+
+    scene = load_scene("standard")
+    assert scene.platen.mode == "auto"
+    assert resolve_loading(scene, "ball").platen.mode == "kinematic"
+    assert resolve_loading(scene, "pymunk").platen.mode == "spring"
+    named = load_scene("standard", {"platen.mode": "kinematic"})
+    assert resolve_loading(named, "pymunk").platen.mode == "kinematic"
+    for engine, mode in (("ball", "kinematic"), ("pymunk", "spring")):
+        sim = Simulation(scene, engine=engine, out=tmp_path / engine).run(200)
+        info = json.loads((tmp_path / engine / "run.json").read_text())
+        assert info["loading_choice"]["used"] == mode == info["engine"]["loading_mode"]
+        assert info["loading_choice"]["requested"] == "auto" and info["loading_choice"]["why"]
+        assert sim.engine.settings()["loading_mode"] == mode
+    sim = Simulation(named, engine="pymunk", out=tmp_path / "named").run(200)
+    info = json.loads((tmp_path / "named" / "run.json").read_text())
+    assert "loading_choice" not in info and info["engine"]["loading_mode"] == "kinematic"

@@ -432,3 +432,13 @@ def test_engine_tables_are_named_after_engines(tmp_path):
     bad.write_text(text.replace("[engine.pymunk]", "[engine.pymunc]"))
     with pytest.raises(SceneError, match="engine.pymunc.*did you mean 'pymunk'"):
         load_scene(bad)
+
+
+def test_the_scenario_copy_of_the_standard_scene_is_the_packaged_one():
+    """scenarios/standard.toml is the editable copy of crushbed/data/standard.toml (its first
+    two lines say so): the same keys, values and comments, so the scripts run the scene the
+    package ships (it had fallen behind: no fragment placement, the old platen mode)."""
+    root = Path(__file__).resolve().parents[1]
+    copy = (root / "scenarios" / "standard.toml").read_text().splitlines()
+    packaged = (root / "crushbed" / "data" / "standard.toml").read_text().splitlines()
+    assert copy[0].startswith("# Editable copy") and copy[2:] == packaged

@@ -124,7 +124,7 @@ def test_a_scene_without_optional_tables_has_the_model_defaults():
     (lambda: Damping(0.5, 1.0), "damping contact must be in [0, 1), got 1.0"),
     (lambda: Damping(-1.0), "damping global must be >= 0"),
     (lambda: Platen(mass=-1.0), "platen mass must be >= 0 (0: the bed's mass)"),
-    (lambda: Platen(mode="sprung"), "platen mode must be one of kinematic, spring"),
+    (lambda: Platen(mode="sprung"), "platen mode must be one of auto, kinematic, spring"),
     (lambda: Breakage(interval=0), "breakage interval must be >= 1, got 0"),
     (lambda: Breakage(orientation="up"), "breakage orientation must be one of principal"),
     (lambda: Strength(d0=0.0), "strength d0 must be positive"),

@@ -39,6 +39,7 @@ from pathlib import Path
 import numpy as np
 
 from crushbed.build.scene import load_scene
+from crushbed.engines import ENGINES
 from crushbed.errors import SimulationError
 from crushbed.sim.simulation import Simulation
 from crushbed.sim.triggers import Cycles
@@ -65,7 +66,9 @@ class Config:
 
     @property
     def loading(self) -> str:
-        return str(self.overrides.get("platen.mode", "kinematic"))
+        """The platen mode it runs (the standard scene's "auto": the engine's own)."""
+        mode = str(self.overrides.get("platen.mode", "auto"))
+        return ENGINES[self.engine].loading[0] if mode == "auto" else mode
 
     @property
     def engine(self) -> str:

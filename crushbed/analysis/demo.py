@@ -33,7 +33,6 @@ from pathlib import Path
 import numpy as np
 
 from crushbed import plot
-from crushbed.build.presets import PHYSICAL_LOADING
 from crushbed.engines import ENGINES, warm_up
 from crushbed.errors import SimulationError
 from crushbed.model import Scene
@@ -283,9 +282,8 @@ def make_demo(scene: Scene, out_path: str | Path, frames: int = DEFAULT_FRAMES,
 def demo_scene(scene: str | Path = "standard", seed: int = 0, cycles: int | None = None,
                engine: str | None = None, friction: float | None = None) -> Scene:
     """The scene `crushbed demo` animates: `scene` ('standard' or a .toml file) with its bed
-    seed, cycles and engine replaced where given, and `friction` for every material. An engine
-    with a physical loading (PHYSICAL_LOADING: pymunk) gets it, the spring platen, as in the
-    studies."""
+    seed, cycles and engine replaced where given, and `friction` for every material. The
+    scene's platen.mode "auto" gives pymunk the spring platen, as in the studies."""
     from crushbed.build.scene import load_scene
 
     overrides: dict = {"scene.seed": seed}
@@ -293,8 +291,6 @@ def demo_scene(scene: str | Path = "standard", seed: int = 0, cycles: int | None
         overrides["scene.cycles"] = cycles
     if engine is not None:
         overrides["scene.engine"] = engine
-    if engine is not None and PHYSICAL_LOADING.get(engine):
-        overrides.update(PHYSICAL_LOADING[engine])
     out = load_scene(scene, overrides)
     if friction is not None:
         out.materials = [dataclasses.replace(m, friction=friction) for m in out.materials]

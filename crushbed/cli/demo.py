@@ -8,7 +8,6 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from crushbed.analysis import demo
-from crushbed.build.presets import PHYSICAL_LOADING
 from crushbed.cli import common
 from crushbed.engines import ENGINES
 from crushbed.errors import SceneError
@@ -64,9 +63,6 @@ def _main(argv: Sequence[str] | None) -> int:
     out = args.out
     if out is None:
         out = demo.DEFAULT_OUT.with_suffix("." + (args.format or "gif"))
-    if args.engine is not None and PHYSICAL_LOADING.get(args.engine):
-        _say(f"{args.engine}: the top wall is the spring platen (a load cell), as in the "
-             "studies")
     try:
         demo.output_format(out, args.format)  # before the run: a bad name should not cost one
         scene = demo.demo_scene(args.scene, seed=args.seed, cycles=args.cycles,

@@ -116,8 +116,11 @@ def run(args: argparse.Namespace) -> int:
         warm = time.perf_counter() - t
         if warm > 2.0:
             print(f"crushbed: compiled the engine in {warm:.0f} s (cached: later runs skip it)")
-        print(f"crushbed: {scene.name}, engine {sim.engine.name}, {sim.engine.n} discs, "
-              f"dt = {sim.engine.dt:.4g}, {cycles} cycles -> {out}")
+        choice = sim.loading_choice
+        loading = (f" on the {choice['used']} platen (platen.mode auto)"
+                   if choice and choice["used"] == "spring" else "")
+        print(f"crushbed: {scene.name}, engine {sim.engine.name}{loading}, {sim.engine.n} "
+              f"discs, dt = {sim.engine.dt:.4g}, {cycles} cycles -> {out}")
     sim.run(cycles)
     for w in sim.engine.warnings:
         print(f"crushbed: warning: {w}", file=sys.stderr)

@@ -14,6 +14,7 @@ discs, which keep their relative order (`surviving_order`). Everyone that keeps 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import numbers
 from dataclasses import dataclass, field
@@ -210,6 +211,8 @@ class EngineEntry:
         can: the scene features it can run (`FEATURES`).
         about: one line for the command line's help.
         why_not: for a feature it cannot run, why (said when a scene is refused).
+        loading: the platen mode that `platen.mode = "auto"` means on this engine, and why
+            (`resolve_loading`).
     """
 
     module: str
@@ -217,6 +220,7 @@ class EngineEntry:
     can: frozenset[str]
     about: str
     why_not: dict[str, str] = field(default_factory=dict)
+    loading: tuple[str, str] = ("kinematic", "")
 
     def load(self) -> type:
         import importlib
@@ -234,12 +238,46 @@ FEATURES = {
 #: The engines, by name: the one place they are listed.
 ENGINES: dict[str, EngineEntry] = {
     "ball": EngineEntry("crushbed.engines.ball", "BallEngine", frozenset(FEATURES),
-                        "the BALL soft-contact law (Cundall-Strack), compiled: the reference"),
+                        "the BALL soft-contact law (Cundall-Strack), compiled: the reference",
+                        loading=("kinematic", "the thesis's wall, moved at its velocity: the "
+                                 "contacts' stiffness makes the force")),
     "pymunk": EngineEntry("crushbed.engines.pymunk", "PymunkEngine",
                           frozenset({"spring_platen", "gravity"}),
                           "Chipmunk2D rigid bodies, contact impulses read as forces",
-                          {"cohesion": "Chipmunk's friction is pure Coulomb"}),
+                          {"cohesion": "Chipmunk's friction is pure Coulomb"},
+                          loading=("spring", "a rigid bed has no stiffness of its own: a wall "
+                                   "driven kinematically into the jammed bed gives the "
+                                   "solver's forces, so the wall is a platen on a spring (a "
+                                   "load cell) whose force the material can carry "
+                                   "(docs/loading-modes.md)")),
 }
+
+
+def resolve_loading(scene: Scene, name: str | None = None) -> Scene:
+    """The scene with `platen.mode = "auto"` made the mode engine `name` (default: the
+    scene's) loads with (EngineEntry.loading): kinematic on ball, the spring platen on pymunk.
+    A scene whose platen wall is not one of its walls has no platen to drive: kinematic. Any
+    other mode is the scene's own choice, kept."""
+    pl = scene.platen
+    if pl.mode != "auto":
+        return scene
+    entry = ENGINES.get(name or scene.engine)
+    mode = entry.loading[0] if entry else "kinematic"
+    if pl.wall not in [w.name for w in scene.walls]:
+        mode = "kinematic"
+    return dataclasses.replace(scene, platen=dataclasses.replace(pl, mode=mode))
+
+
+def loading_choice(scene: Scene, name: str | None = None) -> dict | None:
+    """For run.json: what `platen.mode = "auto"` chose on engine `name`, and why (None when
+    the scene names its mode)."""
+    if scene.platen.mode != "auto":
+        return None
+    mode = resolve_loading(scene, name).platen.mode
+    entry = ENGINES.get(name or scene.engine)
+    why = entry.loading[1] if entry and mode == entry.loading[0] else (
+        f"the platen wall {scene.platen.wall!r} is not a wall of the scene")
+    return {"requested": "auto", "used": mode, "why": why}
 
 
 def needed_features(scene: Scene) -> set[str]:
@@ -258,7 +296,7 @@ def refusal(scene: Scene, name: str) -> str | None:
     """Why engine `name` cannot run `scene` (None: it can)."""
     if name not in ENGINES:
         return f"unknown engine {name!r}; choose one of: {', '.join(ENGINES)}"
-    missing = sorted(needed_features(scene) - ENGINES[name].can)
+    missing = sorted(needed_features(resolve_loading(scene, name)) - ENGINES[name].can)
     if not missing:
         return None
     entry = ENGINES[name]
@@ -276,7 +314,7 @@ def make_engine(scene: Scene, name: str | None = None) -> Engine:
     why = refusal(scene, name)
     if why:
         raise SceneError(why)
-    return ENGINES[name].load()(scene)
+    return ENGINES[name].load()(resolve_loading(scene, name))
 
 
 def warm_up(scene: Scene, name: str) -> None:

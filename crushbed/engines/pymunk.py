@@ -34,7 +34,7 @@ import numpy as np
 import pymunk
 import pymunk.batch as pb
 
-from crushbed.engines import Option, StepReport, check_portable, engine_options
+from crushbed.engines import Option, StepReport, check_portable, engine_options, resolve_loading
 from crushbed.errors import SceneError, SimulationError
 from crushbed.model import Scene, disc_masses
 from crushbed.physics import contacts as contacts_mod
@@ -641,19 +641,15 @@ class PymunkEngine:
         """Start from another engine's state; a platen's spring starts relaxed. The arrays are
         checked first (engines.check_portable): the walls must be the scene's."""
         state = check_portable(state, self.scene)
-        self.set_state({
+        mine = {
             "x": state["x"], "r": state["r"], "v": state["v"], "w": state["w"],
             "mat": state["mat"], "angle": np.zeros(len(state["r"])),
             "wall_position": state["wall_p0"], "wall_velocity": state["wall_velocity"],
             "wall_angle": np.asarray(state["wall_angle"]) - self._wall_angle0,
             "wall_spin": state["wall_spin"],
             "timestep": np.array([self._dt, self._substeps, 0.0]),
-        })
-        if self._platen is not None:
-            k = self._platen["wall"]
-            reach = 10.0 * float(self._wlen.max())
-            self._platen["driver"].position = tuple(
-                np.asarray(state["wall_p0"][k]) - reach * self._walls_init[k].normal)
+        }
+        self.set_state(mine)
 
     @staticmethod
     def check_state(state: dict[str, np.ndarray], scene: Scene | None = None,
@@ -663,8 +659,9 @@ class PymunkEngine:
         reads must be there with its kind and shape (N discs, W walls), finite, radii
         positive, the timestep positive with whole sub-steps and steps. With `scene` (the one
         that continues the run) the walls must be its walls, the material indices name its
-        materials and the masses be positive; a "driver" array is read where the scene has a
-        spring platen (or without a scene). A SceneError names the first array that is not."""
+        materials and the masses be positive; a "driver" array, where there is one, is read
+        where the scene has a spring platen (or without a scene). A SceneError names the first
+        array that is not."""
         a = StateArrays(state, prefix, scene)
         out = check_discs(a, angle=True)
         for key, shape in (("wall_position", ("W", 2)), ("wall_velocity", ("W", 2)),
@@ -675,7 +672,10 @@ class PymunkEngine:
             a.fail("timestep", f"dt {float(ts[0])!r} must be > 0")
         whole(a, "timestep", ts[1], "substeps", 1, MAX_SUBSTEPS)
         whole(a, "timestep", ts[2], "steps done", 0, 2**53)
-        if a.has("driver") and (scene is None or scene.platen.mode == "spring"):
+        # the platen's driver, where the scene that continues it has a platen (none: the spring
+        # starts relaxed, as when a kinematic run or another engine's is continued on it)
+        spring = scene is None or resolve_loading(scene, "pymunk").platen.mode == "spring"
+        if a.has("driver") and spring:
             out["driver"] = a.get("driver", "f", (4,))
         if any(a.has(k) for k in ("wall_work", "gravity_work", "wall_force_then")):
             # the energy budget (older checkpoints have none: it starts from 0), all or an error
@@ -694,10 +694,16 @@ class PymunkEngine:
             if b.body_type != pymunk.Body.STATIC:
                 b.velocity = tuple(state["wall_velocity"][k])
                 b.angular_velocity = float(state["wall_spin"][k])
-        if self._platen is not None and "driver" in state:
+        if self._platen is not None:
             drv = self._platen["driver"]
-            drv.position = tuple(state["driver"][:2])
-            drv.velocity = tuple(state["driver"][2:])
+            if "driver" in state:
+                drv.position = tuple(state["driver"][:2])
+                drv.velocity = tuple(state["driver"][2:])
+            else:  # none in the state (another engine's, or a kinematic run's): relaxed
+                k = self._platen["wall"]
+                reach = 10.0 * float(self._wlen.max())
+                drv.position = tuple(np.asarray(state["wall_position"][k])
+                                     - reach * self._walls_init[k].normal)
         self._discs = []
         self._r = np.zeros(0)
         self._mat = np.zeros(0, np.int64)

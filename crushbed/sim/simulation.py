@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from crushbed.build.checks import scene_warnings
-from crushbed.engines import PORTABLE, Engine, make_engine
+from crushbed.engines import PORTABLE, Engine, loading_choice, make_engine, resolve_loading
 from crushbed.errors import Interrupted, SceneError, SimulationError
 from crushbed.model import Scene
 from crushbed.sim import checkpoint as ckpt
@@ -59,7 +59,9 @@ class Simulation:
 
     def __init__(self, scene: Scene, engine: str | None = None, out: str | Path | None = None,
                  progress: bool = False) -> None:
-        self.scene = scene
+        # platen.mode "auto" made the engine's own (kinematic on ball, spring on pymunk)
+        self.loading_choice = loading_choice(scene, engine)
+        self.scene = scene = resolve_loading(scene, engine)
         self.engine: Engine = make_engine(scene, engine)
         self.cycle = 0
         self.time = 0.0
@@ -309,6 +311,7 @@ class Simulation:
             "n_broken": self.records.n_broken,
             "warnings": [*self.scene_warnings, *self.engine.warnings],
             "scene": scene_summary(self.scene),
+            **({"loading_choice": self.loading_choice} if self.loading_choice else {}),
             **({"restarted_from": self.restarted_from} if self.restarted_from else {}),
             "engine": self.engine.settings(),
             "outputs": {"history": "history.csv", "events": "events.csv",

@@ -25,8 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
-from crushbed.build.presets import PHYSICAL_LOADING
 from crushbed.build.scene import load_scene
+from crushbed.engines import ENGINES
 from crushbed.errors import SimulationError
 from crushbed.model import Scene
 from crushbed.sim.operations import Writer
@@ -110,9 +110,9 @@ class BranchResult:
 
 
 def scene(seed: int, engine: str, overrides: Mapping | None = None, name: str = "standard"):
-    """The standard scene for one packing, with the study's overrides."""
-    return load_scene(name, {"scene.seed": seed, "scene.engine": engine,
-                             **PHYSICAL_LOADING.get(engine, {}), **(overrides or {})})
+    """The standard scene for one packing, with the study's overrides. Its platen.mode "auto"
+    loads each engine physically: the kinematic wall on ball, the spring platen on pymunk."""
+    return load_scene(name, {"scene.seed": seed, "scene.engine": engine, **(overrides or {})})
 
 
 def consolidate(seed: int, engine: str, plan: Plan, folder: Path,
@@ -223,7 +223,8 @@ class Finding:
 
 
 def table(findings: Sequence[Finding], seeds: int, engine: str) -> str:
-    mode = "spring platen" if PHYSICAL_LOADING.get(engine) else "kinematic wall"
+    # the standard scene's platen.mode "auto": each engine's own loading
+    mode = "spring platen" if ENGINES[engine].loading[0] == "spring" else "kinematic wall"
     head = (f"| thesis finding | thesis | crushbed ({engine}, {mode}, {seeds} seeds: mean ± sd "
             "(range)) | reproduced? | rule |")
     lines = [head, "|---|---|---|---|---|"]
