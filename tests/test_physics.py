@@ -14,6 +14,7 @@ from conftest import ceiling, floor, make_scene, material, run_until_apart
 
 from crushbed.engines import make_engine
 from crushbed.physics.stress import plane_sweep
+from crushbed.sim.simulation import Simulation
 
 
 @pytest.mark.parametrize("zeta", [0.0, 0.1, 0.3, 0.6])
@@ -263,3 +264,28 @@ def test_ball_options_substeps_and_rotation():
         assert d["v"][0, 1] == pytest.approx(e, rel=0.02)
     assert abs(two["v"][0, 1] - e) < abs(one["v"][0, 1] - e)
     assert one["w"][0] != 0.0 and still["w"][0] == 0.0
+
+
+
+def test_pymunk_takes_any_cycles_per_step_ending_a_stretch_with_a_shorter_step():
+    """cycles_per_step k need not divide the stretches the run asks for: a stretch of 7 cycles
+    at k = 3 is two steps of 3 cycles and one of 1. A disc falling freely under gravity g
+    shows it exactly: Chipmunk moves a body, then adds the step's forces (x += v h, then
+    v += g h), so after the steps h_1..h_n its speed is g (h_1 + ... + h_n) = g t whatever the
+    split, and its fall is the sum of v_before h over the steps, which the test replays with
+    the stretch's step lengths (3, 3, 1) x dt."""
+    g, r, k, stretch, n = 10.0, 1.0, 3, 7, 10
+    scene = make_scene([[0.0, 0.0]], [r], gravity=(0.0, -g), sample_interval=stretch,
+                       engine_options={"pymunk": {"cycles_per_step": k}})
+    sim = Simulation(scene, engine="pymunk").run(n * stretch)
+    dt = sim.engine.dt
+    v = y = 0.0
+    for _ in range(n):
+        for cycles in (3, 3, 1):
+            h = cycles * dt
+            y += v * h
+            v -= g * h
+    d = sim.engine.discs()
+    assert sim.cycle == n * stretch and sim.time == pytest.approx(n * stretch * dt, rel=1e-12)
+    assert d["v"][0, 1] == pytest.approx(-g * n * stretch * dt, rel=1e-12) == v
+    assert d["x"][0, 1] == pytest.approx(y, rel=1e-9)

@@ -53,9 +53,9 @@ OPTIONS = {
                                                 "of correction (pymunk's default)", 0.0, 1.0,
                              above=True),
     "substeps": Option(1, "pymunk steps per cycle", 1, 1000),
-    "cycles_per_step": Option(1, "cycles one pymunk step covers; cycles asked of step() must "
-                                 "be a multiple: a coarser, faster rigid solve (see "
-                                 "docs/compare.md)", 1, 1000),
+    "cycles_per_step": Option(1, "cycles one pymunk step covers: a coarser, faster rigid "
+                                 "solve (see docs/compare.md); a stretch of cycles it does not "
+                                 "divide ends with one shorter step", 1, 1000),
     "overlap_warning": Option(0.01, "mean overlap / diameter above which the run is flagged "
                                     "unphysical", 0.0, 1.0, above=True),
 }
@@ -125,6 +125,8 @@ class PymunkEngine:
         self.warnings: list[str] = []
         self._unphysical_since: int | None = None
         self._steps_done = 0
+        self._cycles_done = 0  # (the cycle a warning names)
+        self._last_step = self._step_length()  # impulses are read over it
         # the energy budget's inputs, summed since the run began (`energy`)
         self._wall_work = np.zeros(len(self._wall_bodies))
         self._gravity_work = 0.0
@@ -289,37 +291,37 @@ class PymunkEngine:
         if cycles <= 0:
             return StepReport(0.0, 0.0, 0)
         k = self._cycles_per_step
-        if cycles % k:
-            raise SimulationError(
-                f"pymunk option cycles_per_step = {k} must divide every stretch of cycles the "
-                f"run asks for (here {cycles}): sample, breakage and loading cycles included",
-                "options",
-            )
+        # k cycles a step (k = 1 with substeps); a stretch that k does not divide (a sample,
+        # check or loading cycle between) ends with one shorter step of the cycles left
+        n_steps, rest = divmod(cycles * self._substeps, k)
         h = self._step_length()
         step = self.space.step
         guard = _StepGuard(self)
         clear = guard.clear
-        n_steps = cycles * self._substeps // k
-        for s in range(n_steps):
-            step(h)
+        for s in range(n_steps + (rest > 0)):
+            self._last_step = h if s < n_steps else rest * self._dt
+            step(self._last_step)
             if clear():
                 continue
             exc = self._after_step(guard)
             if exc is not None:
                 self._steps_done += s + 1
                 self._cache = {}
-                exc.cycle_in_stretch = self._cycle_of_step(s)
+                exc.cycle_in_stretch = self._cycle_of_step(s, cycles)
+                self._cycles_done += exc.cycle_in_stretch
                 raise exc
-        self._steps_done += n_steps
+        self._steps_done += n_steps + (rest > 0)
+        self._cycles_done += cycles
         self._cache = {}
         return self._check()
 
-    def _cycle_of_step(self, s: int) -> int:
-        """The cycle of a stretch (1 = its first) at whose end step `s` (0 = its first) ends:
-        with substeps, the cycle the step is in (the ball engine's count); with
-        cycles_per_step k, the last of the step's k cycles, since Chipmunk has no state inside
-        a step. The stop is exact to the step, and the engine's state is that cycle's."""
-        return ((s + 1) * self._cycles_per_step - 1) // self._substeps + 1
+    def _cycle_of_step(self, s: int, cycles: int) -> int:
+        """The cycle of a stretch of `cycles` (1 = its first) at whose end step `s` (0 = its
+        first) ends: with substeps, the cycle the step is in (the ball engine's count); with
+        cycles_per_step k, the last of the step's k cycles (or the stretch's last, for its
+        shorter last step), since Chipmunk has no state inside a step. The stop is exact to
+        the step, and the engine's state is that cycle's."""
+        return min(((s + 1) * self._cycles_per_step - 1) // self._substeps + 1, cycles)
 
     def _after_step(self, guard: _StepGuard) -> SimulationError | None:
         """After a step that `_StepGuard.clear` did not pass (a disc within the margin of a
@@ -425,8 +427,7 @@ class PymunkEngine:
                        "wall opposite (it carries over half the force, two checks running): "
                        "the rigid bed is jammed under displacement control")
             if why:
-                self._unphysical_since = (self._steps_done * self._cycles_per_step
-                                          // self._substeps)
+                self._unphysical_since = self._cycles_done
                 self.warnings.append(
                     f"cycle {self._unphysical_since}: {why}; wall forces now depend on the "
                     "solver's settings (iterations, collision_bias, step), not on the material. "
@@ -525,11 +526,11 @@ class PymunkEngine:
 
     def _read_contact_lists(self):
         me, other, j, n, cnt, _ = self._arbiters()
-        h = self._step_length()
+        h = self._last_step
         live = cnt > 0
         t = np.stack([-n[:, 1], n[:, 0]], axis=1)
         fn = -np.einsum("ij,ij->i", j, n) / h
-        fs = np.einsum("ij,ij->i", j, t) / h
+        fs = np.einsum("ij,ij->i", j, t) / h  # the impulses of the last step, over its length
         pair = live & (me >= 0) & (other >= 0)
         wall = live & (me >= 0) & (other < 0) & (other > -10**8)
         pairs = np.stack([me[pair], other[pair], fn[pair], fs[pair]], axis=1)
@@ -715,6 +716,10 @@ class PymunkEngine:
         self._dt = float(state["timestep"][0])
         self._substeps = int(state["timestep"][1])
         self._steps_done = int(state["timestep"][2])
+        # as many cycles as those steps are (exact unless a stretch ended with a shorter step;
+        # only a warning's cycle number reads it)
+        self._cycles_done = self._steps_done * self._cycles_per_step // self._substeps
+        self._last_step = self._step_length()
         nw = len(self._wall_bodies)
         self._wall_work = state.get("wall_work", np.zeros(nw)).copy()
         self._gravity_work = float(state.get("gravity_work", [0.0])[0])
