@@ -9,11 +9,18 @@
 2. Cycles per second for scaled standard beds of 100, 1,000 and 10,000 discs, loose (as
    placed, wall still) and dense (compressed by a third of the box height on the ball engine,
    then the same discs handed to pymunk), the top wall moving at 0.5 units/s.
+3. crushbed's pymunk engine against raw pymunk stepping the same bodies (the engine's own
+   Space, its platen and friction handler included), on the dense beds: the raw steps; the
+   engine's step() in stretches of 100 cycles (its check after every step, the cap, and the
+   stretch-end reads: arbiters, wall forces, the energy budget's work); and the same with
+   Chipmunk's threaded solver (Space(threaded=True), 2 threads). Medians of 3 timings, in one
+   run, side by side.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import statistics
 import sys
 import time
@@ -28,9 +35,9 @@ from crushbed.engines import make_engine  # noqa: E402
 from crushbed.sim.simulation import Simulation  # noqa: E402
 
 STANDARD = {
-    "ball, kinematic": {"scene.engine": "ball"},
+    "ball, kinematic": {"scene.engine": "ball", "platen.mode": "kinematic"},
     "ball, spring": {"scene.engine": "ball", "platen.mode": "spring"},
-    "pymunk, kinematic": {"scene.engine": "pymunk"},
+    "pymunk, kinematic": {"scene.engine": "pymunk", "platen.mode": "kinematic"},
     "pymunk, spring (standard: 1 step / 2 cycles)": {"scene.engine": "pymunk",
                                                      "platen.mode": "spring"},
     "pymunk, spring, 1 step / cycle": {"scene.engine": "pymunk", "platen.mode": "spring",
@@ -58,6 +65,48 @@ def rate(engine, cycles: int, repeats: int, wall: int, speed: float) -> float:
         engine.step(cycles)
         times.append(time.perf_counter() - t)
     return cycles / statistics.median(times)
+
+
+def jammed_standard():
+    """The standard scene (no breakage) run on pymunk itself to 20,000 cycles: a jammed bed
+    under the spring platen, its overlaps pymunk's own."""
+    sim = Simulation(load_scene("standard", {"breakage.enabled": False}), engine="pymunk")
+    return sim.run(20000).engine
+
+
+def overhead(source, steps: int, threaded: bool) -> tuple[float, float]:
+    """Seconds per pymunk step, on `source`'s discs and walls (an engine) handed to a new
+    pymunk engine: raw Space.step on that engine's own space, and engine.step in stretches of
+    100 cycles."""
+    scene = dataclasses.replace(
+        source.scene, engine_options={**source.scene.engine_options,
+                                      "pymunk": {**source.scene.engine_options.get("pymunk", {}),
+                                                 "threads": 2 if threaded else 1}})
+
+    def fresh():
+        pm = make_engine(scene, "pymunk")
+        pm.load_portable(source.portable_state())
+        return pm
+
+    def raw():
+        pm = fresh()
+        h, step = pm._step_length(), pm.space.step
+        t = time.perf_counter()
+        for _ in range(steps):
+            step(h)
+        return (time.perf_counter() - t) / steps
+
+    def engine():
+        pm = fresh()
+        k = pm.cycles_per_step
+        n = max(1, steps * k // 100)
+        t = time.perf_counter()
+        for _ in range(n):
+            pm.step(100)
+        return (time.perf_counter() - t) / (n * 100 / k)
+
+    return (statistics.median(raw() for _ in range(3)),
+            statistics.median(engine() for _ in range(3)))
 
 
 def main() -> None:
@@ -95,6 +144,17 @@ def main() -> None:
         dense_p = rate(pm, cycles, 3, top, 0.5)
         print(f"  {n:>7} {loose_b:>11.0f} {loose_p:>13.0f} {dense_b:>11.0f} {dense_p:>13.0f}")
 
+    print("\nraw pymunk against crushbed's pymunk engine, s per pymunk step (median of 3 "
+          "timings)")
+    print(f"  {'bed':>28} {'raw':>10} {'engine':>10} {'ratio':>6} {'raw, 2 threads':>15} "
+          f"{'engine, 2 threads':>18} {'ratio':>6}")
+    beds = [("standard, jammed (20K)", jammed_standard())]
+    beds += [(f"{n} discs, loose", scaled_sim(n).engine) for n in sizes]
+    for name, source in beds:
+        steps = max(20, int(2e5 / source.n))
+        (raw, eng), (raw2, eng2) = (overhead(source, steps, t) for t in (False, True))
+        print(f"  {name:>28} {raw:>10.3g} {eng:>10.3g} {eng / raw:>6.2f} {raw2:>15.3g} "
+              f"{eng2:>18.3g} {eng2 / raw2:>6.2f}")
 
 if __name__ == "__main__":
     main()

@@ -58,6 +58,9 @@ OPTIONS = {
                                  "divide ends with one shorter step", 1, 1000),
     "overlap_warning": Option(0.01, "mean overlap / diameter above which the run is flagged "
                                     "unphysical", 0.0, 1.0, above=True),
+    "threads": Option(1, "threads of Chipmunk's solver (Space(threaded=True) above 1; not on "
+                         "Windows). It does not pay up to 10,000 discs on 2 cores, and a "
+                         "threaded run does not repeat (benchmarks/bench_pymunk.py)", 1, 64),
 }
 
 _BF = pb.BodyFields
@@ -88,6 +91,7 @@ class PymunkEngine:
         bed = scene.bed
         self._materials = scene.materials
         self._iterations = opts["iterations"]
+        self._threads = opts["threads"]
         self._substeps = opts["substeps"]
         self._cycles_per_step = opts["cycles_per_step"]
         if self._substeps > 1 and self._cycles_per_step > 1:
@@ -135,7 +139,9 @@ class PymunkEngine:
 
     # ----------------------------------------------------------------- building
     def _build_space(self) -> None:
-        sp = pymunk.Space()
+        sp = pymunk.Space(threaded=self._threads > 1)
+        if self._threads > 1:
+            sp.threads = self._threads
         sp.iterations = self._iterations
         sp.gravity = tuple(float(g) for g in self.scene.gravity)
         sp.damping = math.exp(-self._alpha)
@@ -744,6 +750,9 @@ class PymunkEngine:
             "contact_law": "rigid contacts, sequential impulses (Chipmunk2D); force = impulse / "
                            "step",
             "iterations": self._iterations,
+            "threads": self._threads,
+            "threads_meaning": "Chipmunk's solver threads; above 1 its order between threads "
+                               "varies, so runs do not repeat",
             "collision_slop": self._slop,
             "collision_bias": self._bias,
             "restitution": self._e,
