@@ -559,7 +559,13 @@ class PymunkEngine:
 
     def wall_forces(self) -> np.ndarray:
         """The force the bed puts on each wall in the last step: minus the sum of the forces
-        the walls put on the discs."""
+        the walls put on the discs. Read once between steps (the energy budget's work at a
+        stretch's end, then the run's history and checks)."""
+        if self._cache.get("wall_forces") is None:
+            self._cache["wall_forces"] = self._read_wall_forces()
+        return self._cache["wall_forces"].copy()
+
+    def _read_wall_forces(self) -> np.ndarray:
         _, wa = self._contact_lists()
         out = np.zeros((len(self._wall_bodies), 2))
         if not len(wa):
@@ -576,9 +582,12 @@ class PymunkEngine:
         return out
 
     def wall_segments(self) -> list[tuple[np.ndarray, np.ndarray]]:
-        p0, ang = self._wall_geometry()
-        u = np.stack([np.cos(ang), np.sin(ang)], axis=1)
-        return [(p0[k].copy(), p0[k] + self._wlen[k] * u[k]) for k in range(len(p0))]
+        if self._cache.get("segments") is None:  # read once between steps
+            p0, ang = self._wall_geometry()
+            u = np.stack([np.cos(ang), np.sin(ang)], axis=1)
+            self._cache["segments"] = [(p0[k], p0[k] + self._wlen[k] * u[k])
+                                       for k in range(len(p0))]
+        return [(a.copy(), b.copy()) for a, b in self._cache["segments"]]
 
     def set_wall_motion(self, wall: int, velocity, spin: float = 0.0) -> None:
         if self._platen is not None and self._platen["wall"] == wall:
