@@ -1,9 +1,14 @@
 """The rigid limit, measured (issue 12 item 1): the ball engine with its contacts stiffened
 x1 ... x1000 against pymunk (rigid) on the standard scene. Prints its figures, asserts nothing
-(tests/test_rigid_limit.py holds a bound on a small scene).
+(tests/test_rigid_limit.py holds a bound on a small scene); docs/compare.md#the-rigid-limit
+reads them.
 
-    python benchmarks/rigid_limit.py                       # seeds 0-2, charts in docs/compare
-    python benchmarks/rigid_limit.py --seeds 1 --smoke     # a tiny size, a few minutes less
+    python benchmarks/rigid_limit.py --out docs/compare    # seeds 0-2: about 11 minutes here
+    python benchmarks/rigid_limit.py --smoke --out /tmp/rl # one seed, kn x1 and x10: 30 s
+    python benchmarks/rigid_limit.py --cache /tmp/rl.pkl   # keep the runs; re-plot from them
+
+Writes rigid_limit.png (force error and cost against kn), rigid_limit_force.png (the force
+curves) and rigid_limit.csv (every row printed) into --out.
 
 Every run covers the same simulated time, the standard scene's 23,000 cycles of its own step
 dt0 = 8.187e-3 (188.3 time units, the driver or the wall 94 units down). The ball engine's step
@@ -11,22 +16,27 @@ follows the stiffness (dt = FRAC 2 sqrt(m_min / k)), so at kn x f it takes 23,00
 cycles, with the samples and the breakage checks at the same times (intervals x sqrt(f)).
 pymunk's step is pinned at dt0 (`timestep.dt`, its default cycle length), so that the rigid
 engine's run is the same at every kn: its contacts have no stiffness, and kn enters it only
-through the step the FRAC rule would give.
+through the step the FRAC rule would give and its wall-force detector's bound (checked: the
+force history at kn x1000 is identical to kn x1's).
 
 Scaled: kn and ks of both materials (disc and wall), 1.5e9 x f. Loadings: the spring platen
-(`platen.mode = "spring"`, stiffness 1e9 unless --platen), both engines; the kinematic wall
-(the thesis's), ball only (pymunk's jammed rigid bed on a kinematic wall gives the solver's
-force, docs/loading-modes.md). Each with breakage and without.
+(`platen.mode = "spring"`, stiffness 1e9, and without breakage 1e10 and 1e11: --platens), both
+engines; the kinematic wall (the thesis's), ball only (pymunk's jammed rigid bed on a kinematic
+wall gives the solver's force, docs/loading-modes.md). The main platen's runs with breakage and
+without. Variants: pymunk at 100 iterations (300 at the stiffest platen), ball at the stiffest
+kn at half its step (the chaos floor: the same physics, another trajectory).
 
 Measured, per configuration (means over seeds unless said):
 - force error (spring, no breakage): RMS over time of log10(F / F_ref), decades, F the geometric
-  mean over seeds of the top force at each time (the driver's travel is 0.5 t), on the times
-  where F_ref > 1e8 (the loaded phase); F_ref pymunk's curve, and the stiffest ball's.
+  mean over seeds of the top force at each time (the driver's travel is 0.5 t), where
+  F_ref > 3 K (the loaded phase: the spring stretched 3), against pymunk, pymunk at 100
+  iterations and the stiffest ball; "early": where F_ref > 1e8 before the earlier mean first
+  break (compare.py's window), against pymunk.
 - kinematic: the force grows with kn (the jammed bed is compressed by the wall's travel, so
-  F ~ kn x overlap) and has no rigid limit; F / kn (a length: overlap) is compared instead,
-  and the jam point, the time after which F stays > 1e8.
-- first break (time), discs at the end (with breakage), cost: wall-clock seconds of
-  Simulation.run, median over seeds (all runs in one process, one after the other).
+  F ~ kn x overlap) and has no rigid limit; F / kn (a length) is compared instead.
+- jam (the time after which F stays > 1e8), first break (time), discs at the end (with
+  breakage); cost: wall-clock seconds of Simulation.run, median over seeds (all runs in one
+  process, one after the other).
 """
 
 from __future__ import annotations
