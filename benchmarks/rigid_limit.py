@@ -51,6 +51,7 @@ from pathlib import Path
 
 import numpy as np
 
+from crushbed.analysis.compare import at_the_same_times, whole_stretches
 from crushbed.build.scene import load_scene
 from crushbed.errors import SimulationError
 from crushbed.sim.simulation import Simulation
@@ -81,15 +82,9 @@ def run(engine: str, factor: float, mode: str, seed: int, breakage: bool,
     o = overrides(engine, factor, mode, seed, breakage, platen_k, extra)
     if engine == "pymunk" and "timestep.dt" not in o:
         o["timestep.dt"] = dt0
-    probe = Simulation(load_scene("standard", o))
-    ratio = dt0 / probe.engine.dt
-    o["scene.sample_interval"] = max(1, round(base.sample_interval * ratio))
-    o["breakage.interval"] = max(1, round(base.breakage.interval * ratio))
-    scene = load_scene("standard", o)
-    sim = Simulation(scene)
+    sim = at_the_same_times("standard", o, dt0)
     dt = sim.engine.dt
-    k = math.lcm(sim.engine.cycles_per_step, scene.sample_interval)
-    n = max(k, round(end_time / dt / k) * k)
+    n = whole_stretches(end_time, sim)
     status = "completed"
     t0 = time.perf_counter()
     try:

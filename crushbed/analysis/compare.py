@@ -135,22 +135,10 @@ def run_one(scene_name: str, cfg: Config, seed: int, end_time: float, snapshot_t
             base_dt: float) -> RunResult:
     """Run `cfg` on one seed to `end_time` (simulated), with a contact snapshot. `base_dt` is
     the scene's own cycle length, which the triggers' intervals are counted in."""
-    scene = load_scene(scene_name, {"scene.seed": seed, **cfg.overrides})
-    probe = Simulation(scene)
-    dt = probe.engine.dt
-    if not math.isclose(dt, base_dt, rel_tol=1e-9):
-        # a different cycle length: keep the triggers at the same times
-        ratio = base_dt / dt
-        scene = load_scene(scene_name, {
-            "scene.seed": seed, **cfg.overrides,
-            "scene.sample_interval": max(1, round(scene.sample_interval * ratio)),
-            "breakage.interval": max(1, round(scene.breakage.interval * ratio)),
-        })
-        probe = Simulation(scene)
-    sim = probe
-    step = sim.engine.cycles_per_step
-    n_end = _multiple(round(end_time / dt), math.lcm(step, scene.sample_interval))
-    n_snap = _multiple(round(snapshot_time / dt), math.lcm(step, scene.sample_interval))
+    sim = at_the_same_times(scene_name, {"scene.seed": seed, **cfg.overrides}, base_dt)
+    scene = sim.scene
+    n_end = whole_stretches(end_time, sim)
+    n_snap = whole_stretches(snapshot_time, sim)
     status = "completed"
     forces = np.zeros(0)
     snap = Snapshots(scene, Cycles([n_snap]))
@@ -175,8 +163,26 @@ def run_one(scene_name: str, cfg: Config, seed: int, end_time: float, snapshot_t
                      sim.time, sim.cycle)
 
 
-def _multiple(n: int, k: int) -> int:
-    return max(k, int(round(n / k)) * k)
+def at_the_same_times(scene_name: str, overrides: dict, base_dt: float) -> Simulation:
+    """A Simulation of `scene_name` with `overrides` whose samples and breakage checks come at
+    the times they come at the cycle length `base_dt`: a run whose cycle is shorter (stiffer
+    contacts, a finer step) gets proportionally longer intervals."""
+    sim = Simulation(load_scene(scene_name, overrides))
+    if math.isclose(sim.engine.dt, base_dt, rel_tol=1e-9):
+        return sim
+    ratio = base_dt / sim.engine.dt
+    return Simulation(load_scene(scene_name, {
+        **overrides,
+        "scene.sample_interval": max(1, round(sim.scene.sample_interval * ratio)),
+        "breakage.interval": max(1, round(sim.scene.breakage.interval * ratio)),
+    }))
+
+
+def whole_stretches(end_time: float, sim: Simulation) -> int:
+    """The cycles nearest `end_time` (simulated) that are whole samples and whole pymunk
+    steps (at least one of each)."""
+    k = math.lcm(sim.engine.cycles_per_step, sim.scene.sample_interval)
+    return max(k, int(round(round(end_time / sim.engine.dt) / k)) * k)
 
 
 def _near_walls(sim: Simulation, h: dict) -> tuple[float, int]:
