@@ -10,11 +10,12 @@
    placed, wall still) and dense (compressed by a third of the box height on the ball engine,
    then the same discs handed to pymunk), the top wall moving at 0.5 units/s.
 3. crushbed's pymunk engine against raw pymunk stepping the same bodies (the engine's own
-   Space, its platen and friction handler included), on the dense beds: the raw steps; the
-   engine's step() in stretches of 100 cycles (its check after every step, the cap, and the
-   stretch-end reads: arbiters, wall forces, the energy budget's work); and the same with
-   Chipmunk's threaded solver (Space(threaded=True), 2 threads). Medians of 3 timings, in one
-   run, side by side.
+   Space, its platen and friction handler included), on the jammed standard bed and the loose
+   beds: the raw steps; the raw steps each followed by the engine's check (the part that is
+   paid every step); the engine's step() in stretches of 50 steps (the check, the cap, and
+   the stretch-end reads: arbiters, wall forces, the energy budget's work); and raw against
+   engine with Chipmunk's threaded solver (Space(threaded=True), 2 threads). The three are
+   taken in turn, chunk by chunk, on one engine; medians, in one run, side by side.
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ from bench_ball import compress, scaled_sim  # noqa: E402
 
 from crushbed.build.scene import load_scene  # noqa: E402
 from crushbed.engines import make_engine  # noqa: E402
+from crushbed.engines.pymunk import _StepGuard  # noqa: E402
 from crushbed.sim.simulation import Simulation  # noqa: E402
 
 STANDARD = {
@@ -74,39 +76,45 @@ def jammed_standard():
     return sim.run(20000).engine
 
 
-def overhead(source, steps: int, threaded: bool) -> tuple[float, float]:
-    """Seconds per pymunk step, on `source`'s discs and walls (an engine) handed to a new
-    pymunk engine: raw Space.step on that engine's own space, and engine.step in stretches of
-    100 cycles."""
+def overhead(source, steps: int, threaded: bool) -> tuple[float, float, float]:
+    """Seconds per pymunk step on `source`'s discs and walls (an engine) handed to a new pymunk
+    engine, three ways taken in turn on that one engine, chunk by chunk (`steps` steps a
+    chunk, 30 rounds; medians), so that the machine's drift falls on all three alike: raw
+    Space.step on the engine's own space; the same followed by the engine's check after
+    every step (_StepGuard.clear); and engine.step over the chunk (the check, the cap, and
+    the stretch-end reads: arbiters, wall forces, the energy budget's work)."""
     scene = dataclasses.replace(
         source.scene, engine_options={**source.scene.engine_options,
                                       "pymunk": {**source.scene.engine_options.get("pymunk", {}),
                                                  "threads": 2 if threaded else 1}})
-
-    def fresh():
-        pm = make_engine(scene, "pymunk")
-        pm.load_portable(source.portable_state())
-        return pm
+    pm = make_engine(scene, "pymunk")
+    pm.load_portable(source.portable_state())
+    h, step = pm._step_length(), pm.space.step
 
     def raw():
-        pm = fresh()
-        h, step = pm._step_length(), pm.space.step
         t = time.perf_counter()
         for _ in range(steps):
             step(h)
         return (time.perf_counter() - t) / steps
 
-    def engine():
-        pm = fresh()
-        k = pm.cycles_per_step
-        n = max(1, steps * k // 100)
+    def checked():
+        clear = _StepGuard(pm).clear
         t = time.perf_counter()
-        for _ in range(n):
-            pm.step(100)
-        return (time.perf_counter() - t) / (n * 100 / k)
+        for _ in range(steps):
+            step(h)
+            clear()
+        return (time.perf_counter() - t) / steps
 
-    return (statistics.median(raw() for _ in range(3)),
-            statistics.median(engine() for _ in range(3)))
+    def engine():
+        t = time.perf_counter()
+        pm.step(steps * pm.cycles_per_step)
+        return (time.perf_counter() - t) / steps
+
+    times: dict = {raw: [], checked: [], engine: []}
+    for _ in range(30):
+        for f, out in times.items():
+            out.append(f())
+    return tuple(statistics.median(v) for v in times.values())
 
 
 def main() -> None:
@@ -144,17 +152,19 @@ def main() -> None:
         dense_p = rate(pm, cycles, 3, top, 0.5)
         print(f"  {n:>7} {loose_b:>11.0f} {loose_p:>13.0f} {dense_b:>11.0f} {dense_p:>13.0f}")
 
-    print("\nraw pymunk against crushbed's pymunk engine, s per pymunk step (median of 3 "
-          "timings)")
-    print(f"  {'bed':>28} {'raw':>10} {'engine':>10} {'ratio':>6} {'raw, 2 threads':>15} "
-          f"{'engine, 2 threads':>18} {'ratio':>6}")
+    print("\nraw pymunk against crushbed's pymunk engine, s per pymunk step (medians, the three "
+          "taken in turn on one engine)")
+    print(f"  {'bed':>24} {'raw':>9} {'+ check':>9} {'engine':>9} {'ratio':>6}   "
+          f"{'2 threads: raw':>15} {'engine':>9} {'ratio':>6}")
     beds = [("standard, jammed (20K)", jammed_standard())]
     beds += [(f"{n} discs, loose", scaled_sim(n).engine) for n in sizes]
     for name, source in beds:
-        steps = max(20, int(2e5 / source.n))
-        (raw, eng), (raw2, eng2) = (overhead(source, steps, t) for t in (False, True))
-        print(f"  {name:>28} {raw:>10.3g} {eng:>10.3g} {eng / raw:>6.2f} {raw2:>15.3g} "
-              f"{eng2:>18.3g} {eng2 / raw2:>6.2f}")
+        steps = max(10, min(50, int(5e4 / source.n)))
+        raw, chk, eng = overhead(source, steps, False)
+        raw2, _, eng2 = overhead(source, steps, True)
+        print(f"  {name:>24} {raw:>9.3g} {chk:>9.3g} {eng:>9.3g} {eng / raw:>6.2f}   "
+              f"{raw2:>15.3g} {eng2:>9.3g} {eng2 / raw2:>6.2f}")
+
 
 if __name__ == "__main__":
     main()

@@ -42,7 +42,7 @@ from crushbed.physics.breakage import surviving_order
 from crushbed.physics.contact_law import restitution
 from crushbed.physics.state_arrays import MAX_SUBSTEPS, StateArrays, check_discs, whole
 from crushbed.physics.timestep import frac_step
-from crushbed.physics.walls import discs_behind_walls, platen_settings, wall_midpoints
+from crushbed.physics.walls import discs_behind_walls, platen_settings
 
 OPTIONS = {
     "iterations": Option(10, "solver iterations per step (pymunk's default)", 1, 10000),
@@ -68,11 +68,18 @@ _AF = pb.ArbiterFields
 _ARB_FIELDS = (_AF.BODY_A_ID | _AF.BODY_B_ID | _AF.TOTAL_IMPULSE | _AF.NORMAL
                | _AF.CONTACT_COUNT | _AF.DISTANCE_1)
 _ARB_LAYOUT = pb.get_arbiter_layout(_ARB_FIELDS)
+_AI, _AC, _AJ, _AD = (_ARB_LAYOUT[f][0] for f in (_AF.BODY_A_ID, _AF.CONTACT_COUNT,
+                                                  _AF.TOTAL_IMPULSE, _AF.DISTANCE_1))
+# one slice each: a's id then b's; the impulse then the normal
+assert _ARB_LAYOUT[_AF.BODY_B_ID][0] == _AI + 1 and _ARB_LAYOUT[_AF.NORMAL][0] == _AJ + 2
 _WALL_GROUP = 1  # wall shapes never collide with each other
 # What the check after every step reads (every body, one call): angle, position, velocity.
 _STEP_FIELDS = _BF.ANGLE | _BF.POSITION | _BF.VELOCITY
 _STEP_LAYOUT = pb.get_body_layout(_STEP_FIELDS)
 _SA, _SP, _SV = (_STEP_LAYOUT[f][0] for f in (_BF.ANGLE, _BF.POSITION, _BF.VELOCITY))
+_DISC_FIELDS = _BF.POSITION | _BF.VELOCITY | _BF.ANGULAR_VELOCITY
+_DISC_LAYOUT = pb.get_body_layout(_DISC_FIELDS)
+_DP, _DV, _DW = (_DISC_LAYOUT[f][0] for f in (_BF.POSITION, _BF.VELOCITY, _BF.ANGULAR_VELOCITY))
 
 
 def _platen_velocity(body, gravity, damping, dt) -> None:
@@ -264,6 +271,7 @@ class PymunkEngine:
         together = len(rows) > 0 and int(rows.max()) - lo + 1 == len(rows)
         self._disc_block = slice(lo, lo + len(rows)) if together else rows
         self._buf = pb.Buffer()
+        self._arb_buf = pb.Buffer()
         self._cache: dict = {}
 
     def _lookup(self, ids: np.ndarray, default: int = -10**9) -> np.ndarray:
@@ -377,8 +385,15 @@ class PymunkEngine:
 
     def _mark_energy(self) -> None:
         """Where the discs and walls are, as the next stretch's work is counted from."""
-        self._x_then = self.discs()["x"]
-        self._mid_then = wall_midpoints(self.wall_segments())
+        self._x_then = self._now("discs")["x"]
+        self._mid_then = self._midpoints()
+
+    def _midpoints(self) -> np.ndarray:
+        """Each wall's midpoint, as physics.walls.wall_midpoints gives it from the segments
+        (the same operations, so the same digits)."""
+        p0, ang = self._wall_geometry()
+        end = p0 + self._wlen[:, None] * np.stack([np.cos(ang), np.sin(ang)], axis=1)
+        return 0.5 * (p0 + end)
 
     def _account_energy(self) -> None:
         """The walls' and gravity's work over the stretch just ended. Chipmunk's contact forces
@@ -386,21 +401,21 @@ class PymunkEngine:
         benchmarks/bench_optional_work.py), so a wall's work is its mean force at the two
         ends times its midpoint's travel (quasi-static, as checks.EnergyCheck counts it), and
         gravity's is m g times each disc's travel (exact: constant force)."""
-        force = -self.wall_forces()  # on the bed, from each wall
-        mid = wall_midpoints(self.wall_segments())
+        force = -self._now("wall_forces")  # on the bed, from each wall
+        mid = self._midpoints()
         self._wall_work += np.sum(0.5 * (force + self._force_then) * (mid - self._mid_then),
                                   axis=1)
-        x = self.discs()["x"]
+        x = self._now("discs")["x"]
         g = np.asarray(self.scene.gravity, dtype=float)
         self._gravity_work += float(np.sum(self._m[:, None] * g * (x - self._x_then)))
         self._force_then = force
-        self._mark_energy()
+        self._x_then, self._mid_then = x, mid
 
     def energy(self) -> dict:
         """Kinetic energy now, and the walls' and gravity's work since the run began; a rigid
         solver has no springs or dashpots to report, so its losses are the budget's
         residual (Engine.energy)."""
-        d = self.discs()
+        d = self._now("discs")
         ke = 0.5 * float(np.sum(self._m * np.sum(d["v"] ** 2, axis=1))
                          + np.sum(0.5 * self._m * self._r**2 * d["w"] ** 2))
         return {"kinetic": ke, "wall_work": self._wall_work.copy(),
@@ -411,7 +426,7 @@ class PymunkEngine:
         `_after_step`): the energy budget's work terms, the report, and a flag on a jammed
         rigid bed under displacement control (overlaps beyond what the solver can hold)."""
         self._account_energy()
-        d = self.discs()
+        d = self._now("discs")
         ca, cb, _, _, cnt, dist = self._arbiters()
         live = (cnt > 0) & ((ca >= 0) | (cb >= 0))
         ratio = 0.0
@@ -456,7 +471,7 @@ class PymunkEngine:
             if np.dot(np.asarray(body.velocity), normals[k]) <= 0:
                 continue  # not moving into the bed
             if forces is None:
-                forces = self.wall_forces()
+                forces = self._now("wall_forces")
             facing = normals @ normals[k]
             opp = int(np.argmin(facing))
             if facing[opp] > -0.9:
@@ -468,25 +483,34 @@ class PymunkEngine:
         return self._jam_count >= 2
 
     def _wall_geometry(self) -> tuple[np.ndarray, np.ndarray]:
-        p0 = np.array([tuple(b.position) for b in self._wall_bodies], dtype=float).reshape(-1, 2)
-        ang = self._wall_angle0 + np.array([b.angle for b in self._wall_bodies], dtype=float)
-        return p0, ang
+        """Each wall's start point and direction now (read once between steps)."""
+        if self._cache.get("geometry") is None:
+            p0 = np.array([tuple(b.position) for b in self._wall_bodies],
+                          dtype=float).reshape(-1, 2)
+            ang = self._wall_angle0 + np.array([b.angle for b in self._wall_bodies], dtype=float)
+            self._cache["geometry"] = p0, ang
+        p0, ang = self._cache["geometry"]
+        return p0.copy(), ang.copy()
 
     def discs(self) -> dict[str, np.ndarray]:
-        if self._cache.get("discs") is None:
-            self._cache["discs"] = self._read_discs()
-        return {k: v.copy() for k, v in self._cache["discs"].items()}
+        return {k: v.copy() for k, v in self._now("discs").items()}
+
+    def _now(self, what: str):
+        """The discs ("discs") or wall forces ("wall_forces") at this moment between steps:
+        read once, shared by the stretch-end check, the run's history and checks; the
+        engine's own uses take it uncopied."""
+        if self._cache.get(what) is None:
+            read = self._read_discs if what == "discs" else self._read_wall_forces
+            self._cache[what] = read()
+        return self._cache[what]
 
     def _read_discs(self) -> dict[str, np.ndarray]:
         buf = self._buf
         buf.clear()
-        fields = _BF.POSITION | _BF.VELOCITY | _BF.ANGULAR_VELOCITY
-        pb.get_space_bodies(self.space, fields, buf)
+        pb.get_space_bodies(self.space, _DISC_FIELDS, buf)
         a = np.frombuffer(buf.float_buf(), dtype=np.float64).reshape(self._n_rows, -1)[self._rows]
-        lay = pb.get_body_layout(fields)
-        p, v, w = (lay[f][0] for f in (_BF.POSITION, _BF.VELOCITY, _BF.ANGULAR_VELOCITY))
-        return {"x": a[:, p:p + 2].copy(), "r": self._r.copy(), "v": a[:, v:v + 2].copy(),
-                "w": a[:, w].copy(), "material": self._mat.copy()}
+        return {"x": a[:, _DP:_DP + 2].copy(), "r": self._r.copy(), "v": a[:, _DV:_DV + 2].copy(),
+                "w": a[:, _DW].copy(), "material": self._mat.copy()}
 
     def _arbiters(self):
         """Every arbiter as (disc, other, impulse, normal, contact count, distance), oriented
@@ -502,25 +526,22 @@ class PymunkEngine:
         set, keyed by the shapes' addresses, so the order changes from run to run. Every sum
         over contacts (wall forces, stresses) would then round differently: sorting by disc
         index makes two runs byte-identical."""
-        buf = pb.Buffer()
+        buf = self._arb_buf
+        buf.clear()  # refilled in place: everything returned below is a copy
         pb.get_space_arbiters(self.space, _ARB_FIELDS, buf)
         fl = np.frombuffer(buf.float_buf(), dtype=np.float64).reshape(-1, _ARB_LAYOUT.float_stride)
-        it = np.frombuffer(buf.int_buf(), dtype=np.uintp).reshape(-1, _ARB_LAYOUT.int_stride)
-        lay = _ARB_LAYOUT
-        ia, ib, ic = (lay[f][0] for f in (_AF.BODY_A_ID, _AF.BODY_B_ID, _AF.CONTACT_COUNT))
-        fj, fnrm, fd = (lay[f][0] for f in (_AF.TOTAL_IMPULSE, _AF.NORMAL, _AF.DISTANCE_1))
-        n = len(it)
-        codes = self._lookup(it[:, (ia, ib)].astype(np.int64).ravel(order="F"))
-        ca, cb = codes[:n], codes[n:]
+        # body ids are addresses (below 2**63): read as int64, as _index keys them
+        it = np.frombuffer(buf.int_buf(), dtype=np.int64).reshape(-1, _ARB_LAYOUT.int_stride)
+        ca, cb = self._lookup(it[:, _AI:_AI + 2]).T
         # The impulse on body a and the normal from a; on b both are negated (exactly).
         flip = (cb >= 0) & ((ca < 0) | (cb < ca))
-        me, other = np.where(flip, cb, ca), np.where(flip, ca, cb)
+        me = np.where(flip, cb, ca)
+        other = ca + cb - me
         walls = len(self._wall_bodies)
         order = np.argsort(me * (self.n + walls) + (other + walls))  # by (me, other); unique
-        me, other, flip, fl = me[order], other[order], flip[order], fl[order]
-        sign = np.where(flip, -1.0, 1.0)[:, None]
-        return (me, other, sign * fl[:, fj:fj + 2], sign * fl[:, fnrm:fnrm + 2],
-                it[order, ic].astype(np.int64), fl[:, fd])
+        me, other, fl = me[order], other[order], fl[order]
+        jn = np.where(flip[order], -1.0, 1.0)[:, None] * fl[:, _AJ:_AJ + 4]
+        return (me, other, jn[:, 0:2], jn[:, 2:4], it[order, _AC], fl[:, _AD])
 
     def _contact_lists(self):
         """Disc-disc pairs and disc-wall contacts from the live arbiters, as arrays
@@ -561,25 +582,20 @@ class PymunkEngine:
         """The force the bed puts on each wall in the last step: minus the sum of the forces
         the walls put on the discs. Read once between steps (the energy budget's work at a
         stretch's end, then the run's history and checks)."""
-        if self._cache.get("wall_forces") is None:
-            self._cache["wall_forces"] = self._read_wall_forces()
-        return self._cache["wall_forces"].copy()
+        return self._now("wall_forces").copy()
 
     def _read_wall_forces(self) -> np.ndarray:
-        _, wa = self._contact_lists()
-        out = np.zeros((len(self._wall_bodies), 2))
-        if not len(wa):
-            return out
-        d = self.discs()
-        wd, wk = wa[:, 0].astype(np.int64), wa[:, 1].astype(np.int64)
-        p0, ang = self._wall_geometry()
-        q = contacts_mod.wall_points(d["x"], wd, wk, p0, ang, self._wlen)
-        n = q - d["x"][wd]
-        n /= np.linalg.norm(n, axis=1)[:, None]
-        t = np.stack([-n[:, 1], n[:, 0]], axis=1)
-        f_disc = -wa[:, 2:3] * n + wa[:, 3:4] * t
-        np.add.at(out, wk, -f_disc)
-        return out
+        """Minus the sum of the walls' impulses on the discs in the last step, over its length
+        (the live wall arbiters' total impulses, as Chipmunk applied them)."""
+        me, other, j, _, cnt, _ = self._arbiters()
+        walls = len(self._wall_bodies)
+        on = (cnt > 0) & (me >= 0) & (other < 0) & (other > -10**8)
+        if not on.any():
+            return np.zeros((walls, 2))  # (bincount's sum of nothing would be integer)
+        k = -1 - other[on]
+        h = self._last_step
+        return -np.stack([np.bincount(k, j[on, 0] / h, walls),
+                          np.bincount(k, j[on, 1] / h, walls)], axis=1)
 
     def wall_segments(self) -> list[tuple[np.ndarray, np.ndarray]]:
         if self._cache.get("segments") is None:  # read once between steps
