@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 
 from crushbed.engines import Option, StepReport, check_portable, engine_options
@@ -30,6 +31,10 @@ from crushbed.physics.breakage import surviving_order
 from crushbed.physics.state_arrays import MAX_SUBSTEPS, StateArrays, check_discs, whole
 from crushbed.physics.timestep import critical_step, frac_step, stuck_spin_step
 from crushbed.physics.walls import platen_settings, segment_offsets
+
+THREADS_FROM = 20000
+"""Discs from which `threads = 0` uses every core (benchmarks/bench_scale.py measures where
+the threaded kernel starts to pay on this project's machines)."""
 
 OPTIONS = {
     "skin": Option(0.5, "Verlet skin, as a fraction of the smallest initial radius", 0.0, 10.0,
@@ -45,6 +50,9 @@ OPTIONS = {
     "dashpot_sweeps": Option(1, "Jacobi sweeps of the implicit dashpots towards dashpots "
                                 "centred on both discs' velocities (0: each disc's own solve "
                                 "only)", 0, 20),
+    "threads": Option(1, "threads of the kernel (kernel.advance_threads above 1; the results "
+                         "are the same to the bit for any number); 0: all cores from "
+                         f"{THREADS_FROM} discs, one below", 0, 4096),
     "check_step": Option(True, "refuse a step above the stable limit at build; false lets "
                                "stability studies run past it and see the run's own detectors "
                                "fire"),
@@ -75,6 +83,11 @@ class BallEngine:
         self._overlap_limit = opts["overlap_limit"]
         self._skin = opts["skin"] * float(bed.r.min())
         self._rotation = opts["rotation"]
+        self._threads_option = opts["threads"]
+        if self._threads_option > numba.config.NUMBA_NUM_THREADS:
+            raise SceneError(
+                f"engine option ball.threads = {self._threads_option} is more than the "
+                f"{numba.config.NUMBA_NUM_THREADS} threads numba has here (NUMBA_NUM_THREADS)")
         self._dashpot = kernel.IMPLICIT if opts["implicit_dashpots"] else kernel.EXPLICIT
         self._sweeps = opts["dashpot_sweeps"]
         self._check_step = opts["check_step"]
@@ -219,7 +232,11 @@ class BallEngine:
             return StepReport(0.0, 0.0, 0)
         diag = np.zeros(7)
         h = self._dt / self._substeps
-        self._pi, self._pj, self._pfs, self._pfn = kernel.advance(
+        threads = self.threads()
+        if threads > 1:
+            numba.set_num_threads(threads)
+        advance = kernel.advance_threads if threads > 1 else kernel.advance
+        self._pi, self._pj, self._pfs, self._pfn = advance(
             cycles * self._substeps, h, self._x, self._v, self._w, self._r, self._mass,
             self._inertia, self._kn, self._ks, self._mu, self._coh,
             self._wp, self._wang, self._wlen, self._wvel, self._wspin,
@@ -239,6 +256,13 @@ class BallEngine:
             exc.cycle_in_stretch = int(diag[6]) // self._substeps + 1
             raise exc
         return StepReport(float(diag[4]), float(diag[5]), int(diag[3]))
+
+    def threads(self) -> int:
+        """The kernel's threads for the bed as it is now: the option, or with 0 every core
+        numba has from THREADS_FROM discs on and one below."""
+        if self._threads_option:
+            return self._threads_option
+        return numba.config.NUMBA_NUM_THREADS if len(self._r) >= THREADS_FROM else 1
 
     def _error(self, code: int, diag: np.ndarray) -> SimulationError:
         """The SimulationError of kernel code `code` (diag: the kernel's diagnostics)."""
@@ -525,6 +549,9 @@ class BallEngine:
             "skin": self._skin,
             "overlap_limit": self._overlap_limit,
             "rotation": self._rotation,
+            "threads": self.threads(),
+            "threads_meaning": "the kernel's threads (option threads; 0 = every core from "
+                               f"{THREADS_FROM} discs); results do not depend on them",
             "check_step": self._check_step,
             **platen_settings(self.scene, self._wmass, self._wdamp),
         }

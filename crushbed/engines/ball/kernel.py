@@ -2,7 +2,9 @@
 
 One step = force-displacement over all contacts (subroutine FORD), then the law of motion over all
 discs (subroutine MOTION), thesis Fig. 3.1. Everything here is numba-compiled and cached on disk;
-the Python wrapper is crushbed.engines.ball.engine.
+the Python wrapper is crushbed.engines.ball.engine. `advance` is the serial kernel, the
+reference; `advance_threads` runs the same step across threads and gives the same bits
+(tests/test_threads.py), at the price of keeping each contact's results for ordered sums.
 
 Conventions: for disc i in contact with body j, n is the unit vector from i's centre towards the
 contact, t = (-n_y, n_x). Fn > 0 is compressive; Fs is the shear force on i along t. The force on
@@ -14,7 +16,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 # Codes returned in diag[0] when a step goes unphysical.
 OK, NAN, ESCAPE, OVERLAP = 0, 1, 2, 3
@@ -265,6 +267,799 @@ def build_pairs(x, r, skin, old_i, old_j, old_fs, old_n):
         if a < old_n and old_i[a] * n + old_j[a] == kb:
             out_fs[b] = old_fs[a]
     return out_i, out_j, out_fs
+
+
+@njit(cache=True)
+def pair_index(pi, pj, n):
+    """Where each disc's pairs are in the sorted list (pi, pj), for the per-disc sums: its pairs
+    as the second disc j (`jlist[jstart[d]:jstart[d + 1]]`, in list order) and as the first
+    disc i (the run `istart[d]:istart[d + 1]`: the list is sorted by i). Summing a disc's
+    forces over the first and then the second in that order adds them in the list's order,
+    as one sweep over the pairs would (the list is sorted by i * N + j, and every pair (i, d)
+    with i < d comes before every pair (d, j))."""
+    npair = pi.shape[0]
+    jstart = np.zeros(n + 1, np.int64)
+    istart = np.zeros(n + 1, np.int64)
+    for p in range(npair):
+        jstart[pj[p] + 1] += 1
+        istart[pi[p] + 1] += 1
+    for d in range(n):
+        jstart[d + 1] += jstart[d]
+        istart[d + 1] += istart[d]
+    fill = jstart[:n].copy()
+    jlist = np.empty(npair, np.int64)
+    for p in range(npair):
+        d = pj[p]
+        jlist[fill[d]] = p
+        fill[d] += 1
+    return jstart, jlist, istart
+
+
+@njit(cache=True)
+def _pair_arrays(npair, sweeps):
+    """Per pair, what its contact gave in the step (kept for the per-disc sums): touching (1)
+    or not (0), overlap ratio, slip loss, the total forces fn_t, fs_t, the dashpots c_n, c_s,
+    the normal (nx, ny); with sweeps, the Jacobi corrections u (normal, shear; each side)."""
+    m = npair if sweeps else 0
+    return (np.zeros(npair, np.int8), np.empty(npair), np.empty(npair), np.empty(npair),
+            np.empty(npair), np.empty(npair), np.empty(npair), np.empty(npair),
+            np.empty(npair), np.empty((m, 4)))
+
+
+@njit(cache=True)
+def _pairs(lo, hi, discs, pairs, h, zeta):
+    """FORD for the disc-disc pairs lo to hi - 1: the BALL law (contact_law) on each pair's
+    overlap, its springs stored in pfn, pfs (0 when not touching: a contact that ended drops
+    its shear history), the rest kept per pair for the per-disc sums (discs, pairs:
+    advance_threads's tuples)."""
+    x, v, w, r, mass, inertia, kn, ks, mu, coh, inv_m = discs
+    pi, pj, pfs, pfn, touch, ratio, slip, fnt, fst, cn, cs, pnx, pny = pairs
+    for p in range(lo, hi):
+        i = pi[p]
+        j = pj[p]
+        dx = x[j, 0] - x[i, 0]
+        dy = x[j, 1] - x[i, 1]
+        d2 = dx * dx + dy * dy
+        reach = r[i] + r[j]
+        if d2 >= reach * reach or d2 == 0.0:
+            pfs[p] = 0.0
+            pfn[p] = 0.0
+            touch[p] = 0
+            continue
+        dist = math.sqrt(d2)
+        d = reach - dist
+        ratio[p] = d / min(r[i], r[j])
+        nx = dx / dist
+        ny = dy / dist
+        tx = -ny
+        ty = nx
+        rvx = v[j, 0] - v[i, 0]
+        rvy = v[j, 1] - v[i, 1]
+        vn = rvx * nx + rvy * ny
+        vt = rvx * tx + rvy * ty - w[i] * r[i] - w[j] * r[j]
+        k_s = ks[i] * ks[j] / (ks[i] + ks[j])
+        fs_old = pfs[p]
+        fn, fs, fn_t, fs_t, c_n, c_s = contact_law(
+            d, vn, vt, kn[i] * kn[j] / (kn[i] + kn[j]), k_s,
+            mass[i] * mass[j] / (mass[i] + mass[j]), min(mu[i], mu[j]),
+            min(coh[i], coh[j]), fs_old, h, zeta)
+        pfs[p] = fs
+        pfn[p] = fn
+        touch[p] = 1
+        slip[p] = _slip_loss(fs_old + k_s * vt * h, fs, k_s)
+        fnt[p] = fn_t
+        fst[p] = fs_t
+        cn[p] = c_n
+        cs[p] = c_s
+        pnx[p] = nx
+        pny[p] = ny
+
+
+@njit(cache=True)
+def _discs(lo, hi, discs, pairs, index, walls, contacts, forces, gx, gy, implicit, adp, h,
+           zeta):
+    """For discs lo to hi - 1: each disc i's force, moment and dashpot matrix: gravity, then
+    its pairs in the list's order (pair_index), then its walls in order; the sums of one
+    sweep over the pairs and then the walls, added in the same order, so the same to the bit.
+    near[i] says whether the disc is within reach of any wall."""
+    x, v, w, r, mass, inertia, kn, ks, mu, coh, inv_m = discs
+    pi, pj, pfs, pfn, touch, ratio, slip, fnt, fst, cn, cs, pnx, pny = pairs
+    jstart, jlist, istart = index
+    wfs_old, wfs, wfn, wtouch, wout, near = contacts
+    fx, fy, mz, sfx, sfy, smz = forces
+    wp, wlen, wvel, wspin, wkn, wks, wmu, wcoh, wang_u = walls
+    nw = wp.shape[0]
+    for i in range(lo, hi):
+        ax = mass[i] * gx
+        ay = mass[i] * gy
+        am = 0.0
+        bx = 0.0
+        by = 0.0
+        bm = 0.0
+        if implicit:
+            for q in range(6):
+                adp[i, q] = 0.0
+        for t in range(jstart[i], jstart[i + 1]):
+            p = jlist[t]
+            if touch[p] == 0:
+                continue
+            o = pi[p]  # i is this pair's second disc
+            nx = pnx[p]
+            ny = pny[p]
+            tx = -ny
+            ty = nx
+            fn = pfn[p]
+            fs = pfs[p]
+            sx = -fn * nx + fs * tx
+            sy = -fn * ny + fs * ty
+            bx -= sx
+            by -= sy
+            bm += fs * r[i]
+            if implicit:
+                c_n = cn[p]
+                c_s = cs[p]
+                wj = 1.0 + mass[i] * inv_m[o]
+                xx = c_n * nx * nx + c_s * ny * ny
+                xy = (c_n - c_s) * nx * ny
+                yy = c_n * ny * ny + c_s * nx * nx
+                dsx = -c_s * ny
+                dsy = c_s * nx
+                adp[i, 0] += wj * xx
+                adp[i, 1] += wj * xy
+                adp[i, 2] += wj * yy
+                adp[i, 3] -= wj * dsx * r[i]
+                adp[i, 4] -= wj * dsy * r[i]
+                adp[i, 5] += wj * c_s * r[i] * r[i]
+            ex = -fnt[p] * nx + fst[p] * tx
+            ey = -fnt[p] * ny + fst[p] * ty
+            ax -= ex
+            ay -= ey
+            am += fst[p] * r[i]
+        for p in range(istart[i], istart[i + 1]):
+            if touch[p] == 0:
+                continue
+            o = pj[p]  # i is this pair's first disc
+            nx = pnx[p]
+            ny = pny[p]
+            tx = -ny
+            ty = nx
+            fn = pfn[p]
+            fs = pfs[p]
+            sx = -fn * nx + fs * tx
+            sy = -fn * ny + fs * ty
+            bx += sx
+            by += sy
+            bm += fs * r[i]
+            if implicit:
+                c_n = cn[p]
+                c_s = cs[p]
+                wi = 1.0 + mass[i] * inv_m[o]
+                xx = c_n * nx * nx + c_s * ny * ny
+                xy = (c_n - c_s) * nx * ny
+                yy = c_n * ny * ny + c_s * nx * nx
+                dsx = -c_s * ny
+                dsy = c_s * nx
+                adp[i, 0] += wi * xx
+                adp[i, 1] += wi * xy
+                adp[i, 2] += wi * yy
+                adp[i, 3] += wi * dsx * r[i]
+                adp[i, 4] += wi * dsy * r[i]
+                adp[i, 5] += wi * c_s * r[i] * r[i]
+            ex = -fnt[p] * nx + fst[p] * tx
+            ey = -fnt[p] * ny + fst[p] * ty
+            ax += ex
+            ay += ey
+            am += fst[p] * r[i]
+        near[i] = 0
+        # FORD for disc i against each wall k, the BALL law on the overlap. wtouch[i, k] says
+        # 0 (apart: the springs dropped), 1 (touching) or 2 (the disc's centre is behind the
+        # wall: an escape, which stops the step: advance); a touching contact stores its new
+        # springs in wfs, wfn and in wout[i, k] what the sums over contacts need: the force on
+        # the disc (ex, ey), the wall's work on the disc this step and that work's dashpot
+        # part, the slip loss, the overlap ratio, c_n, c_s, nx, ny.
+        for k in range(nw):
+            ux = wang_u[k, 0]
+            uy = wang_u[k, 1]
+            rx = x[i, 0] - wp[k, 0]
+            ry = x[i, 1] - wp[k, 1]
+            s = rx * ux + ry * uy
+            hgt = -rx * uy + ry * ux  # signed distance along the inward normal
+            if hgt > r[i] or s < -r[i] or s > wlen[k] + r[i]:
+                wfs[i, k] = 0.0
+                wfn[i, k] = 0.0
+                wtouch[i, k] = 0
+                continue
+            near[i] = 1
+            sc = min(max(s, 0.0), wlen[k])
+            qx = wp[k, 0] + sc * ux
+            qy = wp[k, 1] + sc * uy
+            if hgt < 0.0 and s >= 0.0 and s <= wlen[k]:
+                wtouch[i, k] = 2
+                break
+            ddx = qx - x[i, 0]
+            ddy = qy - x[i, 1]
+            dist = math.sqrt(ddx * ddx + ddy * ddy)
+            d = r[i] - dist
+            if d <= 0.0 or dist == 0.0:
+                wfs[i, k] = 0.0
+                wfn[i, k] = 0.0
+                wtouch[i, k] = 0
+                continue
+            nx = ddx / dist
+            ny = ddy / dist
+            tx = -ny
+            ty = nx
+            # velocity of the wall's material point at q
+            wvx = wvel[k, 0] - wspin[k] * (qy - wp[k, 1])
+            wvy = wvel[k, 1] + wspin[k] * (qx - wp[k, 0])
+            rvx = wvx - v[i, 0]
+            rvy = wvy - v[i, 1]
+            vn = rvx * nx + rvy * ny
+            vt = rvx * tx + rvy * ty - w[i] * r[i]
+            k_s = ks[i] * wks[k] / (ks[i] + wks[k])
+            fs_old = wfs_old[i, k]
+            fn, fs, fn_t, fs_t, c_n, c_s = contact_law(
+                d, vn, vt, kn[i] * wkn[k] / (kn[i] + wkn[k]), k_s, mass[i],
+                min(mu[i], wmu[k]), min(coh[i], wcoh[k]), fs_old, h, zeta)
+            wfs[i, k] = fs
+            wfn[i, k] = fn
+            wtouch[i, k] = 1
+            sx = -fn * nx + fs * tx
+            sy = -fn * ny + fs * ty
+            bx += sx
+            by += sy
+            bm += fs * r[i]
+            if implicit:
+                # a wall is not integrated with the discs: its dashpots are the disc's alone
+                _add_dashpots(adp, i, 1.0, c_n, c_s, nx, ny, tx, ty, r[i])
+            ex = -fn_t * nx + fs_t * tx
+            ey = -fn_t * ny + fs_t * ty
+            ax += ex
+            ay += ey
+            am += fs_t * r[i]
+            wout[i, k, 0] = ex
+            wout[i, k, 1] = ey
+            # the wall's work on the bed at its point's velocity; its dashpot's part is also
+            # the wall side of that dashpot's loss
+            wout[i, k, 2] = h * (ex * wvx + ey * wvy)
+            wout[i, k, 3] = h * ((ex - sx) * wvx + (ey - sy) * wvy)
+            wout[i, k, 4] = _slip_loss(fs_old + k_s * vt * h, fs, k_s)
+            wout[i, k, 5] = d / r[i]
+            wout[i, k, 6] = c_n
+            wout[i, k, 7] = c_s
+            wout[i, k, 8] = nx
+            wout[i, k, 9] = ny
+        fx[i] = ax
+        fy[i] = ay
+        mz[i] = am
+        sfx[i] = bx
+        sfy[i] = by
+        smz[i] = bm
+
+
+@njit(cache=True)
+def _sweeps(lo, hi, pairs, r, mass, inv_m, dq, u):
+    """One Jacobi sweep's corrections from the touching pairs lo to hi - 1, (D - C) dq per
+    side (see advance): u[q] = (normal on i, normal on j, shear on i, shear on j)."""
+    pi, pj, pfs, pfn, touch, ratio, slip, fnt, fst, cn, cs, pnx, pny = pairs
+    for q in range(lo, hi):
+        if touch[q] != 1:
+            continue
+        i = pi[q]
+        j = pj[q]
+        lam = mass[i] * inv_m[j]
+        lam_j = mass[j] * inv_m[i]  # 1 / l
+        nx = pnx[q]
+        ny = pny[q]
+        gi = -(nx * dq[i, 0] + ny * dq[i, 1])
+        gj = nx * dq[j, 0] + ny * dq[j, 1]
+        u[q, 0] = cn[q] * (lam * gi - gj)
+        u[q, 1] = cn[q] * (gj * lam_j - gi)
+        if cs[q] > 0.0:
+            tx = -ny
+            ty = nx
+            gi = -tx * dq[i, 0] - ty * dq[i, 1] - r[i] * dq[i, 2]
+            gj = tx * dq[j, 0] + ty * dq[j, 1] - r[j] * dq[j, 2]
+            u[q, 2] = cs[q] * (lam * gi - gj)
+            u[q, 3] = cs[q] * (gj * lam_j - gi)
+
+
+@njit(cache=True)
+def _gathers(lo, hi, pairs, index, r, u, corr):
+    """Discs lo to hi - 1 each sum their share of a sweep's corrections, in the pairs' list
+    order (pair_index)."""
+    pi, pj, pfs, pfn, touch, ratio, slip, fnt, fst, cn, cs, pnx, pny = pairs
+    jstart, jlist, istart = index
+    for i in range(lo, hi):
+        c0 = 0.0
+        c1 = 0.0
+        c2 = 0.0
+        for t in range(jstart[i], jstart[i + 1]):
+            q = jlist[t]
+            if touch[q] == 0:
+                continue
+            nx = pnx[q]
+            ny = pny[q]
+            c0 += nx * u[q, 1]
+            c1 += ny * u[q, 1]
+            if cs[q] > 0.0:
+                c0 += -ny * u[q, 3]
+                c1 += nx * u[q, 3]
+                c2 -= r[i] * u[q, 3]
+        for q in range(istart[i], istart[i + 1]):
+            if touch[q] == 0:
+                continue
+            nx = pnx[q]
+            ny = pny[q]
+            c0 -= nx * u[q, 0]
+            c1 -= ny * u[q, 0]
+            if cs[q] > 0.0:
+                c0 -= -ny * u[q, 2]
+                c1 -= nx * u[q, 2]
+                c2 -= r[i] * u[q, 2]
+        corr[i, 0] = c0
+        corr[i, 1] = c1
+        corr[i, 2] = c2
+
+
+@njit(cache=True)
+def _solves(lo, hi, discs, forces, alpha, h, da, db, ga, rotation, solve):
+    """The implicit law of motion's per-disc solve (see advance) for discs lo to hi - 1: dq[i]
+    from the disc's force and its dashpot matrix, the matrix's inverse kept in pinv[i]."""
+    x, v, w, r, mass, inertia, kn, ks, mu, coh, inv_m = discs
+    fx, fy, mz, sfx, sfy, smz = forces
+    adp, pinv, corr, dq, dq0, hh = solve
+    for i in range(lo, hi):
+        if adp[i, 0] + adp[i, 2] == 0.0:
+            # no dashpot on this disc: eq. 3.4-3.5 as they stand
+            dq[i, 0] = (v[i, 0] * da + h * fx[i] * inv_m[i]) * db - v[i, 0]
+            dq[i, 1] = (v[i, 1] * da + h * fy[i] * inv_m[i]) * db - v[i, 1]
+            dq[i, 2] = ((w[i] * da + h * mz[i] / inertia[i]) * db - w[i]
+                        if rotation else 0.0)
+            continue
+        _invert(adp, i, mass[i] * ga, inertia[i] * ga, hh, rotation, pinv)
+        dq[i, 0], dq[i, 1], dq[i, 2] = _apply(
+            pinv, i, h * (fx[i] - alpha * mass[i] * v[i, 0]),
+            h * (fy[i] - alpha * mass[i] * v[i, 1]),
+            h * (mz[i] - alpha * inertia[i] * w[i]) if rotation else 0.0)
+
+
+@njit(cache=True)
+def _corrects(lo, hi, sweep, solve):
+    """A Jacobi sweep's correction of discs lo to hi - 1: dq <- dq0 + P^-1 h/2 (D - C) dq (see
+    advance); sweep 0 adds to dq, which still holds dq0."""
+    adp, pinv, corr, dq, dq0, hh = solve
+    for i in range(lo, hi):
+        if adp[i, 0] + adp[i, 2] == 0.0:
+            continue  # no dashpot: nothing to correct
+        c0, c1, c2 = _apply(pinv, i, hh * corr[i, 0], hh * corr[i, 1], hh * corr[i, 2])
+        if sweep == 0:
+            dq[i, 0] += c0
+            dq[i, 1] += c1
+            dq[i, 2] += c2
+        else:
+            dq[i, 0] = dq0[i, 0] + c0
+            dq[i, 1] = dq0[i, 1] + c1
+            dq[i, 2] = dq0[i, 2] + c2
+
+
+@njit(cache=True)
+def _moves(lo, hi, discs, forces, h, da, db, alpha, gx, gy, vcap, rotation, implicit, sweeps,
+               solve, vnew, terms):
+    """MOTION for discs lo to hi - 1, eq. 3.4-3.5 then the velocity cap (5.8.3): each disc's
+    new velocity and spin into vnew[i] (not yet applied), and its shares of the energy budget
+    into terms[i] (gravity, global damping, the dashpots' part, the cap: see advance)."""
+    x, v, w, r, mass, inertia, kn, ks, mu, coh, inv_m = discs
+    fx, fy, mz, sfx, sfy, smz = forces
+    adp, pinv, corr, dq, dq0, hh = solve
+    for i in range(lo, hi):
+        vxo = v[i, 0]
+        vyo = v[i, 1]
+        wo = w[i]
+        if implicit:
+            if sweeps and adp[i, 0] + adp[i, 2] != 0.0:  # the last sweep's solve
+                c0, c1, c2 = _apply(pinv, i, hh * corr[i, 0], hh * corr[i, 1], hh * corr[i, 2])
+                if sweeps == 1:
+                    dq[i, 0] += c0
+                    dq[i, 1] += c1
+                    dq[i, 2] += c2
+                else:
+                    dq[i, 0] = dq0[i, 0] + c0
+                    dq[i, 1] = dq0[i, 1] + c1
+                    dq[i, 2] = dq0[i, 2] + c2
+            vx = v[i, 0] + dq[i, 0]
+            vy = v[i, 1] + dq[i, 1]
+            wi = w[i] + dq[i, 2] if rotation else 0.0
+        else:
+            vx = (v[i, 0] * da + h * fx[i] / mass[i]) * db
+            vy = (v[i, 1] * da + h * fy[i] / mass[i]) * db
+            wi = (w[i] * da + h * mz[i] / inertia[i]) * db if rotation else 0.0
+        # the cap, an impulse m (v_capped - v) at the step's end: the disc moves at the capped
+        # velocity, so every force's work is at the mid-step velocity between the old and the
+        # capped one (see advance)
+        vxu = vx
+        vyu = vy
+        if vcap > 0.0:
+            vx = min(max(vx, -vcap), vcap)
+            vy = min(max(vy, -vcap), vcap)
+        mvx = 0.5 * (vxo + vx)
+        mvy = 0.5 * (vyo + vy)
+        mw = 0.5 * (wo + wi)
+        total = (mass[i] * ((vx - vxo) * mvx + (vy - vyo) * mvy)
+                 + inertia[i] * (wi - wo) * mw)
+        grav = h * mass[i] * (gx * mvx + gy * mvy)
+        # global damping's force is -alpha m times the mean of the old and uncapped velocity
+        glob = h * alpha * (mass[i] * (0.5 * (vxo + vxu) * mvx + 0.5 * (vyo + vyu) * mvy)
+                            + inertia[i] * mw * mw)
+        spring = h * (sfx[i] * mvx + sfy[i] * mvy + smz[i] * mw)
+        cap = mass[i] * ((vxu - vx) * mvx + (vyu - vy) * mvy)
+        terms[i, 0] = grav
+        terms[i, 1] = glob
+        terms[i, 2] = total + cap - spring - grav + glob
+        terms[i, 3] = cap
+        vnew[i, 0] = vx
+        vnew[i, 1] = vy
+        vnew[i, 2] = wi
+
+
+@njit(cache=True, inline="always")
+def _copy2(src, dst):
+    for i in range(src.shape[0]):
+        for k in range(src.shape[1]):
+            dst[i, k] = src[i, k]
+
+
+# The parts of a step that run across threads (advance's `par`): each part's items write only
+# their own rows, so what a step gives does not depend on the number of threads or on how
+# the items are shared among them. The serial path calls the same parts over the whole range.
+CHUNK = 256  # items a thread takes at a time
+
+
+@njit(cache=True)
+def _commits(lo, hi, x, v, w, vnew, h):
+    """Discs lo to hi - 1 take their new velocity and spin, and move."""
+    for i in range(lo, hi):
+        v[i, 0] = vnew[i, 0]
+        v[i, 1] = vnew[i, 1]
+        w[i] = vnew[i, 2]
+        x[i, 0] += h * vnew[i, 0]
+        x[i, 1] += h * vnew[i, 1]
+
+
+@njit(cache=True)
+def _fars(lo, hi, x, xref, far2):
+    for i in range(lo, hi):
+        ddx = x[i, 0] - xref[i, 0]
+        ddy = x[i, 1] - xref[i, 1]
+        far2[i] = ddx * ddx + ddy * ddy
+
+
+@njit(cache=True, parallel=True)
+def _fars_par(n, x, xref, far2):
+    for c in prange((n + CHUNK - 1) // CHUNK):
+        _fars(c * CHUNK, min(n, (c + 1) * CHUNK), x, xref, far2)
+
+
+@njit(cache=True, parallel=True)
+def _pairs_par(n, discs, pairs, h, zeta):
+    for c in prange((n + CHUNK - 1) // CHUNK):
+        _pairs(c * CHUNK, min(n, (c + 1) * CHUNK), discs, pairs, h, zeta)
+
+
+@njit(cache=True, parallel=True)
+def _discs_par(n, discs, pairs, index, walls, contacts, forces, gx, gy, implicit, adp, h, zeta):
+    for c in prange((n + CHUNK - 1) // CHUNK):
+        _discs(c * CHUNK, min(n, (c + 1) * CHUNK), discs, pairs, index, walls, contacts, forces,
+               gx, gy, implicit, adp, h, zeta)
+
+
+@njit(cache=True, parallel=True)
+def _solves_par(n, discs, forces, alpha, h, da, db, ga, rotation, solve):
+    for c in prange((n + CHUNK - 1) // CHUNK):
+        _solves(c * CHUNK, min(n, (c + 1) * CHUNK), discs, forces, alpha, h, da, db, ga,
+                rotation, solve)
+
+
+@njit(cache=True, parallel=True)
+def _sweeps_par(npair, n, pairs, index, r, mass, inv_m, dq, u, corr):
+    for c in prange((npair + CHUNK - 1) // CHUNK):
+        _sweeps(c * CHUNK, min(npair, (c + 1) * CHUNK), pairs, r, mass, inv_m, dq, u)
+    for c in prange((n + CHUNK - 1) // CHUNK):
+        _gathers(c * CHUNK, min(n, (c + 1) * CHUNK), pairs, index, r, u, corr)
+
+
+@njit(cache=True, parallel=True)
+def _corrects_par(n, sweep, solve):
+    for c in prange((n + CHUNK - 1) // CHUNK):
+        _corrects(c * CHUNK, min(n, (c + 1) * CHUNK), sweep, solve)
+
+
+@njit(cache=True, parallel=True)
+def _moves_par(n, discs, forces, h, da, db, alpha, gx, gy, vcap, rotation, implicit, sweeps,
+               solve, vnew, terms):
+    for c in prange((n + CHUNK - 1) // CHUNK):
+        _moves(c * CHUNK, min(n, (c + 1) * CHUNK), discs, forces, h, da, db, alpha, gx, gy,
+               vcap, rotation, implicit, sweeps, solve, vnew, terms)
+
+
+@njit(cache=True, parallel=True)
+def _commits_par(n, x, v, w, vnew, h):
+    for c in prange((n + CHUNK - 1) // CHUNK):
+        _commits(c * CHUNK, min(n, (c + 1) * CHUNK), x, v, w, vnew, h)
+
+
+@njit(cache=True)
+def advance_threads(
+    steps, h, x, v, w, r, mass, inertia, kn, ks, mu, coh,
+    wp, wang, wlen, wvel, wspin, wkn, wks, wmu, wcoh,
+    wmode, wmass, wspring, wdamp, wdrive, wdrive_vel,
+    pi, pj, pfs, pfn, wfs, wfn, xref, skin,
+    alpha, zeta, vcap, gx, gy, overlap_limit, rotation, dashpot, iterations,
+    x_force, wp_force, wang_force, wall_force, energy, wall_work, diag,
+):
+    """`advance` across threads, to the bit: the same arguments, the same results for any
+    number of threads (numba.set_num_threads). Each part of a step runs over chunks of pairs
+    or discs that write only their own rows (the *_par functions); what a sweep over the pairs
+    and walls adds into one sum (a disc's force and dashpots, a wall's force and work, the
+    energy budget) is added in the order `advance` adds it: a disc's from its pairs in the
+    list's order (pair_index) and then its walls, the budget's serially. A stop (escape,
+    overlap, NaN) leaves the state `advance` leaves."""
+    n = x.shape[0]
+    nw = wp.shape[0]
+    fx = np.zeros(n)
+    fy = np.zeros(n)
+    mz = np.zeros(n)
+    # the springs' part of each disc's force, for the energy budget
+    sfx = np.zeros(n)
+    sfy = np.zeros(n)
+    smz = np.zeros(n)
+    da = 1.0 - 0.5 * alpha * h
+    db = 1.0 / (1.0 + 0.5 * alpha * h)
+    ga = 1.0 + 0.5 * alpha * h
+    hh = 0.5 * h
+    implicit = dashpot != EXPLICIT
+    # per disc: its dashpots' matrix (xx, xy, yy, xw, yw, ww) on (vx, vy, w), for IMPLICIT
+    adp = np.zeros((n if implicit else 0, 6))
+    dq = np.zeros((n if implicit else 0, 3))
+    pinv = np.zeros((n if implicit else 0, 6))
+    inv_m = 1.0 / mass
+    sweeps = iterations if implicit else 0
+    dq0 = np.zeros((n if sweeps > 1 else 0, 3))
+    corr = np.zeros((n if sweeps else 0, 3))
+    # per disc: the new (vx, vy, w) and the energy budget's shares, applied in disc order
+    vnew = np.zeros((n, 3))
+    terms = np.zeros((n, 4))
+    far2 = np.zeros(n)
+    # disc-wall contacts: state (0 apart, 1 touching, 2 escape), what each gave, and a second
+    # buffer of the shear and normal springs (the step reads the old, writes the new)
+    wtouch = np.zeros((n, nw), np.int8)
+    wout = np.zeros((n, nw, 10))
+    wfs_in = wfs
+    wfn_in = wfn
+    in_caller = True  # wfs, wfn are the caller's arrays
+    wfs_b = np.empty_like(wfs)
+    wfn_b = np.empty_like(wfn)
+    near = np.zeros(n, np.int8)  # a disc with any wall state other than apart
+    wang_u = np.zeros((nw, 2))
+    jstart, jlist, istart = pair_index(pi, pj, n)
+    touch, pratio, pslip, fnt, fst, cn, cs, pnx, pny, u = _pair_arrays(pi.shape[0], sweeps)
+    # the arrays the per-pair and per-disc parts share, grouped (a call of more than about 30
+    # arguments is compiled as a call with *args, which numba cannot inline)
+    discs = (x, v, w, r, mass, inertia, kn, ks, mu, coh, inv_m)
+    walls = (wp, wlen, wvel, wspin, wkn, wks, wmu, wcoh, wang_u)
+    forces = (fx, fy, mz, sfx, sfy, smz)
+    solve = (adp, pinv, corr, dq, dq0, hh)
+    rebuilds = 0
+    max_ratio = 0.0
+    wf = np.zeros((nw, 2))
+    for step in range(steps):
+        diag[6] = step
+        # Rebuild the Verlet list when any disc has moved more than half the skin.
+        _fars_par(n, x, xref, far2)
+        far = 0.0
+        for i in range(n):
+            far = max(far, far2[i])
+        if far > 0.25 * skin * skin:
+            pi, pj, pfs = build_pairs(x, r, skin, pi, pj, pfs, pi.shape[0])
+            pfn = np.zeros(pi.shape[0])
+            jstart, jlist, istart = pair_index(pi, pj, n)
+            touch, pratio, pslip, fnt, fst, cn, cs, pnx, pny, u = _pair_arrays(
+                pi.shape[0], sweeps)
+            for i in range(n):
+                xref[i, 0] = x[i, 0]
+                xref[i, 1] = x[i, 1]
+            rebuilds += 1
+        last = step == steps - 1
+        for k in range(nw):
+            wf[k, 0] = 0.0
+            wf[k, 1] = 0.0
+            wang_u[k, 0] = math.cos(wang[k])
+            wang_u[k, 1] = math.sin(wang[k])
+        if last:
+            for i in range(n):
+                x_force[i, 0] = x[i, 0]
+                x_force[i, 1] = x[i, 1]
+            for k in range(nw):
+                wp_force[k, 0] = wp[k, 0]
+                wp_force[k, 1] = wp[k, 1]
+                wang_force[k] = wang[k]
+        # the springs are read from one buffer and written to the other
+        wfs_new = wfs_b if step % 2 == 0 else wfs_in
+        wfn_new = wfn_b if step % 2 == 0 else wfn_in
+        # --- force-displacement (FORD): each pair, then each disc's sum and its walls ---
+        npair = pi.shape[0]
+        pairs = (pi, pj, pfs, pfn, touch, pratio, pslip, fnt, fst, cn, cs, pnx, pny)
+        index = (jstart, jlist, istart)
+        contacts = (wfs, wfs_new, wfn_new, wtouch, wout, near)
+        _pairs_par(npair, discs, pairs, h, zeta)
+        _discs_par(n, discs, pairs, index, walls, contacts, forces, gx, gy, implicit, adp,
+                   h, zeta)
+        # The sums over contacts, in the order of one sweep over the pairs and then the walls
+        # (wall by wall, disc by disc): the same to the bit for any number of threads.
+        max_ratio = 0.0
+        for p in range(npair):
+            if touch[p] == 1:
+                energy[3] += pslip[p]
+                if pratio[p] > max_ratio:
+                    max_ratio = pratio[p]
+        nnear = 0
+        for i in range(n):
+            nnear += near[i]
+        order = np.empty(nnear, np.int64)
+        nnear = 0
+        for i in range(n):
+            if near[i]:
+                order[nnear] = i
+                nnear += 1
+        escape = -1
+        for k in range(nw):
+            for t in range(nnear):
+                i = order[t]
+                if wtouch[i, k] == 2:
+                    escape = i
+                    break
+                if wtouch[i, k] != 1:
+                    continue
+                energy[3] += wout[i, k, 4]
+                if wout[i, k, 5] > max_ratio:
+                    max_ratio = wout[i, k, 5]
+                wf[k, 0] -= wout[i, k, 0]
+                wf[k, 1] -= wout[i, k, 1]
+                wall_work[k] += wout[i, k, 2]
+                energy[2] += wout[i, k, 3]
+            if escape >= 0:
+                # the springs as a sweep stopped at this contact leaves them: those of the
+                # contacts before it (wall by wall, disc by disc) new, the rest as they were
+                for kk in range(k + 1):
+                    for j in range(n if kk < k else escape):
+                        wfs[j, kk] = wfs_new[j, kk]
+                        wfn[j, kk] = wfn_new[j, kk]
+                if not in_caller:
+                    _copy2(wfs, wfs_in)
+                    _copy2(wfn, wfn_in)
+                diag[0] = ESCAPE
+                diag[1] = escape
+                diag[2] = k
+                return pi, pj, pfs, pfn
+        wfs = wfs_new
+        wfn = wfn_new
+        in_caller = not in_caller
+        if max_ratio > overlap_limit:
+            diag[0] = OVERLAP
+            diag[2] = max_ratio
+            if not in_caller:
+                _copy2(wfs, wfs_in)
+                _copy2(wfn, wfn_in)
+            return pi, pj, pfs, pfn
+        # --- law of motion (MOTION), eq. 3.4-3.5, then the velocity cap (5.8.3) ---
+        if implicit:
+            # eq. 3.4-3.5 with each disc's dashpots at its mid-step velocity too:
+            # (M (1 + alpha h/2) + h A / 2) dq = h (F - alpha M q(n-1/2)), dq the change of
+            # q = (vx, vy, w) over the step, A the disc's weighted dashpot matrix
+            _solves_par(n, discs, forces, alpha, h, da, db, ga, rotation, solve)
+            # Jacobi sweeps towards time-centred dashpots on both discs' velocities,
+            # (M (1 + alpha h/2) + h C / 2) dq = h (F - alpha M q): dq <- dq0 + P^-1 h/2 (D - C) dq
+            # with P dq0 = h (F - alpha M q). Each sweep keeps the inertia of the scheme at least
+            # the centred one's (the partial sums of its Neumann series), so the stable step
+            # stays the undamped one, and it shrinks the added inertia h (D - C) / 2. The last
+            # sweep's per-disc solve is done in the update below.
+            if sweeps > 1:
+                for i in range(n):
+                    dq0[i, 0] = dq[i, 0]
+                    dq0[i, 1] = dq[i, 1]
+                    dq0[i, 2] = dq[i, 2]
+            for sweep in range(sweeps):
+                # per dashpot c g g^T (vt = g . q, g = (g_i, g_j)), the weights make
+                # D - C = c [[l g_i g_i^T, -g_i g_j^T], [-g_j g_i^T, g_j g_j^T / l]],
+                # l = m_i / m_j; g_i = (-n, 0), g_j = (n, 0) for the normal dashpot and
+                # g_i = (-t, -R_i), g_j = (t, -R_j) for the shear one
+                _sweeps_par(npair, n, pairs, index, r, mass, inv_m, dq, u, corr)
+                if sweep == sweeps - 1:
+                    break
+                _corrects_par(n, sweep, solve)
+        _moves_par(n, discs, forces, h, da, db, alpha, gx, gy, vcap, rotation, implicit,
+                   sweeps, solve, vnew, terms)
+        # the budget's sums in disc order; a disc whose velocity is not finite stops the step
+        # there, the discs before it moved
+        moved = n
+        for i in range(n):
+            energy[0] += terms[i, 0]
+            energy[1] += terms[i, 1]
+            energy[2] -= terms[i, 2]
+            energy[4] += terms[i, 3]
+            if not (math.isfinite(vnew[i, 0]) and math.isfinite(vnew[i, 1])
+                    and math.isfinite(vnew[i, 2])):
+                moved = i
+                break
+        _commits_par(moved, x, v, w, vnew, h)
+        if moved < n:
+            if not in_caller:
+                _copy2(wfs, wfs_in)
+                _copy2(wfn, wfn_in)
+            diag[0] = NAN
+            diag[1] = moved
+            return pi, pj, pfs, pfn
+        # The implicit part of a disc-wall dashpot, -A_c dq / 2 on the disc, is a force
+        # between disc and wall: the wall gets the opposite (its load cell and its report).
+        if implicit:
+            for k in range(nw):
+                for t in range(nnear):
+                    i = order[t]
+                    if wtouch[i, k] != 1:
+                        continue
+                    c_n = wout[i, k, 6]
+                    c_s = wout[i, k, 7]
+                    nx = wout[i, k, 8]
+                    ny = wout[i, k, 9]
+                    tx = -ny
+                    ty = nx
+                    lever = r[i]
+                    # the contact's dashpot matrix as _add_dashpots builds it from zero
+                    a0 = 0.0 + (c_n * nx * nx + c_s * tx * tx)
+                    a1 = 0.0 + (c_n * nx * ny + c_s * tx * ty)
+                    a2 = 0.0 + (c_n * ny * ny + c_s * ty * ty)
+                    a3 = 0.0 + c_s * tx * lever
+                    a4 = 0.0 + c_s * ty * lever
+                    cx = 0.5 * (a0 * dq[i, 0] + a1 * dq[i, 1] + a3 * dq[i, 2])
+                    cy = 0.5 * (a1 * dq[i, 0] + a2 * dq[i, 1] + a4 * dq[i, 2])
+                    wf[k, 0] += cx
+                    wf[k, 1] += cy
+                    # on the disc -c: its work at the wall's velocity (translation; the
+                    # wall's spin is left out of this small part)
+                    wall_work[k] -= h * (cx * wvel[k, 0] + cy * wvel[k, 1])
+                    energy[2] -= h * (cx * wvel[k, 0] + cy * wvel[k, 1])
+        for k in range(nw):
+            if wmode[k] == 1:
+                # the platen: its normal motion under bed, spring and dashpot (central
+                # differences; weightless and free of global damping, as in the pymunk engine)
+                ux = math.cos(wang[k])
+                uy = math.sin(wang[k])
+                fxk = wf[k, 0] + wspring[k] * (wdrive[k, 0] - wp[k, 0]) - wdamp[k] * wvel[k, 0]
+                fyk = wf[k, 1] + wspring[k] * (wdrive[k, 1] - wp[k, 1]) - wdamp[k] * wvel[k, 1]
+                vn = -wvel[k, 0] * uy + wvel[k, 1] * ux  # along the normal (-uy, ux)
+                vn = vn + h * (-fxk * uy + fyk * ux) / wmass[k]  # no global damping: own dashpot
+                vt = wdrive_vel[k, 0] * ux + wdrive_vel[k, 1] * uy  # along the wall: the driver's
+                wvel[k, 0] = -vn * uy + vt * ux
+                wvel[k, 1] = vn * ux + vt * uy
+                wdrive[k, 0] += h * wdrive_vel[k, 0]
+                wdrive[k, 1] += h * wdrive_vel[k, 1]
+            wp[k, 0] += h * wvel[k, 0]
+            wp[k, 1] += h * wvel[k, 1]
+            wang[k] += h * wspin[k]
+        if last:
+            for k in range(nw):
+                wall_force[k, 0] = wf[k, 0]
+                wall_force[k, 1] = wf[k, 1]
+    if not in_caller:
+        _copy2(wfs, wfs_in)
+        _copy2(wfn, wfn_in)
+    ke = 0.0
+    for i in range(n):
+        ke += 0.5 * mass[i] * (v[i, 0] ** 2 + v[i, 1] ** 2) + 0.5 * inertia[i] * w[i] ** 2
+    diag[3] = rebuilds
+    diag[4] = max_ratio
+    diag[5] = ke
+    return pi, pj, pfs, pfn
 
 
 @njit(cache=True)
