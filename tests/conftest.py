@@ -2,7 +2,8 @@
 the engine parameter.
 
 Every physics test that the engines share takes the `engine` fixture, so it runs on each
-registered engine.
+core engine (those that need no optional package: engines.core_engines); an engine of an extra
+(lammps) has its own test file, skipped with a stated reason where the extra is absent.
 """
 
 from __future__ import annotations
@@ -14,11 +15,11 @@ import numpy as np
 import pytest
 
 from crushbed.build.builder import SceneBuilder
-from crushbed.engines import ENGINES
+from crushbed.engines import core_engines
 from crushbed.model import Scene, Wall
 
 
-@pytest.fixture(params=list(ENGINES))
+@pytest.fixture(params=list(core_engines()))
 def engine(request) -> str:
     return request.param
 

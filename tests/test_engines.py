@@ -30,7 +30,8 @@ def test_a_scene_an_engine_cannot_run_is_refused_by_name():
     with pytest.raises(SceneError, match="pymunk engine cannot run scene 'drlik_standard'.*"
                                          "cohesion"):
         make_engine(scene, "pymunk")
-    with pytest.raises(SceneError, match="unknown engine 'nope'; choose one of: ball, pymunk"):
+    with pytest.raises(SceneError,
+                       match="unknown engine 'nope'; choose one of: ball, pymunk, lammps"):
         make_engine(scene, "nope")
 
 

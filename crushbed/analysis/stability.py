@@ -130,7 +130,8 @@ SMOKE_AXES: dict[str, tuple] = {
     "wall_speed": (0.5, 50.0),
 }
 
-DEFAULT_MODES = {"ball": ("kinematic",), "pymunk": ("kinematic", "spring")}
+DEFAULT_MODES = {"ball": ("kinematic",), "pymunk": ("kinematic", "spring"),
+                 "lammps": ("kinematic",)}
 
 #: Colours of the outcomes in the figures.
 COLOURS = {

@@ -10,7 +10,7 @@ from pathlib import Path
 from crushbed.analysis import stability
 from crushbed.analysis.stability import BedSpec
 from crushbed.cli import common
-from crushbed.engines import ENGINES
+from crushbed.engines import ENGINES, core_engines
 
 
 def parser() -> argparse.ArgumentParser:
@@ -18,7 +18,8 @@ def parser() -> argparse.ArgumentParser:
         prog="crushbed stability",
         description="Map where each engine stays physical over timestep multiple, contact "
                     "stiffness, mass ratio and wall speed; writes stability_<engine>.png/.csv.")
-    p.add_argument("--engine", choices=(*ENGINES, "all"), default="all")
+    p.add_argument("--engine", choices=(*ENGINES, "all"), default="all",
+                   help="an engine, or all the core engines (default: all)")
     p.add_argument("--out", type=Path, default=Path("docs/figures"), help="output folder")
     p.add_argument("--smoke", action="store_true", help="a tiny grid (CI)")
     p.add_argument("--processes", type=int, default=None, help="worker processes (all cores)")
@@ -44,7 +45,7 @@ def _main(argv: Sequence[str] | None) -> int:
     args = parser().parse_args(argv)
     spec = BedSpec(friction=args.friction, velocity_cap=args.velocity_cap,
                    dt_reference=args.dt_reference)
-    engines = tuple(ENGINES) if args.engine == "all" else (args.engine,)
+    engines = core_engines() if args.engine == "all" else (args.engine,)
     for engine in engines:
         m = stability.write_map(engine, args.out, smoke=args.smoke, cycles=args.cycles,
                                 processes=args.processes, spec=spec, suffix=args.suffix,

@@ -213,6 +213,9 @@ class EngineEntry:
         why_not: for a feature it cannot run, why (said when a scene is refused).
         loading: the platen mode that `platen.mode = "auto"` means on this engine, and why
             (`resolve_loading`).
+        extra: for an engine that needs an optional package, the pip extra that installs it
+            (`crushbed[extra]`), and `requires`, the module it imports: a missing one is a
+            one-line refusal that names the extra (`refusal`).
     """
 
     module: str
@@ -221,6 +224,16 @@ class EngineEntry:
     about: str
     why_not: dict[str, str] = field(default_factory=dict)
     loading: tuple[str, str] = ("kinematic", "")
+    extra: str | None = None
+    requires: str | None = None
+
+    def installed(self) -> bool:
+        """Whether the optional package the engine needs (if any) can be imported."""
+        if self.requires is None:
+            return True
+        import importlib.util
+
+        return importlib.util.find_spec(self.requires) is not None
 
     def load(self) -> type:
         import importlib
@@ -250,7 +263,23 @@ ENGINES: dict[str, EngineEntry] = {
                                    "solver's forces, so the wall is a platen on a spring (a "
                                    "load cell) whose force the material can carry "
                                    "(docs/loading-modes.md)")),
+    "lammps": EngineEntry("crushbed.engines.lammps", "LammpsEngine", frozenset({"gravity"}),
+                          "LAMMPS's granular package (the BALL law as near as it allows), "
+                          "also under mpirun for beds beyond one machine",
+                          {"cohesion": "LAMMPS's linear_history friction has no cohesion term",
+                           "spring_platen": "its walls are LAMMPS regions moved kinematically; "
+                                            "a platen would need the bed's force on it inside "
+                                            "each step"},
+                          loading=("kinematic", "the thesis's wall, moved at its velocity: the "
+                                   "contacts' stiffness makes the force"),
+                          extra="lammps", requires="lammps"),
 }
+
+
+def core_engines() -> tuple[str, ...]:
+    """The engines that need no optional package (the shared tests and `--engine all` run
+    these; an engine of an extra has its own tests, skipped where it is not installed)."""
+    return tuple(name for name, e in ENGINES.items() if e.extra is None)
 
 
 def resolve_loading(scene: Scene, name: str | None = None) -> Scene:
@@ -296,6 +325,9 @@ def refusal(scene: Scene, name: str) -> str | None:
     """Why engine `name` cannot run `scene` (None: it can)."""
     if name not in ENGINES:
         return f"unknown engine {name!r}; choose one of: {', '.join(ENGINES)}"
+    if not ENGINES[name].installed():
+        return (f"the {name} engine needs the optional package {ENGINES[name].requires!r}, "
+                f"which is not installed: pip install 'crushbed[{ENGINES[name].extra}]'")
     missing = sorted(needed_features(resolve_loading(scene, name)) - ENGINES[name].can)
     if not missing:
         return None

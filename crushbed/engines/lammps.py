@@ -1,0 +1,956 @@
+"""The LAMMPS engine: the scene run by LAMMPS's granular package, the path for beds that outgrow
+one machine (`mpirun -np N`, LAMMPS's domain decomposition; README "Beds beyond one machine").
+
+LAMMPS objects never leave this file. The optional extra `crushbed[lammps]` installs the
+`lammps` wheel and the `mpich` wheel whose libmpi.so.12 the lammps library links to; that
+library sits in the environment's lib folder, where the loader does not look, so it is loaded
+first (ctypes, RTLD_GLOBAL) and `import lammps` then finds it (`_lammps`).
+
+Mapping of the scene onto LAMMPS (every value is written to run.json, `settings`):
+
+- discs: 2-D spheres (dimension 2, atom_style sphere) of the thesis's mass pi R^2 rho
+  (model.disc_masses: per unit thickness) and moment m R^2 / 2 (fix nve/sphere disc). One atom
+  type per material. Disc order is atom-ID order: IDs are never renumbered (delete_atoms
+  compress no) and fragments get new, larger IDs, so the survivors keep their order and the
+  fragments come after them (engines.__init__).
+- contacts: pair_style granular, `hooke kn e damping coeff_restitution tangential
+  linear_history ks xt mu` per pair of materials, with BALL's series stiffnesses k_i k_j /
+  (k_i + k_j) and the smaller friction. coeff_restitution with e = exp(-pi z / sqrt(1 - z^2))
+  gives LAMMPS's normal dashpot 2 z sqrt(m* k_n), exactly BALL's at the scene's contact damping
+  z; the shear dashpot is xt times the normal one, and xt = sqrt(k_s / k_n) makes it
+  2 z sqrt(m* k_s), BALL's.
+- walls: each wall a thin block region (the segment and its two end faces, so a disc meets a
+  wall's end as BALL's clamped segment point), side out, moved and turned by equal-style
+  variables (region move/rotate: the wall's point and angle as functions of the step), and one
+  fix wall/gran/region per wall and disc material with the same law against the wall's
+  material. The bed's force on a wall is minus the sum of the forces the wall fix reports on
+  the discs (its `contacts` per-atom output).
+- law of motion: fix nve/sphere is velocity Verlet; a fix external callback, run after the
+  contact and wall forces of each step, replaces each disc's force and torque by the ones that
+  make its leapfrog velocity BALL's eq. 3.4-3.5, mass-proportional global damping alpha on
+  velocity and spin included, with the velocity cap clamping each component (thesis 5.8.3)
+  and gravity. So the integrator is BALL's central differences with explicit dashpots, and the
+  velocities this engine reports are BALL's v(n+1/2) (LAMMPS's half-kick is taken off at the
+  end of each stretch and put back by the first step of the next, `_CallbackMotion`).
+- timestep: the scene's dt (the FRAC rule or pinned); after breakage sub-steps as the ball
+  engine's after_breakage policy says.
+
+What LAMMPS does not match (docs/engines.md "The LAMMPS engine"):
+
+- slip: LAMMPS caps the whole tangential force, spring and dashpot, at mu Fn, and Fn there is
+  the normal spring plus its dashpot; BALL caps the spring at mu k_n d and switches the shear
+  dashpot off while the contact slips.
+- torque arm: a disc-disc contact turns each disc with arm R - d/2 (LAMMPS), BALL uses R.
+- the normal LAMMPS uses for a pair's tangent is taken half a step back along the relative
+  velocity; BALL uses the current one.
+- dashpots are explicit (the velocity of the half step before), BALL's old scheme; the ball
+  engine now integrates them implicitly by default.
+- no cohesion (LAMMPS's linear_history has no cohesion term) and no spring platen (the platen
+  would need the bed's force on it inside each step): such scenes are refused by name.
+- contact records: normal forces are the springs' (k_n d, as ball reports), shear forces are
+  LAMMPS's whole tangential force (spring and dashpot), which is what it stores per contact.
+- checkpoints: LAMMPS's shear histories are not readable through its library interface, so a
+  restart continues the same discs and walls with fresh contacts, not the same digits.
+- faults (NaN, a disc through a wall, a runaway overlap) are found at the end of each stretch,
+  not at the step; a disc that leaves LAMMPS's box is LAMMPS's "lost atoms" error, named escape.
+
+Under `mpirun -np N` every rank runs the same Python (the run loop, breakage, outputs: the
+command line writes them on rank 0 only) and issues the same LAMMPS commands; every read is
+collective and gives every rank the same arrays, so every rank takes the same decisions. The
+contact list is gathered across ranks with mpi4py.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import math
+import os
+import sys
+
+import numpy as np
+from numba import njit
+
+from crushbed.engines import Option, StepReport, check_portable, engine_options
+from crushbed.errors import SceneError, SimulationError
+from crushbed.model import Scene, disc_masses
+from crushbed.physics import contacts as contacts_mod
+from crushbed.physics.breakage import surviving_order
+from crushbed.physics.contact_law import restitution
+from crushbed.physics.state_arrays import MAX_SUBSTEPS, StateArrays, check_discs, whole
+from crushbed.physics.timestep import critical_step, frac_step, stuck_spin_step
+from crushbed.physics.walls import discs_behind_walls, platen_settings
+
+INSTALL = "pip install 'crushbed[lammps]'"
+
+OPTIONS = {
+    "skin": Option(0.5, "neighbour skin, as a fraction of the smallest initial radius", 0.0,
+                   10.0, above=True),
+    "overlap_limit": Option(1.0, "stop when an overlap exceeds this fraction of the smaller "
+                                 "radius (checked at the end of each stretch)", 0.0, 10.0,
+                            above=True),
+    "substeps": Option(1, "integration steps per cycle from the start: a finer step, same "
+                          "cycles", 1, 1000),
+    "check_step": Option(True, "refuse a step above the stable limit at build"),
+}
+
+
+def _lammps():
+    """The lammps module, with the MPI library its wheel needs loaded first; a missing extra is
+    a one-line SceneError."""
+    if "lammps" in sys.modules:
+        return sys.modules["lammps"]
+    for lib in ("libmpi.so.12", "libmpi.12.dylib"):
+        path = os.path.join(sys.prefix, "lib", lib)
+        if os.path.exists(path):
+            try:
+                ctypes.CDLL(path, mode=ctypes.RTLD_GLOBAL)
+            except OSError:
+                pass
+            break
+    try:
+        import lammps
+    except ImportError as exc:
+        raise SceneError(f"the lammps engine needs LAMMPS and MPI ({exc}): {INSTALL}") from None
+    return lammps
+
+
+def _load_library(lmp) -> None:
+    """Make sure the library really loads (the import is lazy about it)."""
+    try:
+        lmp.lib  # noqa: B018
+    except OSError as exc:
+        raise SceneError(f"the lammps engine cannot load LAMMPS ({exc}): {INSTALL}") from None
+
+
+@njit(cache=True)
+def _motion(v, f, m, r, tq, w, fext, h, alpha, cap, gx, gy, kick):
+    """BALL's law of motion (eq. 3.4-3.5, the cap of 5.8.3, gravity) on LAMMPS's arrays: after
+    the contact and wall forces f, torques tq of a step, each disc's force is set (fext, which
+    fix external adds to f) and its torque replaced so that LAMMPS's next leapfrog velocity is
+    BALL's [v (1 - alpha h/2) + h F / m] / (1 + alpha h/2), clamped to +-cap; `kick` is the
+    time over which LAMMPS will apply it (h, or h/2 for the half-kick after a run's setup)."""
+    da = 1.0 - 0.5 * alpha * h
+    db = 1.0 / (1.0 + 0.5 * alpha * h)
+    for i in range(v.shape[0]):
+        mi = m[i]
+        fx = f[i, 0] + mi * gx
+        fy = f[i, 1] + mi * gy
+        tx = (v[i, 0] * da + h * fx / mi) * db
+        ty = (v[i, 1] * da + h * fy / mi) * db
+        if cap > 0.0:
+            tx = min(max(tx, -cap), cap)
+            ty = min(max(ty, -cap), cap)
+        fext[i, 0] = mi * (tx - v[i, 0]) / kick - f[i, 0]
+        fext[i, 1] = mi * (ty - v[i, 1]) / kick - f[i, 1]
+        fext[i, 2] = 0.0
+        inertia = 0.5 * mi * r[i] * r[i]
+        tw = (w[i, 2] * da + h * tq[i, 2] / inertia) * db
+        tq[i, 2] = inertia * (tw - w[i, 2]) / kick
+
+
+@njit(cache=True)
+def _untick(v, f, m, r, tq, w, h):
+    """After a run: LAMMPS's velocities are the mid-step ones, v(n+1/2) + h F / (2 m); take the
+    half-kick off, so that the discs carry BALL's v(n+1/2)."""
+    for i in range(v.shape[0]):
+        v[i, 0] -= 0.5 * h * f[i, 0] / m[i]
+        v[i, 1] -= 0.5 * h * f[i, 1] / m[i]
+        w[i, 2] -= 0.5 * h * tq[i, 2] / (0.5 * m[i] * r[i] * r[i])
+
+
+_CALLBACK = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_int64, ctypes.c_int,
+                             ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p)
+
+
+class _CallbackMotion:
+    """The fix external callback of one LAMMPS instance, on each rank's own atoms.
+
+    Called after the contact and wall forces of every step (and once in a run's setup, when
+    the forces are recomputed at unchanged positions and velocities: then LAMMPS applies only a
+    half-kick, `kick` = h/2). Numpy views of LAMMPS's arrays are kept until LAMMPS reallocates
+    them (its x or the callback's force array moves) or the atom count changes."""
+
+    def __init__(self, lmp) -> None:
+        self.lib = ctypes.CDLL(lmp.lib._name)
+        self.handle = lmp.lmp
+        self.xa = self.lib.lammps_extract_atom
+        self.xa.restype = ctypes.c_void_p
+        self.xa.argtypes = [ctypes.c_void_p, ctypes.c_char_p]
+        self.h = 0.0
+        self.alpha = 0.0
+        self.cap = 0.0
+        self.gx = self.gy = 0.0
+        self.setup = True
+        self.key = None
+        self.views = None
+        self.func = _CALLBACK(self)  # kept alive with the engine
+        fn = self.lib.lammps_set_fix_external_callback
+        fn.argtypes = [ctypes.c_void_p, ctypes.c_char_p, _CALLBACK, ctypes.c_void_p]
+        fn.restype = None
+        # a non-null caller pointer: LAMMPS leaves the callback unset with a null one
+        self.token = ctypes.c_int(0)
+        fn(self.handle, b"motion", self.func, ctypes.addressof(self.token))
+
+    def _array(self, name: bytes, n: int, cols: int):
+        ptr = self.xa(self.handle, name)
+        if cols == 1:
+            return np.ctypeslib.as_array(ctypes.cast(ptr, ctypes.POINTER(ctypes.c_double)),
+                                         shape=(n,))
+        rows = ctypes.cast(ptr, ctypes.POINTER(ctypes.c_void_p))[0]
+        return np.ctypeslib.as_array(ctypes.cast(rows, ctypes.POINTER(ctypes.c_double)),
+                                     shape=(n, cols))
+
+    def local(self, n: int, fext_ptr=None):
+        """The views (v, f, rmass, radius, torque, omega, fext) of this rank's n atoms."""
+        key = (n, self.xa(self.handle, b"x"), fext_ptr)
+        if key != self.key:
+            if n == 0:
+                z3, z1 = np.zeros((0, 3)), np.zeros(0)
+                self.views = (z3, z3, z1, z1, z3, z3, z3)
+            else:
+                fext = None
+                if fext_ptr is not None:
+                    rows = ctypes.cast(fext_ptr, ctypes.POINTER(ctypes.c_void_p))[0]
+                    fext = np.ctypeslib.as_array(
+                        ctypes.cast(rows, ctypes.POINTER(ctypes.c_double)), shape=(n, 3))
+                self.views = (self._array(b"v", n, 3), self._array(b"f", n, 3),
+                              self._array(b"rmass", n, 1), self._array(b"radius", n, 1),
+                              self._array(b"torque", n, 3), self._array(b"omega", n, 3), fext)
+            self.key = key
+        return self.views
+
+    def __call__(self, caller, step, nlocal, tag, x, fext) -> None:
+        v, f, m, r, tq, w, fe = self.local(nlocal, fext)
+        kick = 0.5 * self.h if self.setup else self.h
+        self.setup = False
+        if nlocal:
+            _motion(v, f, m, r, tq, w, fe, self.h, self.alpha, self.cap, self.gx, self.gy,
+                    kick)
+
+    def untick(self, nlocal: int) -> None:
+        v, f, m, r, tq, w, _ = self.local(nlocal, None)
+        self.key = None  # the next callback rebuilds its views with its force array
+        if nlocal:
+            _untick(v, f, m, r, tq, w, self.h)
+
+
+def _num(x: float) -> str:
+    """A float as LAMMPS reads it back exactly."""
+    return repr(float(x))
+
+
+class LammpsEngine:
+    """The scene in a LAMMPS instance (see the module docstring for the mapping)."""
+
+    name = "lammps"
+    compiled = True  # the law-of-motion callback is compiled by numba (cached on disk)
+    cycles_per_step = 1
+
+    def __init__(self, scene: Scene) -> None:
+        opts = engine_options(scene, self.name, OPTIONS)
+        self._mod = _lammps()
+        self.scene = scene
+        self._materials = scene.materials
+        self._zeta = scene.damping.contact
+        self._alpha = scene.damping.global_
+        self._vcap = float(scene.velocity_cap or 0.0)
+        self._gravity = np.asarray(scene.gravity, dtype=float)
+        self._overlap_limit = opts["overlap_limit"]
+        self._skin_frac = opts["skin"]
+        self._check_step = opts["check_step"]
+        self._substeps = opts["substeps"]
+        self._e = restitution(self._zeta)
+        bed = scene.bed
+        walls = scene.walls
+        self.wall_names = [w.name for w in walls]
+        self._wlen = np.array([w.length for w in walls], dtype=float).reshape(-1)
+        self._wmat = np.array([w.material for w in walls], dtype=np.int64).reshape(-1)
+        self._skin = self._skin_frac * float(bed.r.min())
+        self._thick = 2.0 * float(bed.r.max())  # the wall blocks' depth behind their line
+        mass = disc_masses(self._materials, bed.r, bed.material)
+        ts = scene.timestep
+        self._frac = ts.frac
+        self._policy = ts.after_breakage
+        self._k_max = self._stiffest(bed.material)
+        self._dt = float(ts.dt) if ts.dt is not None else frac_step(float(mass.min()),
+                                                                     self._k_max, ts.frac)
+        self._dt_pinned = ts.dt is not None
+        self.warnings: list[str] = []
+        limit = self.stable_step(float(mass.min()))
+        if self._dt / self._substeps > limit and self._check_step:
+            raise SceneError(
+                f"timestep dt = {self._dt:.4g} is above the stable limit {limit:.4g} for the "
+                f"smallest disc (mass {float(mass.min()):.4g}, stiffness {self._k_max:.4g}, "
+                f"explicit contact damping {self._zeta}); use dt <= {limit:.4g} or dt = 'auto'")
+        self._warn_stuck_spin(float(mass.min()))
+        self._extent = self._box(bed.x, bed.r, walls)
+        self._build({"x": bed.x, "r": bed.r, "v": bed.v, "w": bed.w, "mat": bed.material,
+                     "wall_position": np.array([w.point for w in walls], float).reshape(-1, 2),
+                     "wall_angle": np.radians([w.angle for w in walls]).astype(float).reshape(-1),
+                     "wall_velocity": np.array([w.velocity for w in walls],
+                                               float).reshape(-1, 2),
+                     "wall_spin": np.array([w.spin for w in walls], float).reshape(-1)})
+        self._wall_work = np.zeros(len(walls))
+        self._gravity_work = 0.0
+        self._mark_energy()
+
+    # ----------------------------------------------------------------- building
+    def _stiffest(self, material) -> float:
+        mats = [self._materials[i] for i in set(np.asarray(material, np.int64).tolist())]
+        return float(max(max(m.kn, m.ks) for m in mats))
+
+    def stable_step(self, m_min: float | None = None) -> float:
+        """The stable limit of one step for the smallest disc on one spring, with LAMMPS's
+        explicit dashpots (which lower it: physics.timestep.critical_step)."""
+        if m_min is None:
+            m_min = float(self._mass().min())
+        return critical_step(m_min, self._k_max, self._zeta, implicit=False)
+
+    def _warn_stuck_spin(self, m_min: float) -> None:
+        """As the ball engine with explicit dashpots: a small disc held by stuck contacts spins
+        unstably at FRAC 0.2 once friction makes contacts stick (docs/stability.md)."""
+        mu = max(m.friction for m in self._materials)
+        h = self._dt / self._substeps
+        lim = stuck_spin_step(m_min, self._k_max, self._zeta, 4, False, True)
+        need = stuck_spin_step(m_min, self._k_max, self._zeta, 6, False, True)
+        if mu > 0.2 and h > lim and not self.warnings:
+            self.warnings.append(
+                f"friction {mu:g} with a step of {h:.4g}: a disc held by 4 or more stuck "
+                f"contacts is unstable above {lim:.4g} with LAMMPS's explicit dashpots "
+                f"(docs/stability.md), so results depend on the step; use "
+                f"engine.lammps.substeps = {math.ceil(self._dt / need)} or more")
+
+    @staticmethod
+    def _box(x, r, walls) -> tuple[float, float, float, float]:
+        """LAMMPS's box: the walls and discs with a wide margin (a disc that leaves it is lost,
+        which the engine reports as an escape)."""
+        pts = [np.asarray(x, float).reshape(-1, 2)]
+        for w in walls:
+            a = math.radians(w.angle)
+            p = np.asarray(w.point, float)
+            pts.append(np.array([p, p + w.length * np.array([math.cos(a), math.sin(a)])]))
+        pts = np.concatenate(pts)
+        lo, hi = pts.min(0), pts.max(0)
+        margin = 0.5 * float(np.max(hi - lo)) + 10.0 * float(np.max(r))
+        return (float(lo[0] - margin), float(hi[0] + margin), float(lo[1] - margin),
+                float(hi[1] + margin))
+
+    def _build(self, s: dict) -> None:
+        """A fresh LAMMPS instance holding the discs and walls of state `s` (no contacts)."""
+        self._close()
+        mod = self._mod
+        comm = None
+        self._mpi = None
+        if int(os.environ.get("PMI_SIZE", os.environ.get("OMPI_COMM_WORLD_SIZE", "1"))) > 1:
+            try:
+                from mpi4py import MPI
+            except ImportError:
+                raise SceneError("the lammps engine under mpirun needs mpi4py to gather the "
+                                 f"contacts across ranks: {INSTALL}") from None
+            comm = self._mpi = MPI.COMM_WORLD
+        lmp = mod.lammps(cmdargs=["-log", "none", "-screen", "none", "-nocite"], comm=comm)
+        _load_library(lmp)
+        self._lmp = lmp
+        self.version = lmp.version()
+        self.ranks = lmp.extract_setting("world_size")
+        self.rank = lmp.extract_setting("world_rank")
+        if self.ranks > 1 and self._mpi is None:
+            from mpi4py import MPI  # the environment did not say: LAMMPS's own count does
+            self._mpi = MPI.COMM_WORLD
+        x0, x1, y0, y1 = self._extent
+        nmat = len(self._materials)
+        self._cmd(f"""
+            units lj
+            dimension 2
+            atom_style sphere
+            atom_modify map array
+            boundary f f p
+            comm_modify vel yes
+            region box block {_num(x0)} {_num(x1)} {_num(y0)} {_num(y1)} -0.5 0.5
+            create_box {nmat} box
+            pair_style granular
+            neighbor {_num(self._skin)} bin
+            neigh_modify delay 0 every 1 check yes
+            thermo 0
+        """)
+        for a in range(nmat):
+            for b in range(a, nmat):
+                self._cmd(f"pair_coeff {a + 1} {b + 1} {self._law(a, b)}")
+        self._cmd(f"timestep {_num(self._dt / self._substeps)}")
+        self._steps = 0  # LAMMPS steps run on this instance
+        self._ids = np.zeros(0, np.int64)
+        self._r = np.zeros(0)
+        self._mat = np.zeros(0, np.int64)
+        self._next_id = 1
+        self._groups: set[int] = set()
+        self._wall_fixes: dict[tuple[int, int], str] = {}
+        nw = len(self.wall_names)
+        self._wp0 = np.asarray(s["wall_position"], float).reshape(nw, 2).copy()
+        self._wang0 = np.asarray(s["wall_angle"], float).reshape(nw).copy()
+        self._wvel = np.asarray(s["wall_velocity"], float).reshape(nw, 2).copy()
+        self._wspin = np.asarray(s["wall_spin"], float).reshape(nw).copy()
+        self._wstep0 = np.zeros(nw, np.int64)
+        for k in range(nw):
+            self._move_wall(k)
+            self._cmd(f"region wall{k} block 0 {_num(self._wlen[k])} {_num(-self._thick)} 0 "
+                      f"INF INF side out units box move v_wx{k} v_wy{k} NULL "
+                      f"rotate v_wa{k} 0 0 0 0 0 1")
+        self._add_atoms(s["x"], s["r"], s["v"], s["w"], s["mat"])
+        self._cmd("fix integrate all nve/sphere disc")
+        self._cmd("fix motion all external pf/callback 1 1")
+        self._cb = _CallbackMotion(lmp)
+        self._set_motion()
+        self._cmd("fix flat all enforce2d")
+        self._cmd("compute pairs all pair/local dist force p1 p2 p10 p11")
+        self._cmd("compute pair_ids all property/local patom1 patom2")
+        self._fresh = True  # no step yet: no forces
+        self._cache: dict = {}
+
+    def _law(self, a: int, b: int) -> str:
+        """pair_coeff / wall fix arguments of the BALL law between materials a and b."""
+        ma, mb = self._materials[a], self._materials[b]
+        kn = ma.kn * mb.kn / (ma.kn + mb.kn)
+        ks = ma.ks * mb.ks / (ma.ks + mb.ks)
+        mu = min(ma.friction, mb.friction)
+        xt = math.sqrt(ks / kn)
+        damping = ("damping coeff_restitution" if self._zeta > 0 else "damping none")
+        e = self._e if self._zeta > 0 else 0.0
+        return (f"hooke {_num(kn)} {_num(e)} tangential linear_history {_num(ks)} {_num(xt)} "
+                f"{_num(mu)} {damping}")
+
+    def _cmd(self, text: str) -> None:
+        """LAMMPS commands; a LAMMPS error is a SimulationError (lost atoms: an escape)."""
+        try:
+            self._lmp.commands_string(text)
+        except Exception as exc:  # LAMMPS raises its own Exception class
+            msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+            if "Lost atoms" in msg:
+                raise SimulationError(f"a disc left the box ({msg}): it passed through a wall",
+                                      "escape") from None
+            if "Out of range atoms" in msg or "Non-numeric" in msg or "nan" in msg.lower():
+                raise SimulationError(f"LAMMPS stopped: {msg}", "nan") from None
+            raise SimulationError(f"LAMMPS stopped: {msg}", "lammps") from None
+
+    def _move_wall(self, k: int) -> None:
+        """Wall k's point and angle as LAMMPS variables of the step, from where it is now."""
+        h = self._dt / self._substeps
+        p, a = self._wall_now(k)
+        self._wp0[k], self._wang0[k], self._wstep0[k] = p, a, self._steps
+        dt = f"(step-{self._steps})*{_num(h)}"
+        self._cmd(f"variable wx{k} equal {_num(p[0])}+{_num(self._wvel[k, 0])}*{dt}\n"
+                  f"variable wy{k} equal {_num(p[1])}+{_num(self._wvel[k, 1])}*{dt}\n"
+                  f"variable wa{k} equal {_num(a)}+{_num(self._wspin[k])}*{dt}")
+
+    def _wall_now(self, k: int) -> tuple[np.ndarray, float]:
+        """Wall k's point and angle at the current step (as LAMMPS's variables give them)."""
+        t = (self._steps - self._wstep0[k]) * (self._dt / self._substeps)
+        return self._wp0[k] + self._wvel[k] * t, float(self._wang0[k] + self._wspin[k] * t)
+
+    def _add_atoms(self, x, r, v, w, mat) -> None:
+        """Create discs (IDs after every existing one), their mass, radius and spin, and the
+        wall fixes for materials not seen yet."""
+        x = np.asarray(x, float).reshape(-1, 2)
+        r = np.asarray(r, float).reshape(-1)
+        v = np.asarray(v, float).reshape(-1, 2)
+        w = np.asarray(w, float).reshape(-1)
+        mat = np.asarray(mat, np.int64).reshape(-1)
+        n = len(r)
+        if n == 0:
+            return
+        ids = np.arange(self._next_id, self._next_id + n, dtype=np.int64)
+        self._next_id += n
+        x3 = np.zeros((n, 3))
+        x3[:, :2] = x
+        v3 = np.zeros((n, 3))
+        v3[:, :2] = v
+        lmp = self._lmp
+        made = lmp.create_atoms(n, ids.tolist(), (mat + 1).tolist(), x3.ravel().tolist(),
+                                v3.ravel().tolist())
+        if made != n:
+            raise SimulationError(f"LAMMPS created {made} of {n} discs: some lie outside its "
+                                  "box", "escape")
+        mass = disc_masses(self._materials, r, mat)
+        idc = (ctypes.c_int * n)(*ids.tolist())
+        lmp.scatter_atoms_subset("radius", 1, 1, n, idc, (ctypes.c_double * n)(*r.tolist()))
+        lmp.scatter_atoms_subset("rmass", 1, 1, n, idc, (ctypes.c_double * n)(*mass.tolist()))
+        om = np.zeros((n, 3))
+        om[:, 2] = w
+        lmp.scatter_atoms_subset("omega", 1, 3, n, idc,
+                                 (ctypes.c_double * (3 * n))(*om.ravel().tolist()))
+        self._ids = np.concatenate([self._ids, ids])
+        self._r = np.concatenate([self._r, r])
+        self._mat = np.concatenate([self._mat, mat])
+        for m in sorted(set(mat.tolist())):
+            # a group per material holds its discs (re-issued: adds the new atoms of the type)
+            self._cmd(f"group mat{m} type {m + 1}")
+            self._groups.add(m)
+        for m in sorted(self._groups):
+            for k in range(len(self.wall_names)):
+                if (k, m) not in self._wall_fixes:
+                    fid = f"wall{k}_{m}"
+                    self._cmd(f"fix {fid} mat{m} wall/gran/region granular "
+                              f"{self._law(m, int(self._wmat[k]))} region wall{k} contacts")
+                    self._wall_fixes[(k, m)] = fid
+                    self._reorder_fixes()
+
+    def _reorder_fixes(self) -> None:
+        """LAMMPS calls post_force in the order the fixes were defined: the motion callback and
+        enforce2d must come after every wall fix."""
+        if getattr(self, "_cb", None) is None:
+            return
+        self._cmd("unfix motion\nunfix flat\nfix motion all external pf/callback 1 1")
+        self._cb = _CallbackMotion(self._lmp)
+        self._set_motion()
+        self._cmd("fix flat all enforce2d")
+
+    def _set_motion(self) -> None:
+        cb = self._cb
+        cb.h = self._dt / self._substeps
+        cb.alpha = self._alpha
+        cb.cap = self._vcap
+        cb.gx, cb.gy = float(self._gravity[0]), float(self._gravity[1])
+
+    def _mass(self) -> np.ndarray:
+        return disc_masses(self._materials, self._r, self._mat)
+
+    def _close(self) -> None:
+        lmp = getattr(self, "_lmp", None)
+        if lmp is not None:
+            self._cb = None
+            lmp.close()
+            self._lmp = None
+
+    def __del__(self):
+        try:
+            self._close()
+        except Exception:
+            pass
+
+    # ----------------------------------------------------------------- protocol
+    @property
+    def n(self) -> int:
+        return len(self._r)
+
+    @property
+    def dt(self) -> float:
+        return self._dt
+
+    @property
+    def substeps(self) -> int:
+        return self._substeps
+
+    def step(self, cycles: int) -> StepReport:
+        """Advance `cycles` cycles (one LAMMPS run), then check what LAMMPS cannot check
+        inside it: finite values, discs behind a wall, the overlap limit."""
+        if cycles <= 0:
+            return StepReport(0.0, 0.0, 0)
+        steps = cycles * self._substeps
+        self._set_motion()
+        self._cb.setup = True
+        self._cache = {}
+        self._cmd(f"run {steps}")
+        self._steps += steps
+        self._cb.untick(self._lmp.extract_global("nlocal"))
+        self._fresh = False
+        self._cache = {}
+        self._account_energy()
+        return self._check(cycles)
+
+    def _check(self, cycles: int) -> StepReport:
+        d = self._now("discs")
+        bad = ~(np.isfinite(d["x"]).all(1) & np.isfinite(d["v"]).all(1) & np.isfinite(d["w"]))
+        if bad.any():
+            exc = SimulationError(f"disc {int(np.flatnonzero(bad)[0])}: position or velocity "
+                                  "became NaN or infinite", "nan")
+            exc.cycle_in_stretch = cycles
+            raise exc
+        p0, ang = self._wall_geometry()
+        behind = discs_behind_walls(d["x"], p0, ang, self._wlen)
+        if behind is not None:
+            i, k = behind
+            exc = SimulationError(
+                f"disc {i} passed through wall {self.wall_names[k]!r} (at x = "
+                f"{d['x'][i].round(3).tolist()}): the step is too large for its speed, or the "
+                "wall moves too fast (found at the end of the stretch)", "escape")
+            exc.cycle_in_stretch = cycles
+            raise exc
+        ratio = self._max_overlap(d)
+        if ratio > self._overlap_limit:
+            exc = SimulationError(
+                f"runaway overlap: {ratio:.3f} of the smaller radius (limit "
+                f"{self._overlap_limit}); the bed is loaded beyond what the contact stiffness "
+                "can carry, or the timestep is unstable", "overlap")
+            exc.cycle_in_stretch = cycles
+            raise exc
+        return StepReport(ratio, self._kinetic(d), 0)
+
+    def _max_overlap(self, d) -> float:
+        """The largest overlap / smaller radius over the contacts now."""
+        i, j, _, _ = self._now("lists")
+        (wd, _, _, _, q), _ = self._now("walls")
+        x, r = d["x"], d["r"]
+        ratio = 0.0
+        if len(i):
+            dist = np.hypot(*(x[j] - x[i]).T)
+            ratio = float(np.max((r[i] + r[j] - dist) / np.minimum(r[i], r[j])))
+        if len(wd):
+            dist = np.hypot(*(q - x[wd]).T)
+            ratio = max(ratio, float(np.max((r[wd] - dist) / r[wd])))
+        return ratio
+
+    def _kinetic(self, d) -> float:
+        m = self._mass()
+        return 0.5 * float(np.sum(m * np.sum(d["v"] ** 2, axis=1))
+                           + np.sum(0.5 * m * d["r"] ** 2 * d["w"] ** 2))
+
+    # ----------------------------------------------------------------- reading
+    def _now(self, what: str):
+        """A read shared until the next change (every read is collective under MPI)."""
+        if what not in self._cache:
+            self._cache[what] = {"discs": self._read_discs, "lists": self._read_lists,
+                                 "walls": self._read_walls}[what]()
+        return self._cache[what]
+
+    def _gather(self, name: str, kind: int, count: int) -> np.ndarray:
+        """A per-atom quantity of every disc, in disc order (atom-ID order)."""
+        lmp = self._lmp
+        n = self.n
+        ids = np.ctypeslib.as_array(lmp.gather_concat("id", 0, 1), shape=(n,)).astype(np.int64)
+        raw = lmp.gather_concat(name, kind, count)
+        a = np.ctypeslib.as_array(raw, shape=(n * count,)).copy()
+        a = a.reshape(n, count) if count > 1 else a
+        order = np.argsort(ids)
+        if not np.array_equal(ids[order], self._ids):
+            raise SimulationError(f"LAMMPS holds {len(ids)} discs where crushbed has {n}: a "
+                                  "disc was lost", "escape")
+        return a[order]
+
+    def _read_discs(self) -> dict[str, np.ndarray]:
+        if self.n == 0:
+            z = np.zeros((0, 2))
+            return {"x": z, "r": np.zeros(0), "v": z, "w": np.zeros(0),
+                    "material": self._mat.copy()}
+        x = self._gather("x", 1, 3)
+        v = self._gather("v", 1, 3)
+        w = self._gather("omega", 1, 3)
+        return {"x": x[:, :2].copy(), "r": self._r.copy(), "v": v[:, :2].copy(),
+                "w": w[:, 2].copy(), "material": self._mat.copy()}
+
+    def _local_array(self, cid: str, cols: int) -> np.ndarray:
+        """A local compute's rows on this rank, gathered from every rank (rank order)."""
+        mod = self._mod
+        a = self._lmp.numpy.extract_compute(cid, mod.LMP_STYLE_LOCAL, mod.LMP_TYPE_ARRAY)
+        a = np.zeros((0, cols)) if a is None else np.array(a, dtype=float).reshape(-1, cols)
+        if self._mpi is not None:
+            a = np.concatenate(self._mpi.allgather(a)).reshape(-1, cols)
+        return a
+
+    def _read_lists(self):
+        """Touching disc pairs (i, j, fn, fs; i < j, sorted) from compute pair/local (its rows
+        and property/local's are the same pairs in the same order)."""
+        pairs = self._local_array("pairs", 6)   # dist, force (= the normal spring), fs x, y,
+        ids = self._local_array("pair_ids", 2)  # and x_i - x_j
+        idx = np.searchsorted(self._ids, ids.astype(np.int64))
+        idx = np.clip(idx, 0, max(self.n - 1, 0))
+        d = self._now("discs")
+        ok = (len(self._ids) > 0) & (self._ids[idx[:, 0]] == ids[:, 0]) & (
+            self._ids[idx[:, 1]] == ids[:, 1]) if len(ids) else np.zeros(0, bool)
+        i, j = idx[ok, 0], idx[ok, 1]
+        p = pairs[ok]
+        touching = p[:, 0] < d["r"][i] + d["r"][j]
+        i, j, p = i[touching], j[touching], p[touching]
+        # orient from the smaller index: n from i to j is -(x_i - x_j) / dist
+        flip = i > j
+        sgn = np.where(flip, -1.0, 1.0)
+        a, b = np.where(flip, j, i), np.where(flip, i, j)
+        nx = -sgn * p[:, 4] / p[:, 0]
+        ny = -sgn * p[:, 5] / p[:, 0]
+        # LAMMPS's tangential force is on atom I of its row; on a it is sgn times that
+        fs = sgn * (p[:, 2] * -ny + p[:, 3] * nx)
+        order = np.lexsort((b, a))
+        return a[order], b[order], p[order, 1], fs[order]
+
+    def _read_walls(self):
+        """Disc-wall contacts (disc, wall, fn, fs, point) and the force on each wall, from
+        the wall fixes' per-atom contact output (flag, force on the disc, contact point)."""
+        d = self._now("discs")
+        nw = len(self.wall_names)
+        force = np.zeros((nw, 2))
+        rows = []
+        for (k, m), fid in sorted(self._wall_fixes.items()):
+            a = self._gather(f"f_{fid}", 1, 8) if self.n else np.zeros((0, 8))
+            on = np.flatnonzero((a[:, 0] > 0) & (self._mat == m))
+            if not len(on):
+                continue
+            fxy = a[on, 1:3]
+            force[k] -= fxy.sum(axis=0)
+            q = a[on, 4:6]
+            off = q - d["x"][on]
+            dist = np.hypot(off[:, 0], off[:, 1])
+            n = off / np.where(dist > 0, dist, 1.0)[:, None]
+            mw = self._materials[int(self._wmat[k])]
+            kn = np.array([mm.kn for mm in self._materials])[m]
+            kn = kn * mw.kn / (kn + mw.kn)
+            fn = kn * (d["r"][on] - dist)  # the spring, as the pairs report it
+            fs = fxy[:, 1] * n[:, 0] - fxy[:, 0] * n[:, 1]  # along t = (-n_y, n_x)
+            rows.append((on, np.full(len(on), k), fn, fs, q))
+        if rows:
+            disc, wall, fn, fs, q = (np.concatenate(c) for c in zip(*rows, strict=True))
+            order = np.lexsort((wall, disc))
+            disc, wall, fn, fs, q = disc[order], wall[order], fn[order], fs[order], q[order]
+        else:
+            disc = wall = np.zeros(0, np.int64)
+            fn = fs = np.zeros(0)
+            q = np.zeros((0, 2))
+        return (disc.astype(np.int64), wall.astype(np.int64), fn, fs, q.reshape(-1, 2)), force
+
+    def discs(self) -> dict[str, np.ndarray]:
+        return {k: v.copy() for k, v in self._now("discs").items()}
+
+    def contacts(self) -> contacts_mod.Contacts:
+        d = self._now("discs")
+        kn = np.array([m.kn for m in self._materials])
+        wall_kn = np.array([self._materials[int(k)].kn for k in self._wmat])
+        if self._fresh:  # no step yet, so no forces (the ball engine reports none either)
+            e, z = np.zeros(0, np.int64), np.zeros(0)
+            return contacts_mod.build(d["x"], d["r"], kn[d["material"]], e, e, z, z, e, e, z,
+                                      z, np.zeros((0, 2)), wall_kn)
+        i, j, fn, fs = self._now("lists")
+        (wd, wk, wfn, wfs, q), _ = self._now("walls")
+        return contacts_mod.build(d["x"], d["r"], kn[d["material"]], i, j, fn, fs, wd, wk, wfn,
+                                  wfs, q, wall_kn)
+
+    def wall_forces(self) -> np.ndarray:
+        if self._fresh:
+            return np.zeros((len(self.wall_names), 2))
+        return self._now("walls")[1].copy()
+
+    def _wall_geometry(self) -> tuple[np.ndarray, np.ndarray]:
+        nw = len(self.wall_names)
+        p0 = np.zeros((nw, 2))
+        ang = np.zeros(nw)
+        for k in range(nw):
+            p0[k], ang[k] = self._wall_now(k)
+        return p0, ang
+
+    def wall_segments(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        p0, ang = self._wall_geometry()
+        u = np.stack([np.cos(ang), np.sin(ang)], axis=1)
+        return [(p0[k].copy(), p0[k] + self._wlen[k] * u[k]) for k in range(len(p0))]
+
+    def set_wall_motion(self, wall: int, velocity, spin: float = 0.0) -> None:
+        self._wvel[wall] = np.asarray(velocity, dtype=float)
+        self._wspin[wall] = float(spin)
+        self._move_wall(wall)
+
+    # ----------------------------------------------------------------- breakage
+    def replace_discs(self, parents, x, r, v, w, material) -> None:
+        """Delete the parents' atoms (their contacts and shear histories go with them; the
+        other atoms keep theirs) and create the fragments after every other disc."""
+        parents = np.asarray(parents, dtype=np.int64)
+        if len(parents) == 0:
+            return
+        keep = surviving_order(self.n, parents)
+        gone = " ".join(str(int(i)) for i in self._ids[parents])
+        self._cmd(f"group gone id {gone}\ndelete_atoms group gone compress no\ngroup gone delete")
+        self._ids = self._ids[keep]
+        self._r = self._r[keep]
+        self._mat = self._mat[keep]
+        self._add_atoms(x, r, v, w, material)
+        self._cache = {}
+        self._x_then = np.concatenate([self._x_then[keep], np.asarray(x, float).reshape(-1, 2)])
+        self._adapt_timestep()
+
+    def _adapt_timestep(self) -> None:
+        """Thesis 4.2.3, as the ball engine: the scene's after_breakage policy for the lighter
+        fragments (sub-steps or a shorter cycle); the walls' variables are re-anchored to the
+        new step."""
+        m_min = float(self._mass().min())
+        self._k_max = max(self._k_max, self._stiffest(self._mat))
+        h_need = frac_step(m_min, self._k_max, self._frac)
+        old = self._dt / self._substeps
+        if self._policy == "substep":
+            self._substeps = max(self._substeps, math.ceil(self._dt / h_need - 1e-9))
+        elif self._policy == "shrink":
+            self._dt = min(self._dt, h_need)
+        h = self._dt / self._substeps
+        if h != old:
+            for k in range(len(self.wall_names)):
+                p, a = self._wall_now(k)  # with the old step
+                self._wp0[k], self._wang0[k], self._wstep0[k] = p, a, self._steps
+            self._cmd(f"timestep {_num(h)}")
+            for k in range(len(self.wall_names)):
+                self._move_wall(k)
+        self._warn_stuck_spin(m_min)
+        limit = self.stable_step(m_min)
+        if h > limit and self._check_step:
+            raise SimulationError(
+                f"after breakage the step {h:.4g} is above the stable limit {limit:.4g} for the "
+                f"smallest disc (radius {self._r.min():.4g}); after_breakage = 'fixed' keeps the "
+                "thesis's step: use 'substep' or 'shrink', or a size cut-off (min_diameter)",
+                "step")
+
+    # ----------------------------------------------------------------- energy
+    def _mark_energy(self) -> None:
+        self._x_then = self._now("discs")["x"].copy()
+        self._mid_then = self._midpoints()
+        self._force_then = np.zeros((len(self.wall_names), 2))
+
+    def _midpoints(self) -> np.ndarray:
+        segs = self.wall_segments()
+        return np.array([0.5 * (a + b) for a, b in segs]).reshape(-1, 2)
+
+    def _account_energy(self) -> None:
+        """The walls' and gravity's work over the stretch just ended, from its two ends (the
+        forces are read only there): a wall's mean force times its midpoint's travel, gravity's
+        m g times each disc's travel."""
+        force = -self.wall_forces()
+        mid = self._midpoints()
+        self._wall_work += np.sum(0.5 * (force + self._force_then) * (mid - self._mid_then),
+                                  axis=1)
+        x = self._now("discs")["x"]
+        self._gravity_work += float(np.sum(self._mass()[:, None] * self._gravity
+                                           * (x - self._x_then)))
+        self._force_then, self._mid_then, self._x_then = force, mid, x.copy()
+
+    def energy(self) -> dict:
+        """Kinetic energy, the springs' energy (k_n d^2 / 2 and Fs^2 / (2 k_s) per contact,
+        Fs LAMMPS's tangential force), and the walls' and gravity's work since the run began;
+        the losses are the budget's residual."""
+        d = self._now("discs")
+        elastic = 0.0 if self._fresh else self._spring_energy()
+        return {"kinetic": self._kinetic(d), "elastic": elastic,
+                "wall_work": self._wall_work.copy(), "gravity_work": self._gravity_work}
+
+    def _spring_energy(self) -> float:
+        i, j, fn, fs = self._now("lists")
+        (wd, wk, wfn, wfs, _), _ = self._now("walls")
+        mats = self._materials
+        kn = np.array([m.kn for m in mats])[self._mat]
+        ks = np.array([m.ks for m in mats])[self._mat]
+        wkn = np.array([mats[int(k)].kn for k in self._wmat])
+        wks = np.array([mats[int(k)].ks for k in self._wmat])
+        total = np.sum(fn**2 / (2.0 * (kn[i] * kn[j] / (kn[i] + kn[j]))))
+        total += np.sum(fs**2 / (2.0 * (ks[i] * ks[j] / (ks[i] + ks[j]))))
+        total += np.sum(wfn**2 / (2.0 * (kn[wd] * wkn[wk] / (kn[wd] + wkn[wk]))))
+        total += np.sum(wfs**2 / (2.0 * (ks[wd] * wks[wk] / (ks[wd] + wks[wk]))))
+        return float(total)
+
+    # ----------------------------------------------------------------- checkpoints
+    def get_state(self) -> dict[str, np.ndarray]:
+        """Discs, walls, the step and the energy sums. Not LAMMPS's shear histories, which its
+        library interface does not give as arrays: a restart has fresh contacts."""
+        d = self.discs()
+        p0, ang = self._wall_geometry()
+        state = {"x": d["x"], "r": d["r"], "v": d["v"], "w": d["w"], "mat": d["material"],
+                 "wall_position": p0, "wall_angle": ang, "wall_velocity": self._wvel.copy(),
+                 "wall_spin": self._wspin.copy(),
+                 "timestep": np.array([self._dt, self._substeps], dtype=float),
+                 "wall_work": self._wall_work.copy(),
+                 "gravity_work": np.array([self._gravity_work]),
+                 "wall_force_then": self._force_then.copy()}
+        state.update({f"portable/{k}": v for k, v in self.portable_state().items()})
+        return state
+
+    @staticmethod
+    def check_state(state: dict[str, np.ndarray], scene: Scene | None = None,
+                    prefix: str = "engine/") -> dict[str, np.ndarray]:
+        """`state` (as get_state wrote it; a checkpoint is untrusted) checked before any of it
+        reaches LAMMPS: the disc arrays, the walls (W of the scene's), a positive dt with whole
+        sub-steps, and the energy sums (all or none). A SceneError names the first array that
+        is wrong."""
+        a = StateArrays(state, prefix, scene)
+        out = check_discs(a)
+        for key, shape in (("wall_position", ("W", 2)), ("wall_velocity", ("W", 2)),
+                           ("wall_angle", ("W",)), ("wall_spin", ("W",))):
+            out[key] = a.get(key, "f", shape)
+        ts = out["timestep"] = a.get("timestep", "f", (2,))
+        if not ts[0] > 0:
+            a.fail("timestep", f"dt {float(ts[0])!r} must be > 0")
+        whole(a, "timestep", ts[1], "substeps", 1, MAX_SUBSTEPS)
+        if any(a.has(k) for k in ("wall_work", "gravity_work", "wall_force_then")):
+            out["wall_work"] = a.get("wall_work", "f", ("W",))
+            out["gravity_work"] = a.get("gravity_work", "f", (1,))
+            out["wall_force_then"] = a.get("wall_force_then", "f", ("W", 2))
+        return out
+
+    def set_state(self, state: dict[str, np.ndarray]) -> None:
+        state = self.check_state(state, self.scene)
+        self._dt = float(state["timestep"][0])
+        self._substeps = max(int(state["timestep"][1]), self._substeps)
+        self._k_max = self._stiffest(state["mat"])
+        self._extent = self._box(state["x"], state["r"], self.scene.walls)
+        self._build(state)
+        nw = len(self.wall_names)
+        self._wall_work = state.get("wall_work", np.zeros(nw)).copy()
+        self._gravity_work = float(state.get("gravity_work", [0.0])[0])
+        self._mark_energy()
+        self._force_then = state.get("wall_force_then", np.zeros((nw, 2))).copy()
+        self._warn_stuck_spin(float(self._mass().min()))
+
+    def portable_state(self) -> dict[str, np.ndarray]:
+        d = self.discs()
+        p0, ang = self._wall_geometry()
+        return {"x": d["x"], "r": d["r"], "v": d["v"], "w": d["w"], "mat": d["material"],
+                "wall_p0": p0, "wall_angle": ang, "wall_velocity": self._wvel.copy(),
+                "wall_spin": self._wspin.copy()}
+
+    def load_portable(self, state: dict[str, np.ndarray]) -> None:
+        """Start from another engine's state, with fresh contacts; the arrays are checked
+        first (engines.check_portable): the walls must be the scene's."""
+        s = check_portable(state, self.scene)
+        self._k_max = self._stiffest(s["mat"])
+        self._extent = self._box(s["x"], s["r"], self.scene.walls)
+        self._build({"x": s["x"], "r": s["r"], "v": s["v"], "w": s["w"], "mat": s["mat"],
+                     "wall_position": s["wall_p0"], "wall_angle": s["wall_angle"],
+                     "wall_velocity": s["wall_velocity"], "wall_spin": s["wall_spin"]})
+        self._mark_energy()
+        self._adapt_timestep()
+
+    def settings(self) -> dict:
+        nmat = len(self._materials)
+        return {
+            "engine": self.name,
+            "lammps_version": self.version,
+            "mpi_ranks": self.ranks,
+            "dt": self._dt,
+            "dt_rule": "pinned by the scene" if self._dt_pinned
+            else f"FRAC * 2 * sqrt(m_min / k), FRAC = {self._frac}",
+            "substeps": self._substeps,
+            "after_breakage": self._policy,
+            "stable_step_limit": self.stable_step(),
+            "pair_style": "granular",
+            "pair_coeff": {f"{self._materials[a].name}-{self._materials[b].name}":
+                           self._law(a, b) for a in range(nmat) for b in range(a, nmat)},
+            "contact_law": "hooke normal spring (series stiffness) with coeff_restitution "
+                           "dashpot; linear_history tangential spring, Coulomb limit on the "
+                           "whole tangential force (spring and dashpot) at min(mu) * |normal "
+                           "spring + dashpot|",
+            "contact_damping_fraction_of_critical": self._zeta,
+            "restitution": self._e,
+            "restitution_meaning": "e = exp(-pi zeta / sqrt(1 - zeta^2)): LAMMPS's hooke "
+                                   "coeff_restitution dashpot is then 2 zeta sqrt(m* k_n); "
+                                   "the shear one xt = sqrt(k_s / k_n) times it",
+            "walls": "block regions (segment and end faces, side out) moved by equal-style "
+                     "variables; fix wall/gran/region per wall and disc material",
+            "integrator": "fix nve/sphere disc (I = m R^2 / 2) with a fix external callback "
+                          "that makes each step BALL's central differences (eq. 3.4-3.5) with "
+                          "explicit dashpots",
+            "global_damping_alpha": self._alpha,
+            "global_damping_meaning": "mass-proportional, on velocity and spin, as eq. 3.4-3.5 "
+                                      "(in the callback)",
+            "velocity_cap": self._vcap,
+            "velocity_cap_meaning": "each velocity component clamped to +-cap after the update "
+                                    "(in the callback)",
+            "gravity": self._gravity.tolist(),
+            "skin": self._skin,
+            "overlap_limit": self._overlap_limit,
+            "check_step": self._check_step,
+            "checks": "NaN, discs behind a wall and the overlap limit at the end of each "
+                      "stretch; a disc out of LAMMPS's box is an escape",
+            "not_matched": "slip caps spring + dashpot (BALL: spring, dashpot off); torque arm "
+                           "R - d/2; explicit dashpots; no cohesion, no spring platen; a "
+                           "restart starts with fresh contacts",
+            **platen_settings(self.scene, np.ones(len(self.wall_names)),
+                              np.zeros(len(self.wall_names))),
+        }
