@@ -769,14 +769,14 @@ class LammpsEngine:
         self._k_max = max(self._k_max, self._stiffest(self._mat))
         h_need = frac_step(m_min, self._k_max, self._frac)
         old = self._dt / self._substeps
+        walls = [self._wall_now(k) for k in range(len(self.wall_names))]  # at the old step
         if self._policy == "substep":
             self._substeps = max(self._substeps, math.ceil(self._dt / h_need - 1e-9))
         elif self._policy == "shrink":
             self._dt = min(self._dt, h_need)
         h = self._dt / self._substeps
         if h != old:
-            for k in range(len(self.wall_names)):
-                p, a = self._wall_now(k)  # with the old step
+            for k, (p, a) in enumerate(walls):
                 self._wp0[k], self._wang0[k], self._wstep0[k] = p, a, self._steps
             self._cmd(f"timestep {_num(h)}")
             for k in range(len(self.wall_names)):
