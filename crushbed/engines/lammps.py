@@ -97,8 +97,8 @@ OPTIONS = {
 def _lammps():
     """The lammps module, with the MPI library its wheel needs loaded first; a missing extra is
     a one-line SceneError."""
-    if "lammps" in sys.modules:
-        return sys.modules["lammps"]
+    # (also when lammps was imported before: it loads its library only when the first
+    # instance is made)
     for lib in ("libmpi.so.12", "libmpi.12.dylib"):
         path = os.path.join(sys.prefix, "lib", lib)
         if os.path.exists(path):
@@ -150,8 +150,8 @@ def _motion(v, f, m, r, tq, w, fext, h, alpha, cap, gx, gy, kick):
 
 @njit(cache=True)
 def _untick(v, f, m, r, tq, w, h):
-    """After a run: LAMMPS's velocities are the mid-step ones, v(n+1/2) + h F / (2 m); take the
-    half-kick off, so that the discs carry BALL's v(n+1/2)."""
+    """After a run (h > 0): LAMMPS's velocities are the mid-step ones, v(n+1/2) + h F / (2 m);
+    take the half-kick off, so that the discs carry BALL's v(n+1/2). With -h, put it back."""
     for i in range(v.shape[0]):
         v[i, 0] -= 0.5 * h * f[i, 0] / m[i]
         v[i, 1] -= 0.5 * h * f[i, 1] / m[i]
@@ -227,11 +227,12 @@ class _CallbackMotion:
             _motion(v, f, m, r, tq, w, fe, self.h, self.alpha, self.cap, self.gx, self.gy,
                     kick)
 
-    def untick(self, nlocal: int) -> None:
+    def untick(self, nlocal: int, sign: float = 1.0) -> None:
+        """Take LAMMPS's half-kick off the velocities (sign -1: put it back)."""
         v, f, m, r, tq, w, _ = self.local(nlocal, None)
         self.key = None  # the next callback rebuilds its views with its force array
         if nlocal:
-            _untick(v, f, m, r, tq, w, self.h)
+            _untick(v, f, m, r, tq, w, sign * self.h)
 
 
 def _num(x: float) -> str:
@@ -413,23 +414,29 @@ class LammpsEngine:
         ks = ma.ks * mb.ks / (ma.ks + mb.ks)
         mu = min(ma.friction, mb.friction)
         xt = math.sqrt(ks / kn)
-        damping = ("damping coeff_restitution" if self._zeta > 0 else "damping none")
+        # without contact damping: a velocity dashpot of 0 (LAMMPS wants a damping model)
+        damping = ("damping coeff_restitution" if self._zeta > 0 else "damping velocity")
         e = self._e if self._zeta > 0 else 0.0
         return (f"hooke {_num(kn)} {_num(e)} tangential linear_history {_num(ks)} {_num(xt)} "
                 f"{_num(mu)} {damping}")
 
-    def _cmd(self, text: str) -> None:
-        """LAMMPS commands; a LAMMPS error is a SimulationError (lost atoms: an escape)."""
+    def _cmd(self, text: str, running: bool = False) -> None:
+        """LAMMPS commands. A LAMMPS error inside a run is a SimulationError (lost atoms: an
+        escape), one while setting up a SceneError; either is one line."""
+        if not running:
+            self._dirty = True  # the next run sets LAMMPS up anew
         try:
             self._lmp.commands_string(text)
         except Exception as exc:  # LAMMPS raises its own Exception class
             msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+            if not running:
+                raise SceneError(f"LAMMPS refused the scene: {msg}") from None
             if "Lost atoms" in msg:
-                raise SimulationError(f"a disc left the box ({msg}): it passed through a wall",
-                                      "escape") from None
-            if "Out of range atoms" in msg or "Non-numeric" in msg or "nan" in msg.lower():
+                raise SimulationError(f"a disc left LAMMPS's box ({msg}): it passed through a "
+                                      "wall", "escape") from None
+            if "Out of range atoms" in msg or "nan" in msg.lower():
                 raise SimulationError(f"LAMMPS stopped: {msg}", "nan") from None
-            raise SimulationError(f"LAMMPS stopped: {msg}", "lammps") from None
+            raise SimulationError(f"LAMMPS stopped: {msg}") from None
 
     def _move_wall(self, k: int) -> None:
         """Wall k's point and angle as LAMMPS variables of the step, from where it is now."""
@@ -464,6 +471,7 @@ class LammpsEngine:
         v3 = np.zeros((n, 3))
         v3[:, :2] = v
         lmp = self._lmp
+        self._dirty = True
         made = lmp.create_atoms(n, ids.tolist(), (mat + 1).tolist(), x3.ravel().tolist(),
                                 v3.ravel().tolist())
         if made != n:
@@ -546,11 +554,23 @@ class LammpsEngine:
             return StepReport(0.0, 0.0, 0)
         steps = cycles * self._substeps
         self._set_motion()
-        self._cb.setup = True
         self._cache = {}
-        self._cmd(f"run {steps}")
+        nlocal = self._lmp.extract_global("nlocal")
+        if self._dirty:
+            # LAMMPS sets up anew and recomputes the forces at the discs' v(n+1/2): the
+            # callback then makes its half-kick the whole step
+            self._cb.setup = True
+            pre = "yes"
+        else:
+            # nothing changed since the last run: LAMMPS continues where its last step left
+            # off (no set-up), so its mid-step velocities are put back first
+            self._cb.untick(nlocal, -1.0)
+            self._cb.setup = False
+            pre = "no"
+        self._cmd(f"run {steps} pre {pre} post no", running=True)
+        self._dirty = False
         self._steps += steps
-        self._cb.untick(self._lmp.extract_global("nlocal"))
+        self._cb.untick(self._lmp.extract_global("nlocal"))  # the atoms may have moved ranks
         self._fresh = False
         self._cache = {}
         self._account_energy()
@@ -648,8 +668,8 @@ class LammpsEngine:
     def _read_lists(self):
         """Touching disc pairs (i, j, fn, fs; i < j, sorted) from compute pair/local (its rows
         and property/local's are the same pairs in the same order)."""
-        pairs = self._local_array("pairs", 6)   # dist, force (= the normal spring), fs x, y,
-        ids = self._local_array("pair_ids", 2)  # and x_i - x_j
+        pairs = self._local_array("pairs", 6)   # dist, force, fs x, y, and x_i - x_j
+        ids = self._local_array("pair_ids", 2)
         idx = np.searchsorted(self._ids, ids.astype(np.int64))
         idx = np.clip(idx, 0, max(self.n - 1, 0))
         d = self._now("discs")
@@ -667,8 +687,12 @@ class LammpsEngine:
         ny = -sgn * p[:, 5] / p[:, 0]
         # LAMMPS's tangential force is on atom I of its row; on a it is sgn times that
         fs = sgn * (p[:, 2] * -ny + p[:, 3] * nx)
+        # the normal spring k_n d, as the ball engine reports it (pair/local's `force` is
+        # LAMMPS's whole normal force, the dashpot's part included)
+        kn = np.array([m.kn for m in self._materials])[self._mat]
+        fn = kn[a] * kn[b] / (kn[a] + kn[b]) * (d["r"][a] + d["r"][b] - p[:, 0])
         order = np.lexsort((b, a))
-        return a[order], b[order], p[order, 1], fs[order]
+        return a[order], b[order], fn[order], fs[order]
 
     def _read_walls(self):
         """Disc-wall contacts (disc, wall, fn, fs, point) and the force on each wall, from
@@ -739,6 +763,8 @@ class LammpsEngine:
         return [(p0[k].copy(), p0[k] + self._wlen[k] * u[k]) for k in range(len(p0))]
 
     def set_wall_motion(self, wall: int, velocity, spin: float = 0.0) -> None:
+        p, a = self._wall_now(wall)  # where the old motion has brought it
+        self._wp0[wall], self._wang0[wall], self._wstep0[wall] = p, a, self._steps
         self._wvel[wall] = np.asarray(velocity, dtype=float)
         self._wspin[wall] = float(spin)
         self._move_wall(wall)

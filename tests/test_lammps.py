@@ -1,0 +1,265 @@
+"""The LAMMPS engine (crushbed.engines.lammps): the physics tests the ball engine passes where
+LAMMPS's model is the same, the engine protocol, breakage between stretches, the cross-check
+against ball on the standard bed, and a run under mpirun.
+
+Skipped, with the reason, where the optional extra is not installed. Where the two models
+differ (docs/engines.md "The LAMMPS engine") the tests say which part they leave out: slip with
+contact damping (LAMMPS caps spring and dashpot together), cohesion and the spring platen.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import ceiling, floor, make_scene, material, run_until_apart
+
+pytest.importorskip("lammps", reason="the LAMMPS extra is not installed: "
+                                     "pip install 'crushbed[lammps]'")
+
+from crushbed.build.scene import load_scene  # noqa: E402
+from crushbed.engines import make_engine  # noqa: E402
+from crushbed.errors import SceneError  # noqa: E402
+from crushbed.sim.simulation import Simulation  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.mark.parametrize("zeta", [0.0, 0.3])
+def test_head_on_collision(zeta):
+    """Two equal discs head on (as tests/test_physics.py on ball): contact duration
+    pi / (omega sqrt(1 - zeta^2)), omega = sqrt(k / m*) with the series k, restitution
+    exp(-pi zeta / sqrt(1 - zeta^2)) to 1 % (LAMMPS's dashpot is explicit: it sees the
+    half-step velocity, a lag of about pi zeta omega dt = 0.4 % at FRAC 0.002), momentum to
+    rounding, no spin."""
+    scene = make_scene([[0, 0], [2.002, 0]], [1.0, 1.0], v=[[1.0, 0], [-1.0, 0]],
+                       materials=[material(kn=1e6, density=1.0)], zeta=zeta, frac=0.002)
+    eng = make_engine(scene, "lammps")
+    p0 = (np.pi * eng.discs()["v"]).sum(axis=0)
+    steps = run_until_apart(eng)
+    d = eng.discs()
+    omega = math.sqrt(0.5e6 / (np.pi / 2))
+    assert steps * eng.dt == pytest.approx(math.pi / (omega * math.sqrt(1 - zeta**2)),
+                                           abs=2 * eng.dt)
+    e = math.exp(-math.pi * zeta / math.sqrt(1 - zeta**2))
+    assert d["v"][1, 0] - d["v"][0, 0] == pytest.approx(2.0 * e, rel=0.01)
+    np.testing.assert_allclose((np.pi * d["v"]).sum(axis=0), p0, atol=1e-12)
+    np.testing.assert_allclose(d["w"], 0.0, atol=1e-12)
+
+
+@pytest.mark.parametrize("zeta", [0.0, 0.5])
+def test_disc_thrown_at_a_wall(zeta):
+    """A disc thrown at a wall at normal speed 1: the contact lasts pi sqrt(m / k) / sqrt(1 -
+    zeta^2), k the disc's and the wall's stiffness in series, m* the disc's mass, and it
+    leaves at e = exp(-pi zeta / sqrt(1 - zeta^2)) (to 1 %; FRAC 0.002)."""
+    mat = material(kn=2e6, density=1.0)
+    scene = make_scene([[0, 1.001]], [1.0], v=[[0.0, -1.0]], walls=[floor()], materials=[mat],
+                       zeta=zeta, frac=0.002)
+    eng = make_engine(scene, "lammps")
+    steps = run_until_apart(eng)
+    duration = math.pi * math.sqrt(np.pi / 1e6) / math.sqrt(1 - zeta**2)
+    assert steps * eng.dt == pytest.approx(duration, abs=2 * eng.dt)
+    e = math.exp(-math.pi * zeta / math.sqrt(1 - zeta**2))
+    assert eng.discs()["v"][0, 1] == pytest.approx(e, rel=0.01)
+
+
+def test_oblique_impact_slides():
+    """Low friction, no contact damping (where LAMMPS's slip rule is BALL's: no dashpot inside
+    the Coulomb limit): the contact slips throughout, dv_t = -mu dv_n, and the friction
+    impulse at the rim turns the disc, I dw = R m dv_t."""
+    mu = 0.1
+    scene = make_scene([[0, 1.001]], [1.0], v=[[1.0, -1.0]], walls=[floor()],
+                       materials=[material(kn=1e7, friction=mu, density=1.0)], frac=0.01)
+    eng = make_engine(scene, "lammps")
+    slipping = touching = 0
+    for _ in range(20000):
+        eng.step(1)
+        c = eng.contacts()
+        if len(c):
+            touching += 1
+            slipping += bool(abs(c.fs[0]) >= mu * c.fn[0] * (1 - 1e-9))
+        elif touching:
+            break
+    v1, w1 = eng.discs()["v"][0], eng.discs()["w"][0]
+    assert slipping == touching > 10
+    dvn, dvt = v1[1] + 1.0, v1[0] - 1.0
+    assert dvn == pytest.approx(2.0, rel=0.01)
+    assert dvt == pytest.approx(-mu * dvn, rel=0.01)
+    assert w1 == pytest.approx(np.pi * dvt / (0.5 * np.pi), rel=0.01)
+
+
+def test_global_damping_decay():
+    """A free disc under mass-proportional damping alpha: the engine's law of motion is BALL's
+    eq. 3.4-3.5, v_n = v0 ((1 - a h/2) / (1 + a h/2))^n on velocity and spin, to rounding."""
+    alpha = 0.5
+    scene = make_scene([[0, 0]], [1.0], v=[[1.0, 0.0]], w=[2.0], alpha=alpha, frac=0.2)
+    eng = make_engine(scene, "lammps")
+    for n in (300, 700):  # two stretches: the half-kick taken off and put back between them
+        eng.step(n)
+    factor = ((1 - alpha * eng.dt / 2) / (1 + alpha * eng.dt / 2)) ** 1000
+    d = eng.discs()
+    assert d["v"][0, 0] == pytest.approx(factor, rel=1e-9)
+    assert d["w"][0] == pytest.approx(2.0 * factor, rel=1e-9)
+
+
+def test_velocity_cap():
+    """Thesis 5.8.3: each velocity component is clamped to +-cap after the update."""
+    scene = make_scene([[0, 0]], [1.0], gravity=(3.0, -50.0), vcap=5.0, frac=0.2)
+    eng = make_engine(scene, "lammps")
+    n = int(1.0 / eng.dt)
+    eng.step(n)
+    v = eng.discs()["v"][0]
+    assert v[1] == pytest.approx(-5.0)
+    assert v[0] == pytest.approx(min(3.0 * eng.dt * n, 5.0), rel=1e-9)
+
+
+def _column(engine: str, travel: float = 0.02, cycles_after: int = 30000):
+    """Three discs stacked between a floor and a top wall that moves down by `travel` and
+    stops; returns the engine."""
+    from crushbed.model import LoadStep
+
+    R, v = 1.0, 0.5
+    mat = material(kn=1e6, friction=0.3, density=1.0)
+    walls = [floor(y=-R), ceiling(y=5 * R + 1e-9, name="top")]
+    x = [[0.0, 0.0], [0.0, 2 * R], [0.0, 4 * R]]
+    scene = make_scene(x, [R] * 3, walls=walls, materials=[mat], zeta=0.5, alpha=2.0,
+                       frac=0.1, top_wall="top", loading=[LoadStep(0, "top", (0.0, -v))])
+    eng = make_engine(scene, engine)
+    eng.set_wall_motion(1, (0.0, -v), 0.0)
+    n = round(travel / (v * eng.dt))
+    eng.step(n)
+    eng.set_wall_motion(1, (0.0, 0.0), 0.0)
+    eng.step(cycles_after)
+    return eng, n * eng.dt * v
+
+
+def test_force_balance_of_a_column_under_a_wall():
+    """Three discs between the floor and a wall pushed down by D and held: four springs of
+    k / 2 in series, so every contact carries P = k D / 8 and the walls +-P (to 1e-6 once the
+    damping has settled it), the discs are in force balance, and the ball engine gives the
+    same forces."""
+    eng, travel = _column("lammps")
+    P = 0.5e6 * travel / 4
+    c = eng.contacts()
+    assert len(c.select(c.unique())) == 4
+    np.testing.assert_allclose(c.fn, P, rtol=1e-6)
+    np.testing.assert_allclose(eng.wall_forces()[:, 1], [-P, P], rtol=1e-6)
+    np.testing.assert_allclose(eng.wall_forces()[:, 0], 0.0, atol=1e-9 * P)
+    net = np.zeros((3, 2))
+    np.add.at(net, c.disc, c.force_on_disc())
+    assert np.max(np.abs(net)) < 1e-6 * P
+    ball, _ = _column("ball")
+    np.testing.assert_allclose(ball.wall_forces(), eng.wall_forces(), rtol=1e-6, atol=1e-6 * P)
+
+
+def test_the_engine_keeps_the_protocol():
+    """As tests/test_engines.py checks every core engine."""
+    eng = make_engine(load_scene("standard"), "lammps")
+    assert eng.name == "lammps" and eng.substeps >= 1 and eng.cycles_per_step == 1
+    assert isinstance(eng.warnings, list)
+    eng.step(2)
+    d = eng.discs()
+    assert d["x"].shape == (eng.n, 2) and len(eng.wall_segments()) == 4
+    assert eng.wall_forces().shape == (4, 2)
+    s = eng.settings()
+    assert s["engine"] == "lammps" and s["lammps_version"] > 20250000
+
+
+def test_replace_discs_keeps_the_survivors_order_and_appends_the_fragments():
+    """The disc order rule (engines.__init__): survivors keep their order, fragments come
+    after them; the survivors' contacts stay, the parent's go."""
+    mat = material(kn=1e6, friction=0.3, density=1.0)
+    x = [[0.0, 1.0], [2.0, 1.0], [4.0, 1.0], [6.0, 1.0]]
+    scene = make_scene(x, [1.0] * 4, walls=[floor()], materials=[mat], zeta=0.3, frac=0.1,
+                       gravity=(0.0, -1.0))
+    eng = make_engine(scene, "lammps")
+    eng.step(200)
+    before = eng.discs()
+    fx = np.array([[2.0, 1.5], [2.0, 0.5]])
+    eng.replace_discs(np.array([1]), fx, np.array([0.5, 0.5]), np.zeros((2, 2)),
+                      np.zeros(2), np.zeros(2, np.int64))
+    d = eng.discs()
+    np.testing.assert_array_equal(d["x"][:3], before["x"][[0, 2, 3]])
+    np.testing.assert_array_equal(d["x"][3:], fx)
+    np.testing.assert_array_equal(d["r"], [1.0, 1.0, 1.0, 0.5, 0.5])
+    eng.step(200)
+    c = eng.contacts()
+    assert set(c.disc[c.is_wall].tolist()) == {0, 1, 2, 4}  # the lower fragment landed
+    assert eng.n == 5
+
+
+def test_scenes_it_cannot_run_are_refused_by_name():
+    scene = load_scene("standard", {"materials.disc.cohesion": 1e5})
+    with pytest.raises(SceneError, match="lammps engine cannot run scene .*cohesion"):
+        make_engine(scene, "lammps")
+    scene = load_scene("standard", {"platen.mode": "spring"})
+    with pytest.raises(SceneError, match="lammps engine cannot run .*spring platen"):
+        make_engine(scene, "lammps")
+
+
+#: The cross-check's tolerance on the top-wall force of one packing, as a ratio to ball's
+#: (benchmarks/compare_lammps.py measures it on five seeds and docs/engines.md explains it).
+CROSS_CHECK_RATIO = (0.5, 2.0)
+
+
+@pytest.mark.slow
+def test_cross_check_against_ball_on_the_standard_bed():
+    """Smoke size of benchmarks/compare_lammps.py: one packing of the standard bed without
+    breakage, run to 23K cycles on both engines. The bed jams at the same cycle and the
+    top-wall force at 20K, 22K and 23K is within CROSS_CHECK_RATIO of ball's (the five-seed
+    means agree to 17-25 %: see the script's table)."""
+    forces = {}
+    for engine in ("ball", "lammps"):
+        scene = load_scene("standard", {"breakage.enabled": False, "scene.engine": engine})
+        sim = Simulation(scene)
+        sim.run()
+        h = sim.history()
+        forces[engine] = np.array([h["top_force"][h["cycle"] == c][0]
+                                   for c in (20000, 22000, 23000)])
+    ratio = forces["lammps"] / forces["ball"]
+    lo, hi = CROSS_CHECK_RATIO
+    assert np.all((ratio > lo) & (ratio < hi)), ratio
+
+
+def _mpirun() -> str | None:
+    for name in ("mpirun", "mpiexec"):
+        path = Path(sys.prefix) / "bin" / name
+        if path.exists():
+            return str(path)
+    return shutil.which("mpirun")
+
+
+@pytest.mark.slow
+def test_two_ranks_give_the_run_of_one():
+    """Under `mpirun -np 2` (LAMMPS's domain decomposition: the box split between the ranks)
+    the standard bed runs to the same state as on one rank, to the rounding of sums taken in
+    another order; every rank sees the same discs."""
+    mpirun = _mpirun()
+    if mpirun is None:
+        pytest.skip("no mpirun (the mpich wheel of the LAMMPS extra ships one)")
+    code = (
+        "import sys, numpy as np\n"
+        "from crushbed.build.scene import load_scene\n"
+        "from crushbed.engines import make_engine\n"
+        "e = make_engine(load_scene('standard', {'breakage.enabled': False}), 'lammps')\n"
+        "e.step(3000)\n"
+        "d = e.discs()\n"
+        "np.save(sys.argv[1] + f'_{e.rank}_{e.ranks}.npy', np.c_[d['x'], d['v']])\n")
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    out = Path(os.environ.get("TMPDIR", "/tmp")) / f"crushbed_mpi_{os.getpid()}"
+    for cmd in ([sys.executable, "-c", code, str(out)],
+                [mpirun, "-np", "2", sys.executable, "-c", code, str(out)]):
+        subprocess.run(cmd, check=True, env=env, timeout=300, capture_output=True)
+    one = np.load(f"{out}_0_1.npy")
+    for rank in (0, 1):
+        two = np.load(f"{out}_{rank}_2.npy")
+        np.testing.assert_allclose(two[:, :2], one[:, :2], rtol=0, atol=1e-6)
+        np.testing.assert_allclose(two[:, 2:], one[:, 2:], rtol=0, atol=1e-6)
+    for f in out.parent.glob(out.name + "_*.npy"):
+        f.unlink()
