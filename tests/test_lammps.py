@@ -203,28 +203,32 @@ def test_scenes_it_cannot_run_are_refused_by_name():
         make_engine(scene, "lammps")
 
 
-#: The cross-check's tolerance on the top-wall force of one packing, as a ratio to ball's
-#: (benchmarks/compare_lammps.py measures it on five seeds and docs/engines.md explains it).
-CROSS_CHECK_RATIO = (0.5, 2.0)
+#: The cross-check's bounds on one packing's top-wall force as a ratio to ball's, at LAMMPS's
+#: default step and at 2 sub-steps. benchmarks/compare_lammps.py measured on seeds 0-4 (docs/
+#: engines.md): 0.78-0.97 at the default step (LAMMPS's explicit dashpots and slip rule lose
+#: 5-16 % of the force by 23K, as ball's own explicit dashpots lose 1-8 %), and 0.97-1.04 at 2
+#: sub-steps, where the step's error is gone and the two models give the same bed (ball itself
+#: at 2 sub-steps: 0.98-1.13). The bounds leave that spread some room, no more.
+CROSS_CHECK = {1: (0.7, 1.05), 2: (0.9, 1.15)}
 
 
 @pytest.mark.slow
 def test_cross_check_against_ball_on_the_standard_bed():
     """Smoke size of benchmarks/compare_lammps.py: one packing of the standard bed without
-    breakage, run to 23K cycles on both engines. The bed jams at the same cycle and the
-    top-wall force at 20K, 22K and 23K is within CROSS_CHECK_RATIO of ball's (the five-seed
-    means agree to 17-25 %: see the script's table)."""
-    forces = {}
-    for engine in ("ball", "lammps"):
-        scene = load_scene("standard", {"breakage.enabled": False, "scene.engine": engine})
+    breakage, to 23K cycles; the top-wall force at 20K, 22K and 23K against ball's, within
+    CROSS_CHECK at 1 and at 2 sub-steps."""
+    def forces(engine, substeps=1):
+        scene = load_scene("standard", {"breakage.enabled": False, "scene.engine": engine,
+                                        f"engine.{engine}.substeps": substeps})
         sim = Simulation(scene)
         sim.run()
         h = sim.history()
-        forces[engine] = np.array([h["top_force"][h["cycle"] == c][0]
-                                   for c in (20000, 22000, 23000)])
-    ratio = forces["lammps"] / forces["ball"]
-    lo, hi = CROSS_CHECK_RATIO
-    assert np.all((ratio > lo) & (ratio < hi)), ratio
+        return np.array([h["top_force"][h["cycle"] == c][0] for c in (20000, 22000, 23000)])
+
+    ball = forces("ball")
+    for substeps, (lo, hi) in CROSS_CHECK.items():
+        ratio = forces("lammps", substeps) / ball
+        assert np.all((ratio > lo) & (ratio < hi)), (substeps, ratio)
 
 
 def _mpirun() -> str | None:
