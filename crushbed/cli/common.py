@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 import tomllib
 from collections.abc import Callable, Iterable, Sequence
@@ -127,6 +128,17 @@ def ensemble_kwargs(ns: argparse.Namespace) -> dict[str, Any]:
     """The `run_many` keywords from flags added by `add_ensemble_arguments`:
     `run_many(func, tasks, **ensemble_kwargs(args))`."""
     return {"workers": getattr(ns, "workers", None), "scheduler": getattr(ns, "scheduler", None)}
+
+
+# ------------------------------------------------------------------------- mpirun
+def mpi_rank() -> int:
+    """This process's rank when mpirun / mpiexec started it (MPICH's and Open MPI's launchers,
+    PMIx), else 0. Under mpirun every rank runs the whole command (the LAMMPS engine's reads
+    are collective, so every rank must make the same ones); only rank 0 writes outputs."""
+    for key in ("PMI_RANK", "OMPI_COMM_WORLD_RANK", "PMIX_RANK"):
+        if os.environ.get(key, "").isdigit():
+            return int(os.environ[key])
+    return 0
 
 
 # ------------------------------------------------------------------------- ending a command

@@ -96,6 +96,17 @@ def run(args: argparse.Namespace) -> int:
 
     scene = build_scene(args)
     out = args.out or Path("runs") / scene.name
+    rank = common.mpi_rank()
+    if rank > 0:
+        # under mpirun every rank runs the same loop with the same operations (their stops
+        # and reads are collective); rank 0 alone writes the outputs and speaks, the others
+        # write into a scratch folder and say nothing
+        import os
+        import tempfile
+
+        scratch = tempfile.TemporaryDirectory(prefix=f"crushbed-rank{rank}-")
+        out = Path(scratch.name) / "out"
+        sys.stdout = sys.stderr = open(os.devnull, "w")  # noqa: SIM115
     if args.restart is not None:
         sim = Simulation.from_checkpoint(args.restart, scene, out=out,
                                          progress=not args.quiet, engine=args.engine)
