@@ -60,3 +60,40 @@ def test_engine_options_are_typed_and_ranged(key, value, why):
     scene = load_scene("standard", {key: value, "scene.engine": engine})
     with pytest.raises(SceneError, match=f"engine option {key} {why}"):
         make_engine(scene)
+
+
+def test_an_engine_whose_extra_is_missing_is_refused_with_the_install_line(monkeypatch):
+    """An engine of an optional extra (lammps) whose package cannot be imported is refused in
+    one line that says how to install it, before anything is built; so is the CLI's run."""
+    from crushbed import engines
+    from crushbed.cli import main
+
+    entry = dataclasses.replace(ENGINES["lammps"], requires="crushbed_no_such_module")
+    monkeypatch.setitem(engines.ENGINES, "lammps", entry)
+    why = refusal(load_scene("standard"), "lammps")
+    assert why == ("the lammps engine needs the optional package 'crushbed_no_such_module', "
+                   "which is not installed: pip install 'crushbed[lammps]'")
+    with pytest.raises(SceneError, match=r"pip install 'crushbed\[lammps\]'"):
+        make_engine(load_scene("standard"), "lammps")
+    assert main(["run", "standard", "--engine", "lammps", "--quiet", "--no-figures"]) == 2
+
+
+def test_the_lammps_import_failure_is_one_line(monkeypatch):
+    """Where the lammps module is there but cannot be imported (its MPI library missing, say),
+    the engine says so in one line with the install command."""
+    import builtins
+
+    from crushbed.engines import lammps as lammps_engine
+
+    real = builtins.__import__
+
+    def no_lammps(name, *args, **kwargs):
+        if name == "lammps":
+            raise ImportError("libmpi.so.12: cannot open shared object file")
+        return real(name, *args, **kwargs)
+
+    monkeypatch.delitem(__import__("sys").modules, "lammps", raising=False)
+    monkeypatch.setattr(builtins, "__import__", no_lammps)
+    with pytest.raises(SceneError, match=r"needs LAMMPS and MPI \(libmpi.so.12.*\): pip install "
+                                         r"'crushbed\[lammps\]'$"):
+        lammps_engine._lammps()

@@ -20,8 +20,11 @@ import numpy as np
 import pytest
 from conftest import ceiling, floor, make_scene, material, run_until_apart
 
-pytest.importorskip("lammps", reason="the LAMMPS extra is not installed: "
-                                     "pip install 'crushbed[lammps]'")
+try:
+    import lammps  # noqa: F401
+except ImportError as exc:  # not installed, or installed without what it needs
+    pytest.skip(f"the LAMMPS extra is not installed ({exc}): pip install 'crushbed[lammps]'",
+                allow_module_level=True)
 
 from crushbed.build.scene import load_scene  # noqa: E402
 from crushbed.engines import make_engine  # noqa: E402
