@@ -383,7 +383,7 @@ def run_cell(cell: Cell, bed, spec: BedSpec, cycles: int, travel: float) -> dict
     crit = critical_step(m_min, kn, 0.5)
     n_ramp = max(1, min(cycles // 2, int(math.ceil(travel / (cell.wall_speed * dt)))))
     loading = [LoadStep(0, "top", (0.0, -cell.wall_speed)), LoadStep(n_ramp, "top", (0.0, 0.0))]
-    opts = {"check_step": False} if cell.engine == "ball" else {}
+    opts = {"check_step": False} if cell.engine in ("ball", "lammps") else {}
     scene = _scene(x, r, box, kn=kn, friction=spec.friction, dt=dt, loading=loading,
                    velocity_cap=spec.velocity_cap, platen=cell.mode, engine=cell.engine,
                    engine_options=opts)
