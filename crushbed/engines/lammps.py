@@ -30,8 +30,10 @@ Mapping of the scene onto LAMMPS (every value is written to run.json, `settings`
   make its leapfrog velocity BALL's eq. 3.4-3.5, mass-proportional global damping alpha on
   velocity and spin included, with the velocity cap clamping each component (thesis 5.8.3)
   and gravity. So the integrator is BALL's central differences with explicit dashpots, and the
-  velocities this engine reports are BALL's v(n+1/2) (LAMMPS's half-kick is taken off at the
-  end of each stretch and put back by the first step of the next, `_CallbackMotion`).
+  velocities this engine reports are BALL's v(n+1/2): LAMMPS's half-kick is taken off at the
+  end of each stretch, and put back before the next one when nothing changed between them
+  (LAMMPS then continues without a set-up), or made a whole step by the callback after a
+  set-up (`step`, `_CallbackMotion`).
 - timestep: the scene's dt (the FRAC rule or pinned); after breakage sub-steps as the ball
   engine's after_breakage policy says.
 
