@@ -24,6 +24,7 @@ from matplotlib.collections import EllipseCollection, LineCollection
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
+from matplotlib.ticker import FuncFormatter, NullFormatter
 
 from crushbed.physics.contacts import Contacts
 
@@ -87,6 +88,27 @@ def new_figure(width: float, height: float, dpi: float = DPI,
     fig = Figure(figsize=(width, height), dpi=dpi, layout=layout)
     FigureCanvasAgg(fig)
     return fig
+
+
+_SUPERSCRIPT = str.maketrans("-0123456789", "\u207b\u2070\u00b9\u00b2\u00b3\u2074\u2075\u2076"
+                             "\u2077\u2078\u2079")
+
+
+def _power_of_ten(value: float, _pos=None) -> str:
+    """A log axis's decade label as plain text, 10 with a superscript exponent: matplotlib's
+    own labels are mathtext, whose parser costs a run's figures about 0.3 s to build."""
+    if value <= 0:
+        return ""
+    exponent = round(float(np.log10(value)))
+    if not np.isclose(value, 10.0 ** exponent, rtol=1e-9):
+        return ""
+    return "10" + str(exponent).translate(_SUPERSCRIPT)
+
+
+def log_labels(axis) -> None:
+    """Label a log axis's decades in plain text (`_power_of_ten`), the minor ticks unlabelled."""
+    axis.set_major_formatter(FuncFormatter(_power_of_ten))
+    axis.set_minor_formatter(NullFormatter())
 
 
 def save(fig: Figure, path: str | Path, tight: bool = True) -> Path:
@@ -155,6 +177,7 @@ def force_curve(
     handles = [ax.plot(xs, shown, color=CURVE_COLOUR, lw=1.4, label="Top-wall force")[0]]
     if use_log:
         ax.set_yscale("log")
+        log_labels(ax.yaxis)
     ax.set_xlabel("Calculation cycles (x 10^3)" if x == "cycle" else x)
     ax.set_ylabel("Top-wall force (force units)", color=CURVE_COLOUR)
     ax.tick_params(axis="y", colors=CURVE_COLOUR, which="both")
@@ -198,7 +221,8 @@ def force_curve(
     ax.legend(handles=handles, loc="upper left", fontsize=9, framealpha=0.9)
     if title:
         ax.set_title(title)
-    return save(fig, path)
+    # the default margins hold this layout: no second draw to crop it (bbox "tight")
+    return save(fig, path, tight=False)
 
 
 #: The energy budget's sinks, bottom to top: history column (or how to make it) and label.
@@ -258,7 +282,7 @@ def energy_budget(history: Mapping[str, np.ndarray], path: str | Path, title: st
     res.set_xlabel("Calculation cycles (x 10^3)")
     if title:
         ax.set_title(title)
-    return save(fig, path)
+    return save(fig, path, tight=False)  # the default margins hold it (force_curve)
 
 
 def _interp_linear(v, xp, fp):
