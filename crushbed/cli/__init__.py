@@ -26,7 +26,7 @@ import os
 import sys
 from collections.abc import Sequence
 
-__all__ = ["COMMANDS", "main", "parser"]
+__all__ = ["COMMANDS", "console", "main", "parser"]
 
 DESCRIPTION = """\
 crushbed simulates a two-dimensional bed of discs crushed between walls, with the discs
@@ -91,5 +91,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     return code
 
 
+def console() -> None:
+    """The `crushbed` console script: `main`, then, after `crushbed run` when mpirun did not
+    start it, an exit that skips the interpreter's teardown. numba's and matplotlib's exit
+    handlers take about 0.4 s of a 2 s run (benchmarks/bench_end_to_end.py), and by then every
+    output is written and closed. Under mpirun the teardown stays: it finalizes MPI."""
+    code = main()
+    mpi = any(k in os.environ for k in ("PMI_RANK", "OMPI_COMM_WORLD_RANK", "PMIX_RANK"))
+    if sys.argv[1:2] == ["run"] and not mpi:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    sys.exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    console()

@@ -1,7 +1,5 @@
 """`python -m crushbed.cli ...` is `crushbed ...`."""
 
-import sys
+from crushbed.cli import console
 
-from crushbed.cli import main
-
-sys.exit(main())
+console()
