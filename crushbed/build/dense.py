@@ -343,13 +343,6 @@ def _area(sizes: list[tuple[float, int]]) -> float:
     return sum(math.pi * radius * radius * count for radius, count in sizes)
 
 
-def _jammed_fraction(fraction: float, stats: np.ndarray, r_mean: float) -> float:
-    """The packing fraction at which a jammed packing's overlaps would close: each overlap d is
-    taken off two radii of the mean size."""
-    mean = stats[3] / max(stats[4], 1.0)
-    return fraction * (1.0 - mean / (2.0 * r_mean)) ** 2
-
-
 def scaled_sizes(sizes, n_discs: int) -> list[tuple[float, int]]:
     """The size distribution `sizes` ((radius, count) pairs) scaled to `n_discs` discs: the same
     radii, counts in the same proportions rounded by largest remainder so that they add up to
@@ -488,42 +481,75 @@ def pack_discs(sizes, region, seed: int, *, tol: float = OVERLAP_TOL,
         raise SceneError(f"{n:g} discs need about {n * BYTES_PER_DISC / 2**30:.3g} GiB, more "
                          f"than this machine's {_memory() / 2**30:.3g} GiB of memory")
     radii = _radii(sizes)
-    r_mean = float(radii.mean())
+    # a bed of many discs is first tried as a pilot of _PILOT of them, in a box of the same
+    # shape at the same fraction: if the pilot jams well below the fraction, so will the bed
+    # (which jams a little higher, fewer of its discs being at the walls), and that is said in
+    # a second rather than after minutes of iterations
+    few = radii if n <= 2 * _PILOT else _radii(scaled_sizes(sizes, _PILOT))
     if n > 2 * _PILOT:
-        # a pilot of the same sizes and box shape at the same fraction: if it jams well below
-        # the target, so will the whole bed (which jams a little higher, with fewer of its
-        # discs at the walls), and that is said in a second, not after minutes of iterations
-        few = scaled_sizes(sizes, _PILOT)
-        side = math.sqrt(_area(few) / (fraction * width * height))
+        side = math.sqrt(math.pi * np.sum(few**2) / (fraction * width * height))
         pilot = (x0, x0 + width * side, y0, y0 + height * side)
-        status, _, _, stats = _run(_radii(few), pilot, seed, 0, tol, max_iterations)
-        if status == 1:
-            reached = _jammed_fraction(fraction, stats, r_mean)
-            if reached < fraction - _MARGIN / 2:
-                raise SceneError(_jammed_message(
-                    n, fraction, reached + _MARGIN / 2,
-                    f"; a pilot of {_PILOT} of them jams at about {reached:.3f}, the whole bed "
-                    "a little higher"))
+        status, _, _, stats = _run(few, pilot, seed, 0, tol, max_iterations)
+        if status == 1 and _jammed_fraction(fraction, stats, few) < fraction - _MARGIN / 2:
+            raise _refusal(n, fraction, few, width / height, seed, tol, "")
     for attempt in range(_ATTEMPTS):
         status, iterations, x, stats = _run(radii, region, seed, attempt, tol, max_iterations)
         if status == 0:
             pair, wall = _overlap(x, radii, region)
             return DensePacking(x, radii, region, fraction, max(pair, wall), int(iterations),
                                 attempt + 1)
-        reached = _jammed_fraction(fraction, stats, r_mean)
-        if status == 1 and reached < fraction - _MARGIN:
+        if status == 1 and _jammed_fraction(fraction, stats, radii) < fraction - _MARGIN:
             break  # far above where they jam: another start will not do
-    how = f"{attempt + 1} random starts" if attempt else "one random start"
+    how = f"{attempt + 1} random starts" if attempt else "a random start"
     if status == 2:
-        raise SceneError(
-            f"cannot pack {n} discs to {fraction:.4g} of the region: {how} did not converge in "
-            f"{max_iterations} iterations each (overlaps still up to {stats[0]:.2%} of a "
-            f"radius, tolerance {tol:g}): {fraction:.4g} is at or near where these discs jam "
-            f"(about {reached:.3f} or below); ask for less (or raise max_iterations)")
-    raise SceneError(_jammed_message(n, fraction, reached, f"; {how}"))
+        how = f"{how} did not converge in {max_iterations} iterations (raise max_iterations?)"
+    else:
+        how = f"{how} jammed"
+    raise _refusal(n, fraction, few, width / height, seed, tol, how)
 
 
-def _jammed_message(n: int, fraction: float, reached: float, how: str = "") -> str:
-    return (f"cannot pack {n} discs to {fraction:.4g} of the region: they jam first, at about "
-            f"{reached:.3f} or below (the random close packing of these sizes in this box"
-            f"{how}); ask for less")
+def _jammed_fraction(fraction: float, stats: np.ndarray, radii: np.ndarray) -> float:
+    """About where a jammed packing at `fraction` would just touch: each overlap taken off two
+    radii of the mean size (an overestimate the further above jamming it is)."""
+    mean = stats[3] / max(stats[4], 1.0)
+    return fraction * (1.0 - mean / (2.0 * float(radii.mean()))) ** 2
+
+
+def _reachable(radii: np.ndarray, aspect: float, seed: int, tol: float,
+               upper: float) -> float | None:
+    """The highest fraction below `upper`, to 0.0025, that `radii` pack to from one random
+    start in a box of width / height `aspect` (None: not even 0.3)."""
+    area = math.pi * float(np.sum(radii**2))
+
+    def packs(f: float) -> bool:
+        height = math.sqrt(area / (f * aspect))
+        if 2.0 * float(radii.max()) > min(height, aspect * height):
+            return False
+        return _run(radii, (0.0, aspect * height, 0.0, height), seed, 0, tol, 5000)[0] == 0
+
+    bad, f = upper, upper - 0.01
+    while f > 0.3 and not packs(f):
+        bad, f = f, f - 0.01
+    if f <= 0.3:
+        return None
+    for _ in range(2):
+        mid = 0.5 * (f + bad)
+        f, bad = (mid, bad) if packs(mid) else (f, mid)
+    return f
+
+
+def _refusal(n: int, fraction: float, few: np.ndarray, aspect: float, seed: int, tol: float,
+             how: str) -> SceneError:
+    """The error for a fraction the discs do not reach, with the one they do (tried on `few`,
+    the bed or its pilot)."""
+    what = f"cannot pack {n} discs to {fraction:.4g} of the region"
+    if how:
+        what += f" ({how})"
+    reach = _reachable(few, aspect, seed, tol, fraction)
+    if reach is None:
+        return SceneError(f"{what}: they jam first")
+    tried = (f"tried with {len(few)} of them; the {n} reach a little more" if len(few) < n
+             else "")
+    return SceneError(
+        f"{what}: they jam first; these sizes pack to about {reach:.3f} of a box of this shape "
+        f"(their random close packing{', ' + tried if tried else ''}); ask for less")

@@ -858,6 +858,34 @@ def load_scene(path_or_name: str | Path, overrides: dict | None = None) -> Scene
         SceneError: the file is missing, is not valid TOML (file and line named), or fails
             the schema or the build checks (the key or disc named).
     """
+    data, base, source, default_name = _read(path_or_name)
+    return parse_scene(data, base, overrides, source=source, default_name=default_name)
+
+
+def load_scene_config(path_or_name: str | Path, overrides: dict | None = None) -> dict:
+    """A scene file's settings, checked against the schema (every key known and typed, the
+    defaults filled in) but nothing built: no bed placed, no walls made. For tools that need a
+    scene's [box] or [bed] sizes without its bed (`crushbed bed --dense`).
+
+    Returns:
+        {"source": the label errors start with, "scene", "materials", "box" (None if
+        absent), "wall", "bed", ...: the tables as the schema reads them}.
+
+    Raises:
+        SceneError: as `load_scene`, for what the schema checks.
+    """
+    data, _, source, _ = _read(path_or_name)
+    ctx = _Ctx(source)
+    if not isinstance(data, dict):
+        raise ctx.error(None, f"expected a table of settings, got {_describe(data)}")
+    if overrides:
+        data = _apply_overrides(data, overrides, ctx)
+    return {"source": source, **_validate(_SCHEMA, data, [], ctx)}
+
+
+def _read(path_or_name: str | Path) -> tuple[Any, Path, str, str]:
+    """A scene file's TOML data, the folder its relative paths start from, the label of its
+    errors and its default name."""
     if isinstance(path_or_name, str) and re.fullmatch(r"[A-Za-z0-9_\-]+", path_or_name):
         resource = _data_dir() / f"{path_or_name}.toml"
         if resource.is_file():
@@ -867,8 +895,7 @@ def load_scene(path_or_name: str | Path, overrides: dict | None = None) -> Scene
                 data = tomllib.loads(text)
             except tomllib.TOMLDecodeError as e:  # pragma: no cover - packaged files are valid
                 raise SceneError(f"{source}: TOML syntax error: {e}") from None
-            base = Path(str(resource)).parent
-            return parse_scene(data, base, overrides, source=source, default_name=path_or_name)
+            return data, Path(str(resource)).parent, source, path_or_name
     path = Path(path_or_name)
     source = f"scene file {path}"
     if not path.is_file():
@@ -883,4 +910,4 @@ def load_scene(path_or_name: str | Path, overrides: dict | None = None) -> Scene
         raise SceneError(f"{source}: TOML syntax error: {e}") from None
     except UnicodeDecodeError as e:
         raise SceneError(f"{source}: not UTF-8 text ({e})") from None
-    return parse_scene(data, path.parent, overrides, source=source, default_name=path.stem)
+    return data, path.parent, source, path.stem
