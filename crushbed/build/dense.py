@@ -383,18 +383,19 @@ def dense_region(sizes, fraction: float, x0: float, x1: float,
                          f"(diameter {big:g})")
     height = _area(sizes) / (fraction * width)
     if height < big:
+        n = sum(c for _, c in sizes)
         raise SceneError(
-            f"the discs at a packing fraction of {fraction:g} fill only {height:.4g} of the "
-            f"box's height, less than the largest disc's diameter {big:g}: the box "
-            f"({width:g} wide) is too wide for {sum(c for _, c in sizes)} discs; use more "
-            "discs or a narrower box")
+            f"at a packing fraction of {fraction:g} the discs would stand only {height:.4g} "
+            f"high, less than the largest disc's diameter {big:g}: the box ({width:.4g} wide) "
+            f"is too wide for {n} disc{'s' if n > 1 else ''}; use more discs or a narrower "
+            "box")
     return float(x0), float(x1), float(y0), float(y0 + height)
 
 
 def _check_fraction(fraction) -> float:
     if not (isinstance(fraction, numbers.Real) and not isinstance(fraction, bool)
             and math.isfinite(fraction)):
-        raise SceneError(f"the packing fraction must be a number, got {fraction!r}")
+        raise SceneError(f"the packing fraction must be a finite number, got {fraction!r}")
     if not 0.0 < fraction < 1.0:
         raise SceneError(f"the packing fraction must be in (0, 1) (the discs' area over the "
                          f"box's), got {fraction:g}")
