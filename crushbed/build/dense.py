@@ -2,29 +2,34 @@
 
 `place_discs` (BALL's AUTO) stops near 0.54 of the box for the standard sizes, and jamming a bed
 by moving a wall costs ~18,000 cycles for the standard bed and proportionally more for a taller
-one. `pack_discs` puts exactly the requested discs into a region at whatever packing fraction
-that region implies, up to the size distribution's random close packing (about 0.84 for the
-standard sizes), in a few hundred to a few thousand cheap iterations whatever the number of
-discs.
+one. `pack_discs` puts exactly the requested discs into a region at the packing fraction that
+region implies, up to the size distribution's random close packing (for the standard sizes
+about 0.83 from 1,000 discs, 0.80 for the 100 of the standard bed), in a few hundred to a few
+thousand cheap iterations whatever the number of discs (docs/dense-beds.md).
 
-How (O'Hern et al. 2003, "jamming at zero temperature"; FIRE of Bitzek et al. 2006):
+How (the jamming protocol of O'Hern et al. 2003, minimised with FIRE, Bitzek et al. 2006):
 1. The discs, at their final radii, get uniform random centres in the region (seeded), so they
    overlap heavily.
 2. The overlaps are relaxed by minimising the frictionless harmonic energy
    E = sum over overlapping pairs and walls of d^2 / 2 (d the overlap) with FIRE, a damped
-   dynamics that stops a disc's motion against the force and speeds up along it. Neighbours come
-   from a Verlet list (cell grid, a skin of 0.3 of the smallest radius, rebuilt when a disc has
-   moved half the skin, the discs re-sorted by cell at each rebuild so that neighbours are near
-   in memory), compiled with numba.
-3. Below the jamming fraction the energy's minimum is zero: the iteration stops as soon as no
-   pair overlaps by more than `tol` of the smaller radius and no disc reaches into the walls
-   (the walls are inset by tol x the smallest radius, so the discs end wholly inside the
-   region). Above it the discs jam: FIRE ends in a force-balanced packing that still overlaps,
-   which is reported as an error naming the fraction where they jammed.
+   dynamics that stops the motion when it runs against the forces and speeds up along them;
+   no disc moves more than 0.2 of the smallest radius in one iteration. Neighbours come from a
+   Verlet list (a cell grid, a skin of one smallest radius, rebuilt when a disc has moved half
+   the skin, the discs re-sorted by cell at each rebuild so that neighbours are near in
+   memory), compiled with numba, serial: the same seed gives the same bed.
+3. The radii are padded by 2 tol while relaxing, and below the jamming fraction the energy's
+   minimum is zero: the iteration stops as soon as no padded disc overlaps another by more
+   than tol of the smaller radius, or a wall by tol of its own. The real discs then overlap
+   nothing: they end at rest, unloaded, within about 4 tol of a radius of their neighbours.
+4. Above the jamming fraction they jam: FIRE ends in a force-balanced packing that still
+   overlaps, or creeps towards one without halving its energy in 3,000 iterations. Near the
+   limit another random start is tried (3 in all); far above it the fraction is refused, with
+   the fraction the discs do reach, found by bisection on the bed (or on a pilot of 2,000 of
+   its discs, which also refuses a clearly unreachable fraction of a large bed before the bed
+   itself is tried).
 
 Friction plays no part (the minimiser is frictionless); the run's friction applies from its
-first cycle. The bed starts at rest and unloaded (contacts at most touching): the first cycles
-of a wall's travel load it.
+first cycle, and the first cycles of a wall's travel load the bed.
 """
 
 from __future__ import annotations
@@ -48,8 +53,9 @@ from crushbed.errors import SceneError
 __all__ = ["OVERLAP_TOL", "DensePacking", "dense_region", "pack_discs", "scaled_sizes"]
 
 OVERLAP_TOL = 1e-5
-"""Largest overlap `pack_discs` leaves between two discs, as a fraction of the smaller radius
-(the scene check accepts 1e-2 in a bed file, the ball engine stops at 1.0)."""
+"""`pack_discs`'s tol: the overlap its padded discs may keep, as a fraction of the smaller
+radius. The real discs overlap nothing; those in contact sit within about 4 tol of a radius
+of each other."""
 
 # FIRE's settings (Bitzek et al. 2006), the time in units of sqrt(mass / stiffness) = 1.
 _DT0, _DT_MAX = 0.1, 0.5
@@ -447,7 +453,9 @@ def pack_discs(sizes, region, seed: int, *, tol: float = OVERLAP_TOL,
         region: (x_min, x_max, y_min, y_max), the box the discs lie wholly inside (they touch
             its sides: it is the walls' box, not AUTO's inset region).
         seed: seed of the random start; the same seed gives the same bed.
-        tol: the largest overlap left between two discs, a fraction of the smaller radius.
+        tol: how tight the packing is: the discs are relaxed with radii padded by 2 tol until
+            these overlap by at most tol of the smaller radius, so that the real discs overlap
+            nothing and sit within about 4 tol of a radius of the neighbours they touch.
         max_iterations: FIRE iterations of one random start before giving up.
 
     Raises:
