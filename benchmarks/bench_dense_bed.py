@@ -38,6 +38,7 @@ import json, math, resource, sys, time
 import numpy as np
 from crushbed.build import dense
 from crushbed.build.generate import STANDARD_SIZES, scaled_box
+from crushbed.errors import SceneError
 n, repeats = int(sys.argv[1]), int(sys.argv[3])
 fractions = [float(f) for f in sys.argv[2].split(",")]
 base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
@@ -49,7 +50,12 @@ for f in fractions:
     region = dense.dense_region(sizes, f, x0, x1, y0)
     for seed in range(repeats):
         t = time.perf_counter()
-        p = dense.pack_discs(sizes, region, seed)
+        try:
+            p = dense.pack_discs(sizes, region, seed)
+        except SceneError as e:
+            out["runs"].append({"fraction": f, "seed": seed, "refused": str(e),
+                                "seconds": time.perf_counter() - t})
+            continue
         s = time.perf_counter() - t
         r = p.r
         reach = 1e-3 * r.min()
@@ -128,7 +134,13 @@ def main() -> None:
         repeats = 5 if n <= 10000 else (3 if n <= 100000 else 1)
         m = measure(n, fractions, repeats)
         for f in fractions:
-            runs = [r for r in m["runs"] if r["fraction"] == f]
+            runs = [r for r in m["runs"] if r["fraction"] == f and "refused" not in r]
+            refused = [r for r in m["runs"] if r["fraction"] == f and "refused" in r]
+            for r in refused:
+                print(f"  {n:>9,} {f:>8.3f} seed {r['seed']} refused in {r['seconds']:.3g} s: "
+                      f"{r['refused']}")
+            if not runs:
+                continue
             secs = [r["seconds"] for r in runs]
             spread = f"{statistics.median(secs):.3g} ({min(secs):.3g}-{max(secs):.3g})"
             its = int(statistics.median(r["iterations"] for r in runs))

@@ -490,31 +490,47 @@ def pack_discs(sizes, region, seed: int, *, tol: float = OVERLAP_TOL,
         raise SceneError(f"{n:g} discs need about {n * BYTES_PER_DISC / 2**30:.3g} GiB, more "
                          f"than this machine's {_memory() / 2**30:.3g} GiB of memory")
     radii = _radii(sizes)
-    # a bed of many discs is first tried as a pilot of _PILOT of them, in a box of the same
-    # shape at the same fraction: if the pilot jams well below the fraction, so will the bed
-    # (which jams a little higher, fewer of its discs being at the walls), and that is said in
-    # a second rather than after minutes of iterations
+    # a bed of many discs is first packed as a pilot of _PILOT of them, in a box of the same
+    # shape at the same fraction: the bed is tried only if the pilot packs (a larger bed jams
+    # a little higher, fewer of its discs being at the walls), so that a fraction they do not
+    # reach is refused in seconds rather than after minutes of iterations
     few = radii if n <= 2 * _PILOT else _radii(scaled_sizes(sizes, _PILOT))
     if n > 2 * _PILOT:
         side = math.sqrt(math.pi * np.sum(few**2) / (fraction * width * height))
         pilot = (x0, x0 + width * side, y0, y0 + height * side)
-        status, _, _, stats = _run(few, pilot, seed, 0, tol, max_iterations)
-        if status == 1 and _jammed_fraction(fraction, stats, few) < fraction - _MARGIN / 2:
-            raise _refusal(n, fraction, few, width / height, seed, tol, "")
+        status, attempt, *_ = _starts(few, pilot, fraction, seed, tol, max_iterations)
+        if status != 0:
+            how = _how(status, attempt, max_iterations)
+            raise _refusal(n, fraction, few, width / height, seed, tol,
+                           f"a pilot of {len(few)} of them: {how}")
+    status, attempt, iterations, x, _ = _starts(radii, region, fraction, seed, tol,
+                                                max_iterations)
+    if status != 0:
+        raise _refusal(n, fraction, few, width / height, seed, tol,
+                       _how(status, attempt, max_iterations))
+    pair, wall = _overlap(x, radii, region)
+    return DensePacking(x, radii, region, fraction, max(pair, wall), int(iterations),
+                        attempt + 1)
+
+
+def _starts(radii, region, fraction, seed, tol, max_iterations):
+    """Random starts until one packs (_ATTEMPTS at most; one when the first jams far above
+    `fraction`): (status, attempt, iterations, centres, stats) of the last."""
     for attempt in range(_ATTEMPTS):
         status, iterations, x, stats = _run(radii, region, seed, attempt, tol, max_iterations)
         if status == 0:
-            pair, wall = _overlap(x, radii, region)
-            return DensePacking(x, radii, region, fraction, max(pair, wall), int(iterations),
-                                attempt + 1)
+            break
         if status == 1 and _jammed_fraction(fraction, stats, radii) < fraction - _MARGIN:
             break  # far above where they jam: another start will not do
+    return status, attempt, iterations, x, stats
+
+
+def _how(status: int, attempt: int, max_iterations: int) -> str:
+    """How the random starts of `_starts` failed, in words."""
     how = f"{attempt + 1} random starts" if attempt else "a random start"
     if status == 2:
-        how = f"{how} did not converge in {max_iterations} iterations (raise max_iterations?)"
-    else:
-        how = f"{how} jammed"
-    raise _refusal(n, fraction, few, width / height, seed, tol, how)
+        return f"{how} did not converge in {max_iterations} iterations"
+    return f"{how} jammed"
 
 
 def _jammed_fraction(fraction: float, stats: np.ndarray, radii: np.ndarray) -> float:
