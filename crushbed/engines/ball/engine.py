@@ -32,10 +32,6 @@ from crushbed.physics.state_arrays import MAX_SUBSTEPS, StateArrays, check_discs
 from crushbed.physics.timestep import critical_step, frac_step, stuck_spin_step
 from crushbed.physics.walls import platen_settings, segment_offsets
 
-THREADS_FROM = 20000
-"""Discs from which `threads = 0` uses every core (benchmarks/bench_scale.py measures where
-the threaded kernel starts to pay on this project's machines)."""
-
 OPTIONS = {
     "skin": Option(0.5, "Verlet skin, as a fraction of the smallest initial radius", 0.0, 10.0,
                    above=True),
@@ -50,9 +46,9 @@ OPTIONS = {
     "dashpot_sweeps": Option(1, "Jacobi sweeps of the implicit dashpots towards dashpots "
                                 "centred on both discs' velocities (0: each disc's own solve "
                                 "only)", 0, 20),
-    "threads": Option(1, "threads of the kernel (kernel.advance_threads above 1; the results "
-                         "are the same to the bit for any number); 0: all cores from "
-                         f"{THREADS_FROM} discs, one below", 0, 4096),
+    "threads": Option(1, "threads of the kernel: above 1, kernel.advance_threads, which gives "
+                         "the same results to the bit; slower than one thread on the machines "
+                         "measured (docs/scaling.md)", 1, 4096),
     "check_step": Option(True, "refuse a step above the stable limit at build; false lets "
                                "stability studies run past it and see the run's own detectors "
                                "fire"),
@@ -258,11 +254,8 @@ class BallEngine:
         return StepReport(float(diag[4]), float(diag[5]), int(diag[3]))
 
     def threads(self) -> int:
-        """The kernel's threads for the bed as it is now: the option, or with 0 every core
-        numba has from THREADS_FROM discs on and one below."""
-        if self._threads_option:
-            return self._threads_option
-        return numba.config.NUMBA_NUM_THREADS if len(self._r) >= THREADS_FROM else 1
+        """The kernel's threads (engine option threads)."""
+        return self._threads_option
 
     def _error(self, code: int, diag: np.ndarray) -> SimulationError:
         """The SimulationError of kernel code `code` (diag: the kernel's diagnostics)."""
@@ -550,8 +543,7 @@ class BallEngine:
             "overlap_limit": self._overlap_limit,
             "rotation": self._rotation,
             "threads": self.threads(),
-            "threads_meaning": "the kernel's threads (option threads; 0 = every core from "
-                               f"{THREADS_FROM} discs); results do not depend on them",
+            "threads_meaning": "the kernel's threads; the results do not depend on them",
             "check_step": self._check_step,
             **platen_settings(self.scene, self._wmass, self._wdamp),
         }

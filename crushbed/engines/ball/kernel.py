@@ -709,10 +709,10 @@ def _copy2(src, dst):
             dst[i, k] = src[i, k]
 
 
-# The parts of a step that run across threads (advance's `par`): each part's items write only
-# their own rows, so what a step gives does not depend on the number of threads or on how
-# the items are shared among them. The serial path calls the same parts over the whole range.
-CHUNK = 256  # items a thread takes at a time
+# The parts of a step that advance_threads runs across threads: each part's items write only
+# their own rows, so what a step gives does not depend on the number of threads or on how the
+# items are shared among them.
+CHUNK = 1024  # items a thread takes at a time
 
 
 @njit(cache=True)
@@ -833,7 +833,7 @@ def advance_threads(
     # disc-wall contacts: state (0 apart, 1 touching, 2 escape), what each gave, and a second
     # buffer of the shear and normal springs (the step reads the old, writes the new)
     wtouch = np.zeros((n, nw), np.int8)
-    wout = np.zeros((n, nw, 10))
+    wout = np.empty((n, nw, 10))  # read only where wtouch is 1: pages never written cost nothing
     wfs_in = wfs
     wfn_in = wfn
     in_caller = True  # wfs, wfn are the caller's arrays

@@ -1,0 +1,248 @@
+"""How each engine's cost grows with the bed: seconds per disc-cycle and peak memory at 1,000 /
+10,000 / 100,000 / 1,000,000 dense discs, every engine side by side, in one run. Prints a
+table; writes docs/figures/scaling.png (log-log) and docs/scaling.csv.
+
+    python benchmarks/bench_scale.py            # 1,000 to 100,000 discs
+    python benchmarks/bench_scale.py --full     # and 1,000,000
+    python benchmarks/bench_scale.py --quick    # 1,000 and 10,000 (a smoke run)
+
+The beds: the standard sizes scaled to N discs (build.dense.scaled_sizes), packed at random
+to a packing fraction of 0.80 by build.dense.pack_discs in a box as wide as the scaled
+standard box, whose walls are the packing's region, then every radius grown by GROW (0.01 %),
+so that neighbours press on each other: a dense bed in contact from the first cycle, without
+wall travel. One packing per size, shared by every engine through a file.
+
+Each (engine, N) runs in a fresh process, so that its peak memory (the process's maximum
+resident set, getrusage) is its own: the ball engine on 1 and 2 threads (engine option
+threads; the results are the same to the bit), pymunk as the standard scene sets it (one step
+per 2 cycles, the spring platen), and LAMMPS on 1 and 2 MPI ranks (mpirun -np 2, the mpich
+wheel's; its peak is the sum over the ranks). The top wall moves into the bed at the standard
+0.5 length units per time, without breakage; the engine is stepped a few cycles first (the
+kernel's compile, the first neighbour lists), then timed over a stretch sized to take about
+two seconds (5 steps at least); the figure is the median of 3 such stretches.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import os
+import resource
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+FRACTION = 0.80
+#: build.dense leaves neighbours a hair apart (no overlap); grown by this factor they press on
+#: each other, about 4 contacts a disc from the first cycle, as in a bed under load
+GROW = 1.0001
+SPEED = 0.5  # the standard scene's wall speed, length units per time
+CONFIGS = [  # (label, engine, ball threads, MPI ranks)
+    ("ball, 1 thread", "ball", 1, 1),
+    ("ball, 2 threads", "ball", 2, 1),
+    ("pymunk", "pymunk", 1, 1),
+    ("LAMMPS, 1 rank", "lammps", 1, 1),
+    ("LAMMPS, 2 ranks", "lammps", 1, 2),
+]
+
+
+def scene_of(bed_file: Path, engine: str, threads: int):
+    """The standard scene's materials, step and damping on the packed bed of `bed_file`, its box
+    the packing's region, the top wall moving in at SPEED, no breakage."""
+    from crushbed.build.generate import box_walls
+    from crushbed.build.scene import load_scene
+    from crushbed.model import Bed, Breakage, LoadStep, Scene
+
+    std = load_scene("standard")
+    z = np.load(bed_file)
+    x0, x1, y0, y1 = (float(v) for v in z["region"])
+    options = {**std.engine_options, "ball": {**std.engine_options.get("ball", {}),
+                                              "threads": threads}}
+    return Scene(
+        name=f"dense_{len(z['r'])}", bed=Bed(z["x"], GROW * z["r"], 0),
+        walls=box_walls(x0, x1, y0, y1, 1), materials=std.materials, timestep=std.timestep,
+        damping=std.damping, breakage=Breakage(enabled=False), velocity_cap=std.velocity_cap,
+        loading=[LoadStep(0, "top", (0.0, -SPEED))], sample_interval=500,
+        engine_options=options, engine=engine,
+    )
+
+
+def worker(engine_name: str, threads: int, bed_file: Path) -> None:
+    """One (engine, N) in this process: print its seconds per disc-cycle and peak memory."""
+    from crushbed.engines import make_engine
+
+    scene = scene_of(bed_file, engine_name, threads)
+    engine = make_engine(scene, engine_name)
+    n = engine.n
+    top = scene.wall_index("top")
+    engine.set_wall_motion(top, (0.0, -SPEED), 0.0)
+    k = getattr(engine, "cycles_per_step", 1)
+    engine.step(2 * k)  # compile, first lists
+    t = time.perf_counter()
+    engine.step(2 * k)
+    per_cycle = (time.perf_counter() - t) / (2 * k)
+    # about 2 s a timing, and never fewer than 5 steps (one step's figure is its first call's)
+    cycles = max(5 * k, int(round(2.0 / max(per_cycle, 1e-9) / k)) * k)
+    if "PMI_RANK" in os.environ:  # every rank must step alike (LAMMPS's calls are collective)
+        from mpi4py import MPI
+
+        cycles = MPI.COMM_WORLD.bcast(cycles, root=0)
+    times, rebuilds = [], 0
+    for _ in range(3):
+        t = time.perf_counter()
+        report = engine.step(cycles)
+        times.append((time.perf_counter() - t) / cycles)
+        rebuilds += report.rebuilds
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # kB on Linux
+    out = {"n": n, "s_per_disc_cycle": statistics.median(times) / n, "cycles": cycles,
+           "peak_mb": rss, "contacts_per_disc": len(engine.contacts()) / n,
+           "rebuilds_per_cycle": rebuilds / (3 * cycles)}
+    rank = int(os.environ.get("PMI_RANK", "0") or 0)
+    print("RESULT " + json.dumps({**out, "rank": rank}), flush=True)
+
+
+def pack(n: int, folder: Path, seed: int = 0) -> tuple[Path, float]:
+    """The dense bed of n scaled standard discs, in a file; and the seconds it took."""
+    from crushbed.build.dense import dense_region, pack_discs, scaled_sizes
+    from crushbed.build.generate import STANDARD_SIZES, scaled_box
+
+    sizes = scaled_sizes(STANDARD_SIZES, n)
+    x0, x1, y0, _ = scaled_box(n)
+    t = time.perf_counter()
+    packed = pack_discs(sizes, dense_region(sizes, FRACTION, x0, x1, y0), seed)
+    took = time.perf_counter() - t
+    path = folder / f"bed_{n}.npz"
+    np.savez(path, x=packed.x, r=packed.r, region=np.array(packed.region))
+    return path, took
+
+
+def measure(engine: str, threads: int, ranks: int, bed: Path) -> dict | None:
+    """Run `worker` in a fresh process (under mpirun for ranks > 1): its result, or None with
+    the reason printed when the engine is not installed or fails."""
+    cmd = [sys.executable, __file__, "--worker", engine, str(threads), str(bed)]
+    if ranks > 1:
+        mpirun = shutil.which("mpirun", path=str(Path(sys.executable).parent))
+        if mpirun is None:
+            print(f"    (no mpirun beside {sys.executable}: LAMMPS on {ranks} ranks skipped)")
+            return None
+        cmd = [mpirun, "-np", str(ranks)] + cmd
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    p = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=ROOT)
+    results = [json.loads(line[7:]) for line in p.stdout.splitlines()
+               if line.startswith("RESULT ")]
+    if p.returncode != 0 or not results:
+        last = (p.stderr.strip().splitlines() or ["no output"])[-1]
+        print(f"    ({engine}, {threads} thread(s), {ranks} rank(s) failed: {last})")
+        return None
+    first = min(results, key=lambda r: r["rank"])
+    return {**first, "peak_mb": sum(r["peak_mb"] for r in results)}
+
+
+def chart(rows: list[dict], path: Path) -> None:
+    from crushbed import plot
+
+    fig = plot.new_figure(11.0, 4.6)
+    speed, memory = fig.subplots(1, 2)
+    for label, *_ in CONFIGS:
+        mine = [r for r in rows if r["config"] == label and r["s_per_disc_cycle"]]
+        if not mine:
+            continue
+        n = [r["n"] for r in mine]
+        speed.plot(n, [r["s_per_disc_cycle"] for r in mine], marker="o", label=label)
+        memory.plot(n, [r["peak_mb"] for r in mine], marker="o", label=label)
+    for ax, what in ((speed, "seconds per disc-cycle"), (memory, "peak memory (MB)")):
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        plot.log_labels(ax.xaxis)  # y keeps matplotlib's labels: it spans under two decades
+        ax.set_xlabel("discs (dense bed, packing fraction 0.80)")
+        ax.set_ylabel(what)
+        ax.grid(True, which="major", alpha=0.4)
+    speed.legend(fontsize=8)
+    speed.set_title("cost per disc-cycle (flat = linear in N)")
+    memory.set_title("peak resident memory of the process")
+    plot.save(fig, path)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--quick", action="store_true", help="1,000 and 10,000 discs")
+    ap.add_argument("--full", action="store_true", help="up to 1,000,000 discs")
+    ap.add_argument("--pymunk-million", action="store_true",
+                    help="with --full, pymunk at a million discs too (over 13 minutes)")
+    ap.add_argument("--chart", action="store_true",
+                    help="only draw docs/figures/scaling.png again from docs/scaling.csv")
+    ap.add_argument("--worker", nargs=3, metavar=("ENGINE", "THREADS", "BED"),
+                    help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.worker:
+        worker(args.worker[0], int(args.worker[1]), Path(args.worker[2]))
+        return
+    if args.chart:
+        with open(ROOT / "docs" / "scaling.csv") as f:
+            rows = [{k: (float(v) if v not in ("", "None") and k != "config" else
+                         (None if v in ("", "None") else v)) for k, v in r.items()}
+                    for r in csv.DictReader(f)]
+        chart(rows, ROOT / "docs" / "figures" / "scaling.png")
+        return
+    sizes = [1000, 10000] if args.quick else [1000, 10000, 100000]
+    if args.full:
+        sizes.append(1000000)
+    load = os.getloadavg()[0]
+    print(f"bench_scale: {os.cpu_count()} cores, load {load:.2f}; dense beds at {FRACTION}")
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for n in sizes:
+            bed, took = pack(n, Path(tmp))
+            print(f"  {n} discs packed in {took:.1f} s")
+            for label, engine, threads, ranks in CONFIGS:
+                if engine == "pymunk" and n > 100000 and not args.pymunk_million:
+                    # measured once: still stepping after 13 minutes, at 4.4 GB
+                    print(f"    {label:<16} skipped (a million Chipmunk bodies: over 13 "
+                          "minutes; --pymunk-million runs it)")
+                    res = None
+                else:
+                    res = measure(engine, threads, ranks, bed)
+                row = {"config": label, "n": n, "s_per_disc_cycle": None, "peak_mb": None,
+                       "contacts_per_disc": None, "cycles": None}
+                if res:
+                    row.update({k: res[k] for k in ("s_per_disc_cycle", "peak_mb",
+                                                    "contacts_per_disc", "cycles")})
+                    print(f"    {label:<16} {res['s_per_disc_cycle']:.3g} s per disc-cycle, "
+                          f"{res['peak_mb']:.0f} MB, {res['contacts_per_disc']:.2f} contacts "
+                          f"a disc ({res['cycles']} cycles a timing)")
+                rows.append(row)
+    print("\n| discs | " + " | ".join(c[0] for c in CONFIGS) + " |")
+    print("|---|" + "---|" * len(CONFIGS))
+    for n in sizes:
+        cells = []
+        for label, *_ in CONFIGS:
+            r = next(r for r in rows if r["config"] == label and r["n"] == n)
+            cells.append("-" if r["s_per_disc_cycle"] is None else
+                         f"{r['s_per_disc_cycle']:.2g} s, {r['peak_mb']:.0f} MB")
+        print(f"| {n:,} | " + " | ".join(cells) + " |")
+    base = {r["n"]: r["s_per_disc_cycle"] for r in rows if r["config"] == CONFIGS[0][0]}
+    two = {r["n"]: r["s_per_disc_cycle"] for r in rows if r["config"] == CONFIGS[1][0]}
+    for n in sizes:
+        if base.get(n) and two.get(n):
+            print(f"ball speed-up on 2 threads at {n:,} discs: {base[n] / two[n]:.2f}x")
+    print(f"load {os.getloadavg()[0]:.2f} at the end")
+    if not args.quick:
+        with open(ROOT / "docs" / "scaling.csv", "w", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=list(rows[0]))
+            w.writeheader()
+            w.writerows(rows)
+        chart(rows, ROOT / "docs" / "figures" / "scaling.png")
+        print("wrote docs/scaling.csv, docs/figures/scaling.png")
+
+
+if __name__ == "__main__":
+    main()
