@@ -176,3 +176,23 @@ def test_threads(tmp_path):
     assert not errors
     for k in range(4):
         _check_png(tmp_path / f"f{k}.png")
+
+
+def test_log_axis_labels_are_plain_text_and_never_all_empty():
+    """The force curve's log axis is labelled without mathtext (plot.log_labels): decades as
+    10 with superscript digits, and, on an axis showing less than a decade, its minor ticks."""
+    assert plot._power_of_ten(1e9) == "10\u2079"
+    assert plot._power_of_ten(1e-3) == "10\u207b\u00b3"
+    assert plot._power_of_ten(3e9) == ""
+    fig = plot.new_figure(4, 3)
+    ax = fig.add_subplot()
+    ax.set_yscale("log")
+    plot.log_labels(ax.yaxis)
+    ax.set_ylim(2e9, 6e9)
+    fig.canvas.draw()
+    labels = [t.get_text() for t in ax.yaxis.get_ticklabels(which="both") if t.get_text()]
+    assert "2x10\u2079" in labels and all("$" not in t for t in labels)
+    ax.set_ylim(1e3, 1e10)
+    fig.canvas.draw()
+    labels = [t.get_text() for t in ax.yaxis.get_ticklabels(which="both") if t.get_text()]
+    assert "10\u2076" in labels and not any("x10" in t for t in labels)

@@ -24,7 +24,7 @@ from matplotlib.collections import EllipseCollection, LineCollection
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
-from matplotlib.ticker import FuncFormatter, NullFormatter
+from matplotlib.ticker import FuncFormatter
 
 from crushbed.physics.contacts import Contacts
 
@@ -106,9 +106,18 @@ def _power_of_ten(value: float, _pos=None) -> str:
 
 
 def log_labels(axis) -> None:
-    """Label a log axis's decades in plain text (`_power_of_ten`), the minor ticks unlabelled."""
+    """Label a log axis's decades in plain text (`_power_of_ten`); its minor ticks too (as
+    2x10⁹) when it shows less than a decade, so that some label is always on it."""
+
+    def minor(value: float, _pos=None) -> str:
+        lo, hi = sorted(axis.get_view_interval())
+        if value <= 0 or lo <= 0 or hi / lo >= 10.0:
+            return ""
+        exponent = int(np.floor(np.log10(value)))
+        return f"{value / 10.0 ** exponent:.2g}x10" + str(exponent).translate(_SUPERSCRIPT)
+
     axis.set_major_formatter(FuncFormatter(_power_of_ten))
-    axis.set_minor_formatter(NullFormatter())
+    axis.set_minor_formatter(FuncFormatter(minor))
 
 
 def save(fig: Figure, path: str | Path, tight: bool = True) -> Path:
