@@ -15,11 +15,11 @@ import dataclasses
 import numba
 import numpy as np
 import pytest
+from test_stability import _fired_disc
 
 from crushbed.build.scene import load_scene
 from crushbed.errors import SceneError, SimulationError
 from crushbed.sim.simulation import Simulation
-from tests.test_stability import _fired_disc
 
 pytestmark = pytest.mark.skipif(
     numba.config.NUMBA_NUM_THREADS < 2,
