@@ -230,7 +230,9 @@ def force_curve(
     ax.legend(handles=handles, loc="upper left", fontsize=9, framealpha=0.9)
     if title:
         ax.set_title(title)
-    # the default margins hold this layout: no second draw to crop it (bbox "tight")
+    # fixed margins that hold this layout (the top one leaves room for the displacement axis
+    # and the title): no second draw to crop it (bbox "tight")
+    fig.subplots_adjust(left=0.11, right=0.89, bottom=0.11, top=0.83)
     return save(fig, path, tight=False)
 
 
