@@ -47,6 +47,7 @@ from crushbed.build.generate import (
     _check_region,
     _check_sizes,
     _memory,
+    scaled_sizes,  # the general form of generate.scaled_standard_sizes; in __all__ here too
 )
 from crushbed.errors import SceneError
 
@@ -347,24 +348,6 @@ def _radii(sizes: list[tuple[float, int]]) -> np.ndarray:
 
 def _area(sizes: list[tuple[float, int]]) -> float:
     return sum(math.pi * radius * radius * count for radius, count in sizes)
-
-
-def scaled_sizes(sizes, n_discs: int) -> list[tuple[float, int]]:
-    """The size distribution `sizes` ((radius, count) pairs) scaled to `n_discs` discs: the same
-    radii, counts in the same proportions rounded by largest remainder so that they add up to
-    `n_discs`; sizes whose count rounds to zero are left out."""
-    sizes = _check_sizes(sizes)
-    if not (isinstance(n_discs, numbers.Integral) and not isinstance(n_discs, bool)):
-        raise SceneError(f"the number of discs must be an integer, got {n_discs!r}")
-    if n_discs < 1:
-        raise SceneError(f"the number of discs must be positive, got {n_discs}")
-    total = sum(c for _, c in sizes)
-    exact = [c * n_discs / total for _, c in sizes]
-    counts = [math.floor(e) for e in exact]
-    short = n_discs - sum(counts)
-    for k in sorted(range(len(exact)), key=lambda k: counts[k] - exact[k])[:short]:
-        counts[k] += 1
-    return [(r, c) for (r, _), c in zip(sizes, counts, strict=True) if c > 0]
 
 
 def dense_region(sizes, fraction: float, x0: float, x1: float,

@@ -237,23 +237,28 @@ def box_walls(x0: float, x1: float, y0: float, y1: float, material: int) -> list
     ]
 
 
-def scaled_standard_sizes(n_discs: int) -> list[tuple[float, int]]:
-    """The standard size distribution (5:10:40:45 per 100) scaled to `n_discs` discs.
-
-    Counts are rounded by largest remainder so that they add up to `n_discs`; sizes whose count
-    rounds to zero are left out.
-    """
+def scaled_sizes(sizes, n_discs: int) -> list[tuple[float, int]]:
+    """The size distribution `sizes` ((radius, count) pairs) scaled to `n_discs` discs: the same
+    radii, counts in the same proportions rounded by largest remainder so that they add up to
+    `n_discs`; sizes whose count rounds to zero are left out."""
+    sizes = _check_sizes(sizes)
     if not (isinstance(n_discs, numbers.Integral) and not isinstance(n_discs, bool)):
-        raise SceneError(f"n_discs must be an integer, got {n_discs!r}")
+        raise SceneError(f"the number of discs must be an integer, got {n_discs!r}")
     if n_discs < 1:
-        raise SceneError(f"n_discs must be positive, got {n_discs}")
-    total = sum(c for _, c in STANDARD_SIZES)
-    exact = [c * n_discs / total for _, c in STANDARD_SIZES]
+        raise SceneError(f"the number of discs must be positive, got {n_discs}")
+    total = sum(c for _, c in sizes)
+    exact = [c * n_discs / total for _, c in sizes]
     counts = [math.floor(e) for e in exact]
     short = n_discs - sum(counts)
     for k in sorted(range(len(exact)), key=lambda k: counts[k] - exact[k])[:short]:
         counts[k] += 1
-    return [(r, c) for (r, _), c in zip(STANDARD_SIZES, counts, strict=True) if c > 0]
+    return [(r, c) for (r, _), c in zip(sizes, counts, strict=True) if c > 0]
+
+
+def scaled_standard_sizes(n_discs: int) -> list[tuple[float, int]]:
+    """The standard size distribution (5:10:40:45 per 100) scaled to `n_discs` discs
+    (`scaled_sizes`)."""
+    return scaled_sizes(STANDARD_SIZES, n_discs)
 
 
 def _scale(n_discs: int) -> float:
