@@ -643,6 +643,34 @@ def _corrects(lo, hi, sweep, solve):
             dq[i, 2] = dq0[i, 2] + c2
 
 
+@njit(cache=True, inline="always")
+def _cap_and_budget(vxo, vyo, wo, vx, vy, wi, m, inertia, sfx, sfy, smz, h, alpha, gx, gy,
+                    vcap):
+    """A disc's step after its velocity update (vx, vy, wi) from (vxo, vyo, wo): the velocity
+    cap (5.8.3), and the step's shares of the energy budget (see advance). The cap is an
+    impulse m (v_capped - v) at the step's end; the disc moves at the capped velocity, so every
+    force's work is at the mid-step velocity between the old and the capped one. Returns the
+    capped (vx, vy), gravity's work, global damping's loss, the dashpots' part (what the
+    disc's kinetic energy change leaves after the springs, gravity, damping and the cap) and
+    the cap's cut. Scalars only, so inlining it costs nothing."""
+    vxu = vx
+    vyu = vy
+    if vcap > 0.0:
+        vx = min(max(vx, -vcap), vcap)
+        vy = min(max(vy, -vcap), vcap)
+    mvx = 0.5 * (vxo + vx)
+    mvy = 0.5 * (vyo + vy)
+    mw = 0.5 * (wo + wi)
+    total = m * ((vx - vxo) * mvx + (vy - vyo) * mvy) + inertia * (wi - wo) * mw
+    grav = h * m * (gx * mvx + gy * mvy)
+    # global damping's force is -alpha m times the mean of the old and uncapped velocity
+    glob = h * alpha * (m * (0.5 * (vxo + vxu) * mvx + 0.5 * (vyo + vyu) * mvy)
+                        + inertia * mw * mw)
+    spring = h * (sfx * mvx + sfy * mvy + smz * mw)
+    cap = m * ((vxu - vx) * mvx + (vyu - vy) * mvy)
+    return vx, vy, grav, glob, total + cap - spring - grav + glob, cap
+
+
 @njit(cache=True)
 def _moves(lo, hi, discs, forces, h, da, db, alpha, gx, gy, vcap, rotation, implicit, sweeps,
                solve, vnew, terms):
@@ -674,28 +702,12 @@ def _moves(lo, hi, discs, forces, h, da, db, alpha, gx, gy, vcap, rotation, impl
             vx = (v[i, 0] * da + h * fx[i] / mass[i]) * db
             vy = (v[i, 1] * da + h * fy[i] / mass[i]) * db
             wi = (w[i] * da + h * mz[i] / inertia[i]) * db if rotation else 0.0
-        # the cap, an impulse m (v_capped - v) at the step's end: the disc moves at the capped
-        # velocity, so every force's work is at the mid-step velocity between the old and the
-        # capped one (see advance)
-        vxu = vx
-        vyu = vy
-        if vcap > 0.0:
-            vx = min(max(vx, -vcap), vcap)
-            vy = min(max(vy, -vcap), vcap)
-        mvx = 0.5 * (vxo + vx)
-        mvy = 0.5 * (vyo + vy)
-        mw = 0.5 * (wo + wi)
-        total = (mass[i] * ((vx - vxo) * mvx + (vy - vyo) * mvy)
-                 + inertia[i] * (wi - wo) * mw)
-        grav = h * mass[i] * (gx * mvx + gy * mvy)
-        # global damping's force is -alpha m times the mean of the old and uncapped velocity
-        glob = h * alpha * (mass[i] * (0.5 * (vxo + vxu) * mvx + 0.5 * (vyo + vyu) * mvy)
-                            + inertia[i] * mw * mw)
-        spring = h * (sfx[i] * mvx + sfy[i] * mvy + smz[i] * mw)
-        cap = mass[i] * ((vxu - vx) * mvx + (vyu - vy) * mvy)
+        vx, vy, grav, glob, dash, cap = _cap_and_budget(
+            vxo, vyo, wo, vx, vy, wi, mass[i], inertia[i], sfx[i], sfy[i], smz[i], h, alpha,
+            gx, gy, vcap)
         terms[i, 0] = grav
         terms[i, 1] = glob
-        terms[i, 2] = total + cap - spring - grav + glob
+        terms[i, 2] = dash
         terms[i, 3] = cap
         vnew[i, 0] = vx
         vnew[i, 1] = vy
@@ -1449,28 +1461,12 @@ def advance(
                 vx = (v[i, 0] * da + h * fx[i] / mass[i]) * db
                 vy = (v[i, 1] * da + h * fy[i] / mass[i]) * db
                 wi = (w[i] * da + h * mz[i] / inertia[i]) * db if rotation else 0.0
-            # the cap, an impulse m (v_capped - v) at the step's end: the disc moves at the
-            # capped velocity, so every force's work is at the mid-step velocity between the
-            # old and the capped one (see the docstring)
-            vxu = vx
-            vyu = vy
-            if vcap > 0.0:
-                vx = min(max(vx, -vcap), vcap)
-                vy = min(max(vy, -vcap), vcap)
-            mvx = 0.5 * (vxo + vx)
-            mvy = 0.5 * (vyo + vy)
-            mw = 0.5 * (wo + wi)
-            total = (mass[i] * ((vx - vxo) * mvx + (vy - vyo) * mvy)
-                     + inertia[i] * (wi - wo) * mw)
-            grav = h * mass[i] * (gx * mvx + gy * mvy)
-            # global damping's force is -alpha m times the mean of the old and uncapped velocity
-            glob = h * alpha * (mass[i] * (0.5 * (vxo + vxu) * mvx + 0.5 * (vyo + vyu) * mvy)
-                                + inertia[i] * mw * mw)
-            spring = h * (sfx[i] * mvx + sfy[i] * mvy + smz[i] * mw)
-            cap = mass[i] * ((vxu - vx) * mvx + (vyu - vy) * mvy)
+            vx, vy, grav, glob, dash, cap = _cap_and_budget(
+                vxo, vyo, wo, vx, vy, wi, mass[i], inertia[i], sfx[i], sfy[i], smz[i], h, alpha,
+                gx, gy, vcap)
             energy[0] += grav
             energy[1] += glob
-            energy[2] -= total + cap - spring - grav + glob
+            energy[2] -= dash
             energy[4] += cap
             if not (math.isfinite(vx) and math.isfinite(vy) and math.isfinite(wi)):
                 diag[0] = NAN
