@@ -81,6 +81,24 @@ def test_above_random_placement_where_AUTO_stops():
     assert (y1 - y0) / 250.0 == pytest.approx(0.54 / 0.78, abs=0.005)
 
 
+def test_neighbours_are_near_each_other_in_the_bed_order():
+    """pack_discs hands the discs back in rows (spatial_order), so a kernel reading both discs
+    of a contact reads memory it has just read. Two discs in contact are then no more apart in
+    the order than about two rows of the bed's discs (here 10,000 discs in 40 rows of 250; the
+    median measured is 2 apart, the most 530), where a random order puts them n / 3 apart."""
+    _, (x0, x1, y0, y1), p = dense(10000, 0.8)
+    touching = [(i, j) for i, j, g in gaps(p.x, p.r, 1e-3 * p.r.min())
+                if g < 1e-3 * min(p.r[i], p.r[j])]
+    rows = (y1 - y0) / (2.0 * p.r.max())
+    apart = np.array([abs(i - j) for i, j in touching])
+    assert np.median(apart) < 0.1 * len(p.r) / rows
+    assert np.max(apart) < 3 * len(p.r) / rows
+    shuffled = np.random.default_rng(0).permutation(len(p.r))
+    rank = np.argsort(shuffled)  # the same bed in random order: contacts n / 3 apart
+    assert np.median(np.abs(rank[[i for i, _ in touching]] - rank[[j for _, j in touching]])) \
+        > len(p.r) / 5
+
+
 def test_the_same_seed_gives_the_same_bed():
     sizes, region, p = dense(1000, 0.82)
     again = pack_discs(sizes, region, 0)

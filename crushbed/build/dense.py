@@ -492,8 +492,24 @@ def pack_discs(sizes, region, seed: int, *, tol: float = OVERLAP_TOL,
         raise _refusal(n, fraction, few, width / height, seed, tol,
                        _how(status, attempt, max_iterations))
     pair, wall = _overlap(x, radii, region)
-    return DensePacking(x, radii, region, fraction, max(pair, wall), int(iterations),
-                        attempt + 1)
+    order = spatial_order(x, 2.0 * big)
+    return DensePacking(x[order], radii[order], region, fraction, max(pair, wall),
+                        int(iterations), attempt + 1)
+
+
+def spatial_order(x: np.ndarray, row: float) -> np.ndarray:
+    """The order of the discs at centres `x` that keeps neighbours near each other in memory:
+    rows `row` high from the bottom, each row by x, the rows alternately left to right and
+    right to left (a snake). A kernel that reads both discs of each contact then reads memory
+    it has just read; in random order, from about 30,000 discs on, it waits on memory
+    instead (the ball kernel: 1.7x faster at 30,000 discs, 2-3x at 300,000 to 1,000,000,
+    benchmarks/bench_threads.py, docs/scaling.md)."""
+    x = np.asarray(x, dtype=float)
+    if len(x) == 0:
+        return np.zeros(0, np.int64)
+    rows = np.floor((x[:, 1] - x[:, 1].min()) / row).astype(np.int64)
+    along = np.where(rows % 2 == 0, x[:, 0], -x[:, 0])
+    return np.lexsort((along, rows))
 
 
 def _starts(radii, region, fraction, seed, tol, max_iterations):
