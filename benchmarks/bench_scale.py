@@ -54,7 +54,7 @@ CONFIGS = [  # (label, engine, ball threads, MPI ranks)
 ]
 
 
-def scene_of(bed_file: Path, engine: str, threads: int):
+def scene_of(bed_file: Path, engine: str, threads: int | str):
     """The standard scene's materials, step and damping on the packed bed of `bed_file`, its box
     the packing's region, the top wall moving in at SPEED, no breakage."""
     from crushbed.build.generate import box_walls

@@ -62,6 +62,13 @@ def pid(_task) -> int:
     return os.getpid()
 
 
+def kernel_threads_here(_task) -> int:
+    """The threads the ball kernel's threads = "auto" would take in this process."""
+    from crushbed.engines.ball.engine import auto_threads
+
+    return auto_threads()
+
+
 def require_distributed():
     """Dask's tests fail, never skip, without distributed: it is in the test extras."""
     try:
@@ -90,6 +97,12 @@ def test_serial_and_pool_give_the_same_crushbed_results_in_task_order(serial_res
 def test_results_follow_task_order_not_completion_order():
     assert run_many(square_late, [1, 2, 3, 4], workers=2) == [1, 4, 9, 16]
     assert run_many(square_late, [4, 1], workers=2) == [16, 1]
+
+
+def test_pool_workers_give_the_kernel_one_thread_each():
+    """The workers already run one task per core: a bed large enough for threads = "auto"
+    must not take every core in each of them at once."""
+    assert run_many(kernel_threads_here, range(2), workers=2) == [1, 1]
 
 
 def test_workers_1_and_a_single_task_run_in_this_process():
@@ -158,6 +171,7 @@ def test_bad_workers(workers):
 def test_dask_local_cluster_gives_the_serial_results(serial_results):
     require_distributed()
     assert run_many(short_run, SEEDS, workers=2, scheduler="local") == serial_results
+    assert run_many(kernel_threads_here, range(2), workers=2, scheduler="local") == [1, 1]
 
 
 def test_dask_collects_failures_and_passes_tuple_tasks_whole():

@@ -196,10 +196,19 @@ def _check_sendable(func) -> None:
         ) from exc
 
 
+def _one_kernel_thread() -> None:
+    """In a worker: the ball kernel's threads = "auto" takes one thread, as the workers
+    already run one task per core."""
+    from crushbed.engines import KERNEL_THREADS_CAP
+
+    os.environ[KERNEL_THREADS_CAP] = "1"
+
+
 def _run_pool(func, tasks, n, results, errors, counter) -> None:
     _check_sendable(func)
     context = multiprocessing.get_context(_START_METHOD)
-    with ProcessPoolExecutor(max_workers=n, mp_context=context) as pool:
+    with ProcessPoolExecutor(max_workers=n, mp_context=context,
+                             initializer=_one_kernel_thread) as pool:
         futures = {pool.submit(func, task): i for i, task in enumerate(tasks)}
         try:
             for future in as_completed(futures):
@@ -242,6 +251,7 @@ def _run_dask(func, tasks, workers, scheduler, results, errors, counter) -> None
             processes=True, dashboard_address=None,
         )
         with cluster, distributed.Client(cluster) as client:
+            client.run(_one_kernel_thread)
             _gather_dask(distributed, client, func, tasks, results, errors, counter)
         return
     if workers is not None:

@@ -153,20 +153,29 @@ def check_portable(state, scene: Scene | None = None, prefix: str = "engine/port
     return out
 
 
+#: the environment variable that caps a compiled kernel's threads = "auto" (the ensemble runner
+#: sets it to 1 in its workers, which already run one task per core)
+KERNEL_THREADS_CAP = "CRUSHBED_KERNEL_THREADS"
+
+
 @dataclass(frozen=True)
 class Option:
-    """One engine option: its default (whose type is the option's: bool, int or float), what
-    it means, and its range (inclusive bounds; `above` excludes `low` itself)."""
+    """One engine option: its default, what it means, and its range (inclusive bounds; `above`
+    excludes `low` itself). Its type (bool, int or float) is the default's, or the type of `low`
+    where the default is one of `words`, the strings it also takes (e.g. "auto")."""
 
-    default: bool | int | float
+    default: bool | int | float | str
     meaning: str
     low: float | None = None
     high: float | None = None
     above: bool = False
+    words: tuple[str, ...] = ()
 
     def check(self, key: str, value):
-        """`value` as this option's type, or a SceneError naming `key`."""
-        kind = type(self.default)
+        """`value` as this option's type (or one of its words), or a SceneError naming `key`."""
+        if isinstance(value, str) and value in self.words:
+            return value
+        kind = type(self.low) if isinstance(self.default, str) else type(self.default)
         ok = isinstance(value, bool) if kind is bool else (
             isinstance(value, numbers.Integral) and not isinstance(value, bool) if kind is int
             else isinstance(value, numbers.Real) and not isinstance(value, bool)
@@ -181,6 +190,7 @@ class Option:
                 what += f" {'>' if self.above else '>='} {self.low:g}"
             if kind is not bool and self.high is not None:
                 what += f" and <= {self.high:g}"
+            what += "".join(f" or {w!r}" for w in self.words)
             raise SceneError(f"engine option {key} must be {what} ({self.meaning}); "
                              f"got {value!r}")
         return kind(value)

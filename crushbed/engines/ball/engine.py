@@ -17,12 +17,15 @@ explicit ones.
 from __future__ import annotations
 
 import math
+import os
+import time
 
 import numba
 import numpy as np
 
-from crushbed.engines import Option, StepReport, check_portable, engine_options
-from crushbed.engines.ball import kernel
+from crushbed.engines import KERNEL_THREADS_CAP, Option, StepReport, check_portable, engine_options
+from crushbed.engines.ball import kernel, kernel_choice
+from crushbed.engines.ball.kernel_choice import KernelChoice
 from crushbed.errors import SceneError, SimulationError
 from crushbed.model import Scene, disc_masses
 from crushbed.physics import contacts as contacts_mod
@@ -46,13 +49,25 @@ OPTIONS = {
     "dashpot_sweeps": Option(1, "Jacobi sweeps of the implicit dashpots towards dashpots "
                                 "centred on both discs' velocities (0: each disc's own solve "
                                 "only)", 0, 20),
-    "threads": Option(1, "threads of the kernel: above 1, kernel.advance_threads, which gives "
-                         "the same results to the bit; slower than one thread on the machines "
-                         "measured (docs/scaling.md)", 1, 4096),
+    "threads": Option("auto", "threads of the kernel: above 1, kernel.advance_threads, which "
+                              "gives the same results to the bit; \"auto\": from "
+                              "20,000 discs on, whichever of 1 and all of the machine's "
+                              "threads times faster (kernel_choice.py, docs/scaling.md)",
+                     1, 4096, words=("auto",)),
     "check_step": Option(True, "refuse a step above the stable limit at build; false lets "
                                "stability studies run past it and see the run's own detectors "
                                "fire"),
 }
+
+def auto_threads() -> int:
+    """The threads "auto" may use here: numba's (NUMBA_NUM_THREADS), no more than the cores
+    this process may run on, nor than the variable KERNEL_THREADS_CAP names."""
+    threads = min(numba.config.NUMBA_NUM_THREADS, len(os.sched_getaffinity(0))
+                  if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1)
+    cap = os.environ.get(KERNEL_THREADS_CAP, "").strip()
+    if cap.isdigit() and int(cap) >= 1:
+        threads = min(threads, int(cap))
+    return max(1, threads)
 
 
 class BallEngine:
@@ -80,7 +95,9 @@ class BallEngine:
         self._skin = opts["skin"] * float(bed.r.min())
         self._rotation = opts["rotation"]
         self._threads_option = opts["threads"]
-        if self._threads_option > numba.config.NUMBA_NUM_THREADS:
+        self._choice = KernelChoice(auto_threads()) if self._threads_option == "auto" else None
+        if self._threads_option != "auto" and \
+                self._threads_option > numba.config.NUMBA_NUM_THREADS:
             raise SceneError(
                 f"engine option ball.threads = {self._threads_option} is more than the "
                 f"{numba.config.NUMBA_NUM_THREADS} threads numba has here (NUMBA_NUM_THREADS)")
@@ -232,6 +249,7 @@ class BallEngine:
         if threads > 1:
             numba.set_num_threads(threads)
         advance = kernel.advance_threads if threads > 1 else kernel.advance
+        n, started = self.n, time.perf_counter()
         self._pi, self._pj, self._pfs, self._pfn = advance(
             cycles * self._substeps, h, self._x, self._v, self._w, self._r, self._mass,
             self._inertia, self._kn, self._ks, self._mu, self._coh,
@@ -245,6 +263,8 @@ class BallEngine:
             self._x_force, self._wp_force, self._wang_force, self._wall_force,
             self._energy, self._wall_work, diag,
         )
+        if self._choice is not None:
+            self._choice.record(threads, time.perf_counter() - started, cycles, n)
         self._unevaluated = np.zeros(0, np.int64)
         code = int(diag[0])
         if code != kernel.OK:
@@ -254,7 +274,10 @@ class BallEngine:
         return StepReport(float(diag[4]), float(diag[5]), int(diag[3]))
 
     def threads(self) -> int:
-        """The kernel's threads (engine option threads)."""
+        """The kernel's threads for the next stretch (engine option threads; "auto": the
+        choice of kernel_choice.KernelChoice)."""
+        if self._choice is not None:
+            return self._choice.pick(self.n)
         return self._threads_option
 
     def _error(self, code: int, diag: np.ndarray) -> SimulationError:
@@ -542,8 +565,14 @@ class BallEngine:
             "skin": self._skin,
             "overlap_limit": self._overlap_limit,
             "rotation": self._rotation,
-            "threads": self.threads(),
-            "threads_meaning": "the kernel's threads; the results do not depend on them",
+            "threads": self._threads_option,
+            "threads_now": self.threads(),
+            **({"threads_timed": self._choice.summary()} if self._choice else {}),
+            "threads_meaning": "the kernel's threads (\"auto\": from "
+                               f"{kernel_choice.FLOOR} discs on, whichever of 1 and "
+                               f"{auto_threads()} times faster, threads_timed; threads_now: "
+                               "for the next stretch when this was written); the results do "
+                               "not depend on them",
             "check_step": self._check_step,
             **platen_settings(self.scene, self._wmass, self._wdamp),
         }
