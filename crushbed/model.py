@@ -65,7 +65,8 @@ class Range:
         return "finite" if self.finite else "any number"
 
 
-#: > 0; >= 0; > 0 and finite; >= 0 and finite.
+#: any finite number; > 0; >= 0; > 0 and finite; >= 0 and finite.
+FINITE = Range(finite=True)
 POSITIVE = Range(0.0, low_open=True)
 NON_NEGATIVE = Range(0.0)
 POSITIVE_FINITE = Range(0.0, low_open=True, finite=True)
@@ -435,6 +436,71 @@ class Platen:
         check_settings(self, "platen ")
 
 
+CELL_SIDES = ("x", "y", "xy")
+CELL_PATHS = ("none", "uniaxial", "isotropic", "biaxial", "shear")
+
+
+@dataclass(frozen=True)
+class Cell:
+    """A periodic cell: the bed repeats across its periodic sides (thesis Ch. 7, Fig. 7.1).
+
+    "Periodic boundaries eliminate boundary effects by simulating a particle bed of infinite
+    height and width in which discs only interact with one another, never with a rigid wall
+    ... Load is applied to the bed by shrinking the primary cell and appropriately scaling
+    down the positions of discs." The primary cell is [x0, x1) x [y0, y1); each side must be
+    at least twice the largest disc's diameter (so a disc meets one image of another at most).
+
+    Args:
+        x0, x1, y0, y1: the primary cell.
+        periodic: the sides that wrap: "x" (left and right; the bed is held by walls at the
+            bottom and top, which must then be horizontal), "y", or "xy" (no walls at all).
+        path: how the cell is loaded (a cell periodic along both sides): "none" (held at its
+            size), "uniaxial" (y shrinks at strain_rate, x is held: the strain path of the
+            thesis's box, whose top wall comes down between fixed sides), "isotropic" (both
+            sides shrink at strain_rate), "biaxial" (y shrinks at
+            strain_rate; x follows a servo that holds the cell's sxx at lateral_stress),
+            "shear" (pure shear at constant area: y shrinks at strain_rate, x lengthens so that
+            the area stays what it was).
+        strain_rate: the rate of y's shrinking, -d(ln Ly)/dt, 1/time.
+        start: the cycle the loading starts at.
+        lateral_stress: the biaxial path's sxx, force/length (compressive positive).
+        servo_gain: the fraction of the sxx error the servo corrects a step, (0, 1].
+        servo_rate_max: the servo's fastest strain rate either way, 1/time; 0: 10 strain_rate.
+    """
+
+    x0: float = setting(range=FINITE)
+    x1: float = setting(range=FINITE)
+    y0: float = setting(range=FINITE)
+    y1: float = setting(range=FINITE)
+    periodic: str = setting("xy", choices=CELL_SIDES)
+    path: str = setting("none", choices=CELL_PATHS)
+    strain_rate: float = setting(0.0, range=NON_NEGATIVE_FINITE)
+    start: int = setting(0, range=NON_NEGATIVE)
+    lateral_stress: float = setting(0.0, range=NON_NEGATIVE_FINITE)
+    servo_gain: float = setting(0.2, range=Range(0.0, 1.0, low_open=True))
+    servo_rate_max: float = setting(0.0, range=NON_NEGATIVE_FINITE, note="0: 10 strain_rate")
+
+    def __post_init__(self) -> None:
+        check_settings(self, "cell ")
+        if not (self.x1 > self.x0 and self.y1 > self.y0):
+            raise SceneError(f"cell [{self.x0:g}, {self.x1:g}] x [{self.y0:g}, {self.y1:g}] is "
+                             "empty: x1 must exceed x0 and y1 exceed y0")
+        if self.path != "none" and self.periodic != "xy":
+            raise SceneError(f"cell path {self.path!r} needs a cell periodic along both sides "
+                             f"(periodic = \"xy\"), not {self.periodic!r}: a walled side is "
+                             "loaded by its walls")
+        if self.path != "none" and self.strain_rate == 0.0:
+            raise SceneError(f"cell path {self.path!r} needs strain_rate > 0")
+
+    @property
+    def x_periodic(self) -> bool:
+        return "x" in self.periodic
+
+    @property
+    def y_periodic(self) -> bool:
+        return "y" in self.periodic
+
+
 @dataclass
 class Scene:
     """Everything needed to build and run a simulation (BALL's command file, Appendix C).
@@ -457,6 +523,7 @@ class Scene:
         engine_options: engine-specific settings.
         top_wall: name of the wall whose force is reported as top_force.
         platen: how the loading wall is driven (kinematic or through a spring).
+        cell: the periodic cell (None: none; walls and a cell's periodic side must not meet).
     """
 
     name: str
@@ -478,6 +545,7 @@ class Scene:
     engine_options: dict = field(default_factory=dict)
     top_wall: str = "top"
     platen: Platen = Platen()
+    cell: Cell | None = None
 
     def __post_init__(self) -> None:
         nm = len(self.materials)
@@ -499,6 +567,9 @@ class Scene:
         if self.walls and self.top_wall not in names:
             raise SceneError(f"top_wall {self.top_wall!r} is not a wall; walls are {names}")
         check_settings(self, "")
+        if self.cell is not None:
+            check_cell(self.cell, self.walls, self.bed)
+
 
     def wall_index(self, name: str) -> int:
         return [w.name for w in self.walls].index(name)
@@ -508,3 +579,42 @@ class Scene:
         """Index of the top wall (the one whose force the history reports); None without
         walls."""
         return self.wall_index(self.top_wall) if self.walls else None
+
+
+def check_cell(cell: Cell, walls: list[Wall], bed: Bed) -> None:
+    """The cell against the walls and the bed: each side at least twice the largest diameter,
+    no wall across a periodic side (a cell periodic in x takes horizontal walls that span it),
+    every disc's centre inside the primary cell."""
+    big = 2.0 * float(bed.r.max()) if len(bed.r) else 0.0
+    for side, length in (("x", cell.x1 - cell.x0), ("y", cell.y1 - cell.y0)):
+        if side in cell.periodic and length < 2.0 * big:
+            raise SceneError(
+                f"cell side {side} is {length:g} long, less than twice the largest disc's "
+                f"diameter {big:g}: a disc could touch two images of another (the nearest image "
+                f"is ambiguous); make it at least {2.0 * big:g}")
+    for w in walls:
+        if cell.periodic == "xy":
+            raise SceneError(f"wall {w.name!r} and the cell periodic along x and y: a cell "
+                             "periodic along both sides has no walls")
+        across = "x" if cell.periodic == "x" else "y"
+        along = 0.0 if across == "x" else 90.0
+        if abs(math.remainder(w.angle - along, 180.0)) > 1e-9:
+            raise SceneError(f"wall {w.name!r} (angle {w.angle:g}) crosses the cell's periodic "
+                             f"side {across}: in a cell periodic along {across} the walls must "
+                             f"run along it (angle {along:g} or {along + 180:g})")
+        ends = sorted([w.point[0 if across == "x" else 1],
+                       (w.point + w.length * w.direction)[0 if across == "x" else 1]])
+        lo, hi = (cell.x0, cell.x1) if across == "x" else (cell.y0, cell.y1)
+        if ends[0] > lo + 1e-9 * (hi - lo) or ends[1] < hi - 1e-9 * (hi - lo):
+            raise SceneError(f"wall {w.name!r} runs over [{ends[0]:g}, {ends[1]:g}] along "
+                             f"{across}, not across the whole periodic cell [{lo:g}, {hi:g}]: "
+                             "a disc crossing the side would find no wall")
+    x = bed.x
+    outside = np.flatnonzero(
+        ((x[:, 0] < cell.x0) | (x[:, 0] >= cell.x1)) & cell.x_periodic
+        | ((x[:, 1] < cell.y0) | (x[:, 1] >= cell.y1)) & cell.y_periodic)
+    if len(outside):
+        i = int(outside[0])
+        raise SceneError(f"disc {i} at ({x[i, 0]:g}, {x[i, 1]:g}) has its centre outside the "
+                         f"periodic cell [{cell.x0:g}, {cell.x1:g}) x [{cell.y0:g}, {cell.y1:g})"
+                         f"{f' (and {len(outside) - 1} more)' if len(outside) > 1 else ''}")

@@ -13,7 +13,8 @@ from collections.abc import Sequence
 import numpy as np
 
 from crushbed.errors import SceneError
-from crushbed.model import Bed, Scene, Wall, disc_masses
+from crushbed.model import Bed, Cell, Scene, Wall, disc_masses
+from crushbed.physics import periodic as periodic_mod
 from crushbed.physics.contacts import overlapping_pairs
 from crushbed.physics.timestep import frac_step
 
@@ -190,6 +191,39 @@ def check_overlaps(bed: Bed, tol: float = _DEFAULT_DISC_TOL) -> None:
         )
 
 
+
+def check_overlaps_across(bed: Bed, cell: Cell, tol: float = _DEFAULT_DISC_TOL) -> None:
+    """Check that no two discs overlap through the periodic cell's sides (by more than `tol`
+    times the smaller radius): a disc near one side against the image of a disc near the
+    opposite one.
+
+    Raises:
+        SceneError: naming the first such pair by index, and the side they meet across.
+    """
+    if len(bed.r) == 0:
+        return
+    lower, lengths, periodic = periodic_mod.sides(cell)
+    gx, of = periodic_mod.ghosts(bed.x, lower, lengths, periodic, 2.0 * float(bed.r.max()))
+    n = len(bed.r)
+    both = np.concatenate([bed.x, gx])
+    pairs = overlapping_pairs(both, np.concatenate([bed.r, bed.r[of]]), tol=tol)
+    pairs = pairs[(pairs[:, 0] < n) != (pairs[:, 1] < n)] if len(pairs) else pairs
+    if len(pairs) == 0:
+        return
+    a, b = sorted(int(v) for v in pairs[0])
+    i, j = a, int(of[b - n])
+    # each pair is found twice, i against j's image and j against i's
+    found = {tuple(sorted((int(min(p)), int(of[max(p) - n])))) for p in pairs.tolist()}
+    d = float(np.hypot(*(both[b] - both[a])))
+    overlap = bed.r[i] + bed.r[j] - d
+    across = " and ".join(s for s, k in (("x", 0), ("y", 1))
+                          if abs(both[b, k] - bed.x[j, k]) > 0)
+    raise SceneError(
+        f"discs {i} (x={bed.x[i, 0]:g}, y={bed.x[i, 1]:g}, r={bed.r[i]:g}) and {j} "
+        f"(x={bed.x[j, 0]:g}, y={bed.x[j, 1]:g}, r={bed.r[j]:g}) overlap across the periodic "
+        f"cell's side {across} by {overlap:g}, {overlap / min(bed.r[i], bed.r[j]):.1%} of the "
+        f"smaller radius (at most {tol:.0%} allowed)"
+        + (f" ({len(found) - 1} more pairs too)" if len(found) > 1 else ""))
 
 
 # ---------------------------------------------------------------------------------------------

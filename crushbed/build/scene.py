@@ -30,13 +30,19 @@ from typing import Any
 
 import numpy as np
 
-from crushbed.build.checks import check_bed_in_walls, check_overlaps, check_scales
+from crushbed.build.checks import (
+    check_bed_in_walls,
+    check_overlaps,
+    check_overlaps_across,
+    check_scales,
+)
 from crushbed.build.generate import box_walls, place_discs
 from crushbed.engines import ENGINES
 from crushbed.errors import SceneError
 from crushbed.model import (
     Bed,
     Breakage,
+    Cell,
     Damping,
     LoadStep,
     Material,
@@ -210,6 +216,7 @@ _SCHEMA = _Table(
         "breakage": _Table(_from_model(Breakage, criterion={"choices": CRITERIA})),
         "motion": _Table(_from_model(Scene, "velocity_cap", "gravity")),
         "platen": _Table(_from_model(Platen)),
+        "cell": _Table(_from_model(Cell), optional=True),
         "engine": _Free(nested=True),
     }
 )
@@ -669,6 +676,13 @@ def _check_overlaps(bed: Bed, ctx: _Ctx) -> None:
         raise ctx.error(None, str(e)) from None
 
 
+def _check_overlaps_across(bed: Bed, cell: Cell, ctx: _Ctx) -> None:
+    try:
+        check_overlaps_across(bed, cell)
+    except SceneError as e:
+        raise ctx.error(None, str(e)) from None
+
+
 # ---------------------------------------------------------------------------------------------
 # Building
 
@@ -769,6 +783,9 @@ def _build(cfg: dict, base_dir: Path, ctx: _Ctx, default_name: str) -> Scene:
     damping = _wrap(ctx, "[damping]", Damping, dm["global"], dm["contact"])
     strength = _wrap(ctx, "[breakage.strength]", Strength, **br["strength"])
     platen = _wrap(ctx, "[platen]", Platen, **cfg["platen"])
+    cell = _wrap(ctx, "[cell]", Cell, **cfg["cell"]) if cfg["cell"] is not None else None
+    if cell is not None and explicit:
+        _check_overlaps_across(bed, cell, ctx)
     breakage = _wrap(ctx, "[breakage]", Breakage, **{**br, "strength": strength})
     scene = _wrap(
         ctx,
@@ -792,6 +809,7 @@ def _build(cfg: dict, base_dir: Path, ctx: _Ctx, default_name: str) -> Scene:
         engine_options=dict(cfg["engine"]),
         top_wall=sc["top_wall"],
         platen=platen,
+        cell=cell,
     )
     try:
         check_scales(scene)

@@ -137,9 +137,10 @@ def run(args: argparse.Namespace) -> int:
         print(f"crushbed: warning: {w}", file=sys.stderr)
     if not args.quiet:
         h = sim.history()
-        print(f"crushbed: done in {sim.wall_seconds:.2f} s: cycle {sim.cycle}, "
-              f"top-wall force {h['top_force'][-1] + 0.0:.3g}, {sim.engine.n} discs "
-              f"({sim.n_broken} broken); outputs in {out}")
+        load = (f"cell stress syy {h['cell_syy'][-1] + 0.0:.3g}" if "cell_syy" in h and not
+                scene.walls else f"top-wall force {h['top_force'][-1] + 0.0:.3g}")
+        print(f"crushbed: done in {sim.wall_seconds:.2f} s: cycle {sim.cycle}, {load}, "
+              f"{sim.engine.n} discs ({sim.n_broken} broken); outputs in {out}")
     return 0
 
 

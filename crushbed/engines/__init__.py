@@ -256,6 +256,7 @@ FEATURES = {
     "cohesion": "a material with cohesion > 0",
     "spring_platen": "the spring platen (platen.mode = 'spring')",
     "gravity": "gravity",
+    "periodic_cell": "a periodic cell ([cell])",
 }
 
 #: The engines, by name: the one place they are listed.
@@ -267,7 +268,12 @@ ENGINES: dict[str, EngineEntry] = {
     "pymunk": EngineEntry("crushbed.engines.pymunk", "PymunkEngine",
                           frozenset({"spring_platen", "gravity"}),
                           "Chipmunk2D rigid bodies, contact impulses read as forces",
-                          {"cohesion": "Chipmunk's friction is pure Coulomb"},
+                          {"cohesion": "Chipmunk's friction is pure Coulomb",
+                           "periodic_cell": "Chipmunk's space has no periodic boundary; image "
+                                            "bodies would be separate bodies in its solver, "
+                                            "so a contact through a side would not move the "
+                                            "disc it images within the step "
+                                            "(docs/periodic.md)"},
                           loading=("spring", "a rigid bed has no stiffness of its own: a wall "
                                    "driven kinematically into the jammed bed gives the "
                                    "solver's forces, so the wall is a platen on a spring (a "
@@ -279,7 +285,10 @@ ENGINES: dict[str, EngineEntry] = {
                           {"cohesion": "LAMMPS's linear_history friction has no cohesion term",
                            "spring_platen": "its walls are LAMMPS regions moved kinematically; "
                                             "a platen would need the bed's force on it inside "
-                                            "each step"},
+                                            "each step",
+                           "periodic_cell": "not built yet: LAMMPS has periodic boxes and "
+                                            "fix deform, but crushbed's LAMMPS engine sets "
+                                            "up a walled box only"},
                           loading=("kinematic", "the thesis's wall, moved at its velocity: the "
                                    "contacts' stiffness makes the force"),
                           extra="lammps", requires="lammps"),
@@ -328,6 +337,8 @@ def needed_features(scene: Scene) -> set[str]:
         need.add("spring_platen")
     if any(g != 0 for g in scene.gravity):
         need.add("gravity")
+    if scene.cell is not None:
+        need.add("periodic_cell")
     return need
 
 

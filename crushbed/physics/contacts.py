@@ -18,6 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from crushbed.physics.periodic import nearest_image
+
 
 @dataclass(frozen=True)
 class Contacts:
@@ -132,6 +134,7 @@ def build(
     wall_fs: np.ndarray,
     wall_point: np.ndarray,
     wall_kn: np.ndarray,
+    cell: tuple | None = None,
 ) -> Contacts:
     """Per-disc records from an engine's raw contact lists (TEST + SORT).
 
@@ -141,15 +144,22 @@ def build(
         wall_disc, wall_index, wall_fn, wall_fs, wall_point: Q disc-wall contacts, the point
             where the disc touches the wall (Q, 2).
         wall_kn: normal stiffness of each wall (W,).
+        cell: in a periodic cell, its (lower corner, lengths, periodic sides)
+            (physics.periodic.sides): a pair is seen through the nearest image, and each disc's
+            row has the contact point on its own side of the cell.
     """
     n = len(r)
     pi = np.asarray(pair_i, np.int64)
     pj = np.asarray(pair_j, np.int64)
     d = x[pj] - x[pi]
+    if cell is not None:
+        d = nearest_image(d, cell[1], cell[2])
     dist = np.hypot(d[:, 0], d[:, 1])
     beta_i = np.degrees(np.arctan2(d[:, 1], d[:, 0]))
     # TEST: the contact point divides the centre line in the ratio of the radii.
     point = x[pi] + d * (r[pi] / (r[pi] + r[pj]))[:, None]
+    # disc j's row: the same point (in a periodic cell, its image on j's side)
+    point_j = point if cell is None else x[pj] - d * (r[pj] / (r[pi] + r[pj]))[:, None]
     overlap = r[pi] + r[pj] - dist
     share_i = kn[pj] / (kn[pi] + kn[pj])
 
@@ -166,7 +176,7 @@ def build(
     fn = np.concatenate([pair_fn, pair_fn, wall_fn]).astype(float)
     fs = np.concatenate([pair_fs, pair_fs, wall_fs]).astype(float)
     beta = wrap_degrees(np.concatenate([beta_i, beta_i + 180.0, beta_w]))
-    pts = np.concatenate([point, point, wp]).reshape(-1, 2)
+    pts = np.concatenate([point, point_j, wp]).reshape(-1, 2)
     indent = np.concatenate([overlap * share_i, overlap * (1 - share_i), overlap_w * share_w])
     order = np.argsort(disc, kind="stable")
     return Contacts(

@@ -48,6 +48,7 @@ __all__ = [
     "energy_budget",
     "force_curve",
     "network_segments",
+    "periodic_cell",
     "shear_curve",
 ]
 
@@ -148,8 +149,11 @@ def force_curve(
     title: str = "",
     x: str = "cycle",
     wall_y0: float | None = None,
+    y: str = "top_force",
 ) -> Path:
     """Top-wall force against calculation cycles, with the disc count (thesis Fig. 5.5).
+
+    With y = "cell_syy" (a periodic cell without walls) the cell's stress syy is drawn instead.
 
     The force (`top_force`, compressive positive) is drawn on a log axis, skipping non-positive
     samples (a linear axis is used if no sample is positive). The number of discs (`n_discs`) is
@@ -170,11 +174,13 @@ def force_curve(
     Returns:
         The path written.
     """
-    for key in (x, "top_force"):
+    for key in (x, y):
         if key not in history:
             raise KeyError(f"history has no column {key!r}; columns are {sorted(history)}")
     xv = np.asarray(history[x], float)
-    force = np.asarray(history["top_force"], float)
+    force = np.asarray(history[y], float)
+    what, unit = (("Top-wall force", "force units") if y == "top_force" else
+                  ("Cell stress syy", "force/length") if y == "cell_syy" else (y, "-"))
     scale = 1e3 if x == "cycle" else 1.0
     xs = xv / scale
 
@@ -183,12 +189,12 @@ def force_curve(
     positive = force > 0
     use_log = bool(positive.any())
     shown = np.where(positive, force, np.nan) if use_log else force
-    handles = [ax.plot(xs, shown, color=CURVE_COLOUR, lw=1.4, label="Top-wall force")[0]]
+    handles = [ax.plot(xs, shown, color=CURVE_COLOUR, lw=1.4, label=what)[0]]
     if use_log:
         ax.set_yscale("log")
         log_labels(ax.yaxis)
     ax.set_xlabel("Calculation cycles (x 10^3)" if x == "cycle" else x)
-    ax.set_ylabel("Top-wall force (force units)", color=CURVE_COLOUR)
+    ax.set_ylabel(f"{what} ({unit})", color=CURVE_COLOUR)
     ax.tick_params(axis="y", colors=CURVE_COLOUR, which="both")
     ax.grid(True, which="major", alpha=0.5)
     ax.grid(True, which="minor", alpha=0.15)
@@ -319,8 +325,10 @@ def network_segments(
 
     One segment per physical contact (`contacts.unique()` rows) that carries a compressive
     normal force (Fn > 0): disc-disc from centre to centre, disc-wall from the disc's centre to
-    the contact point. The width is proportional to Fn / max Fn, `MAX_WIDTH` points at the
-    maximum and at least `MIN_WIDTH`; contacts under `WEAK_FRACTION` of the maximum are dotted.
+    the contact point; a pair that meets across a periodic cell's side as two segments, each
+    disc's centre to the contact point on its side (not a line across the bed). The width is
+    proportional to Fn / max Fn, `MAX_WIDTH` points at the maximum and at least `MIN_WIDTH`;
+    contacts under `WEAK_FRACTION` of the maximum are dotted.
 
     Args:
         x: disc centres, shape (N, 2).
@@ -330,13 +338,19 @@ def network_segments(
         segments (K, 2, 2), widths (K,) in points, dotted (K,) bool.
     """
     x = np.asarray(x, float).reshape(-1, 2)
-    keep = contacts.unique() & (contacts.fn > 0)
+    pair = contacts.other >= 0
+    other = x[np.where(pair, contacts.other, 0)]
+    near = np.hypot(*(contacts.point - x[contacts.disc]).T) + np.hypot(
+        *(contacts.point - other).T)
+    # a pair whose contact point is off the line between the centres meets across a side
+    across = pair & (near > (1 + 1e-6) * np.hypot(*(other - x[contacts.disc]).T))
+    keep = (contacts.unique() | across) & (contacts.fn > 0)
     c = contacts.select(keep)
     if len(c) == 0:
         return np.zeros((0, 2, 2)), np.zeros(0), np.zeros(0, bool)
     start = x[c.disc]
-    wall = c.other < 0
-    end = np.where(wall[:, None], c.point, x[np.where(wall, 0, c.other)])
+    centre = (c.other >= 0) & ~across[keep]
+    end = np.where(centre[:, None], x[np.where(centre, c.other, 0)], c.point)
     segments = np.stack([start, end], axis=1)
     ratio = c.fn / c.fn.max()
     widths = np.maximum(MAX_WIDTH * ratio, MIN_WIDTH)
@@ -541,3 +555,69 @@ def shear_curve(
     if title:
         ax.set_title(title)
     return save(fig, path)
+
+
+def periodic_cell(
+    x: np.ndarray,
+    r: np.ndarray,
+    cell: Mapping[str, float],
+    path: str | Path,
+    fragment: np.ndarray | None = None,
+    title: str = "",
+) -> Path:
+    """The thesis's Fig. 7.1 from a run: the real (primary) cell and its eight images.
+
+    "Imagine a square (referred to henceforth as the real cell) containing a number of discs.
+    Surrounding the real cell are eight identical cells containing the same discs in the same
+    relative positions" (thesis Ch. 7). The real cell's discs are drawn as `bed` draws them
+    (fragments orange), the images paler, the cells' borders as lines (the real cell's thick).
+
+    Args:
+        x, r: the discs (N, 2), (N,), their centres in the real cell.
+        cell: the cell now, as BallEngine.cell() gives it (x0, y0, lx, ly).
+        path: PNG file to write.
+        fragment: (N,) bool, discs that are fragments.
+        title: figure title.
+    """
+    x = np.asarray(x, float).reshape(-1, 2)
+    r = np.asarray(r, float).reshape(-1)
+    frag = _mask(fragment, len(r))
+    x0, y0, lx, ly = (float(cell[k]) for k in ("x0", "y0", "lx", "ly"))
+    width = 8.0
+    height = float(np.clip(width * ly / lx, 3.0, 11.0))
+    fig = new_figure(width, height + 0.6)
+    ax = fig.add_subplot()
+    ax.set_aspect("equal")
+    pad = 0.04 * max(lx, ly)
+    ax.set_xlim(x0 - lx - pad, x0 + 2 * lx + pad)
+    ax.set_ylim(y0 - ly - pad, y0 + 2 * ly + pad)
+    face = np.where(frag, FRAGMENT_FACE, DISC_FACE)
+    for i in (-1, 0, 1):
+        for j in (-1, 0, 1):
+            real = i == 0 and j == 0
+            ax.add_collection(EllipseCollection(
+                2 * r, 2 * r, np.zeros(len(r)), units="xy", offsets=x + [i * lx, j * ly],
+                offset_transform=ax.transData, facecolors=face, edgecolors=DISC_EDGE,
+                linewidths=0.4, alpha=1.0 if real else 0.35, zorder=2 if real else 1))
+            ax.plot([x0 + i * lx + a for a in (0, lx, lx, 0, 0)],
+                    [y0 + j * ly + b for b in (0, 0, ly, ly, 0)],
+                    color=WALL_COLOUR if real else "0.45", lw=2.0 if real else 0.8,
+                    ls="-" if real else "--", zorder=3)
+            ax.text(x0 + (i + 0.5) * lx, y0 + (j + 1) * ly - 0.04 * ly,
+                    "real cell" if real else "image", ha="center", va="top", fontsize=9,
+                    color=WALL_COLOUR if real else "0.35", zorder=4,
+                    fontweight="bold" if real else "normal",
+                    bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "none",
+                          "pad": 1.5})
+    ax.set_xticks([])
+    ax.set_yticks([])
+    legend = [Patch(facecolor=DISC_FACE, edgecolor=DISC_EDGE,
+                    label=f"Original disc ({int((~frag).sum())})")]
+    if frag.any():
+        legend.append(Patch(facecolor=FRAGMENT_FACE, edgecolor=DISC_EDGE,
+                            label=f"Fragment ({int(frag.sum())})"))
+    fig.legend(handles=legend, loc="lower center", ncol=2, fontsize=9, frameon=False)
+    if title:
+        ax.set_title(title)
+    fig.subplots_adjust(left=0.02, right=0.98, bottom=0.08, top=0.94 if title else 0.99)
+    return save(fig, path, tight=False)

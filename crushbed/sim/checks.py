@@ -67,10 +67,11 @@ class EnergyCheck(Check):
         floor: energy below which nothing is judged (noise of a bed at rest).
     """
 
-    needs = frozenset({"discs", "walls", "wall_forces"})
+    needs = frozenset({"discs", "walls", "wall_forces", "cell"})
 
     def __init__(self, scene: Scene, factor: float = 10.0, floor: float = 1e-12) -> None:
         super().__init__(None)
+        self.cell_speed = 0.0  # the fastest the periodic cell's strain has moved an image
         self.materials = scene.materials
         self.gravity = np.asarray(scene.gravity, dtype=float)
         self.factor = factor
@@ -114,16 +115,24 @@ class EnergyCheck(Check):
                      else np.zeros(0))
             self.wall_speed = max(self.wall_speed, float(np.max(speed, initial=0.0)))
         self.wall_mid = mid
-        impacts = 0.5 * float(np.sum(self._m)) * (2.0 * self.wall_speed) ** 2
-        budget = (self.ke0 + self.work_in + impacts
+        # a periodic cell's strain works on the springs (its sum since the start), and moves
+        # the images of a disc as fast as the strain rate times the cell's side
+        cell = state.cell
+        cell_work = max(0.0, cell["work"]) if cell else 0.0
+        if cell:
+            self.cell_speed = max(self.cell_speed, abs(cell["exx"]) * cell["lx"],
+                                  abs(cell["eyy"]) * cell["ly"])
+        impacts = 0.5 * float(np.sum(self._m)) * (
+            (2.0 * self.wall_speed) ** 2 + self.cell_speed ** 2)
+        budget = (self.ke0 + self.work_in + impacts + cell_work
                   + max(0.0, self._gravity_work(state.discs["x"])))
         ke = state.report.kinetic_energy
         if ke > self.floor and ke > self.factor * max(budget, self.floor):
             raise SimulationError(
                 f"energy growth: kinetic energy {ke:.3g} is {ke / max(budget, 1e-300):.3g} times "
-                f"what the walls and gravity put in ({budget:.3g}): the step is above the "
-                "stable limit for these discs (a smaller FRAC or dt), or the bed is driven "
-                "faster than it can respond", "energy")
+                f"what the walls, the cell and gravity put in ({budget:.3g}): the step is "
+                "above the stable limit for these discs (a smaller FRAC or dt), or the bed is "
+                "driven faster than it can respond", "energy")
 
 
 class WallForceCheck(Check):

@@ -26,6 +26,15 @@ HISTORY_UNITS = {
     "substeps": "- (integration steps per cycle)",
 }
 
+#: The periodic cell's columns, after the history's own in a scene with a cell (model.Cell).
+CELL_UNITS = {
+    "cell_lx": "length (the primary cell's side along x)",
+    "cell_ly": "length",
+    "cell_sxx": "force/length (the cell's stress, contacts and motion, + compressive)",
+    "cell_syy": "force/length",
+    "cell_sxy": "force/length",
+}
+
 #: The energy budget's columns, after the force_<wall> columns (work_<wall> for each wall comes
 #: between energy_elastic and gravity_work). All force*length; the stored energies are as they
 #: are at the row, the rest summed since the run began. The budget: energy_kinetic +
@@ -42,6 +51,7 @@ ENERGY_UNITS = {
     "energy_breakage": "force*length (added to the springs by breaks: fragments' less parents')",
     "energy_fines": "force*length (added to the motion by breaks: fragments' less parents')",
     "energy_residual": "force*length (what the budget leaves unaccounted, from the first row)",
+    "work_cell": "force*length (by the periodic cell's strain on the contact springs, summed)",
 }
 #: The engine's energy() key of each loss column.
 LOSSES = {"loss_global_damping": "global_damping", "loss_contact_damping": "contact_damping",

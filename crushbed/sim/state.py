@@ -21,7 +21,7 @@ from crushbed.physics.walls import wall_normal_forces
 #: What an operation may ask of the engine: the discs (x, r, v, w, material), the contact
 #: records (SPEC 4), the wall forces (W, 2), the walls' end points and the energy budget's
 #: terms (`Engine.energy`).
-NEEDS = frozenset({"discs", "contacts", "wall_forces", "walls", "energy"})
+NEEDS = frozenset({"discs", "contacts", "wall_forces", "walls", "energy", "cell"})
 
 
 @dataclass
@@ -109,6 +109,8 @@ class State:
             got["walls"] = engine.wall_segments()
         if "energy" in needs:
             got["energy"] = engine.energy()
+        if "cell" in needs:  # the periodic cell (None: none, or an engine without cells)
+            got["cell"] = engine.cell() if hasattr(engine, "cell") else None
         return cls(_fetched=got, **kw)
 
     def fetched(self, name: str):
@@ -137,6 +139,11 @@ class State:
     @property
     def contacts(self) -> Contacts:
         return self._get("contacts")
+
+    @property
+    def cell(self) -> dict | None:
+        """The periodic cell (BallEngine.cell), None without one."""
+        return self._get("cell")
 
     @property
     def wall_forces(self) -> np.ndarray:

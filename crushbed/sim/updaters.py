@@ -25,21 +25,26 @@ class Loading(Updater):
     """
 
     def __init__(self, scene: Scene) -> None:
-        super().__init__(Cycles(s.cycle for s in scene.loading))
+        cell = [scene.cell.start] if scene.cell is not None else []
+        super().__init__(Cycles([*(s.cycle for s in scene.loading), *cell]))
         self.scene = scene
 
     def update(self, state: State, engine) -> bool:
         for s in self.scene.loading:
             if s.cycle == state.cycle:
                 engine.set_wall_motion(self.scene.wall_index(s.wall), s.velocity, s.spin)
+        if self.scene.cell is not None and self.scene.cell.start == state.cycle:
+            engine.set_cell_loading(True)
         return False
 
     def apply_through(self, engine, cycle: int) -> None:
-        """Put in force every step up to `cycle` (the latest one for each wall): at the start of
-        a run, or when it continues from a checkpoint."""
+        """Put in force every step up to `cycle` (the latest one for each wall; the cell's
+        path): at the start of a run, or when it continues from a checkpoint."""
         for s in sorted(self.scene.loading, key=lambda s: s.cycle):
             if s.cycle <= cycle:
                 engine.set_wall_motion(self.scene.wall_index(s.wall), s.velocity, s.spin)
+        if self.scene.cell is not None:
+            engine.set_cell_loading(self.scene.cell.start <= cycle)
 
 
 # A relaxed fragment may keep an overlap of this much of its radius even where its parent had

@@ -18,6 +18,7 @@ import numpy as np
 from crushbed.model import Bed, Scene
 from crushbed.physics.contacts import Contacts
 from crushbed.sim.history import (
+    CELL_UNITS,
     ENERGY_UNITS,
     EVENT_UNITS,
     HISTORY_UNITS,
@@ -64,6 +65,9 @@ class History(Writer):
         super().__init__(trigger)
         self.wall_names = [w.name for w in scene.walls]
         self.top = scene.top_index
+        self.has_cell = scene.cell is not None
+        if self.has_cell:
+            self.needs = self.needs | {"cell"}
         self.out = out
         self.rows: list[dict] = []
         self._log: CsvLog | None = None
@@ -92,6 +96,10 @@ class History(Writer):
         }
         for name, f in zip(self.wall_names, forces, strict=True):
             row[f"force_{name}"] = float(f)
+        if self.has_cell and state.cell is not None:
+            c = state.cell
+            row.update(cell_lx=c["lx"], cell_ly=c["ly"], cell_sxx=c["sxx"], cell_syy=c["syy"],
+                       cell_sxy=c["sxy"])
         row.update(self._energy(state))
         if self.rows:  # the columns stay the first row's (`engine_changed`)
             last = self.rows[-1]
@@ -117,6 +125,8 @@ class History(Writer):
             cols["energy_elastic"] = float(e["elastic"])
         for name, w in zip(self.wall_names, e["wall_work"], strict=True):
             cols[f"work_{name}"] = float(w)
+        if "cell_work" in e:
+            cols["work_cell"] = float(e["cell_work"])
         if "gravity_work" in e:
             cols["gravity_work"] = float(e["gravity_work"])
         for col, key in LOSSES.items():
@@ -158,7 +168,7 @@ class History(Writer):
             self._log.write(row)
 
     def _open(self, columns: list[str]) -> None:
-        units = dict(HISTORY_UNITS, **{f"force_{n}": "force, + compressive"
+        units = dict(HISTORY_UNITS, **CELL_UNITS, **{f"force_{n}": "force, + compressive"
                                        for n in self.wall_names},
                      **ENERGY_UNITS, **{f"work_{n}": "force*length (by the wall on the bed, "
                                         "summed)" for n in self.wall_names})
@@ -383,7 +393,8 @@ def snapshot(state: State, top: int | None, contacts: bool = True) -> Snapshot:
 
 class Figures(Writer):
     """At the end of each run call: the force/deflection curve (thesis Fig. 5.5) and the final
-    bed with its force network (Figs. 5.3, 5.12), as force_curve.png and bed_final.png."""
+    bed with its force network (Figs. 5.3, 5.12), as force_curve.png and bed_final.png; in a
+    periodic cell also the cell and its eight images (Fig. 7.1), cell_final.png."""
 
     def __init__(self, scene: Scene, history: History, out: Path) -> None:
         super().__init__(NEVER)
@@ -397,11 +408,17 @@ class Figures(Writer):
         if not self.history.rows:
             return
         columns = self.history.columns()
+        cell = "cell_syy" in columns and not state.walls  # a periodic cell, no walls
         plot.force_curve(columns, self.out / "force_curve.png",
-                         title=f"{self.name}: top-wall force and disc count")
+                         title=f"{self.name}: {'cell stress' if cell else 'top-wall force'} "
+                               "and disc count", y="cell_syy" if cell else "top_force")
         plot.energy_budget(columns, self.out / "energy.png",
                            title=f"{self.name}: where the work put into the bed went")
         d = state.discs
         plot.bed(d["x"], d["r"], state.walls, self.out / "bed_final.png",
                  contacts=state.contacts, fragment=state.records.generation > 0,
                  title=f"{self.name} at cycle {state.cycle}")
+        if state.cell is not None:  # the thesis's Fig. 7.1: the cell and its eight images
+            plot.periodic_cell(d["x"], d["r"], state.cell, self.out / "cell_final.png",
+                               fragment=state.records.generation > 0,
+                               title=f"{self.name}: the periodic cell at cycle {state.cycle}")

@@ -24,12 +24,13 @@ import numba
 import numpy as np
 
 from crushbed.engines import KERNEL_THREADS_CAP, Option, StepReport, check_portable, engine_options
-from crushbed.engines.ball import kernel, kernel_choice
+from crushbed.engines.ball import cell_kernel, kernel, kernel_choice
 from crushbed.engines.ball.kernel_choice import KernelChoice
 from crushbed.errors import SceneError, SimulationError
 from crushbed.model import Scene, disc_masses
 from crushbed.physics import contacts as contacts_mod
 from crushbed.physics import energy as energy_mod
+from crushbed.physics import periodic as periodic_mod
 from crushbed.physics.breakage import surviving_order
 from crushbed.physics.state_arrays import MAX_SUBSTEPS, StateArrays, check_discs, whole
 from crushbed.physics.timestep import critical_step, frac_step, stuck_spin_step
@@ -95,7 +96,12 @@ class BallEngine:
         self._skin = opts["skin"] * float(bed.r.min())
         self._rotation = opts["rotation"]
         self._threads_option = opts["threads"]
-        self._choice = KernelChoice(auto_threads()) if self._threads_option == "auto" else None
+        # the threaded kernel has no periodic cell: "auto" is then one thread
+        self._choice = KernelChoice(auto_threads()) \
+            if self._threads_option == "auto" and scene.cell is None else None
+        if scene.cell is not None and self._threads_option not in ("auto", 1):
+            raise SceneError(f"engine option ball.threads = {self._threads_option}: the "
+                             "threaded kernel has no periodic cell yet; use 1 (or \"auto\")")
         if self._threads_option != "auto" and \
                 self._threads_option > numba.config.NUMBA_NUM_THREADS:
             raise SceneError(
@@ -141,6 +147,8 @@ class BallEngine:
         self._wfs = np.zeros((self.n, nw))
         self._wfn = np.zeros((self.n, nw))
         self._xref = np.full_like(self._x, np.inf)  # forces a list build on the first step
+        self._cell = self._make_cell(scene.cell)
+        self._cell_loading = False  # the cell's path under way (set_cell_loading)
         self._x_force = self._x.copy()
         self._wp_force = self._wp.copy()
         self._wang_force = self._wang.copy()
@@ -169,6 +177,67 @@ class BallEngine:
                 f"smallest disc (mass {self._m_min():.4g}, stiffness {self._k_max():.4g}, "
                 f"contact damping {self._zeta}); use dt <= {limit:.4g} or dt = 'auto'"
             )
+
+    # ----------------------------------------------------------------- the periodic cell
+    def _make_cell(self, cell) -> np.ndarray:
+        """The kernel's `cell` array (cell_kernel) for the scene's Cell, held still."""
+        out = cell_kernel.empty()
+        if cell is None:
+            return out
+        out[cell_kernel.PX] = float(cell.x_periodic)
+        out[cell_kernel.PY] = float(cell.y_periodic)
+        out[cell_kernel.X0], out[cell_kernel.Y0] = cell.x0, cell.y0
+        out[cell_kernel.LX] = out[cell_kernel.LXREF] = cell.x1 - cell.x0
+        out[cell_kernel.LY] = out[cell_kernel.LYREF] = cell.y1 - cell.y0
+        out[cell_kernel.TARGET] = cell.lateral_stress
+        out[cell_kernel.GAIN] = cell.servo_gain
+        out[cell_kernel.RATE_MAX] = cell.servo_rate_max or 10.0 * cell.strain_rate
+        return out
+
+    def set_cell_loading(self, on: bool) -> None:
+        """Start (or stop) the cell's loading path (model.Cell.path) from the next step."""
+        self._cell_loading = bool(on) and self.scene.cell is not None
+
+    def _set_cell_rates(self, h: float) -> None:
+        """The strain rates of the cell's path for steps of length h (the servo, on the
+        biaxial path, sets exx itself in the kernel)."""
+        cell, c = self.scene.cell, self._cell
+        if cell is None:
+            return
+        rate = cell.strain_rate if self._cell_loading else 0.0
+        path = cell.path if self._cell_loading else "none"
+        c[cell_kernel.SERVO] = float(path == "biaxial")
+        c[cell_kernel.EYY] = -rate if path != "none" else 0.0
+        if path == "isotropic":
+            c[cell_kernel.EXX] = -rate
+        elif path == "shear":  # (1 + exx h)(1 + eyy h) = 1: the area kept to the bit's worth
+            c[cell_kernel.EXX] = rate / (1.0 - rate * h)
+        elif path in ("none", "uniaxial"):
+            c[cell_kernel.EXX] = 0.0
+        # twice the largest diameter, now (breaks only make discs smaller)
+        c[cell_kernel.LMIN] = 4.0 * float(self._r.max())
+
+    def cell(self) -> dict | None:
+        """The periodic cell now: its corner and sides, strain rates, stress (compressive
+        positive, the contacts' and the kinetic part over the cell's area) and the work its
+        strain has done on the contact springs; None without a cell."""
+        if self.scene.cell is None:
+            return None
+        c = self._cell
+        return {"x0": float(c[cell_kernel.X0]), "y0": float(c[cell_kernel.Y0]),
+                "lx": float(c[cell_kernel.LX]), "ly": float(c[cell_kernel.LY]),
+                "exx": float(c[cell_kernel.EXX]), "eyy": float(c[cell_kernel.EYY]),
+                "sxx": float(c[cell_kernel.SXX]), "syy": float(c[cell_kernel.SYY]),
+                "sxy": float(c[cell_kernel.SXY]), "work": float(c[cell_kernel.WORK])}
+
+    def _cell_geometry(self):
+        """(lower corner, lengths, periodic) of the cell now, for physics.periodic; None."""
+        if self.scene.cell is None:
+            return None
+        c = self._cell
+        return (np.array([c[cell_kernel.X0], c[cell_kernel.Y0]]),
+                np.array([c[cell_kernel.LX], c[cell_kernel.LY]]),
+                np.array([c[cell_kernel.PX] != 0.0, c[cell_kernel.PY] != 0.0]))
 
     # ----------------------------------------------------------------- disc arrays
     def _set_discs(self, x, r, v, w, material) -> None:
@@ -245,6 +314,7 @@ class BallEngine:
             return StepReport(0.0, 0.0, 0)
         diag = np.zeros(7)
         h = self._dt / self._substeps
+        self._set_cell_rates(h)
         threads = self.threads()
         if threads > 1:
             numba.set_num_threads(threads)
@@ -261,7 +331,7 @@ class BallEngine:
             float(self._gravity[0]), float(self._gravity[1]), self._overlap_limit,
             self._rotation, self._dashpot, self._sweeps,
             self._x_force, self._wp_force, self._wang_force, self._wall_force,
-            self._energy, self._wall_work, diag,
+            self._energy, self._wall_work, *((self._cell,) if threads == 1 else ()), diag,
         )
         if self._choice is not None:
             self._choice.record(threads, time.perf_counter() - started, cycles, n)
@@ -278,13 +348,19 @@ class BallEngine:
         choice of kernel_choice.KernelChoice)."""
         if self._choice is not None:
             return self._choice.pick(self.n)
-        return self._threads_option
+        return 1 if self._threads_option == "auto" else self._threads_option
 
     def _error(self, code: int, diag: np.ndarray) -> SimulationError:
         """The SimulationError of kernel code `code` (diag: the kernel's diagnostics)."""
         if code == kernel.NAN:
             return SimulationError(f"disc {int(diag[1])}: velocity became NaN or infinite",
                                    "nan")
+        if code == kernel.CELL:
+            return SimulationError(
+                f"the periodic cell shrank to {diag[2]:.4g}, below twice the largest disc's "
+                f"diameter {self._cell[cell_kernel.LMIN]:.4g}: a disc could now touch two "
+                "images of another; stop the loading earlier (fewer cycles or a lower "
+                "strain_rate)", "cell")
         if code == kernel.ESCAPE:
             return SimulationError(
                 f"disc {int(diag[1])} passed through wall {self.wall_names[int(diag[2])]!r} "
@@ -309,6 +385,7 @@ class BallEngine:
         return contacts_mod.build(
             x, self._r, self._kn, self._pi[live], self._pj[live], self._pfn[live],
             self._pfs[live], wd, wk, self._wfn[wd, wk], self._wfs[wd, wk], q, self._wkn,
+            cell=self._cell_geometry(),
         )
 
     def wall_forces(self) -> np.ndarray:
@@ -332,6 +409,9 @@ class BallEngine:
             return
         n_old = self.n
         keep = surviving_order(n_old, parents)
+        geometry = self._cell_geometry()
+        if geometry is not None:  # a fragment laid across a periodic side: its image inside
+            x = periodic_mod.wrap(x, *geometry)
         new_index = np.full(n_old, -1, np.int64)
         new_index[keep] = np.arange(len(keep))
         self._set_discs(
@@ -386,6 +466,8 @@ class BallEngine:
         state["timestep"] = np.array([self._dt, self._substeps], dtype=float)
         state["energy"] = self._energy.copy()
         state["wall_work"] = self._wall_work.copy()
+        if self.scene.cell is not None:
+            state["cell"] = self._cell.copy()
         return state
 
     @staticmethod
@@ -431,6 +513,17 @@ class BallEngine:
             # have neither: it starts from 0), both or a one-line error
             out["energy"] = a.get("energy", "f", (5,))
             out["wall_work"] = a.get("wall_work", "f", ("W",))
+        if a.has("cell") or (scene is not None and scene.cell is not None):
+            c = out["cell"] = a.get("cell", "f", (cell_kernel.SIZE,))
+            for k in (cell_kernel.LX, cell_kernel.LY, cell_kernel.LXREF, cell_kernel.LYREF):
+                if not c[k] > 0:
+                    a.fail("cell", f"entry {k} (a side of the cell) is {float(c[k])!r}, "
+                                   "not > 0")
+            if scene is not None and scene.cell is not None and (
+                    bool(c[cell_kernel.PX]) != scene.cell.x_periodic
+                    or bool(c[cell_kernel.PY]) != scene.cell.y_periodic):
+                a.fail("cell", "its periodic sides are not the scene's cell's "
+                               f"({scene.cell.periodic!r})")
         return out
 
     def set_state(self, state: dict[str, np.ndarray]) -> None:
@@ -445,6 +538,8 @@ class BallEngine:
         self._unevaluated = np.zeros(0, np.int64)  # the checkpoint's springs are stored
         self._energy = state.get("energy", np.zeros(5)).copy()
         self._wall_work = state.get("wall_work", np.zeros(len(self._wp))).copy()
+        if "cell" in state:
+            self._cell = state["cell"].copy()
         self._warn_stuck_spin()
 
     def energy(self) -> dict:
@@ -453,9 +548,12 @@ class BallEngine:
         kin = 0.5 * float(np.sum(self._mass * np.sum(self._v**2, axis=1))
                           + np.sum(self._inertia * self._w**2))
         g, glob, dash, slip, cap = (float(v) for v in self._energy)
-        return {"kinetic": kin, "elastic": self._springs(), "wall_work": self._wall_work.copy(),
-                "gravity_work": g, "global_damping": glob, "contact_damping": dash,
-                "slip": slip, "velocity_cap": cap}
+        out = {"kinetic": kin, "elastic": self._springs(), "wall_work": self._wall_work.copy(),
+               "gravity_work": g, "global_damping": glob, "contact_damping": dash,
+               "slip": slip, "velocity_cap": cap}
+        if self.scene.cell is not None:
+            out["cell_work"] = float(self._cell[cell_kernel.WORK])
+        return out
 
     def _springs(self) -> float:
         """The energy in the contact springs, such that its change is exactly the work the
@@ -472,7 +570,7 @@ class BallEngine:
         total = kernel.stored_spring_energy(
             self._x, self._v, self._w, self._r, self._ks, self._pi, self._pj, self._pfn,
             self._pfs, self._wp, self._wang, self._wlen, self._wvel, self._wspin, self._wks,
-            self._wfn, self._wfs, h)
+            self._wfn, self._wfs, h, self._cell)
         new = self._unevaluated
         if len(new):
             kn = self._kn

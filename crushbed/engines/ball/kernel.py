@@ -18,8 +18,12 @@ import math
 import numpy as np
 from numba import njit, prange
 
-# Codes returned in diag[0] when a step goes unphysical.
-OK, NAN, ESCAPE, OVERLAP = 0, 1, 2, 3
+from crushbed.engines.ball import cell_kernel as ck
+from crushbed.engines.ball.cell_kernel import image
+
+# Codes returned in diag[0] when a step goes unphysical (CELL: the periodic cell has shrunk
+# below twice the largest diameter, where a disc could touch two images of another).
+OK, NAN, ESCAPE, OVERLAP, CELL = 0, 1, 2, 3, 4
 
 # How the contact dashpots are integrated (advance's `dashpot`; docs/stability.md).
 EXPLICIT, IMPLICIT = 0, 1
@@ -137,11 +141,13 @@ def _slip_loss(trial, fs, k_s):
 
 @njit(cache=True)
 def stored_spring_energy(x, v, w, r, ks, pi, pj, pfn, pfs, wp, wang, wlen, wvel, wspin, wks,
-                         wfn, wfs, h):
+                         wfn, wfs, h, cell):
     """The energy in the springs of the contacts the last step evaluated, as its steps' work
     telescopes (BallEngine._springs): Fn d / 2 with d the overlap now, and Fs (Fs + k_s vt h)
-    / (2 k_s) with vt the sliding speed now, measured as `advance` measures them."""
+    / (2 k_s) with vt the sliding speed now, measured as `advance` measures them (through the
+    nearest images, with the cell's mean field, in a periodic cell)."""
     total = 0.0
+    periodic = cell[ck.PX] != 0.0 or cell[ck.PY] != 0.0
     for p in range(pi.shape[0]):
         fn = pfn[p]
         fs = pfs[p]
@@ -151,6 +157,9 @@ def stored_spring_energy(x, v, w, r, ks, pi, pj, pfn, pfs, wp, wang, wlen, wvel,
         j = pj[p]
         dx = x[j, 0] - x[i, 0]
         dy = x[j, 1] - x[i, 1]
+        if periodic:
+            dx = image(dx, cell[ck.LX], cell[ck.PX] != 0.0)
+            dy = image(dy, cell[ck.LY], cell[ck.PY] != 0.0)
         dist = math.sqrt(dx * dx + dy * dy)
         if dist == 0.0:
             continue
@@ -158,6 +167,9 @@ def stored_spring_energy(x, v, w, r, ks, pi, pj, pfn, pfs, wp, wang, wlen, wvel,
         ny = dy / dist
         rvx = v[j, 0] - v[i, 0]
         rvy = v[j, 1] - v[i, 1]
+        if periodic:
+            rvx += cell[ck.EXX] * dx
+            rvy += cell[ck.EYY] * dy
         vt = -rvx * ny + rvy * nx - w[i] * r[i] - w[j] * r[j]
         k_s = ks[i] * ks[j] / (ks[i] + ks[j])
         total += 0.5 * fn * (r[i] + r[j] - dist) + fs * (fs + k_s * vt * h) / (2.0 * k_s)
@@ -1089,7 +1101,7 @@ def advance(
     wmode, wmass, wspring, wdamp, wdrive, wdrive_vel,
     pi, pj, pfs, pfn, wfs, wfn, xref, skin,
     alpha, zeta, vcap, gx, gy, overlap_limit, rotation, dashpot, iterations,
-    x_force, wp_force, wang_force, wall_force, energy, wall_work, diag,
+    x_force, wp_force, wang_force, wall_force, energy, wall_work, cell, diag,
 ):
     """Advance `steps` steps of length h. Arrays are updated in place except the pair list, which
     is returned (it may be rebuilt). diag receives [code, disc, value, rebuilds, max_overlap_ratio,
@@ -1103,6 +1115,11 @@ def advance(
     wall_force (W,2) the force the bed puts on each wall in the last step.
 
     With rotation False the discs never spin (w stays 0): the cost of rotation can be measured.
+
+    `cell` (cell_kernel.SIZE,) is the periodic cell (cell_kernel's docstring): periodic along
+    none, one or both sides (then no walls cross those sides), strained at its rate each step,
+    its stress, its stiffness against a strain in x and its work written back; all zeros for a
+    scene without one, which then runs exactly as before.
 
     dashpot chooses how the contact dashpots enter the law of motion (docs/stability.md):
 
@@ -1178,16 +1195,31 @@ def advance(
     rebuilds = 0
     max_ratio = 0.0
     wf = np.zeros((nw, 2))
+    periodic = cell[ck.PX] != 0.0 or cell[ck.PY] != 0.0
+    px = cell[ck.PX] != 0.0
+    py = cell[ck.PY] != 0.0
+    reach = skin
+    for i in range(n):
+        reach = max(reach, 2.0 * r[i] + skin)
     for step in range(steps):
         diag[6] = step
         # Rebuild the Verlet list when any disc has moved more than half the skin.
-        far = 0.0
-        for i in range(n):
-            ddx = x[i, 0] - xref[i, 0]
-            ddy = x[i, 1] - xref[i, 1]
-            far = max(far, ddx * ddx + ddy * ddy)
-        if far > 0.25 * skin * skin:
-            pi, pj, pfs = build_pairs(x, r, skin, pi, pj, pfs, pi.shape[0])
+        if periodic:
+            stale = ck.list_is_stale(x, xref, cell, reach, skin)
+        else:
+            far = 0.0
+            for i in range(n):
+                ddx = x[i, 0] - xref[i, 0]
+                ddy = x[i, 1] - xref[i, 1]
+                far = max(far, ddx * ddx + ddy * ddy)
+            stale = far > 0.25 * skin * skin
+        if stale:
+            if periodic:
+                pi, pj, pfs = ck.build_pairs_cell(x, r, skin, cell, pi, pj, pfs, pi.shape[0])
+                cell[ck.LXREF] = cell[ck.LX]
+                cell[ck.LYREF] = cell[ck.LY]
+            else:
+                pi, pj, pfs = build_pairs(x, r, skin, pi, pj, pfs, pi.shape[0])
             pfn = np.zeros(pi.shape[0])
             if sweeps:
                 npair = pi.shape[0]
@@ -1213,12 +1245,17 @@ def advance(
             wp_force[:, :] = wp
             wang_force[:] = wang
         max_ratio = 0.0
+        # the cell's stress (contact part), stiffness against a strain in x, and work
+        cxx = cyy = cxy = kxx = cwork = 0.0
         # --- force-displacement, disc-disc (FORD) ---
         for p in range(pi.shape[0]):
             i = pi[p]
             j = pj[p]
             dx = x[j, 0] - x[i, 0]
             dy = x[j, 1] - x[i, 1]
+            if periodic:
+                dx = image(dx, cell[ck.LX], px)
+                dy = image(dy, cell[ck.LY], py)
             d2 = dx * dx + dy * dy
             reach = r[i] + r[j]
             if d2 >= reach * reach or d2 == 0.0:
@@ -1236,6 +1273,9 @@ def advance(
             ty = nx
             rvx = v[j, 0] - v[i, 0]
             rvy = v[j, 1] - v[i, 1]
+            if periodic:  # the cell's mean field between the two centres
+                rvx += cell[ck.EXX] * dx
+                rvy += cell[ck.EYY] * dy
             vn = rvx * nx + rvy * ny
             vt = rvx * tx + rvy * ty - w[i] * r[i] - w[j] * r[j]
             k_s = ks[i] * ks[j] / (ks[i] + ks[j])
@@ -1278,6 +1318,16 @@ def advance(
             fy[j] -= ey
             mz[i] += fs_t * r[i]
             mz[j] += fs_t * r[j]
+            if periodic:
+                # sigma = (1/A) sum f_j (x) d, f_j = -(ex, ey) the force on j: compressive +
+                cxx -= ex * dx
+                cyy -= ey * dy
+                cxy -= 0.5 * (ex * dy + ey * dx)
+                kxx += kn[i] * kn[j] / (kn[i] + kn[j]) * nx * nx * dx * dx
+                # the strain's part E d h of the relative motion, against the springs (at
+                # the mean of the rates of the half steps before and after: ck.EXX_BEFORE)
+                cwork += 0.5 * h * (sx * (cell[ck.EXX] + cell[ck.EXX_BEFORE]) * dx
+                                    + sy * (cell[ck.EYY] + cell[ck.EYY_BEFORE]) * dy)
         # --- force-displacement, disc-wall ---
         for k in range(nw):
             ux = math.cos(wang[k])
@@ -1354,6 +1404,10 @@ def advance(
                 # also the wall side of that dashpot's loss
                 wall_work[k] += h * (ex * wvx + ey * wvy)
                 energy[2] += h * ((ex - sx) * wvx + (ey - sy) * wvy)
+                if periodic:  # -(1/A) (q - x_i) (x) F on the disc
+                    cxx -= ddx * ex
+                    cyy -= ddy * ey
+                    cxy -= 0.5 * (ddx * ey + ddy * ex)
         if max_ratio > overlap_limit:
             diag[0] = OVERLAP
             diag[2] = max_ratio
@@ -1510,6 +1564,28 @@ def advance(
             wang[k] += h * wspin[k]
         if last:
             wall_force[:, :] = wf
+        if periodic:
+            # the cell's stress at this step, the kinetic part sum m v (x) v (of the velocities
+            # relative to the mean field) added; then the step's strain, and the servo's rate
+            area = cell[ck.LX] * cell[ck.LY]
+            for i in range(n):
+                cxx += mass[i] * v[i, 0] * v[i, 0]
+                cyy += mass[i] * v[i, 1] * v[i, 1]
+                cxy += mass[i] * v[i, 0] * v[i, 1]
+            cell[ck.SXX] = cxx / area
+            cell[ck.SYY] = cyy / area
+            cell[ck.SXY] = cxy / area
+            cell[ck.STIFF_X] = kxx / area
+            cell[ck.WORK] += cwork
+            ck.strain_and_wrap(x, cell, h)
+            cell[ck.EXX_BEFORE] = cell[ck.EXX]
+            cell[ck.EYY_BEFORE] = cell[ck.EYY]
+            if cell[ck.SERVO] != 0.0:
+                cell[ck.EXX] = ck.servo_rate(cell, h)
+            if (px and cell[ck.LX] < cell[ck.LMIN]) or (py and cell[ck.LY] < cell[ck.LMIN]):
+                diag[0] = CELL
+                diag[2] = min(cell[ck.LX] if px else math.inf, cell[ck.LY] if py else math.inf)
+                return pi, pj, pfs, pfn
     ke = 0.0
     for i in range(n):
         ke += 0.5 * mass[i] * (v[i, 0] ** 2 + v[i, 1] ** 2) + 0.5 * inertia[i] * w[i] ** 2
