@@ -270,3 +270,20 @@ def test_engines_without_a_periodic_cell_say_why():
         make_engine(scene, "pymunk")
     with pytest.raises(SceneError, match="threaded kernel has no periodic cell"):
         make_engine(load_scene("periodic", {"engine.ball.threads": 2}), "ball")
+
+
+def test_the_box_against_cell_study_runs_at_smoke_size(tmp_path, capsys, monkeypatch):
+    """scenarios/periodic_vs_box.py, 2 seeds of 600 cycles: its table and figures."""
+    import runpy
+    import sys
+    from pathlib import Path
+
+    monkeypatch.syspath_prepend(str(Path(__file__).resolve().parent.parent))
+    monkeypatch.setattr(sys, "argv", ["periodic_vs_box.py", "--smoke", "--out", str(tmp_path),
+                                      "--workers", "1"])
+    with pytest.raises(SystemExit) as done:
+        runpy.run_module("scenarios.periodic_vs_box", run_name="__main__")
+    assert done.value.code == 0
+    assert "| measure (mean over packings) | box | periodic cell |" in capsys.readouterr().out
+    for name in ("table.md", "stress_packing.png", "break_height.png", "size_distribution.png"):
+        assert (tmp_path / name).stat().st_size > 0

@@ -6,8 +6,9 @@ from seed 0 (or a few seeds where a figure averages, `SEEDS`), plus the micro-sc
 figure it corresponds to; GALLERY.md lists them with their captions. (standard_*.png are the
 README's `crushbed run standard` figures, stability_*.png come from `crushbed stability`.)
 
-Fig. 7.1 (a periodic cell) is future work in the thesis and in crushbed: periodic boundaries
-are not built, so there is no figure for it.
+Fig. 7.1 (the periodic cell, the thesis's first recommendation in Ch. 7) is drawn from a real
+run: the packaged periodic scene (crushbed/data/periodic.toml, docs/periodic.md), seed 0, to
+31,000 cycles, where its bed carries the box's stress and has begun to break.
 
     crushbed figures                       # into docs/figures/, about a minute
     crushbed figures --out /tmp/figs --engine pymunk
@@ -66,7 +67,28 @@ CAPTIONS = {
     "fig_criteria_fragment_sizes.png": "Beyond the thesis: fragment sizes under every failure "
                                        "criterion",
     "fig_criteria_beds.png": "Beyond the thesis: the bed at 23K under every failure criterion",
+    "fig_7_1_periodic_cell.png": "Fig. 7.1: the periodic cell and its eight images, from a run "
+                                 "of the standard bed (31K cycles)",
 }
+
+#: Fig. 7.1's run: the periodic scene to where its bed carries the box's stress (docs/periodic.md)
+PERIODIC_CYCLES = 31_000
+
+
+def periodic_figure(out: Path, smoke: bool = False) -> Path:
+    """Fig. 7.1 from a run of the packaged periodic scene (seed 0)."""
+    from crushbed import plot
+    from crushbed.build.scene import load_scene
+    from crushbed.sim.simulation import Simulation
+
+    cycles = 600 if smoke else PERIODIC_CYCLES
+    sim = Simulation(load_scene("periodic", {"scene.cycles": cycles})).run()
+    d = sim.engine.discs()
+    return plot.periodic_cell(d["x"], d["r"], sim.engine.cell(),
+                              out / "fig_7_1_periodic_cell.png",
+                              fragment=sim.generation > 0,
+                              title=f"Thesis Fig. 7.1: the periodic cell and its eight images "
+                                    f"({cycles / 1e3:.0f}K cycles)")
 
 
 def write_all(out: Path, engine: str = "ball", workers: int | None = None,
@@ -90,6 +112,8 @@ def write_all(out: Path, engine: str = "ball", workers: int | None = None,
         if progress:
             print(f"crushbed figures: {name}: {len(made)} files")
     paths += microscenes.write_figures(out, engine=engine)
+    if engine == "ball":  # the one engine with a periodic cell
+        paths.append(periodic_figure(out, smoke=smoke))
     return paths
 
 
@@ -101,7 +125,6 @@ def gallery(out: Path, paths: list[Path]) -> Path:
     for name in list(CAPTIONS) + sorted(set(names) - set(CAPTIONS)):
         if name in names:
             lines += [f"## {CAPTIONS.get(name, name)}", "", f"![{name}]({name})", ""]
-    lines += ["Fig. 7.1 (a periodic cell) is not drawn: periodic boundaries are future work.", ""]
     path = out / "GALLERY.md"
     path.write_text("\n".join(lines))
     return path
