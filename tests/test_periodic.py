@@ -216,6 +216,25 @@ def test_breakage_in_a_periodic_cell_keeps_every_disc_inside():
     assert sim.engine.n > 100  # discs broke
     assert np.all((d["x"][:, 0] >= c["x0"]) & (d["x"][:, 0] < c["x0"] + c["lx"]))
     assert np.all((d["x"][:, 1] >= c["y0"]) & (d["x"][:, 1] < c["y0"] + c["ly"]))
+    # the budget closes through the breaks as well as the box's does (2e-4 of the work)
+    h = sim.history()
+    assert abs(h["energy_residual"][-1]) < 1e-3 * h["work_cell"][-1]
+
+
+def test_a_neighbour_across_a_side_is_seen_where_fragments_are_laid():
+    """The fragments' relaxation and its overlap limit see the discs across a side as images
+    (physics.periodic.with_ghosts): a disc at the right side overlapping one at the left by
+    7 through the side (96 + 10 against 9 - 10 + 100), with nothing near it in the cell."""
+    from crushbed.physics.breakage import largest_overlap
+    from crushbed.physics.periodic import with_ghosts
+
+    x = np.array([[96.0, 50.0], [9.0, 50.0], [50.0, 50.0]])
+    r = np.array([10.0, 10.0, 10.0])
+    cell = {"x0": 0.0, "y0": 0.0, "lx": 100.0, "ly": 100.0, "px": True, "py": True}
+    assert largest_overlap(x, r, np.array([0]), [])[0] == 0.0  # the box's view: alone
+    xa, ra, own = with_ghosts(x, r, cell, 40.0)
+    assert largest_overlap(xa, ra, np.array([0]), [])[0] == pytest.approx(0.7)  # 7 / 10
+    assert set(own[3:]) <= {0, 1}  # images of the discs near a side only
 
 
 @pytest.mark.parametrize("change, says", [

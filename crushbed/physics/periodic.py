@@ -20,6 +20,26 @@ def sides(cell: Cell) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
             np.array([cell.x_periodic, cell.y_periodic]))
 
 
+def geometry(cell: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(lower corner, lengths, periodic) of the cell as an engine reports it now
+    (BallEngine.cell(): it moves as the cell strains)."""
+    return (np.array([cell["x0"], cell["y0"]]), np.array([cell["lx"], cell["ly"]]),
+            np.array([bool(cell["px"]), bool(cell["py"])]))
+
+
+def with_ghosts(x: np.ndarray, r: np.ndarray, cell: dict | None,
+                margin: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The discs and, in a periodic cell, the images of those within `margin` of a side
+    after them: (positions, radii, the disc each row is, itself for the first N)."""
+    x = np.asarray(x, dtype=float).reshape(-1, 2)
+    r = np.asarray(r, dtype=float).reshape(-1)
+    own = np.arange(len(r))
+    if cell is None:
+        return x, r, own
+    gx, of = ghosts(x, *geometry(cell), margin)
+    return np.concatenate([x, gx]), np.concatenate([r, r[of]]), np.concatenate([own, of])
+
+
 def nearest_image(d: np.ndarray, lengths: np.ndarray, periodic: np.ndarray) -> np.ndarray:
     """Separations d (..., 2) replaced by their nearest images along the periodic sides."""
     d = np.array(d, dtype=float)

@@ -12,6 +12,7 @@ import numpy as np
 from crushbed.model import Scene
 from crushbed.physics import breakage as breakage_mod
 from crushbed.physics import failure, stress
+from crushbed.physics import periodic as periodic_mod
 from crushbed.physics.breakage import surviving_order
 from crushbed.sim.operations import Updater
 from crushbed.sim.state import State
@@ -63,7 +64,7 @@ class Breakage(Updater):
         rng: the random stream of the strengths (fragments draw theirs from it).
     """
 
-    needs = frozenset({"discs", "contacts", "walls"})
+    needs = frozenset({"discs", "contacts", "walls", "cell"})
 
     def __init__(self, scene: Scene, rng: np.random.Generator) -> None:
         b = scene.breakage
@@ -92,10 +93,14 @@ class Breakage(Updater):
         fx, fr = breakage_mod.cluster(d["x"][parents], d["r"][parents], angle)
         keep = surviving_order(len(d["r"]), parents)
         if b.placement == "relaxed":
-            limit = np.maximum(breakage_mod.largest_overlap(d["x"], d["r"], parents,
-                                                            state.walls), RELAXED_FLOOR)
-            fx = breakage_mod.relax_fragments(fx, fr, limit, d["x"][keep], d["r"][keep],
-                                              state.walls)
+            # in a periodic cell the neighbours across a side are there as images
+            xa, ra, own = periodic_mod.with_ghosts(d["x"], d["r"], state.cell,
+                                                   4.0 * float(d["r"].max()))
+            limit = np.maximum(breakage_mod.largest_overlap(xa, ra, parents, state.walls),
+                               RELAXED_FLOOR)
+            images = np.arange(len(d["r"]), len(xa))
+            stay = np.concatenate([keep, images[~np.isin(own[images], parents)]])
+            fx = breakage_mod.relax_fragments(fx, fr, limit, xa[stay], ra[stay], state.walls)
         fv, fw = breakage_mod.fragments_velocity(d["v"][parents], d["w"][parents],
                                                  d["x"][parents], fx)
         nf = fr.size

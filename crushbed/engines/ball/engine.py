@@ -228,7 +228,8 @@ class BallEngine:
                 "lx": float(c[cell_kernel.LX]), "ly": float(c[cell_kernel.LY]),
                 "exx": float(c[cell_kernel.EXX]), "eyy": float(c[cell_kernel.EYY]),
                 "sxx": float(c[cell_kernel.SXX]), "syy": float(c[cell_kernel.SYY]),
-                "sxy": float(c[cell_kernel.SXY]), "work": float(c[cell_kernel.WORK])}
+                "sxy": float(c[cell_kernel.SXY]), "work": float(c[cell_kernel.WORK]),
+                "px": bool(c[cell_kernel.PX]), "py": bool(c[cell_kernel.PY])}
 
     def _cell_geometry(self):
         """(lower corner, lengths, periodic) of the cell now, for physics.periodic; None."""
@@ -574,22 +575,37 @@ class BallEngine:
         new = self._unevaluated
         if len(new):
             kn = self._kn
-            i, j = contacts_mod.overlapping_pairs_of(self._x, self._r, new).T
-            d, vn = self._pair_approach(i, j)
-            total += np.sum(0.5 * energy_mod.series(kn[i], kn[j]) * d * (d + vn * h))
+            # in a periodic cell, the images of the discs near a side too (each pair once:
+            # an image's own disc is the one the pair counts)
+            xa, ra, own = periodic_mod.with_ghosts(self._x, self._r, self.cell(),
+                                                   2.0 * float(self._r.max()))
+            i, j = contacts_mod.overlapping_pairs_of(xa, ra, new).T
+            if len(xa) > self.n:  # a pair met twice (directly or across a side): once
+                pairs = np.unique(np.sort(np.stack([own[i], own[j]], 1), axis=1), axis=0,
+                                  return_index=True)[1]
+                i, j = i[pairs], j[pairs]
+            d, vn = self._pair_approach(i, j, xa, own)
+            total += np.sum(0.5 * energy_mod.series(kn[own[i]], kn[own[j]]) * d
+                            * (d + vn * h))
             for k in range(len(self._wp)):
                 d, vn = self._wall_approach(k, new)
                 total += np.sum(np.where(d > 0, 0.5 * energy_mod.series(kn[new], self._wkn[k])
                                          * d * (d + vn * h), 0.0))
         return float(total)
 
-    def _pair_approach(self, i: np.ndarray, j: np.ndarray):
-        """Disc pairs' overlap now and their normal speed (+ separating)."""
-        dx = self._x[j] - self._x[i]
+    def _pair_approach(self, i: np.ndarray, j: np.ndarray, x: np.ndarray, own: np.ndarray):
+        """Disc pairs' overlap now and their normal speed (+ separating), i and j rows of the
+        positions x whose discs are own[i], own[j] (x: the discs and their images near a
+        side, physics.periodic.with_ghosts)."""
+        dx = x[j] - x[i]
         dist = np.hypot(dx[:, 0], dx[:, 1])
         n = dx / np.where(dist > 0, dist, 1.0)[:, None]
-        vn = np.sum((self._v[j] - self._v[i]) * n, axis=1)
-        return self._r[i] + self._r[j] - dist, vn
+        dv = self._v[own[j]] - self._v[own[i]]
+        c = self.cell()
+        if c is not None:  # the cell's mean field between the two centres
+            dv = dv + dx * np.array([c["exx"], c["eyy"]])
+        vn = np.sum(dv * n, axis=1)
+        return self._r[own[i]] + self._r[own[j]] - dist, vn
 
     def _wall_approach(self, k: int, i: np.ndarray):
         """Discs' overlap now with wall k and their normal speed (+ separating) against the
