@@ -256,7 +256,9 @@ class Bed:
 class LoadStep:
     """From `cycle` on, wall `wall` moves at `velocity` (length/time) and `spin` (rad/time).
 
-    BALL's ALTWALL command (Appendix C: `ALTWALL TOP 0. -0.5`).
+    BALL's ALTWALL command (Appendix C: `ALTWALL TOP 0. -0.5`). `wall` may name a roller: its
+    kinematic parts (Roller.translate, Roller.rotate) take the velocity and the spin (about its
+    own centre).
     """
 
     cycle: int = setting(range=NON_NEGATIVE)
@@ -436,6 +438,63 @@ class Platen:
         check_settings(self, "platen ")
 
 
+ROLLER_MOTIONS = ("kinematic", "free")
+
+
+@dataclass
+class Roller:
+    """A circular rigid boundary (thesis Ch. 7: "a large radius roller could be made to roll
+    across the top of the bed. Or a charge of particles could be fed through a pair of pinch
+    rollers"). A disc touches it with the walls' law (series stiffness, friction, dashpots).
+
+    Its translation and its rotation are each "kinematic" (the roller moves at `velocity` and
+    spins at `spin`, changed by [[loading]] steps that name it, like ALTWALL) or "free" (a body
+    of `mass` and `inertia` under the bed's force and moment, gravity, and the prescribed
+    `force` and `torque`: a roller pressed down with a set force while it rolls).
+
+    Args:
+        name: label; loading steps and outputs refer to it (unique among walls and rollers).
+        centre: shape (2,), length.
+        radius: length, > 0.
+        material: index into Scene.materials (its kn, ks, friction, cohesion; its density
+            gives the default mass).
+        velocity: shape (2,), length/time; spin: rad/time, counter-clockwise positive.
+        translate, rotate: "kinematic" or "free".
+        mass: 0: a solid disc of the material's density, pi R^2 rho. inertia: 0: M R^2 / 2.
+        force: shape (2,), force on a free roller; torque: moment on a free roller.
+    """
+
+    name: str
+    centre: np.ndarray
+    radius: float = setting(range=POSITIVE_FINITE)
+    material: int
+    velocity: np.ndarray = setting(factory=lambda: np.zeros(2))
+    spin: float = 0.0
+    translate: str = setting("kinematic", choices=ROLLER_MOTIONS)
+    rotate: str = setting("kinematic", choices=ROLLER_MOTIONS)
+    mass: float = setting(0.0, range=NON_NEGATIVE_FINITE, note="0: pi R^2 rho")
+    inertia: float = setting(0.0, range=NON_NEGATIVE_FINITE, note="0: M R^2 / 2")
+    force: np.ndarray = setting(factory=lambda: np.zeros(2))
+    torque: float = 0.0
+
+    def __post_init__(self) -> None:
+        self.centre = np.asarray(self.centre, dtype=float).reshape(2)
+        self.velocity = np.asarray(self.velocity, dtype=float).reshape(2)
+        self.force = np.asarray(self.force, dtype=float).reshape(2)
+        check_settings(self, f"roller {self.name!r}: ")
+        for key in ("centre", "velocity", "force"):
+            if not np.all(np.isfinite(getattr(self, key))):
+                raise SceneError(f"roller {self.name!r}: {key} must be finite, got "
+                                 f"{getattr(self, key).tolist()}")
+        if not (math.isfinite(self.spin) and math.isfinite(self.torque)):
+            raise SceneError(f"roller {self.name!r}: spin and torque must be finite")
+
+    def body_mass(self, materials: list[Material]) -> tuple[float, float]:
+        """(mass, moment of inertia about its centre)."""
+        m = self.mass or math.pi * self.radius**2 * materials[self.material].density
+        return m, self.inertia or 0.5 * m * self.radius**2
+
+
 CELL_SIDES = ("x", "y", "xy")
 CELL_PATHS = ("none", "uniaxial", "isotropic", "biaxial", "shear")
 
@@ -524,6 +583,7 @@ class Scene:
         top_wall: name of the wall whose force is reported as top_force.
         platen: how the loading wall is driven (kinematic or through a spring).
         cell: the periodic cell (None: none; walls and a cell's periodic side must not meet).
+        rollers: circular rigid boundaries (Roller).
     """
 
     name: str
@@ -546,6 +606,7 @@ class Scene:
     top_wall: str = "top"
     platen: Platen = Platen()
     cell: Cell | None = None
+    rollers: list[Roller] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         nm = len(self.materials)
@@ -556,20 +617,33 @@ class Scene:
         names = [w.name for w in self.walls]
         if len(set(names)) != len(names):
             raise SceneError(f"wall names must be unique, got {names}")
+        for ro in self.rollers:
+            if ro.name in names:
+                raise SceneError(f"roller {ro.name!r}: a wall or roller of that name exists "
+                                 f"(names are {names})")
+            if not 0 <= ro.material < nm:
+                raise SceneError(f"roller {ro.name!r} refers to a material that does not "
+                                 "exist")
+            names = [*names, ro.name]
+        if self.rollers and self.cell is not None:
+            raise SceneError("rollers in a periodic cell are not built: a roller would need "
+                             "its images across the sides")
         for w in self.walls:
             if not 0 <= w.material < nm:
                 raise SceneError(f"wall {w.name!r} refers to a material that does not exist")
         for step in self.loading:
             if step.wall not in names:
                 raise SceneError(f"loading refers to wall {step.wall!r}; walls are {names}")
-        if self.platen.mode == "spring" and self.platen.wall not in names:
-            raise SceneError(f"platen wall {self.platen.wall!r} is not a wall; walls are {names}")
-        if self.walls and self.top_wall not in names:
-            raise SceneError(f"top_wall {self.top_wall!r} is not a wall; walls are {names}")
+        walls = [w.name for w in self.walls]
+        if self.platen.mode == "spring" and self.platen.wall not in walls:
+            raise SceneError(f"platen wall {self.platen.wall!r} is not a wall; walls are {walls}")
+        if self.walls and self.top_wall not in walls:
+            raise SceneError(f"top_wall {self.top_wall!r} is not a wall; walls are {walls}")
         check_settings(self, "")
         if self.cell is not None:
             check_cell(self.cell, self.walls, self.bed)
-
+        if self.rollers:
+            check_rollers(self.rollers, self.walls, self.bed)
 
     def wall_index(self, name: str) -> int:
         return [w.name for w in self.walls].index(name)
@@ -618,3 +692,32 @@ def check_cell(cell: Cell, walls: list[Wall], bed: Bed) -> None:
         raise SceneError(f"disc {i} at ({x[i, 0]:g}, {x[i, 1]:g}) has its centre outside the "
                          f"periodic cell [{cell.x0:g}, {cell.x1:g}) x [{cell.y0:g}, {cell.y1:g})"
                          f"{f' (and {len(outside) - 1} more)' if len(outside) > 1 else ''}")
+
+
+def check_rollers(rollers: list[Roller], walls: list[Wall], bed: Bed,
+                  tol: float = 0.01) -> None:
+    """Rollers that overlap each other or a wall, and discs that overlap a roller by more than
+    `tol` of their radius, are errors that name them."""
+    for a, ra in enumerate(rollers):
+        for rb in rollers[a + 1:]:
+            gap = float(np.hypot(*(rb.centre - ra.centre))) - ra.radius - rb.radius
+            if gap < 0:
+                raise SceneError(f"rollers {ra.name!r} and {rb.name!r} overlap by {-gap:g}")
+        for w in walls:
+            p0, u = w.point, w.direction
+            s = float(np.clip(np.dot(ra.centre - p0, u), 0.0, w.length))
+            dist = float(np.hypot(*(ra.centre - (p0 + s * u))))
+            if dist < ra.radius:
+                raise SceneError(f"roller {ra.name!r} and wall {w.name!r} overlap: the wall "
+                                 f"passes {dist:g} from its centre, inside its radius "
+                                 f"{ra.radius:g}")
+        if len(bed.r):
+            over = ra.radius + bed.r - np.hypot(*(bed.x - ra.centre).T)
+            bad = np.flatnonzero(over > tol * bed.r)
+            if len(bad):
+                i = int(bad[0])
+                raise SceneError(
+                    f"disc {i} (x={bed.x[i, 0]:g}, y={bed.x[i, 1]:g}, r={bed.r[i]:g}) overlaps "
+                    f"roller {ra.name!r} by {over[i]:g}"
+                    + (f" ({len(bad) - 1} more discs too)" if len(bad) > 1 else "")
+                    + "; place the bed clear of the rollers")

@@ -271,18 +271,22 @@ def check_scales(scene: Scene) -> None:
     if not (math.isfinite(dt) and dt > 0):
         raise SceneError(f"the step dt = {dt:g} is not a positive finite number ({source})")
 
-    walls = {w.name: w for w in scene.walls}
-    travel = {}  # wall -> how far it moves during the run
+    # how far the loading moves a point of each wall or roller (a wall's far end, a roller's
+    # rim, under its spin)
+    reach = {w.name: w.length for w in scene.walls} | {ro.name: ro.radius
+                                                       for ro in scene.rollers}
+    kind = {w.name: "wall" for w in scene.walls} | {ro.name: "roller" for ro in scene.rollers}
+    travel = {}  # wall or roller -> how far it moves during the run
     moves = False
     steps = sorted(scene.loading, key=lambda s: s.cycle)
     for n, step in enumerate(steps):
-        w = walls[step.wall]
-        speed = math.hypot(*step.velocity) + abs(step.spin) * w.length
-        what = (f"the loading step of wall {step.wall!r} from cycle {step.cycle} (velocity "
-                f"{list(step.velocity)}, spin {step.spin:g})")
+        speed = math.hypot(*step.velocity) + abs(step.spin) * reach[step.wall]
+        what = (f"the loading step of {kind[step.wall]} {step.wall!r} from cycle {step.cycle} "
+                f"(velocity {list(step.velocity)}, spin {step.spin:g})")
         if not math.isfinite(speed) or speed * dt > 0.5 * r_min:
             raise SceneError(
-                f"{what} moves the wall {speed * dt:g} in one step of dt = {dt:g}, more than "
+                f"{what} moves the {kind[step.wall]} {speed * dt:g} in one step of dt = "
+                f"{dt:g}, more than "
                 f"half the smallest disc radius ({r_min:g}): discs would pass through it; at "
                 f"most {0.5 * r_min / dt:.3g} length/time here")
         until = min([s.cycle for s in steps[n + 1:] if s.wall == step.wall] + [scene.cycles])

@@ -48,6 +48,7 @@ from crushbed.model import (
     Material,
     Platen,
     Range,
+    Roller,
     Scene,
     Strength,
     Timestep,
@@ -200,6 +201,9 @@ _SCHEMA = _Table(
         ),
         "wall": _Array(_Table(_from_model(
             Wall, point={"kind": "vec2"}, material={"kind": "str"}, velocity={"kind": "vec2"}))),
+        "roller": _Array(_Table(_from_model(
+            Roller, centre={"kind": "vec2"}, material={"kind": "str"},
+            velocity={"kind": "vec2"}, force={"kind": "vec2"}))),
         "bed": _Table(
             {
                 "material": _Key("str"),
@@ -737,6 +741,15 @@ def _build(cfg: dict, base_dir: Path, ctx: _Ctx, default_name: str) -> Scene:
         walls.append(Wall(w["name"], np.array(w["point"]), w["angle"], w["length"], mat,
                           np.array(w["velocity"]), w["spin"]))
     wall_names = [w.name for w in walls]
+    rollers: list[Roller] = []
+    for k, ro in enumerate(cfg["roller"]):
+        key = f"roller[{k}]"
+        if ro["name"] in wall_names + [v.name for v in rollers]:
+            raise ctx.error(f"{key}.name", f"a wall or roller named '{ro['name']}' already "
+                            "exists")
+        mat = _material_index(ro["material"], f"{key}.material", names, ctx)
+        rollers.append(_wrap(ctx, f"[[roller]] {ro['name']!r}", Roller,
+                             **{**ro, "material": mat}))
 
     bed_cfg = cfg["bed"]
     bed_mat = _material_index(bed_cfg["material"], "bed.material", names, ctx)
@@ -763,11 +776,12 @@ def _build(cfg: dict, base_dir: Path, ctx: _Ctx, default_name: str) -> Scene:
         bed = _wrap(ctx, "bed.discs", Bed, d[:, :2], d[:, 2], bed_mat)
 
     loading = []
+    movable = wall_names + [ro.name for ro in rollers]
     for k, step in enumerate(cfg["loading"]):
-        if step["wall"] not in wall_names:
-            hint = _suggest(step["wall"], wall_names)
-            raise ctx.error(f"loading[{k}].wall", f"no wall named '{step['wall']}' (walls are "
-                            f"{', '.join(wall_names) or 'none'}){hint}")
+        if step["wall"] not in movable:
+            hint = _suggest(step["wall"], movable)
+            raise ctx.error(f"loading[{k}].wall", f"no wall or roller named '{step['wall']}' "
+                            f"(walls and rollers are {', '.join(movable) or 'none'}){hint}")
         loading.append(LoadStep(step["cycle"], step["wall"], tuple(step["velocity"]), step["spin"]))
     loading.sort(key=lambda s: s.cycle)
     if walls and sc["top_wall"] not in wall_names:
@@ -810,6 +824,7 @@ def _build(cfg: dict, base_dir: Path, ctx: _Ctx, default_name: str) -> Scene:
         top_wall=sc["top_wall"],
         platen=platen,
         cell=cell,
+        rollers=rollers,
     )
     try:
         check_scales(scene)

@@ -257,6 +257,7 @@ FEATURES = {
     "spring_platen": "the spring platen (platen.mode = 'spring')",
     "gravity": "gravity",
     "periodic_cell": "a periodic cell ([cell])",
+    "rollers": "rollers ([[roller]])",
 }
 
 #: The engines, by name: the one place they are listed.
@@ -273,7 +274,9 @@ ENGINES: dict[str, EngineEntry] = {
                                             "bodies would be separate bodies in its solver, "
                                             "so a contact through a side would not move the "
                                             "disc it images within the step "
-                                            "(docs/periodic.md)"},
+                                            "(docs/periodic.md)",
+                           "rollers": "rollers on pymunk (its kinematic and dynamic circle "
+                                      "bodies) are not built yet"},
                           loading=("spring", "a rigid bed has no stiffness of its own: a wall "
                                    "driven kinematically into the jammed bed gives the "
                                    "solver's forces, so the wall is a platen on a spring (a "
@@ -288,7 +291,9 @@ ENGINES: dict[str, EngineEntry] = {
                                             "each step",
                            "periodic_cell": "not built yet: LAMMPS has periodic boxes and "
                                             "fix deform, but crushbed's LAMMPS engine sets "
-                                            "up a walled box only"},
+                                            "up a walled box only",
+                           "rollers": "not built: LAMMPS's wall/gran/region cylinders would "
+                                      "need their force and torque read back each stretch"},
                           loading=("kinematic", "the thesis's wall, moved at its velocity: the "
                                    "contacts' stiffness makes the force"),
                           extra="lammps", requires="lammps"),
@@ -339,6 +344,8 @@ def needed_features(scene: Scene) -> set[str]:
         need.add("gravity")
     if scene.cell is not None:
         need.add("periodic_cell")
+    if scene.rollers:
+        need.add("rollers")
     return need
 
 

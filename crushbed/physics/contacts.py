@@ -27,7 +27,8 @@ class Contacts:
 
     Attributes:
         disc: index of the disc the row belongs to, shape (M,), int.
-        other: index of the other disc, or -1 - k for wall k, shape (M,), int.
+        other: index of the other disc, or -1 - k for wall k, shape (M,), int (k at or past
+            the scene's W walls: roller k - W, whose contacts are a wall's).
         fn: normal force, compressive positive, shape (M,), force.
         fs: shear force along this disc's counter-clockwise tangent, shape (M,), force.
         beta: contact angle from +x, seen from this disc's centre, degrees in (-180, 180].

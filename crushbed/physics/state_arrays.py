@@ -17,7 +17,7 @@ from crushbed.errors import SceneError
 from crushbed.model import Scene, disc_masses
 
 #: Sizes, as they are named in messages.
-_SIZE_NAMES = {"N": "discs", "W": "walls", "P": "pairs", "M": "materials"}
+_SIZE_NAMES = {"N": "discs", "W": "walls", "P": "pairs", "M": "materials", "K": "rollers"}
 
 #: The largest number of sub-steps a state may ask for (breakage raises it to keep the step
 #: stable for the smallest fragment: a few hundred at most in practice).
@@ -49,7 +49,8 @@ class StateArrays:
         if scene is not None:
             self.sizes["W"] = len(scene.walls)
             self.sizes["M"] = len(scene.materials)
-            self._from["W"] = self._from["M"] = f"scene {scene.name!r}"
+            self.sizes["K"] = len(scene.rollers)
+            self._from["W"] = self._from["M"] = self._from["K"] = f"scene {scene.name!r}"
 
     def name(self, key: str) -> str:
         return f"{self.prefix}{key}"

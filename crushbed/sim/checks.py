@@ -24,6 +24,8 @@ run.json, see crushbed.engines.pymunk), since that mode is the thesis's and righ
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from crushbed.errors import SimulationError
@@ -67,7 +69,7 @@ class EnergyCheck(Check):
         floor: energy below which nothing is judged (noise of a bed at rest).
     """
 
-    needs = frozenset({"discs", "walls", "wall_forces", "cell"})
+    needs = frozenset({"discs", "walls", "wall_forces", "cell", "rollers"})
 
     def __init__(self, scene: Scene, factor: float = 10.0, floor: float = 1e-12) -> None:
         super().__init__(None)
@@ -122,15 +124,21 @@ class EnergyCheck(Check):
         if cell:
             self.cell_speed = max(self.cell_speed, abs(cell["exx"]) * cell["lx"],
                                   abs(cell["eyy"]) * cell["ly"])
+        # a roller's work on the bed (summed by the engine), and its rim's speed for impacts
+        rollers = state.rollers
+        roller_work = sum(max(0.0, ro["work"]) for ro in rollers)
+        for ro in rollers:
+            self.wall_speed = max(self.wall_speed, math.hypot(ro["vx"], ro["vy"])
+                                  + abs(ro["spin"]) * ro["radius"])
         impacts = 0.5 * float(np.sum(self._m)) * (
             (2.0 * self.wall_speed) ** 2 + self.cell_speed ** 2)
-        budget = (self.ke0 + self.work_in + impacts + cell_work
+        budget = (self.ke0 + self.work_in + impacts + cell_work + roller_work
                   + max(0.0, self._gravity_work(state.discs["x"])))
         ke = state.report.kinetic_energy
         if ke > self.floor and ke > self.factor * max(budget, self.floor):
             raise SimulationError(
                 f"energy growth: kinetic energy {ke:.3g} is {ke / max(budget, 1e-300):.3g} times "
-                f"what the walls, the cell and gravity put in ({budget:.3g}): the step is "
+                f"what the walls, rollers, cell and gravity put in ({budget:.3g}): the step is "
                 "above the stable limit for these discs (a smaller FRAC or dt), or the bed is "
                 "driven faster than it can respond", "energy")
 
@@ -156,7 +164,9 @@ class WallForceCheck(Check):
         if not (len(c) and np.any(c.is_wall)):
             return
         d = state.discs
-        wc = c.select(c.is_wall)
+        wc = c.select(c.is_wall & (c.wall < len(self.names)))  # walls, not rollers
+        if len(wc) == 0:
+            return
         kn_disc = self.kn_disc[d["material"]][wc.disc]
         kw = self.kn_wall[wc.wall]
         cap = np.bincount(wc.wall, weights=kn_disc * kw / (kn_disc + kw) * d["r"][wc.disc],

@@ -35,6 +35,17 @@ CELL_UNITS = {
     "cell_sxy": "force/length",
 }
 
+#: Each roller's columns (model.Roller), roller_<name>_<key>, after the walls' forces.
+ROLLER_UNITS = {
+    "x": "length (its centre)",
+    "y": "length",
+    "fx": "force (the bed's on the roller, at the last step)",
+    "fy": "force",
+    "torque": "force*length (the bed's moment on the roller about its centre, + anticlockwise)",
+    "power": "force*length/time (the roller's on the bed: -(F.v + torque * spin))",
+    "spin": "rad/time",
+}
+
 #: The energy budget's columns, after the force_<wall> columns (work_<wall> for each wall comes
 #: between energy_elastic and gravity_work). All force*length; the stored energies are as they
 #: are at the row, the rest summed since the run began. The budget: energy_kinetic +

@@ -21,7 +21,7 @@ from crushbed.physics.walls import wall_normal_forces
 #: What an operation may ask of the engine: the discs (x, r, v, w, material), the contact
 #: records (SPEC 4), the wall forces (W, 2), the walls' end points and the energy budget's
 #: terms (`Engine.energy`).
-NEEDS = frozenset({"discs", "contacts", "wall_forces", "walls", "energy", "cell"})
+NEEDS = frozenset({"discs", "contacts", "wall_forces", "walls", "energy", "cell", "rollers"})
 
 
 @dataclass
@@ -111,6 +111,8 @@ class State:
             got["energy"] = engine.energy()
         if "cell" in needs:  # the periodic cell (None: none, or an engine without cells)
             got["cell"] = engine.cell() if hasattr(engine, "cell") else None
+        if "rollers" in needs:
+            got["rollers"] = engine.rollers() if hasattr(engine, "rollers") else []
         return cls(_fetched=got, **kw)
 
     def fetched(self, name: str):
@@ -139,6 +141,11 @@ class State:
     @property
     def contacts(self) -> Contacts:
         return self._get("contacts")
+
+    @property
+    def rollers(self) -> list[dict]:
+        """Each roller now (BallEngine.rollers), [] without any."""
+        return self._get("rollers")
 
     @property
     def cell(self) -> dict | None:

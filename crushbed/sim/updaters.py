@@ -33,17 +33,25 @@ class Loading(Updater):
     def update(self, state: State, engine) -> bool:
         for s in self.scene.loading:
             if s.cycle == state.cycle:
-                engine.set_wall_motion(self.scene.wall_index(s.wall), s.velocity, s.spin)
+                self._apply(engine, s)
         if self.scene.cell is not None and self.scene.cell.start == state.cycle:
             engine.set_cell_loading(True)
         return False
 
+    def _apply(self, engine, s) -> None:
+        """One loading step: a wall's motion, or a roller's (its kinematic parts)."""
+        rollers = [ro.name for ro in self.scene.rollers]
+        if s.wall in rollers:
+            engine.set_roller_motion(rollers.index(s.wall), s.velocity, s.spin)
+        else:
+            engine.set_wall_motion(self.scene.wall_index(s.wall), s.velocity, s.spin)
+
     def apply_through(self, engine, cycle: int) -> None:
-        """Put in force every step up to `cycle` (the latest one for each wall; the cell's
-        path): at the start of a run, or when it continues from a checkpoint."""
+        """Put in force every step up to `cycle` (the latest one for each wall and roller; the
+        cell's path): at the start of a run, or when it continues from a checkpoint."""
         for s in sorted(self.scene.loading, key=lambda s: s.cycle):
             if s.cycle <= cycle:
-                engine.set_wall_motion(self.scene.wall_index(s.wall), s.velocity, s.spin)
+                self._apply(engine, s)
         if self.scene.cell is not None:
             engine.set_cell_loading(self.scene.cell.start <= cycle)
 

@@ -23,6 +23,7 @@ from crushbed.sim.history import (
     EVENT_UNITS,
     HISTORY_UNITS,
     LOSSES,
+    ROLLER_UNITS,
     SOLVER_RESIDUAL,
     CsvLog,
 )
@@ -68,6 +69,9 @@ class History(Writer):
         self.has_cell = scene.cell is not None
         if self.has_cell:
             self.needs = self.needs | {"cell"}
+        self.roller_names = [ro.name for ro in scene.rollers]
+        if self.roller_names:
+            self.needs = self.needs | {"rollers"}
         self.out = out
         self.rows: list[dict] = []
         self._log: CsvLog | None = None
@@ -96,6 +100,12 @@ class History(Writer):
         }
         for name, f in zip(self.wall_names, forces, strict=True):
             row[f"force_{name}"] = float(f)
+        for name, ro in zip(self.roller_names, state.rollers if self.roller_names else [],
+                            strict=True):
+            row.update({f"roller_{name}_{k}": ro[k] for k in ("x", "y", "fx", "fy", "torque",
+                                                                "spin")})
+            row[f"roller_{name}_power"] = -(ro["fx"] * ro["vx"] + ro["fy"] * ro["vy"]
+                                            + ro["torque"] * ro["spin"])
         if self.has_cell and state.cell is not None:
             c = state.cell
             row.update(cell_lx=c["lx"], cell_ly=c["ly"], cell_sxx=c["sxx"], cell_syy=c["syy"],
@@ -127,6 +137,8 @@ class History(Writer):
             cols[f"work_{name}"] = float(w)
         if "cell_work" in e:
             cols["work_cell"] = float(e["cell_work"])
+        for name, w in zip(self.roller_names, e.get("roller_work", []), strict=True):
+            cols[f"work_{name}"] = float(w)
         if "gravity_work" in e:
             cols["gravity_work"] = float(e["gravity_work"])
         for col, key in LOSSES.items():
@@ -170,6 +182,10 @@ class History(Writer):
     def _open(self, columns: list[str]) -> None:
         units = dict(HISTORY_UNITS, **CELL_UNITS, **{f"force_{n}": "force, + compressive"
                                        for n in self.wall_names},
+                     **{f"roller_{n}_{k}": u for n in self.roller_names
+                        for k, u in ROLLER_UNITS.items()},
+                     **{f"work_{n}": "force*length (by the roller on the bed, summed)"
+                        for n in self.roller_names},
                      **ENERGY_UNITS, **{f"work_{n}": "force*length (by the wall on the bed, "
                                         "summed)" for n in self.wall_names})
         if not any(c.startswith("loss_") for c in columns):

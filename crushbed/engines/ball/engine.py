@@ -24,7 +24,7 @@ import numba
 import numpy as np
 
 from crushbed.engines import KERNEL_THREADS_CAP, Option, StepReport, check_portable, engine_options
-from crushbed.engines.ball import cell_kernel, kernel, kernel_choice
+from crushbed.engines.ball import cell_kernel, kernel, kernel_choice, roller_kernel
 from crushbed.engines.ball.kernel_choice import KernelChoice
 from crushbed.errors import SceneError, SimulationError
 from crushbed.model import Scene, disc_masses
@@ -96,12 +96,15 @@ class BallEngine:
         self._skin = opts["skin"] * float(bed.r.min())
         self._rotation = opts["rotation"]
         self._threads_option = opts["threads"]
-        # the threaded kernel has no periodic cell: "auto" is then one thread
+        # the threaded kernel has no periodic cell and no rollers: "auto" is then one thread
         self._choice = KernelChoice(auto_threads()) \
-            if self._threads_option == "auto" and scene.cell is None else None
-        if scene.cell is not None and self._threads_option not in ("auto", 1):
+            if self._threads_option == "auto" and scene.cell is None and not scene.rollers \
+            else None
+        serial_only = "periodic cell" if scene.cell is not None else \
+            "rollers" if scene.rollers else None
+        if serial_only and self._threads_option not in ("auto", 1):
             raise SceneError(f"engine option ball.threads = {self._threads_option}: the "
-                             "threaded kernel has no periodic cell yet; use 1 (or \"auto\")")
+                             f"threaded kernel has no {serial_only} yet; use 1 (or \"auto\")")
         if self._threads_option != "auto" and \
                 self._threads_option > numba.config.NUMBA_NUM_THREADS:
             raise SceneError(
@@ -148,6 +151,9 @@ class BallEngine:
         self._wfn = np.zeros((self.n, nw))
         self._xref = np.full_like(self._x, np.inf)  # forces a list build on the first step
         self._cell = self._make_cell(scene.cell)
+        self._rol, self._rol_out = self._make_rollers(scene)
+        self._rfs = np.zeros((self.n, len(scene.rollers)))
+        self._rfn = np.zeros((self.n, len(scene.rollers)))
         self._cell_loading = False  # the cell's path under way (set_cell_loading)
         self._x_force = self._x.copy()
         self._wp_force = self._wp.copy()
@@ -239,6 +245,49 @@ class BallEngine:
         return (np.array([c[cell_kernel.X0], c[cell_kernel.Y0]]),
                 np.array([c[cell_kernel.LX], c[cell_kernel.LY]]),
                 np.array([c[cell_kernel.PX] != 0.0, c[cell_kernel.PY] != 0.0]))
+
+    # ----------------------------------------------------------------- rollers
+    def _make_rollers(self, scene: Scene) -> tuple[np.ndarray, np.ndarray]:
+        """The kernel's `rol` and `rol_out` (roller_kernel) for the scene's rollers."""
+        rol, out = roller_kernel.empty()
+        if not scene.rollers:
+            return rol, out
+        rol = np.zeros((len(scene.rollers), roller_kernel.SIZE))
+        for k, ro in enumerate(scene.rollers):
+            m = self._materials[ro.material]
+            mass, inertia = ro.body_mass(self._materials)
+            rol[k, [roller_kernel.CX, roller_kernel.CY]] = ro.centre
+            rol[k, roller_kernel.R] = ro.radius
+            rol[k, [roller_kernel.VX, roller_kernel.VY]] = ro.velocity
+            rol[k, roller_kernel.SPIN] = ro.spin
+            rol[k, roller_kernel.KN], rol[k, roller_kernel.KS] = m.kn, m.ks
+            rol[k, roller_kernel.MU], rol[k, roller_kernel.COH] = m.friction, m.cohesion
+            rol[k, roller_kernel.FREE_MOVE] = float(ro.translate == "free")
+            rol[k, roller_kernel.FREE_TURN] = float(ro.rotate == "free")
+            rol[k, roller_kernel.MASS], rol[k, roller_kernel.INERTIA] = mass, inertia
+            rol[k, [roller_kernel.FX, roller_kernel.FY]] = ro.force
+            rol[k, roller_kernel.TORQUE] = ro.torque
+        return rol, np.zeros((len(scene.rollers), roller_kernel.OUT))
+
+    def set_roller_motion(self, roller: int, velocity, spin: float = 0.0) -> None:
+        """A roller's kinematic parts move at `velocity` and spin at `spin` from now on (its
+        free parts keep their own motion)."""
+        ro = self.scene.rollers[roller]
+        if ro.translate == "kinematic":
+            self._rol[roller, [roller_kernel.VX, roller_kernel.VY]] = np.asarray(velocity, float)
+        if ro.rotate == "kinematic":
+            self._rol[roller, roller_kernel.SPIN] = float(spin)
+
+    def rollers(self) -> list[dict]:
+        """Each roller now: its centre, velocity, spin and angle turned, the bed's force and
+        moment on it at the last step, and the work it has done on the bed."""
+        rk = roller_kernel
+        return [{"x": float(a[rk.CX]), "y": float(a[rk.CY]), "radius": float(a[rk.R]),
+                 "vx": float(a[rk.VX]), "vy": float(a[rk.VY]), "spin": float(a[rk.SPIN]),
+                 "angle": float(a[rk.ANGLE]), "fx": float(b[rk.OUT_FX]),
+                 "fy": float(b[rk.OUT_FY]), "torque": float(b[rk.OUT_TORQUE]),
+                 "work": float(b[rk.OUT_WORK])} for a, b in zip(self._rol, self._rol_out,
+                                                               strict=True)]
 
     # ----------------------------------------------------------------- disc arrays
     def _set_discs(self, x, r, v, w, material) -> None:
@@ -332,7 +381,9 @@ class BallEngine:
             float(self._gravity[0]), float(self._gravity[1]), self._overlap_limit,
             self._rotation, self._dashpot, self._sweeps,
             self._x_force, self._wp_force, self._wang_force, self._wall_force,
-            self._energy, self._wall_work, *((self._cell,) if threads == 1 else ()), diag,
+            self._energy, self._wall_work,
+            *((self._rol, self._rol_out, self._rfs, self._rfn, self._cell) if threads == 1
+              else ()), diag,
         )
         if self._choice is not None:
             self._choice.record(threads, time.perf_counter() - started, cycles, n)
@@ -383,10 +434,21 @@ class BallEngine:
         wd, wk = np.nonzero(self._wfn > 0)
         x = self._x_force
         q = contacts_mod.wall_points(x, wd, wk, self._wp_force, self._wang_force, self._wlen)
+        wfn, wfs, wkn = self._wfn[wd, wk], self._wfs[wd, wk], self._wkn
+        if len(self._rol):  # a roller's contacts as a wall's, k = walls + roller
+            rd, rr = np.nonzero(self._rfn > 0)
+            c = self._rol[rr][:, [roller_kernel.CX, roller_kernel.CY]]
+            off = x[rd] - c
+            rim = c + off * (self._rol[rr, roller_kernel.R]
+                             / np.maximum(np.hypot(*off.T), 1e-300))[:, None]
+            wd, wk = np.concatenate([wd, rd]), np.concatenate([wk, len(self._wp) + rr])
+            q = np.concatenate([q.reshape(-1, 2), rim])
+            wfn = np.concatenate([wfn, self._rfn[rd, rr]])
+            wfs = np.concatenate([wfs, self._rfs[rd, rr]])
+            wkn = np.concatenate([wkn, self._rol[:, roller_kernel.KN]])
         return contacts_mod.build(
             x, self._r, self._kn, self._pi[live], self._pj[live], self._pfn[live],
-            self._pfs[live], wd, wk, self._wfn[wd, wk], self._wfs[wd, wk], q, self._wkn,
-            cell=self._cell_geometry(),
+            self._pfs[live], wd, wk, wfn, wfs, q, wkn, cell=self._cell_geometry(),
         )
 
     def wall_forces(self) -> np.ndarray:
@@ -432,6 +494,9 @@ class BallEngine:
         pad = np.zeros((nf, self._wfs.shape[1]))
         self._wfs = np.concatenate([self._wfs[keep], pad])
         self._wfn = np.concatenate([self._wfn[keep], pad])
+        pad = np.zeros((nf, self._rfs.shape[1]))
+        self._rfs = np.concatenate([self._rfs[keep], pad])
+        self._rfn = np.concatenate([self._rfn[keep], pad])
         self._xref = np.full_like(self._x, np.inf)
         self._x_force = np.concatenate([self._x_force[keep], x])
         self._unevaluated = np.arange(len(keep), self.n)
@@ -469,6 +534,9 @@ class BallEngine:
         state["wall_work"] = self._wall_work.copy()
         if self.scene.cell is not None:
             state["cell"] = self._cell.copy()
+        if self.scene.rollers:
+            for key in ("rol", "rol_out", "rfs", "rfn"):
+                state[key] = getattr(self, f"_{key}").copy()
         return state
 
     @staticmethod
@@ -525,6 +593,13 @@ class BallEngine:
                     or bool(c[cell_kernel.PY]) != scene.cell.y_periodic):
                 a.fail("cell", "its periodic sides are not the scene's cell's "
                                f"({scene.cell.periodic!r})")
+        if a.has("rol") or (scene is not None and scene.rollers):
+            out["rol"] = a.get("rol", "f", ("K", roller_kernel.SIZE))
+            out["rol_out"] = a.get("rol_out", "f", ("K", roller_kernel.OUT))
+            for key in ("rfs", "rfn"):
+                out[key] = a.get(key, "f", ("N", "K"))
+            if np.any(out["rol"][:, roller_kernel.R] <= 0):
+                a.fail("rol", "a roller's radius is not > 0")
         return out
 
     def set_state(self, state: dict[str, np.ndarray]) -> None:
@@ -541,6 +616,9 @@ class BallEngine:
         self._wall_work = state.get("wall_work", np.zeros(len(self._wp))).copy()
         if "cell" in state:
             self._cell = state["cell"].copy()
+        if "rol" in state:
+            for key in ("rol", "rol_out", "rfs", "rfn"):
+                setattr(self, f"_{key}", state[key].copy())
         self._warn_stuck_spin()
 
     def energy(self) -> dict:
@@ -554,6 +632,8 @@ class BallEngine:
                "slip": slip, "velocity_cap": cap}
         if self.scene.cell is not None:
             out["cell_work"] = float(self._cell[cell_kernel.WORK])
+        if self.scene.rollers:
+            out["roller_work"] = self._rol_out[:, roller_kernel.OUT_WORK].copy()
         return out
 
     def _springs(self) -> float:
@@ -571,7 +651,7 @@ class BallEngine:
         total = kernel.stored_spring_energy(
             self._x, self._v, self._w, self._r, self._ks, self._pi, self._pj, self._pfn,
             self._pfs, self._wp, self._wang, self._wlen, self._wvel, self._wspin, self._wks,
-            self._wfn, self._wfs, h, self._cell)
+            self._wfn, self._wfs, h, self._cell, self._rol, self._rfn, self._rfs)
         new = self._unevaluated
         if len(new):
             kn = self._kn
@@ -643,6 +723,8 @@ class BallEngine:
         self._unevaluated = np.arange(self.n)
         self._wfs = np.zeros((self.n, len(self._wp)))
         self._wfn = np.zeros((self.n, len(self._wp)))
+        self._rfs = np.zeros((self.n, len(self._rol)))
+        self._rfn = np.zeros((self.n, len(self._rol)))
         self._xref = np.full_like(self._x, np.inf)
         self._x_force = self._x.copy()
         self._wp_force = self._wp.copy()

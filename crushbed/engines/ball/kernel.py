@@ -19,6 +19,7 @@ import numpy as np
 from numba import njit, prange
 
 from crushbed.engines.ball import cell_kernel as ck
+from crushbed.engines.ball import roller_kernel as rk
 from crushbed.engines.ball.cell_kernel import image
 
 # Codes returned in diag[0] when a step goes unphysical (CELL: the periodic cell has shrunk
@@ -141,7 +142,7 @@ def _slip_loss(trial, fs, k_s):
 
 @njit(cache=True)
 def stored_spring_energy(x, v, w, r, ks, pi, pj, pfn, pfs, wp, wang, wlen, wvel, wspin, wks,
-                         wfn, wfs, h, cell):
+                         wfn, wfs, h, cell, rol, rfn, rfs):
     """The energy in the springs of the contacts the last step evaluated, as its steps' work
     telescopes (BallEngine._springs): Fn d / 2 with d the overlap now, and Fs (Fs + k_s vt h)
     / (2 k_s) with vt the sliding speed now, measured as `advance` measures them (through the
@@ -197,6 +198,30 @@ def stored_spring_energy(x, v, w, r, ks, pi, pj, pfn, pfs, wp, wang, wlen, wvel,
             vt = -rvx * ny + rvy * nx - w[i] * r[i]
             k_s = ks[i] * wks[k] / (ks[i] + wks[k])
             total += 0.5 * fn * (r[i] - dist) + fs * (fs + k_s * vt * h) / (2.0 * k_s)
+    for k in range(rol.shape[0]):
+        rcx = rol[k, rk.CX]
+        rcy = rol[k, rk.CY]
+        rad = rol[k, rk.R]
+        om = rol[k, rk.SPIN]
+        for i in range(x.shape[0]):
+            fn = rfn[i, k]
+            fs = rfs[i, k]
+            if fn == 0.0 and fs == 0.0:
+                continue
+            dx = x[i, 0] - rcx
+            dy = x[i, 1] - rcy
+            dist = math.sqrt(dx * dx + dy * dy)
+            if dist == 0.0:
+                continue
+            nx = -dx / dist
+            ny = -dy / dist
+            qx = rcx - rad * nx
+            qy = rcy - rad * ny
+            rvx = rol[k, rk.VX] - om * (qy - rcy) - v[i, 0]
+            rvy = rol[k, rk.VY] + om * (qx - rcx) - v[i, 1]
+            vt = -rvx * ny + rvy * nx - w[i] * r[i]
+            k_s = ks[i] * rol[k, rk.KS] / (ks[i] + rol[k, rk.KS])
+            total += 0.5 * fn * (rad + r[i] - dist) + fs * (fs + k_s * vt * h) / (2.0 * k_s)
     return total
 
 
@@ -1101,7 +1126,8 @@ def advance(
     wmode, wmass, wspring, wdamp, wdrive, wdrive_vel,
     pi, pj, pfs, pfn, wfs, wfn, xref, skin,
     alpha, zeta, vcap, gx, gy, overlap_limit, rotation, dashpot, iterations,
-    x_force, wp_force, wang_force, wall_force, energy, wall_work, cell, diag,
+    x_force, wp_force, wang_force, wall_force, energy, wall_work, rol, rol_out, rfs, rfn,
+    cell, diag,
 ):
     """Advance `steps` steps of length h. Arrays are updated in place except the pair list, which
     is returned (it may be rebuilt). diag receives [code, disc, value, rebuilds, max_overlap_ratio,
@@ -1115,6 +1141,10 @@ def advance(
     wall_force (W,2) the force the bed puts on each wall in the last step.
 
     With rotation False the discs never spin (w stays 0): the cost of rotation can be measured.
+
+    `rol` (K, roller_kernel.SIZE) are the rollers (roller_kernel's docstring), `rol_out`
+    (K, roller_kernel.OUT) their report, rfs and rfn (N, K) the disc-roller contacts' shear and
+    normal forces; K = 0 without rollers.
 
     `cell` (cell_kernel.SIZE,) is the periodic cell (cell_kernel's docstring): periodic along
     none, one or both sides (then no walls cross those sides), strained at its rate each step,
@@ -1180,9 +1210,13 @@ def advance(
     adp = np.zeros((n if implicit else 0, 6))
     # the disc-wall contacts of the step, for the wall's share of the implicit correction:
     # disc, wall, and that contact's weighted dashpot matrix
-    wc_i = np.empty(n * nw if implicit else 0, np.int64)
-    wc_k = np.empty(n * nw if implicit else 0, np.int64)
-    wc_a = np.empty((n * nw if implicit else 0, 6))
+    # (rollers after the walls: k = nw + roller), and the point the contact is at
+    nr = rol.shape[0]
+    nb = nw + nr
+    wc_i = np.empty(n * nb if implicit else 0, np.int64)
+    wc_k = np.empty(n * nb if implicit else 0, np.int64)
+    wc_a = np.empty((n * nb if implicit else 0, 6))
+    wc_q = np.empty((n * nb if implicit and nr else 0, 2))
     dq = np.zeros((n if implicit else 0, 3))
     pinv = np.zeros((n if implicit else 0, 6))
     inv_m = 1.0 / mass
@@ -1195,6 +1229,7 @@ def advance(
     rebuilds = 0
     max_ratio = 0.0
     wf = np.zeros((nw, 2))
+    rf = np.zeros((nr, 3))  # the bed's force and moment on each roller in the step
     periodic = cell[ck.PX] != 0.0 or cell[ck.PY] != 0.0
     px = cell[ck.PX] != 0.0
     py = cell[ck.PY] != 0.0
@@ -1238,6 +1273,7 @@ def advance(
                 for q in range(6):
                     adp[i, q] = 0.0
         wf[:, :] = 0.0
+        rf[:, :] = 0.0
         nwc = 0
         nact = 0
         if last:
@@ -1408,6 +1444,74 @@ def advance(
                     cxx -= ddx * ex
                     cyy -= ddy * ey
                     cxy -= 0.5 * (ddx * ey + ddy * ex)
+        # --- force-displacement, disc-roller: the walls' law at the rim (roller_kernel) ---
+        for k in range(nr):
+            rcx = rol[k, rk.CX]
+            rcy = rol[k, rk.CY]
+            rad = rol[k, rk.R]
+            om = rol[k, rk.SPIN]
+            for i in range(n):
+                dx = x[i, 0] - rcx
+                dy = x[i, 1] - rcy
+                d2 = dx * dx + dy * dy
+                reach = rad + r[i]
+                if d2 >= reach * reach or d2 == 0.0:
+                    rfs[i, k] = 0.0
+                    rfn[i, k] = 0.0
+                    continue
+                dist = math.sqrt(d2)
+                d = reach - dist
+                ratio = d / r[i]
+                if ratio > max_ratio:
+                    max_ratio = ratio
+                nx = -dx / dist  # from the disc's centre towards the roller's
+                ny = -dy / dist
+                tx = -ny
+                ty = nx
+                qx = rcx - rad * nx  # the contact, on the rim
+                qy = rcy - rad * ny
+                wvx = rol[k, rk.VX] - om * (qy - rcy)
+                wvy = rol[k, rk.VY] + om * (qx - rcx)
+                rvx = wvx - v[i, 0]
+                rvy = wvy - v[i, 1]
+                vn = rvx * nx + rvy * ny
+                vt = rvx * tx + rvy * ty - w[i] * r[i]
+                k_s = ks[i] * rol[k, rk.KS] / (ks[i] + rol[k, rk.KS])
+                big = rol[k, rk.MASS]
+                mstar = mass[i] if rol[k, rk.FREE_MOVE] == 0.0 else mass[i] * big / (mass[i]
+                                                                                     + big)
+                fs_old = rfs[i, k]
+                fn, fs, fn_t, fs_t, c_n, c_s = contact_law(
+                    d, vn, vt, kn[i] * rol[k, rk.KN] / (kn[i] + rol[k, rk.KN]), k_s, mstar,
+                    min(mu[i], rol[k, rk.MU]), min(coh[i], rol[k, rk.COH]), fs_old, h, zeta)
+                rfs[i, k] = fs
+                rfn[i, k] = fn
+                energy[3] += _slip_loss(fs_old + k_s * vt * h, fs, k_s)
+                sx = -fn * nx + fs * tx
+                sy = -fn * ny + fs * ty
+                sfx[i] += sx
+                sfy[i] += sy
+                smz[i] += fs * r[i]
+                if implicit:
+                    _add_dashpots(adp, i, 1.0, c_n, c_s, nx, ny, tx, ty, r[i])
+                    wc_i[nwc] = i
+                    wc_k[nwc] = nw + k
+                    for q in range(6):
+                        wc_a[nwc, q] = 0.0
+                    _add_dashpots(wc_a, nwc, 1.0, c_n, c_s, nx, ny, tx, ty, r[i])
+                    wc_q[nwc, 0] = qx
+                    wc_q[nwc, 1] = qy
+                    nwc += 1
+                ex = -fn_t * nx + fs_t * tx
+                ey = -fn_t * ny + fs_t * ty
+                fx[i] += ex
+                fy[i] += ey
+                mz[i] += fs_t * r[i]
+                rf[k, 0] -= ex
+                rf[k, 1] -= ey
+                rf[k, 2] -= (qx - rcx) * ey - (qy - rcy) * ex
+                rol_out[k, rk.OUT_WORK] += h * (ex * wvx + ey * wvy)
+                energy[2] += h * ((ex - sx) * wvx + (ey - sy) * wvy)
         if max_ratio > overlap_limit:
             diag[0] = OVERLAP
             diag[2] = max_ratio
@@ -1538,6 +1642,18 @@ def advance(
             k = wc_k[c]
             cx = 0.5 * (wc_a[c, 0] * dq[i, 0] + wc_a[c, 1] * dq[i, 1] + wc_a[c, 3] * dq[i, 2])
             cy = 0.5 * (wc_a[c, 1] * dq[i, 0] + wc_a[c, 2] * dq[i, 1] + wc_a[c, 4] * dq[i, 2])
+            if k >= nw:  # a roller: the force at its rim, its moment, its work at the rim
+                kr = k - nw
+                lx = wc_q[c, 0] - rol[kr, rk.CX]
+                ly = wc_q[c, 1] - rol[kr, rk.CY]
+                rf[kr, 0] += cx
+                rf[kr, 1] += cy
+                rf[kr, 2] += lx * cy - ly * cx
+                om = rol[kr, rk.SPIN]
+                pw = cx * (rol[kr, rk.VX] - om * ly) + cy * (rol[kr, rk.VY] + om * lx)
+                rol_out[kr, rk.OUT_WORK] -= h * pw
+                energy[2] -= h * pw
+                continue
             wf[k, 0] += cx
             wf[k, 1] += cy
             # on the disc -c: its work at the wall's velocity (translation; the wall's spin
@@ -1562,6 +1678,23 @@ def advance(
             wp[k, 0] += h * wvel[k, 0]
             wp[k, 1] += h * wvel[k, 1]
             wang[k] += h * wspin[k]
+        for k in range(nr):
+            # a free part moves under the bed's force and moment (rf), gravity and its own
+            # prescribed ones (central differences, as a disc; no damping); a kinematic one at
+            # its velocity and spin
+            if rol[k, rk.FREE_MOVE] != 0.0:
+                big = rol[k, rk.MASS]
+                rol[k, rk.VX] += h * (rf[k, 0] + rol[k, rk.FX] + big * gx) / big
+                rol[k, rk.VY] += h * (rf[k, 1] + rol[k, rk.FY] + big * gy) / big
+            if rol[k, rk.FREE_TURN] != 0.0:
+                rol[k, rk.SPIN] += h * (rf[k, 2] + rol[k, rk.TORQUE]) / rol[k, rk.INERTIA]
+            rol[k, rk.CX] += h * rol[k, rk.VX]
+            rol[k, rk.CY] += h * rol[k, rk.VY]
+            rol[k, rk.ANGLE] += h * rol[k, rk.SPIN]
+            if last:
+                rol_out[k, rk.OUT_FX] = rf[k, 0]
+                rol_out[k, rk.OUT_FY] = rf[k, 1]
+                rol_out[k, rk.OUT_TORQUE] = rf[k, 2]
         if last:
             wall_force[:, :] = wf
         if periodic:
