@@ -495,6 +495,80 @@ class Roller:
         return m, self.inertia or 0.5 * m * self.radius**2
 
 
+def _region(value, what: str) -> tuple[float, float, float, float]:
+    """A region [x0, x1, y0, y1] checked: finite, x1 > x0, y1 > y0."""
+    out = tuple(float(v) for v in np.asarray(value, dtype=float).reshape(-1))
+    if len(out) != 4 or not all(math.isfinite(v) for v in out) or not (
+            out[1] > out[0] and out[3] > out[2]):
+        raise SceneError(f"{what}: region must be [x0, x1, y0, y1] with x1 > x0 and y1 > y0, "
+                         f"got {list(out)}")
+    return out
+
+
+@dataclass
+class Inlet:
+    """Where a charge is fed in: discs added at random in `region` (wholly inside it, never
+    overlapping a disc, a wall or a roller), their radii drawn from `sizes` (radius, weight
+    pairs: the share of each size by count, as the bed's sizes), at `velocity`.
+
+    Every `interval` cycles from `start` (to `stop`, -1: the run's end) it adds, with `rate` > 0,
+    as many discs as `rate` (discs per unit time) owes since the last feed; with rate 0 (a
+    hopper kept filled) as many as bring the area of the discs whose centres are in the region
+    up to `fill` of the region's. A disc that finds no room in 200 tries waits for the next
+    feed.
+    """
+
+    name: str
+    region: tuple[float, float, float, float]
+    sizes: list[tuple[float, int]]
+    material: int
+    rate: float = setting(0.0, range=NON_NEGATIVE_FINITE, note="0: keep the region filled")
+    fill: float = setting(0.5, range=Range(0.0, 0.9, low_open=True))
+    interval: int = setting(100, range=at_least(1))
+    velocity: np.ndarray = setting(factory=lambda: np.zeros(2))
+    start: int = setting(0, range=NON_NEGATIVE)
+    stop: int = setting(-1, range=at_least(-1), note="-1: never")
+
+    def __post_init__(self) -> None:
+        self.region = _region(self.region, f"inlet {self.name!r}")
+        self.velocity = np.asarray(self.velocity, dtype=float).reshape(2)
+        check_settings(self, f"inlet {self.name!r}: ")
+        if not self.sizes or any(not (math.isfinite(rad) and rad > 0 and n > 0)
+                                 for rad, n in self.sizes):
+            raise SceneError(f"inlet {self.name!r}: sizes must be [radius, weight] pairs with "
+                             f"radius > 0 and weight > 0, got {self.sizes}")
+        x0, x1, y0, y1 = self.region
+        big = max(rad for rad, _ in self.sizes)
+        if 2 * big > min(x1 - x0, y1 - y0):
+            raise SceneError(f"inlet {self.name!r}: a disc of radius {big:g} does not fit in "
+                             f"its region {x1 - x0:g} x {y1 - y0:g}")
+        if not np.all(np.isfinite(self.velocity)):
+            raise SceneError(f"inlet {self.name!r}: velocity must be finite")
+
+    def radii(self) -> np.ndarray:
+        """The sizes' radii."""
+        return np.array([rad for rad, _ in self.sizes], dtype=float)
+
+    def weights(self) -> np.ndarray:
+        """The sizes' shares by count, summing to 1."""
+        w = np.array([n for _, n in self.sizes], dtype=float)
+        return w / w.sum()
+
+
+@dataclass
+class Outlet:
+    """Where the product leaves: every `interval` cycles the discs whose centres are in `region`
+    are removed, each recorded (discharge.csv: the cycle, its size, generation and parent)."""
+
+    name: str
+    region: tuple[float, float, float, float]
+    interval: int = setting(50, range=at_least(1))
+
+    def __post_init__(self) -> None:
+        self.region = _region(self.region, f"outlet {self.name!r}")
+        check_settings(self, f"outlet {self.name!r}: ")
+
+
 CELL_SIDES = ("x", "y", "xy")
 CELL_PATHS = ("none", "uniaxial", "isotropic", "biaxial", "shear")
 
@@ -584,6 +658,7 @@ class Scene:
         platen: how the loading wall is driven (kinematic or through a spring).
         cell: the periodic cell (None: none; walls and a cell's periodic side must not meet).
         rollers: circular rigid boundaries (Roller).
+        inlets, outlets: where a charge is fed in and where the product leaves.
     """
 
     name: str
@@ -607,6 +682,8 @@ class Scene:
     platen: Platen = Platen()
     cell: Cell | None = None
     rollers: list[Roller] = field(default_factory=list)
+    inlets: list[Inlet] = field(default_factory=list)
+    outlets: list[Outlet] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         nm = len(self.materials)
@@ -644,6 +721,8 @@ class Scene:
             check_cell(self.cell, self.walls, self.bed)
         if self.rollers:
             check_rollers(self.rollers, self.walls, self.bed)
+        if self.inlets or self.outlets:
+            check_feed(self)
 
     def wall_index(self, name: str) -> int:
         return [w.name for w in self.walls].index(name)
@@ -721,3 +800,77 @@ def check_rollers(rollers: list[Roller], walls: list[Wall], bed: Bed,
                     f"roller {ra.name!r} by {over[i]:g}"
                     + (f" ({len(bad) - 1} more discs too)" if len(bad) > 1 else "")
                     + "; place the bed clear of the rollers")
+
+
+def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    """The distance from point p to the segment a-b."""
+    ab = b - a
+    t = float(np.clip(np.dot(p - a, ab) / max(float(np.dot(ab, ab)), 1e-300), 0.0, 1.0))
+    return float(np.hypot(*(p - (a + t * ab))))
+
+
+def _rect_meets_segment(region, a: np.ndarray, b: np.ndarray) -> bool:
+    """Whether the segment a-b passes through the rectangle's interior."""
+    x0, x1, y0, y1 = region
+    # clip the segment to the rectangle (Liang-Barsky)
+    d = b - a
+    lo, hi = 0.0, 1.0
+    for p, q in ((-d[0], a[0] - x0), (d[0], x1 - a[0]), (-d[1], a[1] - y0), (d[1], y1 - a[1])):
+        if p == 0:
+            if q <= 0:
+                return False
+        else:
+            t = q / p
+            if p < 0:
+                lo = max(lo, t)
+            else:
+                hi = min(hi, t)
+    return lo < hi
+
+
+def check_feed(scene: Scene) -> None:
+    """Inlets inside a wall or a roller, outlets that nothing can reach, inlet and outlet names
+    that clash, and a gap between rollers that not even the smallest disc there can be could
+    pass: errors that name them."""
+    names = [v.name for v in (*scene.inlets, *scene.outlets)]
+    for name in names:
+        if names.count(name) > 1:
+            raise SceneError(f"two inlets or outlets are named {name!r}")
+    for inlet in scene.inlets:
+        if not 0 <= inlet.material < len(scene.materials):
+            raise SceneError(f"inlet {inlet.name!r} refers to a material that does not exist")
+        x0, x1, y0, y1 = inlet.region
+        for w in scene.walls:
+            if _rect_meets_segment(inlet.region, w.point, w.point + w.length * w.direction):
+                raise SceneError(f"inlet {inlet.name!r}: wall {w.name!r} runs through its "
+                                 f"region {list(inlet.region)}")
+        for ro in scene.rollers:
+            near = np.clip(ro.centre, [x0, y0], [x1, y1])
+            if float(np.hypot(*(ro.centre - near))) < ro.radius:
+                raise SceneError(f"inlet {inlet.name!r}: roller {ro.name!r} reaches into its "
+                                 f"region {list(inlet.region)}")
+    if scene.walls:
+        pts = np.concatenate([[w.point, w.point + w.length * w.direction] for w in scene.walls])
+        lo, hi = pts.min(axis=0), pts.max(axis=0)
+        for outlet in scene.outlets:
+            x0, x1, y0, y1 = outlet.region
+            if x1 <= lo[0] or x0 >= hi[0] or y1 <= lo[1] or y0 >= hi[1]:
+                raise SceneError(
+                    f"outlet {outlet.name!r}: its region {list(outlet.region)} lies outside "
+                    f"the walls' box [{lo[0]:g}, {hi[0]:g}] x [{lo[1]:g}, {hi[1]:g}]: no disc "
+                    "can reach it (a disc that leaves the box stops the run)")
+    # the smallest disc the run can hold: the bed's and the fed sizes and, with breakage,
+    # their fragments: a disc breaks only from min_diameter across, into discs of a third of
+    # its radius at the least, so none gets below min_diameter / 6 in radius
+    radii = np.concatenate([scene.bed.r, *[i.radii() for i in scene.inlets]])
+    smallest = float(radii.min()) if len(radii) else math.inf
+    if scene.breakage.enabled and len(radii) and 2 * radii.max() >= scene.breakage.min_diameter:
+        smallest = min(smallest, scene.breakage.min_diameter / 6.0)
+    for a, ra in enumerate(scene.rollers):
+        for rb in scene.rollers[a + 1:]:
+            gap = float(np.hypot(*(rb.centre - ra.centre))) - ra.radius - rb.radius
+            if 0 <= gap < 2 * smallest:
+                raise SceneError(
+                    f"the gap between rollers {ra.name!r} and {rb.name!r} is {gap:g}, below "
+                    f"the smallest disc the run can make ({2 * smallest:g} across): nothing "
+                    "could pass between them")

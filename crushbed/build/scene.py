@@ -44,8 +44,10 @@ from crushbed.model import (
     Breakage,
     Cell,
     Damping,
+    Inlet,
     LoadStep,
     Material,
+    Outlet,
     Platen,
     Range,
     Roller,
@@ -204,6 +206,10 @@ _SCHEMA = _Table(
         "roller": _Array(_Table(_from_model(
             Roller, centre={"kind": "vec2"}, material={"kind": "str"},
             velocity={"kind": "vec2"}, force={"kind": "vec2"}))),
+        "inlet": _Array(_Table(_from_model(
+            Inlet, region={"kind": "vec4"}, sizes={"kind": "sizes"}, material={"kind": "str"},
+            velocity={"kind": "vec2"}))),
+        "outlet": _Array(_Table(_from_model(Outlet, region={"kind": "vec4"}))),
         "bed": _Table(
             {
                 "material": _Key("str"),
@@ -751,6 +757,11 @@ def _build(cfg: dict, base_dir: Path, ctx: _Ctx, default_name: str) -> Scene:
         rollers.append(_wrap(ctx, f"[[roller]] {ro['name']!r}", Roller,
                              **{**ro, "material": mat}))
 
+    inlets = [_wrap(ctx, f"[[inlet]] {v['name']!r}", Inlet, **{
+        **v, "material": _material_index(v["material"], f"inlet[{k}].material", names, ctx)})
+        for k, v in enumerate(cfg["inlet"])]
+    outlets = [_wrap(ctx, f"[[outlet]] {v['name']!r}", Outlet, **v) for v in cfg["outlet"]]
+
     bed_cfg = cfg["bed"]
     bed_mat = _material_index(bed_cfg["material"], "bed.material", names, ctx)
     given = [k for k in ("region", "file", "discs") if bed_cfg[k] is not None]
@@ -825,6 +836,8 @@ def _build(cfg: dict, base_dir: Path, ctx: _Ctx, default_name: str) -> Scene:
         platen=platen,
         cell=cell,
         rollers=rollers,
+        inlets=inlets,
+        outlets=outlets,
     )
     try:
         check_scales(scene)

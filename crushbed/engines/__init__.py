@@ -258,6 +258,7 @@ FEATURES = {
     "gravity": "gravity",
     "periodic_cell": "a periodic cell ([cell])",
     "rollers": "rollers ([[roller]])",
+    "feed": "inlets or outlets ([[inlet]], [[outlet]])",
 }
 
 #: The engines, by name: the one place they are listed.
@@ -276,7 +277,9 @@ ENGINES: dict[str, EngineEntry] = {
                                             "disc it images within the step "
                                             "(docs/periodic.md)",
                            "rollers": "rollers on pymunk (its kinematic and dynamic circle "
-                                      "bodies) are not built yet"},
+                                      "bodies) are not built yet",
+                           "feed": "adding and removing bodies between steps is not built "
+                                   "yet on pymunk"},
                           loading=("spring", "a rigid bed has no stiffness of its own: a wall "
                                    "driven kinematically into the jammed bed gives the "
                                    "solver's forces, so the wall is a platen on a spring (a "
@@ -293,7 +296,9 @@ ENGINES: dict[str, EngineEntry] = {
                                             "fix deform, but crushbed's LAMMPS engine sets "
                                             "up a walled box only",
                            "rollers": "not built: LAMMPS's wall/gran/region cylinders would "
-                                      "need their force and torque read back each stretch"},
+                                      "need their force and torque read back each stretch",
+                           "feed": "not built on LAMMPS (create_atoms and delete_atoms "
+                                   "between stretches)"},
                           loading=("kinematic", "the thesis's wall, moved at its velocity: the "
                                    "contacts' stiffness makes the force"),
                           extra="lammps", requires="lammps"),
@@ -346,6 +351,8 @@ def needed_features(scene: Scene) -> set[str]:
         need.add("periodic_cell")
     if scene.rollers:
         need.add("rollers")
+    if scene.inlets or scene.outlets:
+        need.add("feed")
     return need
 
 

@@ -75,6 +75,7 @@ BROKE_EDGE_ANIMATION = "#d000c0"
 #: The contact-force network, and the walls.
 FORCE_COLOUR = "#0b1f66"
 WALL_COLOUR = "black"
+ROLLER_FACE = "#5a6470"
 #: The force curve (top-wall force) and the disc count beside it (with its break ticks).
 CURVE_COLOUR = "tab:blue"
 COUNT_COLOUR = "tab:red"
@@ -378,6 +379,7 @@ def bed(
     title: str = "",
     marked_label: str = "Broke this step",
     labels: Mapping[int, str] | None = None,
+    rollers: Sequence[Mapping[str, float]] = (),
 ) -> Path:
     """The bed at one moment, optionally with its contact-force network.
 
@@ -400,6 +402,8 @@ def bed(
         title: figure title.
         marked_label: legend text for the `broke_now` discs (e.g. "Discs A, B, C").
         labels: disc index -> text written on the disc (e.g. the thesis's "A", "B", "C").
+        rollers: each roller's x, y, radius and angle (BallEngine.rollers()), drawn dark with
+            a spoke that shows how far it has turned.
 
     Returns:
         The path written.
@@ -407,14 +411,18 @@ def bed(
     x = np.asarray(x, float).reshape(-1, 2)
     r = np.asarray(r, float).reshape(-1)
     n = len(r)
+    rolls = np.array([[ro["x"], ro["y"], ro["radius"], ro.get("angle", 0.0)]
+                      for ro in rollers]).reshape(-1, 4)
     frag = _mask(fragment, n)
     now = _mask(broke_now, n)
     wall_segs = np.array([np.stack([np.asarray(a, float), np.asarray(b, float)])
                           for a, b in walls]).reshape(-1, 2, 2)
 
     # Extent of the scene, for the limits (collections do not autoscale) and the figure shape.
-    pts = [x - r[:, None], x + r[:, None], wall_segs.reshape(-1, 2)]
-    allp = np.concatenate([p for p in pts if len(p)]) if n or len(wall_segs) else np.zeros((1, 2))
+    pts = [x - r[:, None], x + r[:, None], wall_segs.reshape(-1, 2),
+           rolls[:, :2] - rolls[:, 2:3], rolls[:, :2] + rolls[:, 2:3]]
+    allp = np.concatenate([p for p in pts if len(p)]) if n or len(wall_segs) or len(rolls) \
+        else np.zeros((1, 2))
     lo, hi = allp.min(axis=0), allp.max(axis=0)
     span = np.maximum(hi - lo, 1e-9)
     pad = 0.03 * span.max()
@@ -458,6 +466,16 @@ def bed(
         ax.add_collection(LineCollection(wall_segs, colors=WALL_COLOUR, linewidths=4.0,
                                          capstyle="round", zorder=3))
         legend.append(Line2D([], [], color=WALL_COLOUR, lw=4.0, label="Wall"))
+    if len(rolls):
+        ax.add_collection(EllipseCollection(
+            2 * rolls[:, 2], 2 * rolls[:, 2], np.zeros(len(rolls)), units="xy",
+            offsets=rolls[:, :2], offset_transform=ax.transData, facecolors=ROLLER_FACE,
+            edgecolors=WALL_COLOUR, linewidths=1.5, zorder=3))
+        spokes = np.stack([rolls[:, :2], rolls[:, :2] + rolls[:, 2:3] * np.stack(
+            [np.cos(rolls[:, 3]), np.sin(rolls[:, 3])], axis=1)], axis=1)
+        ax.add_collection(LineCollection(spokes, colors="white", linewidths=1.5, zorder=4))
+        legend.append(Patch(facecolor=ROLLER_FACE, edgecolor=WALL_COLOUR,
+                            label=f"Roller ({len(rolls)})"))
 
     if contacts is not None:
         segs, widths, dotted = network_segments(x, contacts)

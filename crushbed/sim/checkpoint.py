@@ -16,7 +16,7 @@ from crushbed.engines import ENGINES, check_portable
 from crushbed.errors import SceneError
 from crushbed.model import Scene
 from crushbed.physics.state_arrays import StateArrays
-from crushbed.sim.history import EVENT_UNITS, read_rows, row_lines
+from crushbed.sim.history import DISCHARGE_UNITS, EVENT_UNITS, read_rows, row_lines
 from crushbed.sim.state import Records
 
 #: 2: the history rows are not in the checkpoint but in a CSV beside it (the run's
@@ -68,7 +68,7 @@ def save(path: str | Path, ck: Checkpoint) -> Path:
     rec = ck.records
     arrays = {f"engine/{k}": v for k, v in ck.engine_state.items()}
     arrays.update({"sim/strength": rec.strength, "sim/generation": rec.generation,
-                   "sim/disc_id": rec.disc_id})
+                   "sim/disc_id": rec.disc_id, "sim/parent": rec.parent})
     # each file is written whole under a temporary name, synced, then renamed; the JSON last,
     # so a checkpoint whose JSON exists is complete (load needs both)
     path.with_suffix(".json").unlink(missing_ok=True)
@@ -85,6 +85,10 @@ def save(path: str | Path, ck: Checkpoint) -> Path:
         "initial_area": rec.initial_area,
         "breakage_energy": rec.breakage_energy,
         "fines_energy": rec.fines_energy,
+        "feed_energy": rec.feed_energy,
+        "n_fed": rec.n_fed,
+        "n_discharged": rec.n_discharged,
+        "discharges": rec.discharges,
         "rng": ck.rng,
         "history": _save_history(path, ck),
         "events": rec.events,
@@ -234,6 +238,11 @@ def check(meta: dict, arrays: dict[str, np.ndarray], path: str | Path = "?",
     # the energy budget's breakage terms (absent before they existed: 0)
     breakage_energy = m.number("breakage_energy", signed=True, default=0.0)
     fines_energy = m.number("fines_energy", signed=True, default=0.0)
+    # the feed's (absent before inlets and outlets existed: none)
+    feed_energy = m.number("feed_energy", signed=True, default=0.0)
+    n_fed = m.integer("n_fed", default=0)
+    n_discharged = m.integer("n_discharged", default=0)
+    discharges = m.records("discharges", required=DISCHARGE_UNITS, optional=True) or []
     rng = m.get("rng", (dict,))
     check_rng(rng, f"{js}: key 'rng'")
     events = m.records("events", required=EVENT_UNITS)
@@ -253,6 +262,7 @@ def check(meta: dict, arrays: dict[str, np.ndarray], path: str | Path = "?",
         strength = sim.get("strength", "f", ("N",), low=0.0)
         generation = sim.get("generation", "i", ("N",), low=0)
         disc_id = sim.get("disc_id", "i", ("N",), low=0)
+        parent = sim.get("parent", "i", ("N",), low=-1) if sim.has("parent") else None
     except SceneError as exc:
         raise SceneError(f"{npz}: {exc}") from exc
     if next_id < n:
@@ -267,7 +277,9 @@ def check(meta: dict, arrays: dict[str, np.ndarray], path: str | Path = "?",
     records = Records(strength=strength, generation=generation, disc_id=disc_id,
                       next_id=next_id, n_broken=n_broken, fines_area=fines_area,
                       initial_area=initial_area, events=events,
-                      breakage_energy=breakage_energy, fines_energy=fines_energy)
+                      breakage_energy=breakage_energy, fines_energy=fines_energy,
+                      parent=parent, feed_energy=feed_energy, n_fed=n_fed,
+                      n_discharged=n_discharged, discharges=list(discharges))
     return Checkpoint(engine, state, cycle, time, records, rng, rows, summary, path=path)
 
 
@@ -341,8 +353,9 @@ class _Keys:
             self.fail(key, f"expected {names}, got {_show(v)}")
         return v
 
-    def integer(self, key: str) -> int:
-        v = self.get(key, (int,))
+    def integer(self, key: str, default: int | None = None) -> int:
+        """An int in [0, MAX_COUNT]; `default` when given and the key is absent."""
+        v = self.get(key, (int,), optional=default is not None, default=default)
         if not 0 <= v <= MAX_COUNT:
             self.fail(key, f"{v} must be in [0, {MAX_COUNT}]")
         return v

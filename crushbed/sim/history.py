@@ -35,6 +35,28 @@ CELL_UNITS = {
     "cell_sxy": "force/length",
 }
 
+#: discharge.csv: one row per disc an outlet takes out (model.Outlet).
+DISCHARGE_UNITS = {
+    "cycle": "-",
+    "time": "time",
+    "outlet": "- (its index in the scene's outlets)",
+    "disc_id": "-",
+    "r": "length",
+    "generation": "- (0 = original or fed disc)",
+    "parent": "- (the disc_id it broke from; -1: none)",
+    "x": "length",
+    "y": "length",
+    "vx": "length/time",
+    "vy": "length/time",
+}
+
+#: The feed's history columns, in a scene with inlets or outlets.
+FEED_UNITS = {
+    "n_fed": "- (discs fed in so far)",
+    "n_discharged": "- (discs taken out so far)",
+    "discharged_area": "length^2 (their area, summed)",
+}
+
 #: Each roller's columns (model.Roller), roller_<name>_<key>, after the walls' forces.
 ROLLER_UNITS = {
     "x": "length (its centre)",
@@ -63,6 +85,7 @@ ENERGY_UNITS = {
     "energy_fines": "force*length (added to the motion by breaks: fragments' less parents')",
     "energy_residual": "force*length (what the budget leaves unaccounted, from the first row)",
     "work_cell": "force*length (by the periodic cell's strain on the contact springs, summed)",
+    "energy_feed": "force*length (brought in by fed discs, less taken out by discharged ones)",
 }
 #: The engine's energy() key of each loss column.
 LOSSES = {"loss_global_damping": "global_damping", "loss_contact_damping": "contact_damping",

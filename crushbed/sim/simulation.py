@@ -24,6 +24,7 @@ from crushbed.errors import Interrupted, SceneError, SimulationError
 from crushbed.model import Scene
 from crushbed.sim import checkpoint as ckpt
 from crushbed.sim.checks import EnergyCheck, EscapeCheck, WallForceCheck
+from crushbed.sim.feed import Discharge, Discharged, Feed
 from crushbed.sim.operations import Operations
 from crushbed.sim.state import NEEDS, Records, State
 from crushbed.sim.updaters import Breakage, Loading
@@ -86,9 +87,15 @@ class Simulation:
         ops.checks += [EscapeCheck(), EnergyCheck(scene),
                        WallForceCheck(scene, (breakage or self.history_writer).trigger)]
         ops.updaters += [self.loading] + ([breakage] if breakage else [])
+        # the charge fed in and the product taken out (their own random stream)
+        feed_rng = np.random.default_rng([scene.seed, 2])
+        ops.updaters += [Feed(scene, inlet, feed_rng) for inlet in scene.inlets]
+        ops.updaters += [Discharge(outlet, k) for k, outlet in enumerate(scene.outlets)]
         if self.out is not None:
             self.out.mkdir(parents=True, exist_ok=True)
             ops.writers.append(Events(self.out))
+            if scene.outlets:
+                ops.writers.append(Discharged(self.out))
         ops.writers.append(self.history_writer)
         if self.out is not None:
             ops.writers += [

@@ -45,6 +45,11 @@ class Records:
             when, as usual, a break releases stored energy), force*length.
         fines_energy: what the breaks so far added to the kinetic energy (the fragments' less
             the parents': the fines' share of each parent's motion leaves with them).
+        parent: the id of the disc each disc broke from (-1: an original or a fed disc) (N,).
+        feed_energy: the energy the inlets' discs brought in, less what the outlets' took out
+            (kinetic and spring), force*length.
+        n_fed, n_discharged: discs fed in and taken out so far.
+        discharges: one dict per disc taken out (sim.history.DISCHARGE_UNITS).
     """
 
     strength: np.ndarray
@@ -57,6 +62,15 @@ class Records:
     events: list[dict] = field(default_factory=list)
     breakage_energy: float = 0.0
     fines_energy: float = 0.0
+    parent: np.ndarray | None = None
+    feed_energy: float = 0.0
+    n_fed: int = 0
+    n_discharged: int = 0
+    discharges: list[dict] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        if self.parent is None:  # originals (and records from before parents were kept)
+            self.parent = np.full(len(self.disc_id), -1, np.int64)
 
     @classmethod
     def fresh(cls, strength: np.ndarray, area: float) -> Records:

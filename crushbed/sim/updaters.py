@@ -72,7 +72,7 @@ class Breakage(Updater):
         rng: the random stream of the strengths (fragments draw theirs from it).
     """
 
-    needs = frozenset({"discs", "contacts", "walls", "cell"})
+    needs = frozenset({"discs", "contacts", "walls", "cell", "rollers"})
 
     def __init__(self, scene: Scene, rng: np.random.Generator) -> None:
         b = scene.breakage
@@ -101,9 +101,14 @@ class Breakage(Updater):
         fx, fr = breakage_mod.cluster(d["x"][parents], d["r"][parents], angle)
         keep = surviving_order(len(d["r"]), parents)
         if b.placement == "relaxed":
-            # in a periodic cell the neighbours across a side are there as images
+            # in a periodic cell the neighbours across a side are there as images; a roller
+            # is a neighbour the fragments must not be laid in, as a disc that stays put
             xa, ra, own = periodic_mod.with_ghosts(d["x"], d["r"], state.cell,
                                                    4.0 * float(d["r"].max()))
+            if state.rollers:
+                xa = np.concatenate([xa, [[ro["x"], ro["y"]] for ro in state.rollers]])
+                ra = np.concatenate([ra, [ro["radius"] for ro in state.rollers]])
+                own = np.concatenate([own, np.full(len(state.rollers), -1)])
             limit = np.maximum(breakage_mod.largest_overlap(xa, ra, parents, state.walls),
                                RELAXED_FLOOR)
             images = np.arange(len(d["r"]), len(xa))
@@ -120,6 +125,7 @@ class Breakage(Updater):
         generation = np.concatenate([rec.generation[keep],
                                      np.repeat(rec.generation[parents] + 1, 4)])
         disc_id = np.concatenate([rec.disc_id[keep], np.arange(rec.next_id, rec.next_id + nf)])
+        parent = np.concatenate([rec.parent[keep], np.repeat(rec.disc_id[parents], 4)])
         events = [{
             "cycle": state.cycle, "disc_id": int(rec.disc_id[p]), "x": d["x"][p, 0],
             "y": d["x"][p, 1], "r": d["r"][p], "generation": int(rec.generation[p]),
@@ -135,6 +141,7 @@ class Breakage(Updater):
         rec.breakage_energy += after.get("elastic", 0.0) - before.get("elastic", 0.0)
         rec.fines_energy += after["kinetic"] - before["kinetic"]
         rec.strength, rec.generation, rec.disc_id = strength, generation, disc_id
+        rec.parent = parent
         rec.events += events
         rec.next_id += nf
         rec.n_broken += len(parents)

@@ -21,6 +21,7 @@ from crushbed.sim.history import (
     CELL_UNITS,
     ENERGY_UNITS,
     EVENT_UNITS,
+    FEED_UNITS,
     HISTORY_UNITS,
     LOSSES,
     ROLLER_UNITS,
@@ -43,7 +44,8 @@ def _unaccounted(cols: dict) -> float:
     put_in = sum(v for k, v in cols.items() if k.startswith("work_") or k == "gravity_work")
     lost = sum(v for k, v in cols.items() if k.startswith("loss_"))
     return (cols["energy_kinetic"] + cols.get("energy_elastic", 0.0) - put_in + lost
-            - cols.get("energy_breakage", 0.0) - cols.get("energy_fines", 0.0))
+            - cols.get("energy_breakage", 0.0) - cols.get("energy_fines", 0.0)
+            - cols.get("energy_feed", 0.0))
 
 
 class History(Writer):
@@ -69,6 +71,7 @@ class History(Writer):
         self.has_cell = scene.cell is not None
         if self.has_cell:
             self.needs = self.needs | {"cell"}
+        self.has_feed = bool(scene.inlets or scene.outlets)
         self.roller_names = [ro.name for ro in scene.rollers]
         if self.roller_names:
             self.needs = self.needs | {"rollers"}
@@ -106,6 +109,9 @@ class History(Writer):
                                                                 "spin")})
             row[f"roller_{name}_power"] = -(ro["fx"] * ro["vx"] + ro["fy"] * ro["vy"]
                                             + ro["torque"] * ro["spin"])
+        if self.has_feed:
+            row.update(n_fed=rec.n_fed, n_discharged=rec.n_discharged,
+                       discharged_area=float(sum(np.pi * e["r"] ** 2 for e in rec.discharges)))
         if self.has_cell and state.cell is not None:
             c = state.cell
             row.update(cell_lx=c["lx"], cell_ly=c["ly"], cell_sxx=c["sxx"], cell_syy=c["syy"],
@@ -149,6 +155,8 @@ class History(Writer):
                 cols[k] += v
         cols["energy_breakage"] = rec.breakage_energy
         cols["energy_fines"] = rec.fines_energy
+        if self.has_feed:
+            cols["energy_feed"] = rec.feed_energy
         return cols
 
     def engine_changed(self, state: State) -> None:
@@ -180,8 +188,8 @@ class History(Writer):
             self._log.write(row)
 
     def _open(self, columns: list[str]) -> None:
-        units = dict(HISTORY_UNITS, **CELL_UNITS, **{f"force_{n}": "force, + compressive"
-                                       for n in self.wall_names},
+        units = dict(HISTORY_UNITS, **CELL_UNITS, **FEED_UNITS,
+                     **{f"force_{n}": "force, + compressive" for n in self.wall_names},
                      **{f"roller_{n}_{k}": u for n in self.roller_names
                         for k, u in ROLLER_UNITS.items()},
                      **{f"work_{n}": "force*length (by the roller on the bed, summed)"
@@ -433,7 +441,7 @@ class Figures(Writer):
         d = state.discs
         plot.bed(d["x"], d["r"], state.walls, self.out / "bed_final.png",
                  contacts=state.contacts, fragment=state.records.generation > 0,
-                 title=f"{self.name} at cycle {state.cycle}")
+                 title=f"{self.name} at cycle {state.cycle}", rollers=state.rollers)
         if state.cell is not None:  # the thesis's Fig. 7.1: the cell and its eight images
             plot.periodic_cell(d["x"], d["r"], state.cell, self.out / "cell_final.png",
                                fragment=state.records.generation > 0,

@@ -468,7 +468,7 @@ class BallEngine:
 
     def replace_discs(self, parents, x, r, v, w, material) -> None:
         parents = np.asarray(parents, dtype=np.int64)
-        if len(parents) == 0:
+        if len(parents) == 0 and len(r) == 0:
             return
         n_old = self.n
         keep = surviving_order(n_old, parents)
@@ -671,7 +671,24 @@ class BallEngine:
                 d, vn = self._wall_approach(k, new)
                 total += np.sum(np.where(d > 0, 0.5 * energy_mod.series(kn[new], self._wkn[k])
                                          * d * (d + vn * h), 0.0))
+            for k in range(len(self._rol)):
+                d, vn = self._roller_approach(k, new)
+                total += np.sum(np.where(d > 0, 0.5 * energy_mod.series(
+                    kn[new], self._rol[k, roller_kernel.KN]) * d * (d + vn * h), 0.0))
         return float(total)
+
+    def _roller_approach(self, k: int, i: np.ndarray):
+        """Discs' overlap now with roller k and their normal speed (+ separating) against its
+        rim."""
+        rk = roller_kernel
+        c = self._rol[k, [rk.CX, rk.CY]]
+        off = self._x[i] - c
+        dist = np.hypot(off[:, 0], off[:, 1])
+        n = -off / np.where(dist > 0, dist, 1.0)[:, None]  # from the disc towards the roller
+        q = c - self._rol[k, rk.R] * n
+        om = self._rol[k, rk.SPIN]
+        wv = self._rol[k, [rk.VX, rk.VY]] + om * np.stack([-(q[:, 1] - c[1]), q[:, 0] - c[0]], 1)
+        return self._rol[k, rk.R] + self._r[i] - dist, np.sum((wv - self._v[i]) * n, axis=1)
 
     def _pair_approach(self, i: np.ndarray, j: np.ndarray, x: np.ndarray, own: np.ndarray):
         """Disc pairs' overlap now and their normal speed (+ separating), i and j rows of the
