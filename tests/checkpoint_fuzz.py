@@ -119,8 +119,9 @@ class Cases:
                              names=names, engine=eng)
                 self.add(f"tostr:{key}{tag}", self.with_array(key, a.astype(str)), names=names,
                          engine=eng)
-                # the platen's driver may be absent: the spring then starts relaxed
-                optional = key == "engine/driver"
+                # the platen's driver may be absent: the spring then starts relaxed; so may the
+                # parents (a checkpoint from before they were kept: none known)
+                optional = key in ("engine/driver", "sim/parent")
                 self.add(f"missing:{key}{tag}", self.with_array(key, None),
                          names=[] if optional else names, engine=eng,
                          expect="ok" if optional else "error")
@@ -217,7 +218,8 @@ class Cases:
         """Every key of the JSON removed, and bad values."""
         for key in sorted(self.meta):
             # a checkpoint written before these keys existed still loads
-            optional = key in ("scene", "breakage_energy", "fines_energy")
+            optional = key in ("scene", "breakage_energy", "fines_energy", "feed_energy",
+                               "n_fed", "n_discharged", "discharges")
             self.add(f"nokey:{key}", meta=self.with_meta(key, None, drop=True),
                      expect="ok" if optional else "error", names=[] if optional else [key])
         n = len(self.arrays["sim/disc_id"])

@@ -270,6 +270,9 @@ def check(meta: dict, arrays: dict[str, np.ndarray], path: str | Path = "?",
     if disc_id.max() >= next_id:
         raise SceneError(f"{npz}: array 'sim/disc_id': id {int(disc_id.max())} is not below "
                          f"next_id {next_id} (in {json_file})")
+    if parent is not None and len(parent) and parent.max() >= next_id:
+        raise SceneError(f"{npz}: array 'sim/parent': id {int(parent.max())} is not below "
+                         f"next_id {next_id} (in {json_file})")
     ids, counts = np.unique(disc_id, return_counts=True)
     if np.any(counts > 1):
         raise SceneError(f"{npz}: array 'sim/disc_id': id {int(ids[counts > 1][0])} is "
