@@ -42,6 +42,7 @@ __all__ = [
     "MIN_WIDTH",
     "NOTE_COLOUR",
     "REFRAGMENT_FACE",
+    "ROLLER_FACE",
     "WALL_COLOUR",
     "WEAK_FRACTION",
     "bed",
