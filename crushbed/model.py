@@ -304,6 +304,7 @@ class Strength:
 
 ORIENTATIONS = ("principal", "code", "text")
 PLACEMENTS = ("relaxed", "inside")
+FINES = ("tracked", "explicit")
 S11_MAX = ("algebraic", "absolute")
 
 
@@ -326,6 +327,14 @@ class Breakage:
             its parent did (physics.breakage.relax_fragments); "inside": exactly where DELB
             lays them, inside the parent's outline (the thesis's code), however deep the
             parent's neighbours press into it.
+        fines: what becomes of the 5/18 of a broken disc's area the cluster does not hold
+            (thesis 4.3 and chapter 7). "tracked" (default): it leaves the scene and is only
+            counted (history's fines_area). "explicit": it becomes discs, 10 k^2 fines of
+            radius R/(6k) each (together exactly 5/18 pi R^2), k the smallest whole number that
+            makes their diameter R/(3k) less than `min_diameter`, so that a fine never breaks;
+            they go into the cluster's gaps first and then into the nearest free space around
+            it, and move with the parent (physics.breakage.fines_split, place_fines). Needs
+            min_diameter > 0.
         s11_max: "algebraic" (revision of 10/16/86, default) or "absolute" (the older test).
         min_diameter: discs smaller than this never break (thesis 4.2.3).
         hydrostatic_tol: for `contact_force`, a disc is hydrostatic when its Love-Weber maximum
@@ -339,6 +348,7 @@ class Breakage:
     start: int = setting(0, range=NON_NEGATIVE)
     orientation: str = setting("principal", choices=ORIENTATIONS)
     placement: str = setting("relaxed", choices=PLACEMENTS)
+    fines: str = setting("tracked", choices=FINES)
     s11_max: str = setting("algebraic", choices=S11_MAX)
     min_diameter: float = setting(0.0, range=NON_NEGATIVE)
     hydrostatic_tol: float = setting(0.1, range=NON_NEGATIVE)
@@ -348,6 +358,10 @@ class Breakage:
             raise SceneError(f"breakage criterion must be a criterion's name, got "
                              f"{self.criterion!r}")
         check_settings(self, "breakage ")
+        if self.fines == "explicit" and not self.min_diameter > 0:
+            raise SceneError("breakage fines = 'explicit' needs min_diameter > 0 (got "
+                             f"{self.min_diameter:g}): the fines are made smaller than the size "
+                             "cut-off so that they never break")
 
 
 AFTER_BREAKAGE = ("substep", "shrink", "fixed")

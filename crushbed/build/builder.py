@@ -319,12 +319,14 @@ class SceneBuilder:
     def breakage(self, *, enabled: bool | None = None, criterion: str | None = None,
                  strength: float | Strength | None = None, interval: int | None = None,
                  start: int | None = None, orientation: str | None = None,
+                 placement: str | None = None, fines: str | None = None,
                  s11_max: str | None = None, min_diameter: float | None = None,
                  hydrostatic_tol: float | None = None) -> SceneBuilder:
         """When and how discs break (model.Breakage): the `criterion`, the discs' `strength`
         (a number: one constant strength; or a model.Strength, e.g. Weibull), the `interval`
-        in cycles between checks, the first cycle `start`, the fragments' `orientation`, and
-        the `min_diameter` below which discs never break."""
+        in cycles between checks, the first cycle `start`, the fragments' `orientation` and
+        `placement`, what becomes of the `fines` ("tracked" or "explicit"), and the
+        `min_diameter` below which discs never break."""
         if strength is not None and not isinstance(strength, Strength):
             if not _is_number(strength):
                 raise self._error(f"breakage: strength must be a number or a Strength, got "
@@ -337,8 +339,8 @@ class SceneBuilder:
                 raise self._error(f"breakage: {e}") from None
         self._parts["breakage"] = self._make(Breakage, "breakage", **_given(
             enabled=enabled, criterion=criterion, strength=strength, interval=interval,
-            start=start, orientation=orientation, s11_max=s11_max, min_diameter=min_diameter,
-            hydrostatic_tol=hydrostatic_tol))
+            start=start, orientation=orientation, placement=placement, fines=fines,
+            s11_max=s11_max, min_diameter=min_diameter, hydrostatic_tol=hydrostatic_tol))
         return self
 
     def no_breakage(self) -> SceneBuilder:

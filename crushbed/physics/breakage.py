@@ -30,6 +30,8 @@ from crushbed.physics.stress import cos_sin_deg
 from crushbed.physics.walls import segment_offsets
 
 FRAGMENT_AREA_FRACTION = 13.0 / 18.0
+#: The share of a parent's area the cluster leaves to fines (thesis 4.3: "the 28 %").
+FINES_AREA_FRACTION = 5.0 / 18.0
 
 
 def cluster(
@@ -217,10 +219,220 @@ def fragments_velocity(
     return vel, spins
 
 
+#: At most this many fines a break (k <= 10): a size cut-off far below the bed's discs would
+#: make millions; the updater refuses such a scene before the run (sim.updaters.Breakage).
+MAX_FINES_PER_BREAK = 1000
+
+
+def fines_split(r: np.ndarray, min_diameter: float) -> tuple[np.ndarray, np.ndarray]:
+    """How many fines a parent of radius R makes, and their radius (breakage.fines =
+    "explicit"; thesis 4.3, chapter 7).
+
+    10 k^2 equal discs of radius R/(6k): together 10 k^2 pi R^2 / (36 k^2) = 5/18 pi R^2,
+    exactly the area the cluster leaves (FINES_AREA_FRACTION), whatever k. k is the smallest
+    whole number that makes a fine's diameter R/(3k) less than `min_diameter`, so a fine is
+    below the size cut-off and never breaks (failure: a disc breaks only if 2r >= min_diameter):
+    k = 1 (10 fines of R/6) while R < 3 min_diameter, k = 2 (40 of R/12) while R <
+    6 min_diameter, and so on. R/6 is the radius of
+    the circle inscribed in each of the cluster's four outer gaps (Descartes' theorem on the
+    rim, an R/2 and an R/3 disc: curvatures -1, 2, 3 give 6), so k = 1 fines fit those gaps
+    exactly.
+
+    Args:
+        r: parent radii, shape (B,).
+        min_diameter: the size cut-off, > 0 (breakage.min_diameter).
+
+    Returns:
+        the number of fines (B,) (int) and their radius (B,).
+    """
+    r = np.asarray(r, dtype=float).reshape(-1)
+    if not min_diameter > 0:
+        raise ValueError(f"explicit fines need min_diameter > 0, got {min_diameter}")
+    k = np.floor(r / (3.0 * min_diameter)).astype(np.int64) + 1 if np.isfinite(min_diameter) \
+        else np.ones(len(r), np.int64)
+    k = np.maximum(k, 1)
+    while np.any(too_big := 2.0 * (r / (6.0 * k)) >= min_diameter):  # rounding at the edge
+        k = k + too_big
+    return 10 * k * k, r / (6.0 * k)
+
+
+def gap_sites(x: np.ndarray, r: np.ndarray, angle_deg: np.ndarray) -> np.ndarray:
+    """The centres of the circles inscribed in the cluster's six gaps (`cluster`'s frame:
+    u = (cos phi, sin phi) towards an R/3 disc, p = (-sin phi, cos phi) towards an R/2 disc).
+
+    Outer gaps (rim, R/2, R/3): radius R/6 at c + (+-2R/3) u + (+-R/2) p, which is 5R/6 from c,
+    2R/3 from the R/2 centre and R/2 from the R/3 centre. Inner gaps (both R/2 discs and an R/3
+    disc): radius R/15 at c +- (4R/15) u, 17R/30 from each R/2 centre and 2R/5 from the R/3
+    centre. Shape (B, 6, 2): the four outer ones, then the two inner ones.
+    """
+    x = np.asarray(x, dtype=float).reshape(-1, 2)
+    r = np.asarray(r, dtype=float).reshape(-1)
+    c, s = cos_sin_deg(np.broadcast_to(np.asarray(angle_deg, dtype=float), r.shape))
+    u = np.stack([c, s], axis=1)
+    p = np.stack([-s, c], axis=1)
+    a, b, q = (2.0 * r / 3.0)[:, None], (r / 2.0)[:, None], (4.0 * r / 15.0)[:, None]
+    offsets = np.stack([a * u + b * p, a * u - b * p, -a * u + b * p, -a * u - b * p,
+                        q * u, -q * u], axis=1)
+    return x[:, None, :] + offsets
+
+
+#: A fine may overlap what it lands on by this fraction of its radius and still count as
+#: touching: the gap sites are tangent to three bodies, exact only to rounding.
+FINES_TOUCH = 1e-9
+#: The search for free space around a parent reaches out to these multiples of its radius.
+FINES_REACH = (1.5, 3.0, 6.0)
+
+
+def place_fines(
+    x_parent: np.ndarray, r_parent: np.ndarray, angle_deg: np.ndarray, counts: np.ndarray,
+    radii: np.ndarray, x_frag: np.ndarray, r_frag: np.ndarray, x: np.ndarray, r: np.ndarray,
+    walls: list[tuple[np.ndarray, np.ndarray]],
+) -> tuple[np.ndarray, int]:
+    """Centres of the explicit fines (breakage.fines = "explicit"), parent by parent.
+
+    The fines hold exactly the area of the cluster's gaps (5/18 pi R^2), and discs that do not
+    overlap cannot fill a region (equal ones at most 0.907 of it, hexagonally packed), so they
+    cannot all lie inside the parent's outline without overlapping: k = 1 fines (R/6) fit only
+    the four outer gaps, 4 of the 10. So each fine goes, one after the other, to the free place
+    nearest the parent's centre: a place where it overlaps nothing (no fragment, no other fine,
+    no disc that stays, no wall, to FINES_TOUCH of its radius). The gaps of the cluster come
+    first, the rest go into the nearest free space around it, as the thesis's fines "quickly
+    disperse themselves in the spaces between the larger particles" (4.3). The places tried
+    are the gaps' inscribed centres (`gap_sites`) and a square grid of a quarter of the fine's
+    radius in the cluster's frame, out to FINES_REACH times the parent's radius (further only
+    when nearer is full). Where even the furthest reach has no free place left, a fine goes
+    where it overlaps least (`crowded` counts them).
+
+    Args:
+        x_parent, r_parent, angle_deg: the B parents' centres (B, 2), radii and cluster
+            orientations (degrees).
+        counts, radii: each parent's number of fines and their radius (`fines_split`).
+        x_frag, r_frag: every fragment of this check, (F, 2) and (F,), where they now are
+            (after relax_fragments with placement "relaxed").
+        x, r: the discs that stay, (N, 2) and (N,).
+        walls: wall segments (p0, p1), the bed on each one's left.
+
+    Returns:
+        the fines' centres, (sum counts, 2), parent by parent; and how many are crowded.
+    """
+    xp = np.asarray(x_parent, dtype=float).reshape(-1, 2)
+    rp = np.asarray(r_parent, dtype=float).reshape(-1)
+    phi = np.broadcast_to(np.asarray(angle_deg, dtype=float), rp.shape)
+    counts = np.asarray(counts, dtype=np.int64).reshape(-1)
+    radii = np.asarray(radii, dtype=float).reshape(-1)
+    # obstacles: the discs that stay and the fragments; each placed fine joins them
+    ox = np.concatenate([np.asarray(x, float).reshape(-1, 2),
+                         np.asarray(x_frag, float).reshape(-1, 2)])
+    orad = np.concatenate([np.asarray(r, float).reshape(-1), np.asarray(r_frag, float).reshape(-1)])
+    seg = [(np.asarray(p0, float), np.asarray(p1, float)) for p0, p1 in walls]
+    sites = gap_sites(xp, rp, phi)
+    out: list[np.ndarray] = []
+    placed = np.zeros((0, 2))
+    placed_r = np.zeros(0)
+    crowded = 0
+    for b in range(len(rp)):
+        c, s = cos_sin_deg(phi[b])
+        frame = np.array([[c, s], [-s, c]])  # rows u, p
+        rf, need = radii[b], int(counts[b])
+        mine: list[np.ndarray] = []
+        for reach in FINES_REACH:
+            cand, clr = _candidates(xp[b], rp[b], rf, reach, frame, sites[b],
+                                    np.concatenate([ox, placed]),
+                                    np.concatenate([orad, placed_r]), seg)
+            for q in mine:  # this parent's fines placed at a shorter reach
+                clr = np.minimum(clr, np.hypot(*(cand - q).T) - rf)
+            dist = np.hypot(*(cand - xp[b]).T)
+            free = clr >= rf * (1.0 - FINES_TOUCH)
+            while len(mine) < need and free.any():
+                k = int(np.flatnonzero(free)[np.argmin(dist[free])])
+                q = cand[k].copy()
+                mine.append(q)
+                clr = np.minimum(clr, np.hypot(*(cand - q).T) - rf)
+                free &= clr >= rf * (1.0 - FINES_TOUCH)
+            if len(mine) == need:
+                break
+        while len(mine) < need:  # no free place within reach: the least overlapped one
+            k = int(np.argmax(clr))
+            q = cand[k].copy()
+            mine.append(q)
+            clr = np.minimum(clr, np.hypot(*(cand - q).T) - rf)
+            crowded += 1
+        mine_a = np.array(mine).reshape(-1, 2)
+        out.append(mine_a)
+        placed = np.concatenate([placed, mine_a])
+        placed_r = np.concatenate([placed_r, np.full(len(mine_a), rf)])
+    return (np.concatenate(out) if out else np.zeros((0, 2))), crowded
+
+
+def _candidates(c: np.ndarray, rp: float, rf: float, reach: float, frame: np.ndarray,
+                sites: np.ndarray, ox: np.ndarray, orad: np.ndarray,
+                seg: list[tuple[np.ndarray, np.ndarray]]) -> tuple[np.ndarray, np.ndarray]:
+    """The places a fine of radius rf may go around a parent (centre c, radius rp), out to
+    reach * rp: the gap sites and a square grid of rf/4 in the cluster's frame; and each
+    one's clearance (distance to the nearest obstacle's surface; negative inside one, and
+    behind a wall)."""
+    h = 0.25 * rf
+    m = int(np.ceil(reach * rp / h))
+    g = np.arange(-m, m + 1) * h
+    gu, gp = np.meshgrid(g, g, indexing="ij")
+    local = np.stack([gu.ravel(), gp.ravel()], axis=1)
+    local = local[np.hypot(*local.T) <= reach * rp]
+    cand = np.concatenate([sites, c + local @ frame])
+    near = np.all(np.abs(ox - c) <= reach * rp + orad[:, None] + rf, axis=1)
+    clr = np.full(len(cand), np.inf)
+    for k in np.flatnonzero(near):  # one obstacle at a time: memory O(candidates)
+        clr = np.minimum(clr, np.hypot(*(cand - ox[k]).T) - orad[k])
+    for p0, p1 in seg:
+        d = np.hypot(*segment_offsets(cand, p0, p1).T)
+        e, rel = p1 - p0, cand - p0
+        along = rel @ e
+        # behind the wall as the engines judge an escape (walls.discs_behind_walls)
+        behind = (e[0] * rel[:, 1] - e[1] * rel[:, 0] < 0) & (along >= 0) & (along <= e @ e)
+        clr = np.minimum(clr, np.where(behind, -d, d))
+    return cand, clr
+
+
+def fines_velocity(
+    v: np.ndarray, w: np.ndarray, x_parent: np.ndarray, x_frag: np.ndarray, r_frag: np.ndarray,
+    counts: np.ndarray, radii: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The velocity and spin of each explicit fine: the parent's momentum, less what its four
+    fragments carry (`fragments_velocity`), shared by its fines.
+
+    The fragments move with the parent's rigid motion at their centres, so together they carry
+    m_frag v + w x S, S = sum m (x_frag - x_parent). Each fine gets u = v - (w x S) / m_fines
+    and the parent's spin w, so the pieces carry exactly the parent's momentum M v (their area
+    is the parent's, so is their mass). While the fragments lie symmetrically about the parent's
+    centre, as DELB lays them, S = 0 and every fine moves at the parent's velocity v; the
+    relaxed placement moves them a little off it. (The fines carry no share of the parent's
+    rotation about its centre: they land where the parent's rigid motion would give them
+    speeds it never had, up to w times their distance from the centre.)
+
+    Args:
+        v, w: the B parents' velocities (B, 2) and spins (B,).
+        x_parent: their centres (B, 2).
+        x_frag, r_frag: their fragments' centres (B, 4, 2) and radii (B, 4).
+        counts, radii: each parent's number of fines and their radius (`fines_split`).
+
+    Returns:
+        velocities (sum counts, 2) and spins (sum counts,), parent by parent.
+    """
+    v = np.asarray(v, dtype=float).reshape(-1, 2)
+    w = np.asarray(w, dtype=float).reshape(-1)
+    rel = np.asarray(x_frag, dtype=float) - np.asarray(x_parent, dtype=float)[:, None, :]
+    # S / m_fines from areas (one material, so one density): sum r^2 rel / (n r_fine^2)
+    s = np.sum(np.asarray(r_frag, dtype=float)[..., None] ** 2 * rel, axis=1) \
+        / (np.asarray(counts, dtype=float) * np.asarray(radii, dtype=float) ** 2)[:, None]
+    u = v - w[:, None] * np.stack([-s[:, 1], s[:, 0]], axis=1)
+    counts = np.asarray(counts, dtype=np.int64)
+    return np.repeat(u, counts, axis=0), np.repeat(w, counts)
+
+
 def fines_area(r: np.ndarray) -> np.ndarray:
-    """Area lost to fines per broken parent, pi R^2 * 5/18 (thesis 4.3: the 28 % not kept)."""
+    """The fines' area per broken parent, pi R^2 * 5/18 (thesis 4.3: the 28 % the cluster does
+    not keep): lost with breakage.fines = "tracked", made into discs with "explicit"."""
     r = np.asarray(r, dtype=float)
-    return np.pi * r**2 * (5.0 / 18.0)
+    return np.pi * r**2 * FINES_AREA_FRACTION
 
 
 def surviving_order(n: int, parents: np.ndarray) -> np.ndarray:

@@ -43,6 +43,15 @@ ENERGY_UNITS = {
     "energy_fines": "force*length (added to the motion by breaks: fragments' less parents')",
     "energy_residual": "force*length (what the budget leaves unaccounted, from the first row)",
 }
+#: The two columns whose meaning changes when breaks make the fines discs (breakage.fines =
+#: "explicit"; the units above are those of "tracked"): nothing is lost, and the fines' motion
+#: stays in the kinetic energy.
+EXPLICIT_FINES_UNITS = {
+    "fines_area": "length^2 (area lost to fines: 0, the fines are discs, breakage.fines = "
+                  "explicit)",
+    "energy_fines": "force*length (added to the motion by breaks: fragments' and fines' less "
+                    "parents')",
+}
 #: The engine's energy() key of each loss column.
 LOSSES = {"loss_global_damping": "global_damping", "loss_contact_damping": "contact_damping",
           "loss_slip": "slip", "loss_velocity_cap": "velocity_cap"}

@@ -37,14 +37,16 @@ class Records:
         disc_id: ids only grow; a fragment gets the next one (N,).
         next_id: the id the next fragment gets.
         n_broken: parents broken so far.
-        fines_area: area lost to fines so far (5/18 of each broken disc), length^2.
+        fines_area: area lost to fines so far (5/18 of each broken disc), length^2; 0 with
+            breakage.fines = "explicit", whose fines are discs.
         initial_area: the bed's area at cycle 0, length^2.
         events: one dict per break (sim.history.EVENT_UNITS).
         breakage_energy: what the breaks so far added to the contact springs (the fragments'
             spring energy just after each break less the parents' just before; negative
             when, as usual, a break releases stored energy), force*length.
         fines_energy: what the breaks so far added to the kinetic energy (the fragments' less
-            the parents': the fines' share of each parent's motion leaves with them).
+            the parents': the fines' share of each parent's motion leaves with them; with
+            explicit fines it stays, and only the spin's share moves between the pieces).
     """
 
     strength: np.ndarray

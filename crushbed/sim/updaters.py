@@ -2,13 +2,15 @@
 
 - `Loading`: the scene's wall-velocity changes (BALL's ALTWALL), each at its cycle.
 - `Breakage`: the failure criterion on every disc at its trigger, and each failed disc swapped
-  for its four-disc cluster (thesis 4.2-4.3, SPEC 6-7).
+  for its four-disc cluster (thesis 4.2-4.3, SPEC 6-7), and with breakage.fines = "explicit"
+  for its fines as well (thesis chapter 7).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from crushbed.errors import SceneError
 from crushbed.model import Scene
 from crushbed.physics import breakage as breakage_mod
 from crushbed.physics import failure, stress
@@ -63,6 +65,15 @@ class Breakage(Updater):
     def __init__(self, scene: Scene, rng: np.random.Generator) -> None:
         b = scene.breakage
         failure.criterion(b.criterion)  # an unknown one is refused before the run starts
+        if b.fines == "explicit":  # so is a cut-off that would make millions of fines
+            n, _ = breakage_mod.fines_split(scene.bed.r.max(initial=0.0), b.min_diameter)
+            if n[0] > breakage_mod.MAX_FINES_PER_BREAK:
+                raise SceneError(
+                    f"breakage.fines = 'explicit' with breakage.min_diameter = "
+                    f"{b.min_diameter:g} would make {n[0]} fines of a broken disc of radius "
+                    f"{scene.bed.r.max():g} (each below the cut-off, at most "
+                    f"{breakage_mod.MAX_FINES_PER_BREAK}): raise min_diameter above "
+                    f"{scene.bed.r.max() / 30.0:.3g}")
         super().__init__(Periodic(b.interval) & After(b.start - 1))
         self.settings = b
         self.rng = rng
@@ -93,14 +104,27 @@ class Breakage(Updater):
                                               state.walls)
         fv, fw = breakage_mod.fragments_velocity(d["v"][parents], d["w"][parents],
                                                  d["x"][parents], fx)
-        nf = fr.size
-        fmat = np.repeat(d["material"][parents], 4)
+        # the new discs: the fragments (four a parent, parent by parent), then the fines
+        px, pr = fx.reshape(-1, 2), fr.reshape(-1)
+        pv, pw = fv.reshape(-1, 2), fw.reshape(-1)
+        owner = np.repeat(np.arange(len(parents)), 4)
+        if b.fines == "explicit":
+            nfine, rfine = breakage_mod.fines_split(d["r"][parents], b.min_diameter)
+            qx, _ = breakage_mod.place_fines(d["x"][parents], d["r"][parents], angle, nfine,
+                                             rfine, px, pr, d["x"][keep], d["r"][keep],
+                                             state.walls)
+            qv, qw = breakage_mod.fines_velocity(d["v"][parents], d["w"][parents],
+                                                 d["x"][parents], fx, fr, nfine, rfine)
+            px, pr = np.concatenate([px, qx]), np.concatenate([pr, np.repeat(rfine, nfine)])
+            pv, pw = np.concatenate([pv, qv]), np.concatenate([pw, qw])
+            owner = np.concatenate([owner, np.repeat(np.arange(len(parents)), nfine)])
+        nf = pr.size
+        pmat = d["material"][parents][owner]
         # the records after the break, made first: they change only once the engine has the
-        # fragments, so a failure in between leaves records and discs that agree
+        # pieces, so a failure in between leaves records and discs that agree
         strength = np.concatenate([rec.strength[keep],
-                                   b.strength.sample(2.0 * fr.reshape(-1), self.rng)])
-        generation = np.concatenate([rec.generation[keep],
-                                     np.repeat(rec.generation[parents] + 1, 4)])
+                                   b.strength.sample(2.0 * pr, self.rng)])
+        generation = np.concatenate([rec.generation[keep], rec.generation[parents][owner] + 1])
         disc_id = np.concatenate([rec.disc_id[keep], np.arange(rec.next_id, rec.next_id + nf)])
         events = [{
             "cycle": state.cycle, "disc_id": int(rec.disc_id[p]), "x": d["x"][p, 0],
@@ -111,8 +135,7 @@ class Breakage(Updater):
         # parent), as the engine counts it: the springs' energy and the kinetic energy after it
         # less before (an engine without springs, pymunk, reports the kinetic part only)
         before = engine.energy()
-        engine.replace_discs(parents, fx.reshape(-1, 2), fr.reshape(-1), fv.reshape(-1, 2),
-                             fw.reshape(-1), fmat)
+        engine.replace_discs(parents, px, pr, pv, pw, pmat)
         after = engine.energy()
         rec.breakage_energy += after.get("elastic", 0.0) - before.get("elastic", 0.0)
         rec.fines_energy += after["kinetic"] - before["kinetic"]
@@ -120,5 +143,6 @@ class Breakage(Updater):
         rec.events += events
         rec.next_id += nf
         rec.n_broken += len(parents)
-        rec.fines_area += float(np.sum(breakage_mod.fines_area(d["r"][parents])))
+        if b.fines == "tracked":  # "explicit": the fines are discs, nothing is lost
+            rec.fines_area += float(np.sum(breakage_mod.fines_area(d["r"][parents])))
         return len(parents)

@@ -20,6 +20,7 @@ from crushbed.physics.contacts import Contacts
 from crushbed.sim.history import (
     ENERGY_UNITS,
     EVENT_UNITS,
+    EXPLICIT_FINES_UNITS,
     HISTORY_UNITS,
     LOSSES,
     SOLVER_RESIDUAL,
@@ -64,6 +65,7 @@ class History(Writer):
         super().__init__(trigger)
         self.wall_names = [w.name for w in scene.walls]
         self.top = scene.top_index
+        self.fines = scene.breakage.fines
         self.out = out
         self.rows: list[dict] = []
         self._log: CsvLog | None = None
@@ -164,6 +166,8 @@ class History(Writer):
                                         "summed)" for n in self.wall_names})
         if not any(c.startswith("loss_") for c in columns):
             units["energy_residual"] = SOLVER_RESIDUAL
+        if self.fines == "explicit":
+            units.update(EXPLICIT_FINES_UNITS)
         self._log = CsvLog(self.out / "history.csv", columns, units)
 
     def finish(self, state: State, status: str) -> None:
