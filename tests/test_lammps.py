@@ -206,6 +206,21 @@ def test_scenes_it_cannot_run_are_refused_by_name():
         make_engine(scene, "lammps")
 
 
+def test_explicit_fines_run_and_keep_the_area(tmp_path):
+    """breakage.fines = "explicit" goes through the shared breakage updater; LAMMPS takes the
+    fines as any other atoms and splits its step for them (after_breakage "substep", as ball:
+    dt was set by the r = 10 discs, so ceil(10 / r_min) sub-steps). From a consolidated
+    standard bed (ball, 20,000 cycles, no breakage) to 23,000 cycles."""
+    ball = Simulation(load_scene("standard", {"breakage.enabled": False})).run(20000)
+    ck = ball.save_checkpoint(tmp_path / "consolidated")
+    scene = load_scene("standard", {"breakage.fines": "explicit"})
+    sim = Simulation.from_checkpoint(ck, scene, engine="lammps").run(3000)
+    assert sim.n_broken > 0 and sim.engine.n > 100 + 3 * sim.n_broken
+    r = sim.engine.discs()["r"]
+    assert abs(np.pi * np.sum(r**2) - sim.initial_area) <= 1e-12 * sim.initial_area
+    assert sim.engine.substeps == math.ceil(10.0 / r.min() - 1e-9)
+
+
 #: The cross-check's bounds on one packing's top-wall force as a ratio to ball's, at LAMMPS's
 #: default step and at 2 sub-steps. benchmarks/compare_lammps.py measured on seeds 0-4 (docs/
 #: engines.md): 0.78-0.97 at the default step (LAMMPS's explicit dashpots and slip rule lose

@@ -63,6 +63,15 @@ OPTIONS = {
                          "threaded run does not repeat (benchmarks/bench_pymunk.py)", 1, 64),
 }
 
+#: Explicit fines (breakage.fines) weigh down to 1/1000 of their neighbours, more than the
+#: sequential impulses hold apart at the default settings (measured, docs/fines.md).
+FINES_WARNING = (
+    "breakage.fines = 'explicit': the fines weigh down to 1/1000 of their neighbours, more than "
+    "the rigid solver holds apart at these settings (the standard scene, 8 seeds: fines sank "
+    "into their neighbours by up to 1.4 of their radius, one crossed a wall); "
+    "engine.pymunk.iterations = 40, cycles_per_step = 1 and collision_slop = 0.001 kept them "
+    "under 0.63 (docs/fines.md)")
+
 _BF = pb.BodyFields
 _AF = pb.ArbiterFields
 _ARB_FIELDS = (_AF.BODY_A_ID | _AF.BODY_B_ID | _AF.TOTAL_IMPULSE | _AF.NORMAL
@@ -134,6 +143,10 @@ class PymunkEngine:
         self._add_discs(bed.x, bed.r, bed.v, bed.w, bed.material)
         self._index()
         self.warnings: list[str] = []
+        if scene.breakage.enabled and scene.breakage.fines == "explicit" and (
+                self._iterations < 40 or self._cycles_per_step > 1
+                or opts["collision_slop"] > 0.001):
+            self.warnings.append(FINES_WARNING)
         self._unphysical_since: int | None = None
         self._steps_done = 0
         self._cycles_done = 0  # (the cycle a warning names)

@@ -325,7 +325,6 @@ def place_fines(
                          np.asarray(x_frag, float).reshape(-1, 2)])
     orad = np.concatenate([np.asarray(r, float).reshape(-1), np.asarray(r_frag, float).reshape(-1)])
     seg = [(np.asarray(p0, float), np.asarray(p1, float)) for p0, p1 in walls]
-    sites = gap_sites(xp, rp, phi)
     out: list[np.ndarray] = []
     placed = np.zeros((0, 2))
     placed_r = np.zeros(0)
@@ -336,12 +335,11 @@ def place_fines(
         rf, need = radii[b], int(counts[b])
         mine: list[np.ndarray] = []
         for reach in FINES_REACH:
-            cand, clr = _candidates(xp[b], rp[b], rf, reach, frame, sites[b],
-                                    np.concatenate([ox, placed]),
-                                    np.concatenate([orad, placed_r]), seg)
+            cand, dist, clr = _candidates(xp[b], rp[b], rf, reach, frame,
+                                          np.concatenate([ox, placed]),
+                                          np.concatenate([orad, placed_r]), seg)
             for q in mine:  # this parent's fines placed at a shorter reach
                 clr = np.minimum(clr, np.hypot(*(cand - q).T) - rf)
-            dist = np.hypot(*(cand - xp[b]).T)
             free = clr >= rf * (1.0 - FINES_TOUCH)
             while len(mine) < need and free.any():
                 k = int(np.flatnonzero(free)[np.argmin(dist[free])])
@@ -365,19 +363,24 @@ def place_fines(
 
 
 def _candidates(c: np.ndarray, rp: float, rf: float, reach: float, frame: np.ndarray,
-                sites: np.ndarray, ox: np.ndarray, orad: np.ndarray,
-                seg: list[tuple[np.ndarray, np.ndarray]]) -> tuple[np.ndarray, np.ndarray]:
+                ox: np.ndarray, orad: np.ndarray, seg: list[tuple[np.ndarray, np.ndarray]]
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The places a fine of radius rf may go around a parent (centre c, radius rp), out to
-    reach * rp: the gap sites and a square grid of rf/4 in the cluster's frame; and each
-    one's clearance (distance to the nearest obstacle's surface; negative inside one, and
-    behind a wall)."""
+    reach * rp: the gap sites and a square grid of rf/4, both in the cluster's frame (rows of
+    `frame`: u, p); each one's distance from c, taken in that frame, so that a turned cluster
+    ranks its places as the unturned one does; and each one's clearance: the distance to the
+    nearest obstacle's surface, negative inside one, behind a wall (as the engines judge an
+    escape, walls.discs_behind_walls) or past one as seen from c (a place the parent's fines
+    could reach only through a wall, such as outside a box's corner)."""
     h = 0.25 * rf
     m = int(np.ceil(reach * rp / h))
     g = np.arange(-m, m + 1) * h
     gu, gp = np.meshgrid(g, g, indexing="ij")
-    local = np.stack([gu.ravel(), gp.ravel()], axis=1)
-    local = local[np.hypot(*local.T) <= reach * rp]
-    cand = np.concatenate([sites, c + local @ frame])
+    grid = np.stack([gu.ravel(), gp.ravel()], axis=1)
+    local = np.concatenate([gap_sites(np.zeros((1, 2)), np.array([rp]), np.zeros(1))[0],
+                            grid[np.hypot(*grid.T) <= reach * rp]])
+    dist = np.hypot(*local.T)
+    cand = c + local @ frame
     near = np.all(np.abs(ox - c) <= reach * rp + orad[:, None] + rf, axis=1)
     clr = np.full(len(cand), np.inf)
     for k in np.flatnonzero(near):  # one obstacle at a time: memory O(candidates)
@@ -386,10 +389,17 @@ def _candidates(c: np.ndarray, rp: float, rf: float, reach: float, frame: np.nda
         d = np.hypot(*segment_offsets(cand, p0, p1).T)
         e, rel = p1 - p0, cand - p0
         along = rel @ e
-        # behind the wall as the engines judge an escape (walls.discs_behind_walls)
-        behind = (e[0] * rel[:, 1] - e[1] * rel[:, 0] < 0) & (along >= 0) & (along <= e @ e)
-        clr = np.minimum(clr, np.where(behind, -d, d))
-    return cand, clr
+        side = e[0] * rel[:, 1] - e[1] * rel[:, 0]  # > 0: the bed's side
+        behind = (side < 0) & (along >= 0) & (along <= e @ e)
+        # the path from c crosses the wall: c and the place on opposite sides of its line,
+        # and the wall's ends on opposite sides of the path (or on it)
+        side_c = e[0] * (c[1] - p0[1]) - e[1] * (c[0] - p0[0])
+        path = cand - c
+        s0 = path[:, 0] * (p0[1] - c[1]) - path[:, 1] * (p0[0] - c[0])
+        s1 = path[:, 0] * (p1[1] - c[1]) - path[:, 1] * (p1[0] - c[0])
+        crosses = (side * side_c < 0) & (s0 * s1 <= 0)
+        clr = np.minimum(clr, np.where(behind | crosses, -d, d))
+    return cand, dist, clr
 
 
 def fines_velocity(
