@@ -205,7 +205,7 @@ def figure(results: list[dict], path: Path, note: str = "") -> Path:
     sieve.set_title(f"Size distribution at {end / 1e3:.0f}K cycles: median and range",
                     fontsize=10)
     sieve.grid(True, which="both", color="0.9", lw=0.5)
-    sieve.legend(loc="lower right", fontsize=8, framealpha=0.9)
+    sieve.legend(loc="upper left", fontsize=8, framealpha=0.9)
     fig.text(0.5, 0.985, "The fines kept: tracked against explicit fines on the standard scene",
              ha="center", va="top", fontsize=12)
     fig.text(0.07, 0.065, "Each packing (seed) run from cycle 0 twice: breakage.fines = "

@@ -499,3 +499,23 @@ def test_the_scene_builder_takes_fines():
     s = _spinning_disc_scene(fines="tracked")
     assert s.breakage.fines == "tracked"
     assert dataclasses.replace(s.breakage, fines="explicit").fines == "explicit"
+
+
+def test_the_comparison_runs_at_smoke_size(tmp_path, capsys):
+    """scenarios/fines.py at smoke size (2 seeds), cut at 21,300 cycles so that seed 1 has
+    broken (at 21,000 and 21,250): its table, CSV and figure."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "scenarios" / "fines.py"
+    spec = importlib.util.spec_from_file_location("fines_scenario", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    fig = tmp_path / "fines.png"
+    assert mod.main(["--smoke", "--cycles", "21300", "--out", str(tmp_path),
+                     "--figure", str(fig)]) == 0
+    said = capsys.readouterr().out
+    assert "| over 2 seeds | tracked | explicit |" in said and "2 of 2" in said
+    assert fig.stat().st_size > 10000
+    rows = (tmp_path / "fines.csv").read_text().splitlines()
+    assert len(rows) == 1 + 4 and rows[0].startswith("seed,mode,force_20k")
