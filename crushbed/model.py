@@ -359,7 +359,7 @@ class Breakage:
                              f"{self.criterion!r}")
         check_settings(self, "breakage ")
         if self.fines == "explicit" and not self.min_diameter > 0:
-            raise SceneError("breakage fines = 'explicit' needs min_diameter > 0 (got "
+            raise SceneError("breakage.fines = 'explicit' needs breakage.min_diameter > 0 (got "
                              f"{self.min_diameter:g}): the fines are made smaller than the size "
                              "cut-off so that they never break")
 

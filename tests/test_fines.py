@@ -48,6 +48,7 @@ from crushbed.physics.breakage import (
     cluster,
     fines_split,
     fines_velocity,
+    fragments_velocity,
     gap_sites,
     place_fines,
     relax_fragments,
@@ -117,10 +118,9 @@ def _free_break(r, phi, min_d=MIN_D, c=(3.0, -4.0)):
 def _worst_overlap(q, rf, others_x, others_r, walls=()):
     """Each fine's largest overlap with another fine, the discs given and the walls, as a
     fraction of its radius."""
-    worst = np.zeros(len(q))
     d = rf + rf - np.linalg.norm(q[:, None] - q[None], axis=2)
     np.fill_diagonal(d, -np.inf)
-    worst = np.maximum(worst, d.max(axis=1, initial=-np.inf) / rf)
+    worst = np.maximum(0.0, d.max(axis=1) / rf)
     if len(others_r):
         d = rf + others_r[None] - np.linalg.norm(q[:, None] - others_x[None], axis=2)
         worst = np.maximum(worst, d.max(axis=1) / rf)
@@ -222,7 +222,6 @@ def test_fines_velocity_carries_the_parent_momentum():
     np.testing.assert_array_equal(qw, np.repeat(w, n))
     # fragments moved off it (as relax_fragments does): the pieces' momentum is still M v
     fx = fx + rng.normal(scale=0.1, size=fx.shape) * r[:, None, None]
-    from crushbed.physics.breakage import fragments_velocity
     fv, _ = fragments_velocity(v, w, x, fx)
     qv, _ = fines_velocity(v, w, x, fx, fr, n, rf)
     owner = np.repeat(np.arange(b), n)
@@ -448,7 +447,7 @@ PYMUNK_TIGHT = {"engine.pymunk.iterations": 40, "engine.pymunk.cycles_per_step":
 def test_pymunk_runs_explicit_fines_and_warns_at_loose_settings(consolidated):
     """The rigid engine takes the fines as any other discs (its step is fixed: a rigid contact
     has no stiffness limit) and keeps the area; at its default settings it says that it
-    cannot hold discs of 1/1000 of their neighbours' mass apart."""
+    cannot hold discs of 1/1500 of their neighbours' mass apart."""
     loose = Simulation(load_scene("standard", {"breakage.fines": "explicit"}), engine="pymunk")
     assert any("breakage.fines = 'explicit'" in w for w in loose.engine.warnings)
     scene = load_scene("standard", {"breakage.fines": "explicit", **PYMUNK_TIGHT})
@@ -479,8 +478,8 @@ def test_explicit_fines_need_a_size_cut_off(capsys, tmp_path):
                  "breakage.min_diameter=0", "--out", str(tmp_path), "--quiet"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1
-    assert "fines = 'explicit' needs min_diameter > 0" in err
-    with pytest.raises(SceneError, match="needs min_diameter > 0"):
+    assert "breakage.fines = 'explicit' needs breakage.min_diameter > 0 (got 0)" in err
+    with pytest.raises(SceneError, match="needs breakage.min_diameter > 0"):
         Breakage(fines="explicit")
 
 

@@ -63,12 +63,13 @@ OPTIONS = {
                          "threaded run does not repeat (benchmarks/bench_pymunk.py)", 1, 64),
 }
 
-#: Explicit fines (breakage.fines) weigh down to 1/1000 of their neighbours, more than the
+#: Explicit fines (breakage.fines) are far lighter than their neighbours, more than the
 #: sequential impulses hold apart at the default settings (measured, docs/fines.md).
 FINES_WARNING = (
-    "breakage.fines = 'explicit': the fines weigh down to 1/1000 of their neighbours, more than "
-    "the rigid solver holds apart at these settings (the standard scene, 8 seeds: fines sank "
-    "into their neighbours by up to 1.4 of their radius, one crossed a wall); "
+    "breakage.fines = 'explicit': the fines are far lighter than their neighbours (down to "
+    "1/1500 in the standard scene), more than the rigid solver holds apart at these settings "
+    "(the standard scene, 8 seeds: fines sank into their neighbours by up to 1.4 of their "
+    "radius, one crossed a wall); "
     "engine.pymunk.iterations = 40, cycles_per_step = 1 and collision_slop = 0.001 kept them "
     "under 0.63 (docs/fines.md)")
 

@@ -233,10 +233,9 @@ def fines_split(r: np.ndarray, min_diameter: float) -> tuple[np.ndarray, np.ndar
     whole number that makes a fine's diameter R/(3k) less than `min_diameter`, so a fine is
     below the size cut-off and never breaks (failure: a disc breaks only if 2r >= min_diameter):
     k = 1 (10 fines of R/6) while R < 3 min_diameter, k = 2 (40 of R/12) while R <
-    6 min_diameter, and so on. R/6 is the radius of
-    the circle inscribed in each of the cluster's four outer gaps (Descartes' theorem on the
-    rim, an R/2 and an R/3 disc: curvatures -1, 2, 3 give 6), so k = 1 fines fit those gaps
-    exactly.
+    6 min_diameter, and so on. R/6 is the radius of the circle inscribed in each of the
+    cluster's four outer gaps (Descartes' theorem on the rim, an R/2 and an R/3 disc:
+    curvatures -1, 2, 3 give 6), so k = 1 fines fit those gaps exactly.
 
     Args:
         r: parent radii, shape (B,).
@@ -248,9 +247,7 @@ def fines_split(r: np.ndarray, min_diameter: float) -> tuple[np.ndarray, np.ndar
     r = np.asarray(r, dtype=float).reshape(-1)
     if not min_diameter > 0:
         raise ValueError(f"explicit fines need min_diameter > 0, got {min_diameter}")
-    k = np.floor(r / (3.0 * min_diameter)).astype(np.int64) + 1 if np.isfinite(min_diameter) \
-        else np.ones(len(r), np.int64)
-    k = np.maximum(k, 1)
+    k = np.floor(r / (3.0 * min_diameter)).astype(np.int64) + 1  # an infinite cut-off: 1
     while np.any(too_big := 2.0 * (r / (6.0 * k)) >= min_diameter):  # rounding at the edge
         k = k + too_big
     return 10 * k * k, r / (6.0 * k)
