@@ -169,7 +169,8 @@ def figure(results: list[dict], path: Path, note: str = "") -> Path:
                                             ": discs of R/6 (R/12 of R >= 18)"))
     # the same packing's force, explicit over tracked
     pairs = [(t, e) for t in by["tracked"] for e in by["explicit"] if t["seed"] == e["seed"]]
-    med, lo, hi = _band(pairs, cyc, lambda pe, k: at(pe[1], k) / at(pe[0], k))
+    med, lo, hi = _band(pairs, cyc, lambda pe, k: at(pe[1], k) / at(pe[0], k)
+                        if at(pe[0], k) > 0 else float("nan"))
     ratio.fill_between(x, lo, hi, color=COLOURS["explicit"], alpha=0.15, lw=0)
     ratio.plot(x, med, color=COLOURS["explicit"], lw=1.6)
     ratio.axhline(1.0, color="0.4", lw=0.9)
