@@ -21,6 +21,7 @@ from crushbed.sim.history import (
     CELL_UNITS,
     ENERGY_UNITS,
     EVENT_UNITS,
+    EXPLICIT_FINES_UNITS,
     FEED_UNITS,
     HISTORY_UNITS,
     LOSSES,
@@ -75,6 +76,7 @@ class History(Writer):
         self.roller_names = [ro.name for ro in scene.rollers]
         if self.roller_names:
             self.needs = self.needs | {"rollers"}
+        self.fines = scene.breakage.fines
         self.out = out
         self.rows: list[dict] = []
         self._log: CsvLog | None = None
@@ -198,6 +200,8 @@ class History(Writer):
                                         "summed)" for n in self.wall_names})
         if not any(c.startswith("loss_") for c in columns):
             units["energy_residual"] = SOLVER_RESIDUAL
+        if self.fines == "explicit":
+            units.update(EXPLICIT_FINES_UNITS)
         self._log = CsvLog(self.out / "history.csv", columns, units)
 
     def finish(self, state: State, status: str) -> None:

@@ -619,6 +619,9 @@ class BallEngine:
         if "rol" in state:
             for key in ("rol", "rol_out", "rfs", "rfn"):
                 setattr(self, f"_{key}", state[key].copy())
+        else:  # no rollers: their contact arrays follow the checkpoint's discs
+            self._rfs = np.zeros((self.n, len(self._rol)))
+            self._rfn = np.zeros((self.n, len(self._rol)))
         self._warn_stuck_spin()
 
     def energy(self) -> dict:
