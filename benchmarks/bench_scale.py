@@ -28,6 +28,7 @@ import argparse
 import csv
 import json
 import os
+import re
 import resource
 import shutil
 import statistics
@@ -136,8 +137,8 @@ def measure(engine: str, threads: int, ranks: int, bed: Path) -> dict | None:
         cmd = [mpirun, "-np", str(ranks)] + cmd
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     p = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=ROOT)
-    results = [json.loads(line[7:]) for line in p.stdout.splitlines()
-               if line.startswith("RESULT ")]
+    # each rank prints its own line; two ranks' lines can come out interleaved on one
+    results = [json.loads(m) for m in re.findall(r"RESULT (\{[^{}]*\})", p.stdout)]
     if p.returncode != 0 or not results:
         last = (p.stderr.strip().splitlines() or ["no output"])[-1]
         print(f"    ({engine}, {threads} thread(s), {ranks} rank(s) failed: {last})")

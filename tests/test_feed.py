@@ -152,9 +152,9 @@ def test_bad_feeds_are_one_line_errors():
 def test_the_pinch_rolls_scene_feeds_nips_and_discharges():
     """The packaged scene (crushbed/data/pinch_rolls.toml) at a short length: the hopper is
     fed, the rolls take the bed's load, and what passes the gap is taken out below."""
-    sim = Simulation(load_scene("pinch_rolls", {"scene.cycles": 24000})).run()
+    sim = Simulation(load_scene("pinch_rolls", {"scene.cycles": 16000})).run()
     h = sim.history()
     assert h["n_fed"][-1] > 50
-    assert h["n_discharged"][-1] > 0
+    assert h["n_discharged"][-1] > 10 and h["n_broken"][-1] > 0
     assert h["roller_left_roll_fx"][-1] < 0 < h["roller_right_roll_fx"][-1]  # pushed apart
     assert h["work_left_roll"][-1] > 0 and h["work_right_roll"][-1] > 0

@@ -146,3 +146,20 @@ def test_a_failing_output_does_not_hide_why_the_run_stopped(tmp_path):
     assert stopped.value.kind == "energy"
     assert any("disk full" in n for n in stopped.value.__notes__)
     assert json.loads((tmp_path / "run.json").read_text())["status"].startswith("failed")
+
+
+def test_spin_a_bed_starts_with_is_energy_the_energy_check_counts():
+    """A disc that starts spinning against a wall turns its spin's energy into motion: the
+    energy check must count the spin it started with (m r^2 w^2 / 4), not only translation."""
+    import numpy as np
+
+    from crushbed.build.generate import box_walls
+    from crushbed.model import Bed, Breakage, Damping, Material, Scene
+
+    mat = Material("disc", kn=1.5e9, ks=1.5e9, friction=0.9, cohesion=0.0, density=2000.0)
+    bed = Bed(np.array([[50.0, 10.0]]), np.array([10.0]), 0, w=np.array([2.0]))
+    scene = Scene("spin", bed, box_walls(0.0, 100.0, 0.0, 100.0, 0), [mat],
+                  damping=Damping(0.0, 0.0), breakage=Breakage(enabled=False),
+                  gravity=(0.0, -1.0), velocity_cap=None, top_wall="top")
+    sim = Simulation(scene).run(3000)
+    assert abs(sim.engine.discs()["v"][0, 0]) > 1.0  # the spin became motion along the floor

@@ -89,7 +89,9 @@ class EnergyCheck(Check):
             return
         d = state.discs
         self._anchor(d)
-        self.ke0 = float(0.5 * np.sum(self._m * np.sum(d["v"] ** 2, axis=1)))
+        # translation and rotation (a disc's moment of inertia m r^2 / 2)
+        self.ke0 = float(0.5 * np.sum(self._m * np.sum(d["v"] ** 2, axis=1))
+                         + 0.25 * np.sum(self._m * d["r"] ** 2 * d["w"] ** 2))
         self.wall_mid = wall_midpoints(state.walls)
 
     def _anchor(self, d: dict) -> None:
