@@ -33,19 +33,23 @@ def _mat():
     return Material("disc", kn=1.5e9, ks=1.5e9, friction=0.3, cohesion=0.0, density=2000.0)
 
 
-def chute(inlets, outlets, gravity=G, cycles=3000) -> Scene:
+ENGINES = ["ball", "pymunk"]
+
+
+def chute(inlets, outlets, gravity=G, cycles=3000, engine="ball") -> Scene:
     """A tall box 400 x 1000, one disc resting on its floor, gravity down."""
     return Scene("chute", Bed(np.array([[200.0, 10.0]]), np.array([10.0]), 0),
                  box_walls(0.0, 400.0, 0.0, 1000.0, 0), [_mat()],
                  damping=Damping(0.0, 0.5), breakage=Breakage(enabled=False),
                  gravity=(0.0, -gravity), velocity_cap=None, inlets=inlets, outlets=outlets,
-                 cycles=cycles, sample_interval=100)
+                 cycles=cycles, sample_interval=100, engine=engine)
 
 
-def test_an_inlet_at_a_rate_adds_rate_times_time_discs_clear_of_everything():
+@pytest.mark.parametrize("engine", ENGINES)
+def test_an_inlet_at_a_rate_adds_rate_times_time_discs_clear_of_everything(engine):
     inlet = Inlet("top", (20.0, 380.0, 700.0, 980.0), [(10.0, 1), (6.0, 1)], 0, rate=0.5,
                   interval=100)
-    sim = Simulation(chute([inlet], [], gravity=0.0))
+    sim = Simulation(chute([inlet], [], gravity=0.0, engine=engine))
     sim.run(4000)
     t = 4000 * sim.engine.dt
     assert sim.records.n_fed == pytest.approx(0.5 * t, abs=1.0)
@@ -73,13 +77,14 @@ def test_an_inlet_that_keeps_its_region_filled_holds_it_at_its_fill():
     assert area == pytest.approx(0.3 * (x1 - x0) * (y1 - y0), abs=np.pi * 100)
 
 
-def test_an_outlet_takes_each_falling_disc_out_once_and_records_it(tmp_path):
+@pytest.mark.parametrize("engine", ENGINES)
+def test_an_outlet_takes_each_falling_disc_out_once_and_records_it(tmp_path, engine):
     """Discs fed at rest at a height of 890-970 fall (undamped, g = 2) to an outlet whose top
     is at 300: the first arrives sqrt(2 H / g) = 24.1-26.1 time after it was fed."""
     inlet = Inlet("top", (20.0, 380.0, 880.0, 980.0), [(10.0, 1)], 0, rate=0.2, interval=50,
                   stop=2000)
     outlet = Outlet("bottom", (0.0, 400.0, 0.0, 300.0), interval=10)
-    sim = Simulation(chute([inlet], [outlet], cycles=12000), out=tmp_path)
+    sim = Simulation(chute([inlet], [outlet], cycles=12000, engine=engine), out=tmp_path)
     sim.run()
     rec = sim.records
     assert rec.n_discharged > 0 and rec.n_discharged == len(rec.discharges)
@@ -100,6 +105,8 @@ def test_an_outlet_takes_each_falling_disc_out_once_and_records_it(tmp_path):
     h = sim.history()
     assert h["n_discharged"][-1] == rec.n_discharged
     assert h["discharged_area"][-1] == pytest.approx(rec.n_discharged * np.pi * 100)
+    if engine != "ball":  # a rigid solver reports no losses: its residual is them
+        return
     # the budget closes: gravity's work went into motion, dashpots and the discharged discs,
     # but for the last disc's impact on the floor (it stays: a bed keeps one disc), at 50 a
     # step of h: a contact's first step is uncounted by about k (vn h)^2 / 8 = 1.6e7

@@ -1,4 +1,5 @@
-"""Rollers (model.Roller, engines/ball/roller_kernel.py; thesis Ch. 7), on the ball engine.
+"""Rollers (model.Roller; engines/ball/roller_kernel.py, and circle bodies on pymunk; thesis
+Ch. 7). The tests whose model both engines share run on both.
 
 Closed forms derived here:
 
@@ -13,7 +14,8 @@ Closed forms derived here:
 - Rolling without slip: a roller turning at omega, free to move, pressed onto a bed it does not
   slip on, moves at omega R (its contact point is at rest).
 - A free roller, without contacts, under gravity g: central differences give, after n steps of
-  h, y = y0 - g h^2 n (n + 1) / 2 exactly (the velocity is taken at the half steps).
+  h, y = y0 - g h^2 n (n + 1) / 2 exactly (the velocity is taken at the half steps); Chipmunk,
+  which moves a body before it updates its velocity, y0 - g h^2 n (n - 1) / 2.
 - A disc meeting a free roller head on (no damping, no friction): momentum is conserved, and the
   velocities after are those of an elastic impact of masses m and M:
   v_disc = (m - M) / (m + M) v, v_roller = 2 m / (m + M) v.
@@ -52,37 +54,56 @@ def nip_scene(mu: float, omega: float = 0.02):
                  gravity=(0.0, -G), velocity_cap=None)
 
 
-def test_below_the_nip_friction_the_disc_rides_on_the_rolls_at_the_closed_form_force():
+ENGINES = ["ball", "pymunk"]
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_below_the_nip_friction_the_disc_rides_on_the_rolls_at_the_closed_form_force(engine):
     mu = 0.3
     alpha = math.acos((R + GAP / 2) / (R + r))
     assert math.tan(alpha) == pytest.approx(0.436, abs=1e-3) and mu < math.tan(alpha)
-    eng = make_engine(nip_scene(mu))
+    eng = make_engine(nip_scene(mu), engine)
     eng.step(4000)
     y = eng.discs()["x"][0, 1]
     eng.step(4000)
     assert eng.discs()["x"][0, 1] == pytest.approx(y, abs=1e-6)  # at rest on the rolls
     fn = eng.contacts().fn
-    assert len(fn) == 2 and fn[0] == pytest.approx(fn[1], rel=1e-9)
+    assert len(fn) == 2 and fn[0] == pytest.approx(fn[1], rel=1e-6)
     m = math.pi * r**2 * 2000.0
-    # the angle the disc settled at (its overlaps make it sit a little lower than touching)
+    # the angle the disc settled at (the soft contacts' overlaps make it sit a little lower
+    # than touching; the rigid solver's hardly at all)
     settled = math.asin(y / math.hypot(R + GAP / 2, y))
     assert fn[0] == pytest.approx(m * G / (2 * (math.sin(settled) - mu * math.cos(settled))),
-                                  rel=1e-4)
+                                  rel=1e-3)
     assert fn[0] == pytest.approx(m * G / (2 * (math.sin(alpha) - mu * math.cos(alpha))),
                                   rel=0.02)
     # the rolls' reports: each carries the disc's half of the weight upwards and its drag
     ro = eng.rollers()
     assert ro[0]["fy"] + ro[1]["fy"] == pytest.approx(-m * G, rel=1e-6)
-    assert ro[0]["torque"] == pytest.approx(-ro[1]["torque"], rel=1e-9)
+    assert ro[0]["torque"] == pytest.approx(-ro[1]["torque"], rel=1e-6)  # (pymunk: 6e-8)
 
 
-def test_above_the_nip_friction_the_disc_is_drawn_through_the_gap():
-    eng = make_engine(nip_scene(0.6))  # tan(alpha) = 0.436
+@pytest.mark.parametrize("engine", ENGINES)
+def test_above_the_nip_friction_the_disc_is_drawn_in(engine):
+    """tan(alpha) = 0.436 < mu = 0.6: the rolls draw the disc in whatever N is. A soft disc
+    (ball) is squeezed through the gap and falls out below; a rigid one (pymunk) cannot pass a
+    gap narrower than itself and is wedged in, the rolls pressing it far harder than any
+    equilibrium on top of them could (N grows without bound: 1e5 times the closed form of a
+    disc riding at mu = 0.3)."""
+    eng = make_engine(nip_scene(0.6), engine)
+    y0 = eng.discs()["x"][0, 1]
     for _ in range(20):
         eng.step(500)
         if eng.discs()["x"][0, 1] < -2 * r:
             break
-    assert eng.discs()["x"][0, 1] < -2 * r  # through, and out below
+    m = math.pi * r**2 * 2000.0
+    alpha = math.acos((R + GAP / 2) / (R + r))
+    riding = m * G / (2 * (math.sin(alpha) - 0.3 * math.cos(alpha)))
+    if engine == "ball":
+        assert eng.discs()["x"][0, 1] < -2 * r  # through, and out below
+    else:
+        assert eng.discs()["x"][0, 1] < y0 - 0.1  # drawn down into the gap
+        assert min(eng.contacts().fn) > 1e4 * riding
 
 
 def test_a_roller_rolling_without_slip_on_a_flat_bed_travels_omega_r():
@@ -104,33 +125,38 @@ def test_a_roller_rolling_without_slip_on_a_flat_bed_travels_omega_r():
     assert speed == pytest.approx(-omega * R, rel=0.005)
 
 
-def test_kinematic_and_free_rollers_move_as_their_closed_forms_say():
+@pytest.mark.parametrize("engine", ENGINES)
+def test_kinematic_and_free_rollers_move_as_their_closed_forms_say(engine):
     bed = Bed(np.array([[0.0, 0.0]]), np.array([1.0]), 0)
     kin = Roller("kin", [100.0, 0.0], 10.0, 0, velocity=[1.0, -2.0], spin=0.3)
     free = Roller("free", [300.0, 0.0], 10.0, 0, translate="free", rotate="free", torque=5.0e4)
     scene = Scene("free", bed, [], [_mat()], rollers=[kin, free], gravity=(0.0, -G),
                   breakage=Breakage(enabled=False), velocity_cap=None)
-    eng = make_engine(scene)
+    eng = make_engine(scene, engine)
     n, h = 1000, eng.dt
     eng.step(n)
     a, b = eng.rollers()
     assert (a["x"], a["y"], a["angle"]) == pytest.approx((100 + n * h, -2 * n * h, 0.3 * n * h),
                                                          rel=1e-12)
-    assert b["y"] == pytest.approx(-G * h * h * n * (n + 1) / 2, rel=1e-12)
+    # central differences (ball) update the velocity, then the position; Chipmunk moves the
+    # bodies first, so its fall is one step behind: n (n - 1) / 2
+    steps = n * (n + 1) if engine == "ball" else n * (n - 1)
+    assert b["y"] == pytest.approx(-G * h * h * steps / 2, rel=1e-12)
     mass, inertia = free.body_mass(scene.materials)
     assert mass == pytest.approx(math.pi * 100 * 2000.0) and inertia == pytest.approx(
         0.5 * mass * 100)
     assert b["spin"] == pytest.approx(5.0e4 / inertia * n * h, rel=1e-12)
 
 
-def test_a_disc_meeting_a_free_roller_head_on_keeps_the_momentum_of_an_elastic_impact():
+@pytest.mark.parametrize("engine", ENGINES)
+def test_a_disc_meeting_a_free_roller_head_on_keeps_the_momentum_of_an_elastic_impact(engine):
     v = 1.0
     bed = Bed(np.array([[0.0, 0.0]]), np.array([r]), 0, v=np.array([[v, 0.0]]))
     ro = Roller("ball", [r + R + 1.0, 0.0], R, 0, translate="free", rotate="free",
                 mass=3.0 * math.pi * r * r * 2000.0)
     scene = Scene("hit", bed, [], [_mat(0.0)], rollers=[ro], damping=Damping(0.0, 0.0),
                   breakage=Breakage(enabled=False), velocity_cap=None)
-    eng = make_engine(scene)
+    eng = make_engine(scene, engine)
     m, big = math.pi * r * r * 2000.0, ro.mass
     for _ in range(40):
         eng.step(50)
@@ -210,8 +236,8 @@ def test_bad_rollers_are_one_line_errors():
 
 def test_engines_without_rollers_say_why():
     scene = nip_scene(0.3)
-    with pytest.raises(SceneError, match="pymunk engine cannot run .* rollers"):
-        make_engine(scene, "pymunk")
+    with pytest.raises(SceneError, match="lammps engine cannot run .* rollers"):
+        make_engine(scene, "lammps")
     with pytest.raises(SceneError, match="threaded kernel has no rollers"):
         make_engine(Scene(**{**scene.__dict__, "engine_options": {"ball": {"threads": 2}}}),
                     "ball")

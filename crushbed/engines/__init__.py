@@ -268,18 +268,14 @@ ENGINES: dict[str, EngineEntry] = {
                         loading=("kinematic", "the thesis's wall, moved at its velocity: the "
                                  "contacts' stiffness makes the force")),
     "pymunk": EngineEntry("crushbed.engines.pymunk", "PymunkEngine",
-                          frozenset({"spring_platen", "gravity"}),
+                          frozenset({"spring_platen", "gravity", "rollers", "feed"}),
                           "Chipmunk2D rigid bodies, contact impulses read as forces",
                           {"cohesion": "Chipmunk's friction is pure Coulomb",
                            "periodic_cell": "Chipmunk's space has no periodic boundary; image "
                                             "bodies would be separate bodies in its solver, "
                                             "so a contact through a side would not move the "
                                             "disc it images within the step "
-                                            "(docs/periodic.md)",
-                           "rollers": "rollers on pymunk (its kinematic and dynamic circle "
-                                      "bodies) are not built yet",
-                           "feed": "adding and removing bodies between steps is not built "
-                                   "yet on pymunk"},
+                                            "(docs/periodic.md)"},
                           loading=("spring", "a rigid bed has no stiffness of its own: a wall "
                                    "driven kinematically into the jammed bed gives the "
                                    "solver's forces, so the wall is a platen on a spring (a "

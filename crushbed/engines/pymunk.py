@@ -138,6 +138,7 @@ class PymunkEngine:
         self._walls_init = scene.walls
         self._build_space()
         self._add_walls()
+        self._add_rollers()
         self._discs: list[tuple[pymunk.Body, pymunk.Circle]] = []
         self._r = np.zeros(0)
         self._mat = np.zeros(0, np.int64)
@@ -156,6 +157,8 @@ class PymunkEngine:
         self._wall_work = np.zeros(len(self._wall_bodies))
         self._gravity_work = 0.0
         self._force_then = np.zeros((len(self._wall_bodies), 2))
+        self._roller_work = np.zeros(len(self._rollers))
+        self._roller_then = np.zeros((len(self._rollers), 3))  # force and moment on the bed
         self._mark_energy()
 
     # ----------------------------------------------------------------- building
@@ -240,6 +243,89 @@ class PymunkEngine:
         self.space.add(driver, ground, spring, groove, dashpot)
         self._platen = {"wall": k, "driver": driver, "mass": mass, "dashpot": c}
 
+    def _add_rollers(self) -> None:
+        """The scene's rollers (model.Roller) as circle bodies: kinematic where both parts of
+        their motion are, else dynamic, their kinematic part held at its prescribed value and
+        their prescribed force and torque added in their velocity function (no global
+        damping: as in the ball engine, a roller is not damped). They meet discs only."""
+        self._rollers: list[pymunk.Body] = []
+        self._roller_drive = [[np.asarray(ro.velocity, float).copy(), float(ro.spin)]
+                              for ro in self.scene.rollers]
+        for k, ro in enumerate(self.scene.rollers):
+            if ro.translate == "kinematic" and ro.rotate == "kinematic":
+                body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+            else:
+                mass, inertia = ro.body_mass(self._materials)
+                body = pymunk.Body(mass, inertia)
+                body.velocity_func = self._roller_velocity(k, ro)
+            body.position = tuple(ro.centre)
+            body.velocity = tuple(ro.velocity)
+            body.angular_velocity = float(ro.spin)
+            shape = pymunk.Circle(body, float(ro.radius))
+            self._shape_props(shape, ro.material)
+            shape.filter = pymunk.ShapeFilter(group=_WALL_GROUP)
+            self.space.add(body, shape)
+            self._rollers.append(body)
+
+    def _roller_velocity(self, k: int, ro):
+        drive = self._roller_drive
+
+        def update(body, gravity, damping, dt) -> None:
+            body.force = (body.force[0] + ro.force[0], body.force[1] + ro.force[1])
+            body.torque = body.torque + ro.torque
+            pymunk.Body.update_velocity(body, gravity, 1.0, dt)
+            if ro.translate == "kinematic":
+                body.velocity = tuple(drive[k][0])
+            if ro.rotate == "kinematic":
+                body.angular_velocity = drive[k][1]
+
+        return update
+
+    def set_roller_motion(self, roller: int, velocity, spin: float = 0.0) -> None:
+        """A roller's kinematic parts move at `velocity` and spin at `spin` from now on."""
+        ro, body = self.scene.rollers[roller], self._rollers[roller]
+        self._roller_drive[roller] = [np.asarray(velocity, float).copy(), float(spin)]
+        if ro.translate == "kinematic":
+            body.velocity = tuple(float(c) for c in velocity)
+        if ro.rotate == "kinematic":
+            body.angular_velocity = float(spin)
+
+    def _roller_loads(self) -> np.ndarray:
+        """The bed's force and moment on each roller in the last step, (K, 3): minus the
+        impulses the rollers' arbiters put on the discs, over the step, each at the rim point
+        on the line to the disc's centre."""
+        out = np.zeros((len(self._rollers), 3))
+        if not self._rollers:
+            return out
+        me, other, j, _, cnt, _ = self._arbiters()
+        walls = len(self._wall_bodies)
+        k = -1 - other - walls
+        on = (cnt > 0) & (me >= 0) & (other < 0) & (k >= 0) & (k < len(self._rollers))
+        if not on.any():
+            return out
+        x = self._now("discs")["x"][me[on]]
+        c = np.array([tuple(self._rollers[i].position) for i in k[on]])
+        rad = np.array([self.scene.rollers[i].radius for i in k[on]])
+        off = x - c
+        arm = off * (rad / np.maximum(np.hypot(*off.T), 1e-300))[:, None]
+        f = -j[on] / self._last_step
+        out[:, 0] = np.bincount(k[on], f[:, 0], len(self._rollers))
+        out[:, 1] = np.bincount(k[on], f[:, 1], len(self._rollers))
+        out[:, 2] = np.bincount(k[on], arm[:, 0] * f[:, 1] - arm[:, 1] * f[:, 0],
+                                len(self._rollers))
+        return out
+
+    def rollers(self) -> list[dict]:
+        """Each roller now (as BallEngine.rollers)."""
+        loads = self._roller_loads()
+        return [{"x": float(b.position[0]), "y": float(b.position[1]),
+                 "radius": float(ro.radius), "vx": float(b.velocity[0]),
+                 "vy": float(b.velocity[1]), "spin": float(b.angular_velocity),
+                 "angle": float(b.angle), "fx": float(f[0]), "fy": float(f[1]),
+                 "torque": float(f[2]), "work": float(wk)}
+                for ro, b, f, wk in zip(self.scene.rollers, self._rollers, loads,
+                                        self._roller_work, strict=True)]
+
     def _add_discs(self, x, r, v, w, material) -> None:
         masses = disc_masses(self._materials, r, material)
         for xi, ri, vi, wi, mi, m in zip(np.asarray(x, float), np.asarray(r, float),
@@ -265,9 +351,11 @@ class PymunkEngine:
         ids = np.frombuffer(buf.int_buf(), dtype=np.uintp).astype(np.int64)
         disc_ids = np.array([b.id for b, _ in self._discs], dtype=np.int64)
         wall_ids = np.array([b.id for b in self._wall_bodies], dtype=np.int64)
-        # body id -> code: disc index >= 0, wall k -> -1 - k
-        keys = np.concatenate([disc_ids, wall_ids])
-        codes = np.concatenate([np.arange(len(disc_ids)), -1 - np.arange(len(wall_ids))])
+        roller_ids = np.array([b.id for b in self._rollers], dtype=np.int64)
+        # body id -> code: disc index >= 0, wall k -> -1 - k, roller k -> -1 - (walls + k)
+        keys = np.concatenate([disc_ids, wall_ids, roller_ids])
+        codes = np.concatenate([np.arange(len(disc_ids)), -1 - np.arange(len(wall_ids)),
+                                -1 - len(wall_ids) - np.arange(len(roller_ids))])
         order = np.argsort(keys)
         self._id_keys, self._id_codes = keys[order], codes[order]
         self._n_rows = len(ids)
@@ -275,7 +363,7 @@ class PymunkEngine:
         rows = np.full(len(disc_ids), -1, np.int64)
         is_disc = self._rows >= 0
         rows[self._rows[is_disc]] = np.flatnonzero(is_disc)
-        is_wall = (self._rows < 0) & (self._rows > -10**8)
+        is_wall = (self._rows < 0) & (self._rows >= -len(wall_ids))
         wall_rows = np.full(len(wall_ids), -1, np.int64)
         wall_rows[-1 - self._rows[is_wall]] = np.flatnonzero(is_wall)
         self._rows, self._wall_rows = rows, wall_rows
@@ -398,9 +486,12 @@ class PymunkEngine:
         return self._dt * self._cycles_per_step / self._substeps
 
     def _mark_energy(self) -> None:
-        """Where the discs and walls are, as the next stretch's work is counted from."""
+        """Where the discs, walls and rollers are, as the next stretch's work is counted
+        from."""
         self._x_then = self._now("discs")["x"]
         self._mid_then = self._midpoints()
+        self._roller_pos_then = np.array([[*b.position, b.angle]
+                                          for b in self._rollers]).reshape(-1, 3)
 
     def _midpoints(self) -> np.ndarray:
         """Each wall's midpoint, as physics.walls.wall_midpoints gives it from the segments
@@ -424,6 +515,13 @@ class PymunkEngine:
         self._gravity_work += float(np.sum(self._m[:, None] * g * (x - self._x_then)))
         self._force_then = force
         self._x_then, self._mid_then = x, mid
+        if self._rollers:  # a roller's work on the bed: its mean load at the ends times its
+            # centre's travel and its turn
+            load = -self._roller_loads()  # on the bed
+            pos = np.array([[*b.position, b.angle] for b in self._rollers])
+            self._roller_work += np.sum(0.5 * (load + self._roller_then)
+                                        * (pos - self._roller_pos_then), axis=1)
+            self._roller_then, self._roller_pos_then = load, pos
 
     def energy(self) -> dict:
         """Kinetic energy now, and the walls' and gravity's work since the run began; a rigid
@@ -432,8 +530,11 @@ class PymunkEngine:
         d = self._now("discs")
         ke = 0.5 * float(np.sum(self._m * np.sum(d["v"] ** 2, axis=1))
                          + np.sum(0.5 * self._m * self._r**2 * d["w"] ** 2))
-        return {"kinetic": ke, "wall_work": self._wall_work.copy(),
-                "gravity_work": self._gravity_work}
+        out = {"kinetic": ke, "wall_work": self._wall_work.copy(),
+               "gravity_work": self._gravity_work}
+        if self._rollers:
+            out["roller_work"] = self._roller_work.copy()
+        return out
 
     def _check(self) -> StepReport:
         """At the end of a stretch (NaN and a disc through a wall are caught after every step,
@@ -573,7 +674,9 @@ class PymunkEngine:
         fn = -np.einsum("ij,ij->i", j, n) / h
         fs = np.einsum("ij,ij->i", j, t) / h  # the impulses of the last step, over its length
         pair = live & (me >= 0) & (other >= 0)
-        wall = live & (me >= 0) & (other < 0) & (other > -10**8)
+        # walls, and rollers after them (-1 - (walls + k)): a roller's contacts are a wall's
+        wall = live & (me >= 0) & (other < 0) & (other >= -len(self._wall_bodies)
+                                                  - len(self._rollers))
         pairs = np.stack([me[pair], other[pair], fn[pair], fs[pair]], axis=1)
         walls = np.stack([me[wall], -1 - other[wall], fn[wall], fs[wall]], axis=1)
         return pairs, walls
@@ -584,8 +687,19 @@ class PymunkEngine:
         kn = np.array([m.kn for m in self._materials])
         wd, wk = wa[:, 0].astype(np.int64), wa[:, 1].astype(np.int64)
         p0, ang = self._wall_geometry()
-        q = contacts_mod.wall_points(d["x"], wd, wk, p0, ang, self._wlen)
-        wall_kn = np.array([self._materials[w.material].kn for w in self._walls_init])
+        nw = len(self._wall_bodies)
+        at_wall = wk < nw
+        q = np.zeros((len(wd), 2))
+        q[at_wall] = contacts_mod.wall_points(d["x"], wd[at_wall], wk[at_wall], p0, ang,
+                                              self._wlen).reshape(-1, 2)
+        if len(self._rollers):  # a roller's contact: its rim on the line to the disc
+            rk = wk[~at_wall] - nw
+            c = np.array([tuple(self._rollers[k].position) for k in rk]).reshape(-1, 2)
+            rad = np.array([self.scene.rollers[k].radius for k in rk])
+            off = d["x"][wd[~at_wall]] - c
+            q[~at_wall] = c + off * (rad / np.maximum(np.hypot(*off.T), 1e-300))[:, None]
+        wall_kn = np.array([self._materials[w.material].kn for w in self._walls_init]
+                           + [self._materials[ro.material].kn for ro in self.scene.rollers])
         return contacts_mod.build(
             d["x"], d["r"], kn[d["material"]], pa[:, 0].astype(np.int64),
             pa[:, 1].astype(np.int64), pa[:, 2], pa[:, 3], wd, wk, wa[:, 2], wa[:, 3], q,
@@ -603,7 +717,7 @@ class PymunkEngine:
         (the live wall arbiters' total impulses, as Chipmunk applied them)."""
         me, other, j, _, cnt, _ = self._arbiters()
         walls = len(self._wall_bodies)
-        on = (cnt > 0) & (me >= 0) & (other < 0) & (other > -10**8)
+        on = (cnt > 0) & (me >= 0) & (other < 0) & (other >= -walls)  # walls, not rollers
         if not on.any():
             return np.zeros((walls, 2))  # (bincount's sum of nothing would be integer)
         k = -1 - other[on]
@@ -633,7 +747,7 @@ class PymunkEngine:
         """Remove the parents' bodies and add the fragments (between steps, never inside a
         callback: pymunk forbids changing the space during a step)."""
         parents = np.asarray(parents, dtype=np.int64)
-        if len(parents) == 0:
+        if len(parents) == 0 and len(r) == 0:
             return
         keep = surviving_order(self.n, parents)
         for p in parents:
@@ -671,6 +785,12 @@ class PymunkEngine:
         if self._platen is not None:
             drv = self._platen["driver"]
             state["driver"] = np.array([*drv.position, *drv.velocity])
+        if self._rollers:
+            state["roller_state"] = np.array([[*b.position, b.angle, *b.velocity,
+                                               b.angular_velocity] for b in self._rollers])
+            state["roller_drive"] = np.array([[*v, w] for v, w in self._roller_drive])
+            state["roller_work"] = self._roller_work.copy()
+            state["roller_then"] = self._roller_then.copy()
         state.update({f"portable/{k}": v for k, v in self.portable_state().items()})
         return state
 
@@ -728,12 +848,23 @@ class PymunkEngine:
             out["wall_work"] = a.get("wall_work", "f", ("W",))
             out["gravity_work"] = a.get("gravity_work", "f", (1,))
             out["wall_force_then"] = a.get("wall_force_then", "f", ("W", 2))
+        if a.has("roller_state") or (scene is not None and scene.rollers):
+            for key, shape in (("roller_state", ("K", 6)), ("roller_drive", ("K", 3)),
+                               ("roller_work", ("K",)), ("roller_then", ("K", 3))):
+                out[key] = a.get(key, "f", shape)
         return out
 
     def set_state(self, state: dict[str, np.ndarray]) -> None:
         state = self.check_state(state, self.scene)
         self._build_space()
         self._add_walls()
+        self._add_rollers()
+        if "roller_state" in state:
+            self._roller_drive = [[row[:2].copy(), float(row[2])]
+                                  for row in state["roller_drive"]]
+            for b, row in zip(self._rollers, state["roller_state"], strict=True):
+                b.position, b.angle = tuple(row[:2]), float(row[2])
+                b.velocity, b.angular_velocity = tuple(row[3:5]), float(row[5])
         for k, b in enumerate(self._wall_bodies):
             b.position = tuple(state["wall_position"][k])
             b.angle = float(state["wall_angle"][k])
@@ -769,6 +900,9 @@ class PymunkEngine:
         self._wall_work = state.get("wall_work", np.zeros(nw)).copy()
         self._gravity_work = float(state.get("gravity_work", [0.0])[0])
         self._force_then = state.get("wall_force_then", np.zeros((nw, 2))).copy()
+        nr = len(self._rollers)
+        self._roller_work = state.get("roller_work", np.zeros(nr)).copy()
+        self._roller_then = state.get("roller_then", np.zeros((nr, 3))).copy()
         self._mark_energy()
 
     def settings(self) -> dict:
