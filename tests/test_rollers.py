@@ -241,3 +241,18 @@ def test_engines_without_rollers_say_why():
     with pytest.raises(SceneError, match="threaded kernel has no rollers"):
         make_engine(Scene(**{**scene.__dict__, "engine_options": {"ball": {"threads": 2}}}),
                     "ball")
+
+
+def test_the_roller_across_the_standard_bed_scene():
+    """crushbed/data/roller_across.toml: the roller comes down onto the settled bed and is
+    drawn across its top (kinematic path: x = 100 + 1.5 (t - t_8000)), turning, on the whole,
+    clockwise as the bed drags it, the bed pushing it up; breakage where it presses hardest."""
+    sim = Simulation(load_scene("roller_across")).run()
+    ro = sim.engine.rollers()[0]
+    dt = sim.engine.dt
+    assert ro["x"] == pytest.approx(100.0 + 1.5 * 15000 * dt, rel=1e-9)
+    h = sim.history()
+    # on the whole clockwise (rolling to the right), though the loose bed under it shifts
+    assert np.median(h["roller_roller_spin"][h["cycle"] > 10000]) < 0
+    assert h["roller_roller_fy"].max() > 1e8 and h["work_roller"][-1] > 0
+    assert sim.n_broken >= 1
