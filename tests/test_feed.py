@@ -167,12 +167,14 @@ def test_the_pinch_rolls_scene_feeds_nips_and_discharges():
     assert h["work_left_roll"][-1] > 0 and h["work_right_roll"][-1] > 0
 
 
-def test_the_pinch_rolls_pass_at_most_what_a_ribbon_at_the_rim_speed_would_carry():
+@pytest.mark.parametrize("engine", ENGINES)
+def test_the_pinch_rolls_pass_at_most_what_a_ribbon_at_the_rim_speed_would_carry(engine):
     """The roll crusher's capacity: a ribbon of the feed's bulk packing fraction phi, the gap g
     wide, leaving at the rolls' rim speed U carries phi g U of area a unit of time; slip at the
     rolls and the discs' passing one or two at a time make the real flow less. Measured here
-    (seed 0, cycles 15,000-40,000, phi of the settled hopper 0.82): 0.67 of it."""
-    sim = Simulation(load_scene("pinch_rolls", {"scene.cycles": 40000}))
+    (seed 0, cycles 15,000-40,000, phi of the settled hopper 0.81-0.82): 0.67 of it on ball,
+    0.91 on pymunk (whose rigid discs are broken more, so more of them fit the gap)."""
+    sim = Simulation(load_scene("pinch_rolls", {"scene.cycles": 40000}), engine=engine)
     sim.run(15000)
     t0 = sim.time
     a0 = sum(np.pi * e["r"] ** 2 for e in sim.records.discharges)

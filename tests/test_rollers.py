@@ -106,18 +106,19 @@ def test_above_the_nip_friction_the_disc_is_drawn_in(engine):
         assert min(eng.contacts().fn) > 1e4 * riding
 
 
-def test_a_roller_rolling_without_slip_on_a_flat_bed_travels_omega_r():
-    """The bed: a row of discs on a floor, not spinning (engine.ball.rotation = false), so that
-    it is a flat, bumpy surface the roller grips (friction 0.9), not a row of bearings. The
-    roller turns at omega (kinematic), free to move, pressed down with 2e7."""
+@pytest.mark.parametrize("engine", ENGINES)
+def test_a_roller_rolling_without_slip_on_a_flat_bed_travels_omega_r(engine):
+    """The bed: a row of discs on a floor, not spinning (engine option rotation = false), so
+    that it is a flat, bumpy surface the roller grips (friction 0.9), not a row of bearings.
+    The roller turns at omega (kinematic), free to move, pressed down with 2e7."""
     n, rb, omega = 100, 5.0, -0.02
     x = np.array([[rb + 2 * rb * i, rb] for i in range(n)])
     ro = Roller("roll", [300.0, 2 * rb + R], R, 0, spin=omega, translate="free",
                 rotate="kinematic", force=[0.0, -2e7])
     scene = Scene("roll", Bed(x, np.full(n, rb), 0), box_walls(0.0, 2 * rb * n, 0.0, 200.0, 0),
                   [_mat(0.9)], damping=Damping(0.5, 0.5), breakage=Breakage(enabled=False),
-                  rollers=[ro], velocity_cap=None, engine_options={"ball": {"rotation": False}})
-    eng = make_engine(scene)
+                  rollers=[ro], velocity_cap=None, engine_options={"rotation": False})
+    eng = make_engine(scene, engine)
     eng.step(2000)
     x0 = eng.rollers()[0]["x"]
     eng.step(20000)

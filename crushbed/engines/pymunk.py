@@ -53,6 +53,8 @@ OPTIONS = {
                                                 "of correction (pymunk's default)", 0.0, 1.0,
                              above=True),
     "substeps": Option(1, "pymunk steps per cycle", 1, 1000),
+    "rotation": Option(True, "integrate spins; false gives every disc an infinite moment of "
+                             "inertia, so that none turns (as the ball engine's option)"),
     "cycles_per_step": Option(1, "cycles one pymunk step covers: a coarser, faster rigid "
                                  "solve (see docs/compare.md); a stretch of cycles it does not "
                                  "divide ends with one shorter step", 1, 1000),
@@ -110,6 +112,7 @@ class PymunkEngine:
         self._iterations = opts["iterations"]
         self._threads = opts["threads"]
         self._substeps = opts["substeps"]
+        self._rotation = opts["rotation"]
         self._cycles_per_step = opts["cycles_per_step"]
         if self._substeps > 1 and self._cycles_per_step > 1:
             raise SceneError("pymunk options substeps and cycles_per_step cannot both be > 1")
@@ -332,7 +335,7 @@ class PymunkEngine:
                                          np.asarray(v, float), np.asarray(w, float),
                                          np.asarray(material, np.int64), masses, strict=True):
             m = float(m)
-            body = pymunk.Body(m, 0.5 * m * ri * ri)
+            body = pymunk.Body(m, 0.5 * m * ri * ri if self._rotation else float("inf"))
             body.position = (float(xi[0]), float(xi[1]))
             body.velocity = (float(vi[0]), float(vi[1]))
             body.angular_velocity = float(wi)
@@ -919,6 +922,7 @@ class PymunkEngine:
             else f"FRAC * 2 * sqrt(m_min / k), FRAC = {self.scene.timestep.frac}, as the ball "
                  "engine; fixed for the run",
             "substeps": self._substeps,
+            "rotation": self._rotation,
             "cycles_per_step": self._cycles_per_step,
             "contact_law": "rigid contacts, sequential impulses (Chipmunk2D); force = impulse / "
                            "step",
