@@ -754,13 +754,13 @@ def _build(cfg: dict, base_dir: Path, ctx: _Ctx, default_name: str) -> Scene:
             raise ctx.error(f"{key}.name", f"a wall or roller named '{ro['name']}' already "
                             "exists")
         mat = _material_index(ro["material"], f"{key}.material", names, ctx)
-        rollers.append(_wrap(ctx, f"[[roller]] {ro['name']!r}", Roller,
+        rollers.append(_wrap(ctx, "[[roller]]", Roller,
                              **{**ro, "material": mat}))
 
-    inlets = [_wrap(ctx, f"[[inlet]] {v['name']!r}", Inlet, **{
+    inlets = [_wrap(ctx, "[[inlet]]", Inlet, **{
         **v, "material": _material_index(v["material"], f"inlet[{k}].material", names, ctx)})
         for k, v in enumerate(cfg["inlet"])]
-    outlets = [_wrap(ctx, f"[[outlet]] {v['name']!r}", Outlet, **v) for v in cfg["outlet"]]
+    outlets = [_wrap(ctx, "[[outlet]]", Outlet, **v) for v in cfg["outlet"]]
 
     bed_cfg = cfg["bed"]
     bed_mat = _material_index(bed_cfg["material"], "bed.material", names, ctx)
