@@ -46,9 +46,21 @@ def empty() -> np.ndarray:
 
 @njit(cache=True, inline="always")
 def image(d, length, on):
-    """The nearest image of a separation d along a periodic side of `length` (`on` false: d)."""
-    if on:
-        return d - length * math.floor(d / length + 0.5)
+    """The nearest image of a separation d along a periodic side of `length` (`on` false: d).
+    Two centres in the primary cell are less than a side apart, so one shift at most does
+    (cheaper than a floor); a separation farther off (a list's stale reference) gets the
+    floor."""
+    if not on:
+        return d
+    half = 0.5 * length
+    if d > half:
+        d -= length
+        if d > half:
+            return d - length * math.floor(d / length + 0.5)
+    elif d < -half:
+        d += length
+        if d < -half:
+            return d - length * math.floor(d / length + 0.5)
     return d
 
 
@@ -56,25 +68,31 @@ def image(d, length, on):
 def strain_and_wrap(x, cell, h):
     """Scale the cell's sides and every position about the cell's centre by one step of the
     strain rate, then bring each position back into the primary cell along its periodic
-    sides."""
+    sides (one pass over the discs)."""
+    f = np.empty(2)
+    centre = np.empty(2)
+    start = np.empty(2)
+    length = np.empty(2)
     for axis in range(2):
-        e = cell[EXX + axis]
-        start = cell[X0 + axis]
-        length = cell[LX + axis]
-        if e != 0.0:
-            f = 1.0 + e * h
-            centre = start + 0.5 * length
-            for i in range(x.shape[0]):
-                x[i, axis] = centre + (x[i, axis] - centre) * f
-            length *= f
-            start = centre - 0.5 * length
-            cell[LX + axis] = length
-            cell[X0 + axis] = start
-        if cell[PX + axis] != 0.0:
-            for i in range(x.shape[0]):
-                s = x[i, axis] - start
-                if s < 0.0 or s >= length:
-                    x[i, axis] = start + s - length * math.floor(s / length)
+        f[axis] = 1.0 + cell[EXX + axis] * h
+        centre[axis] = cell[X0 + axis] + 0.5 * cell[LX + axis]
+        length[axis] = cell[LX + axis] * f[axis] if cell[EXX + axis] != 0.0 \
+            else cell[LX + axis]
+        start[axis] = centre[axis] - 0.5 * length[axis] if cell[EXX + axis] != 0.0 \
+            else cell[X0 + axis]
+    for i in range(x.shape[0]):
+        for axis in range(2):
+            v = x[i, axis]
+            if cell[EXX + axis] != 0.0:
+                v = centre[axis] + (v - centre[axis]) * f[axis]
+            if cell[PX + axis] != 0.0:
+                s = v - start[axis]
+                if s < 0.0 or s >= length[axis]:
+                    v = start[axis] + s - length[axis] * math.floor(s / length[axis])
+            x[i, axis] = v
+    for axis in range(2):
+        cell[LX + axis] = length[axis]
+        cell[X0 + axis] = start[axis]
 
 
 @njit(cache=True)
