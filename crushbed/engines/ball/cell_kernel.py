@@ -13,6 +13,10 @@ field's difference between the two centres, E d, d the branch vector from i to j
 `cell` is one float64 array, laid out by the indices below, that the engine hands the kernel:
 the geometry and strain rate in, the stress and the cell's work out (and its geometry, as the
 step moves it). Everything here takes and returns scalars or whole arrays the caller owns.
+
+numba's on-disk cache of kernel.advance, which inlines what it calls from here, is keyed on
+kernel.py alone: after editing this file, touch kernel.py (or clear its __pycache__), or the
+cached kernel keeps the old code. An install writes every file anew, so users never meet this.
 """
 
 from __future__ import annotations

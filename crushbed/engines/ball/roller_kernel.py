@@ -10,6 +10,10 @@ a wall's go to the wall; a roller's free parts (translation, rotation) then move
 `rol` (K, SIZE) is the rollers' state, laid out by the indices below; `rol_out` (K, OUT) what
 the kernel reports: the bed's force and moment on each roller at the last step, and the work
 each roller has done on the bed, summed.
+
+numba's on-disk cache of kernel.advance, which inlines what it calls from here, is keyed on
+kernel.py alone: after editing this file, touch kernel.py (or clear its __pycache__), or the
+cached kernel keeps the old code. An install writes every file anew, so users never meet this.
 """
 
 from __future__ import annotations
