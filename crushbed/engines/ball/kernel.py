@@ -1233,14 +1233,15 @@ def advance(
     periodic = cell[ck.PX] != 0.0 or cell[ck.PY] != 0.0
     px = cell[ck.PX] != 0.0
     py = cell[ck.PY] != 0.0
-    reach = skin
+    # how far the Verlet list reaches, 2 r_max + skin (the periodic cell's staleness test)
+    list_reach = skin
     for i in range(n):
-        reach = max(reach, 2.0 * r[i] + skin)
+        list_reach = max(list_reach, 2.0 * r[i] + skin)
     for step in range(steps):
         diag[6] = step
         # Rebuild the Verlet list when any disc has moved more than half the skin.
         if periodic:
-            stale = ck.list_is_stale(x, xref, cell, reach, skin)
+            stale = ck.list_is_stale(x, xref, cell, list_reach, skin)
         else:
             far = 0.0
             for i in range(n):
@@ -1454,13 +1455,13 @@ def advance(
                 dx = x[i, 0] - rcx
                 dy = x[i, 1] - rcy
                 d2 = dx * dx + dy * dy
-                reach = rad + r[i]
-                if d2 >= reach * reach or d2 == 0.0:
+                touch = rad + r[i]
+                if d2 >= touch * touch or d2 == 0.0:
                     rfs[i, k] = 0.0
                     rfn[i, k] = 0.0
                     continue
                 dist = math.sqrt(d2)
-                d = reach - dist
+                d = touch - dist
                 ratio = d / r[i]
                 if ratio > max_ratio:
                     max_ratio = ratio
