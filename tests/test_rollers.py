@@ -257,3 +257,26 @@ def test_the_roller_across_the_standard_bed_scene():
     assert np.median(h["roller_roller_spin"][h["cycle"] > 10000]) < 0
     assert h["roller_roller_fy"].max() > 1e8 and h["work_roller"][-1] > 0
     assert sim.n_broken >= 1
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_a_restart_keeps_a_rollers_motion_and_its_drive(tmp_path, engine):
+    """A roller free to move but turned at a prescribed spin, its spin changed by a loading
+    step before the checkpoint: the restarted run goes on at the new spin, from where the
+    roller was."""
+    bed = Bed(np.array([[0.0, 0.0]]), np.array([1.0]), 0)
+    ro = Roller("r", [100.0, 0.0], 10.0, 0, translate="free", rotate="kinematic", spin=0.1)
+    scene = Scene("r", bed, [], [_mat()], rollers=[ro], gravity=(0.0, -G),
+                  breakage=Breakage(enabled=False), velocity_cap=None, engine=engine)
+    sim = Simulation(scene)
+    sim.run(500)
+    sim.engine.set_roller_motion(0, [0.0, 0.0], 0.7)
+    sim.run(10)
+    path = sim.save_checkpoint(tmp_path / "ck")
+    again = Simulation.from_checkpoint(path, scene)
+    again.engine.step(100)
+    sim.engine.step(100)
+    a, b = sim.engine.rollers()[0], again.engine.rollers()[0]
+    assert b["spin"] == pytest.approx(0.7) and a["spin"] == pytest.approx(0.7)
+    assert (b["x"], b["y"], b["angle"]) == pytest.approx((a["x"], a["y"], a["angle"]),
+                                                         rel=1e-9)

@@ -863,8 +863,9 @@ class PymunkEngine:
         self._add_walls()
         self._add_rollers()
         if "roller_state" in state:
-            self._roller_drive = [[row[:2].copy(), float(row[2])]
-                                  for row in state["roller_drive"]]
+            # in place: the rollers' velocity functions hold this list
+            self._roller_drive[:] = [[row[:2].copy(), float(row[2])]
+                                     for row in state["roller_drive"]]
             for b, row in zip(self._rollers, state["roller_state"], strict=True):
                 b.position, b.angle = tuple(row[:2]), float(row[2])
                 b.velocity, b.angular_velocity = tuple(row[3:5]), float(row[5])
