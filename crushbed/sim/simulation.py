@@ -119,9 +119,10 @@ class Simulation:
             1. engine.step(k); cycle += k; time += k * dt
             2. the state the due operations need is fetched from the engine, once
             3. checks judge it and stop the run on an unphysical one (crushbed.sim.checks)
-            4. updaters change the run, in order: loading (ALTWALL wall velocities), breakage
-               (thesis 4.2-4.3, every 250 cycles); after one that changed the discs, every
-               operation hears `bed_changed` and the state is fetched again
+            4. updaters change the run, in order: loading (ALTWALL wall and roller velocities),
+               breakage (thesis 4.2-4.3, every 250 cycles), the inlets' feeds and the outlets'
+               discharges; after one that changed the discs, every operation hears
+               `bed_changed` and the state is fetched again
             5. writers observe, in order: events, history (every sample interval and at the
                last cycle), then the others (checkpoints, progress, snapshots, user writers)
 
