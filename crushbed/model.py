@@ -816,13 +816,6 @@ def check_rollers(rollers: list[Roller], walls: list[Wall], bed: Bed,
                     + "; place the bed clear of the rollers")
 
 
-def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
-    """The distance from point p to the segment a-b."""
-    ab = b - a
-    t = float(np.clip(np.dot(p - a, ab) / max(float(np.dot(ab, ab)), 1e-300), 0.0, 1.0))
-    return float(np.hypot(*(p - (a + t * ab))))
-
-
 def _rect_meets_segment(region, a: np.ndarray, b: np.ndarray) -> bool:
     """Whether the segment a-b passes through the rectangle's interior."""
     x0, x1, y0, y1 = region

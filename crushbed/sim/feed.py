@@ -12,17 +12,17 @@ the throughput are outputs.
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 
 from crushbed.model import Inlet, Outlet, Scene
 from crushbed.physics.breakage import surviving_order
 from crushbed.physics.walls import segment_offsets
-from crushbed.sim.history import DISCHARGE_UNITS, CsvLog
-from crushbed.sim.operations import Updater, Writer
+from crushbed.sim.history import DISCHARGE_UNITS
+from crushbed.sim.operations import Updater
 from crushbed.sim.state import State
 from crushbed.sim.triggers import After, Periodic
+from crushbed.sim.writers import RecordRows
 
 #: random places a fed disc tries before it waits for the next feed
 TRIES = 200
@@ -164,29 +164,8 @@ class Discharge(Updater):
         return True
 
 
-class Discharged(Writer):
+class Discharged(RecordRows):
     """discharge.csv: one row per disc an outlet took out (sim.history.DISCHARGE_UNITS),
     written as they go, as events.csv is written."""
 
-    def __init__(self, out: Path) -> None:
-        super().__init__(None)
-        self.out = Path(out)
-        self._log: CsvLog | None = None
-        self._written = 0
-
-    def start(self, state: State) -> None:
-        self._log = CsvLog(self.out / "discharge.csv", list(DISCHARGE_UNITS), DISCHARGE_UNITS)
-        self._written = 0
-        self.write(state)  # rows from before (a restart, an earlier call)
-
-    def write(self, state: State) -> None:
-        rows = state.records.discharges
-        for row in rows[self._written:]:
-            self._log.write(row)
-        self._written = len(rows)
-
-    def finish(self, state: State, status: str) -> None:
-        if self._log is not None:
-            self.write(state)
-            self._log.close()
-        self._log = None
+    filename, units, field = "discharge.csv", DISCHARGE_UNITS, "discharges"

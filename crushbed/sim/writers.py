@@ -216,31 +216,42 @@ class History(Writer):
         return {k: np.array([r[k] for r in self.rows]) for k in self.rows[0]}
 
 
-class Events(Writer):
-    """One row per break (events.csv, columns EVENT_UNITS), written as breaks happen."""
+class RecordRows(Writer):
+    """A CSV of one of the records' lists of rows (Records.`field`, columns `units`), the new
+    rows written at every stop and flushed, so a run that stops keeps them."""
+
+    filename = ""
+    units: dict[str, str] = {}
+    field = ""
 
     def __init__(self, out: Path, trigger: Trigger | int | None = None) -> None:
         super().__init__(trigger)
-        self.out = out
+        self.out = Path(out)
         self._log: CsvLog | None = None
         self._written = 0
 
     def start(self, state: State) -> None:
-        self._log = CsvLog(self.out / "events.csv", list(EVENT_UNITS), EVENT_UNITS)
+        self._log = CsvLog(self.out / self.filename, list(self.units), self.units)
         self._written = 0
-        self.write(state)  # events from before (a restart, an earlier call)
+        self.write(state)  # rows from before (a restart, an earlier call)
 
     def write(self, state: State) -> None:
-        events = state.records.events
-        for e in events[self._written:]:
-            self._log.write(e)
-        self._written = len(events)
+        rows = getattr(state.records, self.field)
+        for row in rows[self._written:]:
+            self._log.write(row)
+        self._written = len(rows)
 
     def finish(self, state: State, status: str) -> None:
         if self._log is not None:
             self.write(state)
             self._log.close()
         self._log = None
+
+
+class Events(RecordRows):
+    """One row per break (events.csv, columns EVENT_UNITS), written as breaks happen."""
+
+    filename, units, field = "events.csv", EVENT_UNITS, "events"
 
 
 class FinalBed(Writer):
