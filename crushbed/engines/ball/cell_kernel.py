@@ -26,6 +26,8 @@ import math
 import numpy as np
 from numba import njit
 
+from crushbed.engines.ball import pair_list
+
 # The layout of the `cell` array.
 PX, PY = 0, 1  # periodic in x, in y (1.0 or 0.0)
 X0, Y0, LX, LY = 2, 3, 4, 5  # the primary cell's lower-left corner and its sides
@@ -123,7 +125,8 @@ def list_is_stale(x, xref, cell, reach, skin):
 def build_pairs_cell(x, r, skin, cell, old_i, old_j, old_fs, old_n):
     """kernel.build_pairs in the periodic cell: every pair whose nearest images are closer than
     r_i + r_j + skin, from a grid of the primary cell that wraps along its periodic sides (each
-    pair once, i < j), sorted by i * N + j, the shear history of surviving pairs carried over."""
+    pair once, i < j), sorted by i * N + j, the shear history of surviving pairs carried over
+    (pair_list, shared with kernel.build_pairs)."""
     n = x.shape[0]
     rmax = 0.0
     for i in range(n):
@@ -181,29 +184,12 @@ def build_pairs_cell(x, r, skin, cell, old_i, old_j, old_fs, old_n):
                     cut = r[i] + r[j] + skin
                     if dx * dx + dy * dy < cut * cut:
                         if m == cap:
-                            cap *= 2
-                            pi2 = np.empty(cap, np.int64)
-                            pj2 = np.empty(cap, np.int64)
-                            pi2[:m] = pi[:m]
-                            pj2[:m] = pj[:m]
-                            pi = pi2
-                            pj = pj2
+                            pi, pj = pair_list.grow(pi, pj, m)
+                            cap = pi.shape[0]
                         pi[m] = i
                         pj[m] = j
                         m += 1
-    key = pi[:m] * n + pj[:m]
-    srt = np.argsort(key)
-    out_i = pi[:m][srt]
-    out_j = pj[:m][srt]
-    out_fs = np.zeros(m)
-    a = 0
-    for b in range(m):
-        kb = out_i[b] * n + out_j[b]
-        while a < old_n and old_i[a] * n + old_j[a] < kb:
-            a += 1
-        if a < old_n and old_i[a] * n + old_j[a] == kb:
-            out_fs[b] = old_fs[a]
-    return out_i, out_j, out_fs
+    return pair_list.sorted_with_history(pi, pj, m, n, old_i, old_j, old_fs, old_n)
 
 
 @njit(cache=True)

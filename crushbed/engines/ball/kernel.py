@@ -19,6 +19,7 @@ import numpy as np
 from numba import njit, prange
 
 from crushbed.engines.ball import cell_kernel as ck
+from crushbed.engines.ball import pair_list
 from crushbed.engines.ball import roller_kernel as rk
 from crushbed.engines.ball.cell_kernel import image
 
@@ -226,6 +227,29 @@ def stored_spring_energy(x, v, w, r, ks, pi, pj, pfn, pfs, wp, wang, wlen, wvel,
 
 
 @njit(cache=True)
+def _move_walls(h, wf, wp, wang, wvel, wspin, wmode, wmass, wspring, wdamp, wdrive, wdrive_vel):
+    """Every wall's motion over a step: a kinematic one at its velocity and spin; a platen
+    (wmode 1) along its normal under the bed's force wf, its spring and its dashpot (central
+    differences; weightless and free of global damping, as in the pymunk engine)."""
+    for k in range(wp.shape[0]):
+        if wmode[k] == 1:
+            ux = math.cos(wang[k])
+            uy = math.sin(wang[k])
+            fxk = wf[k, 0] + wspring[k] * (wdrive[k, 0] - wp[k, 0]) - wdamp[k] * wvel[k, 0]
+            fyk = wf[k, 1] + wspring[k] * (wdrive[k, 1] - wp[k, 1]) - wdamp[k] * wvel[k, 1]
+            vn = -wvel[k, 0] * uy + wvel[k, 1] * ux  # along the normal (-uy, ux)
+            vn = vn + h * (-fxk * uy + fyk * ux) / wmass[k]  # no global damping: own dashpot
+            vt = wdrive_vel[k, 0] * ux + wdrive_vel[k, 1] * uy  # along the wall: the driver's
+            wvel[k, 0] = -vn * uy + vt * ux
+            wvel[k, 1] = vn * ux + vt * uy
+            wdrive[k, 0] += h * wdrive_vel[k, 0]
+            wdrive[k, 1] += h * wdrive_vel[k, 1]
+        wp[k, 0] += h * wvel[k, 0]
+        wp[k, 1] += h * wvel[k, 1]
+        wang[k] += h * wspin[k]
+
+
+@njit(cache=True)
 def build_pairs(x, r, skin, old_i, old_j, old_fs, old_n):
     """Verlet list: all pairs closer than r_i + r_j + skin, from a uniform cell grid (O(N)).
 
@@ -280,30 +304,12 @@ def build_pairs(x, r, skin, old_i, old_j, old_fs, old_n):
                     cut = r[i] + r[j] + skin
                     if dx * dx + dy * dy < cut * cut:
                         if m == cap:
-                            cap *= 2
-                            pi2 = np.empty(cap, np.int64)
-                            pj2 = np.empty(cap, np.int64)
-                            pi2[:m] = pi[:m]
-                            pj2[:m] = pj[:m]
-                            pi = pi2
-                            pj = pj2
+                            pi, pj = pair_list.grow(pi, pj, m)
+                            cap = pi.shape[0]
                         pi[m] = i
                         pj[m] = j
                         m += 1
-    key = pi[:m] * n + pj[:m]
-    srt = np.argsort(key)
-    out_i = pi[:m][srt]
-    out_j = pj[:m][srt]
-    out_fs = np.zeros(m)
-    # Merge: both lists are sorted by key; carry the shear spring of surviving pairs.
-    a = 0
-    for b in range(m):
-        kb = out_i[b] * n + out_j[b]
-        while a < old_n and old_i[a] * n + old_j[a] < kb:
-            a += 1
-        if a < old_n and old_i[a] * n + old_j[a] == kb:
-            out_fs[b] = old_fs[a]
-    return out_i, out_j, out_fs
+    return pair_list.sorted_with_history(pi, pj, m, n, old_i, old_j, old_fs, old_n)
 
 
 @njit(cache=True)
@@ -1077,24 +1083,8 @@ def advance_threads(
                     # wall's spin is left out of this small part)
                     wall_work[k] -= h * (cx * wvel[k, 0] + cy * wvel[k, 1])
                     energy[2] -= h * (cx * wvel[k, 0] + cy * wvel[k, 1])
-        for k in range(nw):
-            if wmode[k] == 1:
-                # the platen: its normal motion under bed, spring and dashpot (central
-                # differences; weightless and free of global damping, as in the pymunk engine)
-                ux = math.cos(wang[k])
-                uy = math.sin(wang[k])
-                fxk = wf[k, 0] + wspring[k] * (wdrive[k, 0] - wp[k, 0]) - wdamp[k] * wvel[k, 0]
-                fyk = wf[k, 1] + wspring[k] * (wdrive[k, 1] - wp[k, 1]) - wdamp[k] * wvel[k, 1]
-                vn = -wvel[k, 0] * uy + wvel[k, 1] * ux  # along the normal (-uy, ux)
-                vn = vn + h * (-fxk * uy + fyk * ux) / wmass[k]  # no global damping: own dashpot
-                vt = wdrive_vel[k, 0] * ux + wdrive_vel[k, 1] * uy  # along the wall: the driver's
-                wvel[k, 0] = -vn * uy + vt * ux
-                wvel[k, 1] = vn * ux + vt * uy
-                wdrive[k, 0] += h * wdrive_vel[k, 0]
-                wdrive[k, 1] += h * wdrive_vel[k, 1]
-            wp[k, 0] += h * wvel[k, 0]
-            wp[k, 1] += h * wvel[k, 1]
-            wang[k] += h * wspin[k]
+        _move_walls(h, wf, wp, wang, wvel, wspin, wmode, wmass, wspring, wdamp, wdrive,
+                    wdrive_vel)
         if last:
             for k in range(nw):
                 wall_force[k, 0] = wf[k, 0]
@@ -1661,24 +1651,8 @@ def advance(
             # is left out of this small part)
             wall_work[k] -= h * (cx * wvel[k, 0] + cy * wvel[k, 1])
             energy[2] -= h * (cx * wvel[k, 0] + cy * wvel[k, 1])
-        for k in range(nw):
-            if wmode[k] == 1:
-                # the platen: its normal motion under bed, spring and dashpot (central
-                # differences; weightless and free of global damping, as in the pymunk engine)
-                ux = math.cos(wang[k])
-                uy = math.sin(wang[k])
-                fxk = wf[k, 0] + wspring[k] * (wdrive[k, 0] - wp[k, 0]) - wdamp[k] * wvel[k, 0]
-                fyk = wf[k, 1] + wspring[k] * (wdrive[k, 1] - wp[k, 1]) - wdamp[k] * wvel[k, 1]
-                vn = -wvel[k, 0] * uy + wvel[k, 1] * ux  # along the normal (-uy, ux)
-                vn = vn + h * (-fxk * uy + fyk * ux) / wmass[k]  # no global damping: own dashpot
-                vt = wdrive_vel[k, 0] * ux + wdrive_vel[k, 1] * uy  # along the wall: the driver's
-                wvel[k, 0] = -vn * uy + vt * ux
-                wvel[k, 1] = vn * ux + vt * uy
-                wdrive[k, 0] += h * wdrive_vel[k, 0]
-                wdrive[k, 1] += h * wdrive_vel[k, 1]
-            wp[k, 0] += h * wvel[k, 0]
-            wp[k, 1] += h * wvel[k, 1]
-            wang[k] += h * wspin[k]
+        _move_walls(h, wf, wp, wang, wvel, wspin, wmode, wmass, wspring, wdamp, wdrive,
+                    wdrive_vel)
         for k in range(nr):
             # a free part moves under the bed's force and moment (rf), gravity and its own
             # prescribed ones (central differences, as a disc; no damping); a kinematic one at
