@@ -309,8 +309,7 @@ class PymunkEngine:
         x = self._now("discs")["x"][me[on]]
         c = np.array([tuple(self._rollers[i].position) for i in k[on]])
         rad = np.array([self.scene.rollers[i].radius for i in k[on]])
-        off = x - c
-        arm = off * (rad / np.maximum(np.hypot(*off.T), 1e-300))[:, None]
+        arm = contacts_mod.rim_points(x, c, rad) - c
         f = -j[on] / self._last_step
         out[:, 0] = np.bincount(k[on], f[:, 0], len(self._rollers))
         out[:, 1] = np.bincount(k[on], f[:, 1], len(self._rollers))
@@ -699,8 +698,7 @@ class PymunkEngine:
             rk = wk[~at_wall] - nw
             c = np.array([tuple(self._rollers[k].position) for k in rk]).reshape(-1, 2)
             rad = np.array([self.scene.rollers[k].radius for k in rk])
-            off = d["x"][wd[~at_wall]] - c
-            q[~at_wall] = c + off * (rad / np.maximum(np.hypot(*off.T), 1e-300))[:, None]
+            q[~at_wall] = contacts_mod.rim_points(d["x"][wd[~at_wall]], c, rad)
         wall_kn = np.array([self._materials[w.material].kn for w in self._walls_init]
                            + [self._materials[ro.material].kn for ro in self.scene.rollers])
         return contacts_mod.build(

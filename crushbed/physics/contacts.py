@@ -121,6 +121,13 @@ def wall_points(x: np.ndarray, disc: np.ndarray, wall: np.ndarray, p0: np.ndarra
     return p0[wall] + s[:, None] * u
 
 
+def rim_points(x: np.ndarray, centre: np.ndarray, radius: np.ndarray) -> np.ndarray:
+    """Where discs at x (Q, 2) touch rollers of those centres (Q, 2) and radii (Q,): the rim
+    on the line between the centres, (Q, 2)."""
+    off = x - centre
+    return centre + off * (radius / np.maximum(np.hypot(*off.T), 1e-300))[:, None]
+
+
 def build(
     x: np.ndarray,
     r: np.ndarray,

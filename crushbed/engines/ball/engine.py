@@ -437,10 +437,9 @@ class BallEngine:
         wfn, wfs, wkn = self._wfn[wd, wk], self._wfs[wd, wk], self._wkn
         if len(self._rol):  # a roller's contacts as a wall's, k = walls + roller
             rd, rr = np.nonzero(self._rfn > 0)
-            c = self._rol[rr][:, [roller_kernel.CX, roller_kernel.CY]]
-            off = x[rd] - c
-            rim = c + off * (self._rol[rr, roller_kernel.R]
-                             / np.maximum(np.hypot(*off.T), 1e-300))[:, None]
+            rim = contacts_mod.rim_points(
+                x[rd], self._rol[rr][:, [roller_kernel.CX, roller_kernel.CY]],
+                self._rol[rr, roller_kernel.R])
             wd, wk = np.concatenate([wd, rd]), np.concatenate([wk, len(self._wp) + rr])
             q = np.concatenate([q.reshape(-1, 2), rim])
             wfn = np.concatenate([wfn, self._rfn[rd, rr]])
