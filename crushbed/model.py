@@ -673,6 +673,8 @@ class Scene:
         cell: the periodic cell (None: none; walls and a cell's periodic side must not meet).
         rollers: circular rigid boundaries (Roller).
         inlets, outlets: where a charge is fed in and where the product leaves.
+        open: the walls leave the bed open on purpose (a hopper, a chute, a trough): no
+            warning that they do not enclose it.
     """
 
     name: str
@@ -698,6 +700,7 @@ class Scene:
     rollers: list[Roller] = field(default_factory=list)
     inlets: list[Inlet] = field(default_factory=list)
     outlets: list[Outlet] = field(default_factory=list)
+    open: bool = False
 
     def __post_init__(self) -> None:
         nm = len(self.materials)

@@ -42,15 +42,11 @@ def run(seed: int = 0, cycles: int | None = None, out: Path | None = None,
         overrides: dict | None = None, quiet: bool = False):
     """Run the standard scene; returns the finished Simulation."""
     from crushbed.build.scene import load_scene
+    from crushbed.errors import SimulationError
     from crushbed.sim.simulation import Simulation
-    from crushbed.sim.writers import Figures
 
     scene = load_scene(SCENE, {"scene.seed": seed, **(overrides or {})})
-    from crushbed.errors import SimulationError
-
-    sim = Simulation(scene, out=out, progress=not quiet)
-    if out is not None:
-        sim.operations.writers.append(Figures(scene, sim.history_writer, Path(out)))
+    sim = Simulation(scene, out=out, progress=not quiet, figures=True)
     sim.stopped = None
     try:
         sim.run(cycles)

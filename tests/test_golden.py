@@ -16,12 +16,27 @@ from golden.record import ENGINES, FILES, HERE, RUNS, micro_arrays, run_case
 
 from crushbed.sim.history import read_csv
 
+#: events.csv's columns that numpy's transcendental functions give (the plane sweep's cos and
+#: sin weights): numpy picks their SIMD kernel by the processor (AVX-512's SVML or libm), so
+#: their last bits are the machine's. Everything the kernel computes stays byte for byte.
+SIMD_COLUMNS = ("value", "angle")
+
 
 @pytest.mark.parametrize("case", [c for c in RUNS if c.startswith("ball")])
 def test_ball_standard_runs_are_byte_identical(case, tmp_path):
     run_case(case, tmp_path)
     for f in FILES:
         got, want = (tmp_path / f).read_bytes(), (HERE / case / f).read_bytes()
+        if f == "events.csv" and got != want:
+            g, w = read_csv(tmp_path / f), read_csv(HERE / case / f)
+            assert list(g) == list(w), f"{case}/{f}: columns differ"
+            for col in w:
+                if col in SIMD_COLUMNS:
+                    np.testing.assert_allclose(g[col], w[col], rtol=1e-13, atol=0,
+                                               err_msg=f"{case}/{f}:{col}")
+                else:
+                    assert np.array_equal(g[col], w[col]), f"{case}/{f}:{col} differs"
+            continue
         assert got == want, f"{case}/{f} differs from the golden file"
 
 

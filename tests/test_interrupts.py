@@ -56,7 +56,7 @@ def test_a_signal_stops_at_an_exact_cycle_and_the_restart_reproduces_the_run(tmp
     info = json.loads((tmp_path / "a" / "run.json").read_text())
     assert info["status"] == f"interrupted at cycle {cycle}: {name}" and info["cycle"] == cycle
     ckpt = tmp_path / "a" / "checkpoints" / f"cycle_{cycle:07d}"
-    assert lines[0].endswith(f"continue with --restart {ckpt}")
+    assert lines[0].endswith(f"continue with --restart {ckpt} --out {tmp_path / 'a'}")
     assert json.loads(ckpt.with_suffix(".json").read_text())["cycle"] == cycle
 
     more = 1500

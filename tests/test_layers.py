@@ -13,7 +13,7 @@ PACKAGE = Path(crushbed.__file__).parent
 
 #: Lowest first. A module's layer is that of its first dotted part under crushbed.
 LAYERS = [
-    {"errors", "model", ""},
+    {"errors", "model", "cache", ""},
     {"physics"},
     {"engines"},
     {"build"},

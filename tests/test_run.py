@@ -220,7 +220,7 @@ def test_rigid_kinematic_wall_is_flagged_and_spring_platen_is_not(consolidated, 
     info_s = json.loads((tmp_path / "spring" / "run.json").read_text())
     assert info_k["engine"]["engine"] == "pymunk"
     assert any("not on the material" in w for w in info_k["warnings"])
-    assert info_s["warnings"] == []
+    assert not any("not on the material" in w for w in info_s["warnings"])
     # the spring carries K * (driver travel) at most: 1e9 * 0.5 * 2000 dt ~ 8e9
     travel = 0.5 * 2000 * spring.engine.dt
     assert spring.rows[-1]["top_force"] < 1.05 * 1e9 * travel + spring.rows[0]["top_force"]

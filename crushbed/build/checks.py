@@ -322,8 +322,9 @@ def check_scales(scene: Scene) -> None:
 def scene_warnings(scene: Scene) -> list[str]:
     """What is doubtful in the scene but may be meant; run.json records these and `crushbed
     run` prints them before the run. Today: walls that leave the bed open (a box with a side
-    missing), named by the gap a disc can see out through."""
-    gap = open_gap(scene.walls, scene.bed.x)
+    missing), named by the gap a disc can see out through, unless the scene says it is open on
+    purpose (scene.open)."""
+    gap = None if scene.open else open_gap(scene.walls, scene.bed.x)
     return [] if gap is None else [gap]
 
 

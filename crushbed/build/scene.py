@@ -188,7 +188,7 @@ _SCHEMA = _Table(
     {
         "scene": _Table(_from_model(
             Scene, "name", "seed", "cycles", "sample_interval", "checkpoint_interval", "top_wall",
-            "engine", name={"default": None},  # None: the file's stem
+            "engine", "open", name={"default": None},  # None: the file's stem
             engine={"choices": ENGINES})),
         "materials": _Map(_Table(_from_model(Material, skip=("name",))), required=True),
         "box": _Table(
@@ -838,6 +838,7 @@ def _build(cfg: dict, base_dir: Path, ctx: _Ctx, default_name: str) -> Scene:
         rollers=rollers,
         inlets=inlets,
         outlets=outlets,
+        open=sc["open"],
     )
     try:
         check_scales(scene)

@@ -172,7 +172,9 @@ def guarded(body: Callable[[Sequence[str] | None], int | None],
             print(f"crushbed: {note}", file=sys.stderr)
         return 3
     except Interrupted as exc:
-        again = f"; continue with --restart {exc.checkpoint}" if exc.checkpoint else ""
+        # the run's own folder: a restart there continues the run in place (crushbed run)
+        again = (f"; continue with --restart {exc.checkpoint} --out {exc.checkpoint.parent.parent}"
+                 if exc.checkpoint else "")
         print(f"crushbed: interrupted by {exc.signal} at cycle {exc.cycle}{again}",
               file=sys.stderr)
         return 130

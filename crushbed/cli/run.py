@@ -5,12 +5,12 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import sys
-import time
 from collections.abc import Sequence
 from pathlib import Path
 
 from crushbed.cli import common
 from crushbed.engines import ENGINES
+from crushbed.errors import SceneError
 from crushbed.physics.failure import CRITERIA
 
 
@@ -23,7 +23,11 @@ def parser() -> argparse.ArgumentParser:
     )
     r.add_argument("scene", help="'standard' or a path to a scene .toml file")
     r.add_argument("--out", type=Path, default=None,
-                   help="output folder (default: runs/<scene name>)")
+                   help="output folder (default: a new runs/<scene name>-<n>); one that holds "
+                        "a run is refused, unless --overwrite, or --restart from one of its own "
+                        "checkpoints, which continues that run in place")
+    r.add_argument("--overwrite", action="store_true",
+                   help="replace the run an existing --out holds")
     r.add_argument("--engine", choices=ENGINES, default=None, help="simulation engine")
     r.add_argument("--seed", type=int, default=None,
                    help="seed of the generated bed (and of random strengths)")
@@ -89,13 +93,36 @@ def build_scene(args: argparse.Namespace):
     return scene
 
 
+def output_folder(args: argparse.Namespace, scene) -> tuple[Path, bool]:
+    """Where this run writes, and whether it continues its own run in place.
+
+    Without --out a new folder runs/<scene name>-<n>, so no two runs share one. An --out that
+    holds a run is refused, unless --overwrite clears it or the run continues there from one of
+    the folder's own checkpoints (a restart in place)."""
+    from crushbed.sim import run_folder
+
+    if args.out is None:
+        return run_folder.new_folder(Path("runs"), scene.name), False
+    out = args.out
+    if not run_folder.holds_run(out):
+        return out, False
+    if args.overwrite:
+        run_folder.clear(out)
+        return out, False
+    if args.restart is not None and run_folder.own_checkpoint(out, args.restart):
+        return out, True
+    raise SceneError(f"output folder {out} holds a run already (run.json, history.csv): "
+                     "choose another --out, or add --overwrite to replace it")
+
+
 def run(args: argparse.Namespace) -> int:
-    from crushbed.engines import warm_up
+    from crushbed import cache
+    from crushbed.engines import COMPILE_SECONDS, warm_up
+    from crushbed.sim import run_folder
+    from crushbed.sim.loads import summary
     from crushbed.sim.simulation import Simulation
-    from crushbed.sim.writers import Figures
 
     scene = build_scene(args)
-    out = args.out or Path("runs") / scene.name
     rank = common.mpi_rank()
     if rank > 0:
         # under mpirun every rank runs the same loop with the same operations (their stops
@@ -105,42 +132,43 @@ def run(args: argparse.Namespace) -> int:
         import tempfile
 
         scratch = tempfile.TemporaryDirectory(prefix=f"crushbed-rank{rank}-")
-        out = Path(scratch.name) / "out"
+        out, in_place = Path(scratch.name) / "out", False
         sys.stdout = sys.stderr = open(os.devnull, "w")  # noqa: SIM115
+    else:
+        out, in_place = output_folder(args, scene)
+    figures = not args.no_figures
     if args.restart is not None:
-        sim = Simulation.from_checkpoint(args.restart, scene, out=out,
+        sim = Simulation.from_checkpoint(args.restart, scene, out=out, figures=figures,
                                          progress=not args.quiet, engine=args.engine)
         cycles = args.cycles if args.cycles is not None else max(scene.cycles - sim.cycle, 0)
     else:
-        sim = Simulation(scene, out=out, progress=not args.quiet)
+        sim = Simulation(scene, out=out, progress=not args.quiet, figures=figures)
         cycles = scene.cycles
+    aside = run_folder.set_aside(out, sim.cycle, len(sim.rows)) if in_place else None
     for w in sim.scene_warnings:
         print(f"crushbed: warning: {w}", file=sys.stderr)
-    if not args.no_figures:
-        sim.operations.writers.append(Figures(scene, sim.history_writer, out))
     if args.vtk is not None:
         from crushbed.sim.vtk import VTK
         sim.operations.writers.append(VTK(out / "vtk", trigger=args.vtk))
     if not args.quiet:
-        t = time.perf_counter()
-        warm_up(scene, sim.engine.name)
-        warm = time.perf_counter() - t
-        if warm > 2.0:
-            print(f"crushbed: compiled the engine in {warm:.0f} s (cached: later runs skip it)")
+        if aside is not None:
+            print(f"crushbed: continuing the run in {out} from cycle {sim.cycle}; what it "
+                  f"held past that cycle is in {aside}")
+        warm_up(scene, sim.engine.name, announce=lambda: print(
+            f"crushbed: compiling the engine once (about {COMPILE_SECONDS} s; later runs load "
+            f"it from {cache.folder()}) ...", flush=True))
         choice = sim.loading_choice
         loading = (f" on the {choice['used']} platen (platen.mode auto)"
                    if choice and choice["used"] == "spring" else "")
         print(f"crushbed: {scene.name}, engine {sim.engine.name}{loading}, {sim.engine.n} "
-              f"discs, dt = {sim.engine.dt:.4g}, {cycles} cycles -> {out}")
+              f"discs, dt = {sim.engine.dt:.4g}, {cycles} cycles -> {out}", flush=True)
     sim.run(cycles)
-    for w in sim.engine.warnings:
+    for w in sim.engine.warnings + sim.budget_warnings():
         print(f"crushbed: warning: {w}", file=sys.stderr)
     if not args.quiet:
-        h = sim.history()
-        load = (f"cell stress syy {h['cell_syy'][-1] + 0.0:.3g}" if "cell_syy" in h and not
-                scene.walls else f"top-wall force {h['top_force'][-1] + 0.0:.3g}")
-        print(f"crushbed: done in {sim.wall_seconds:.2f} s: cycle {sim.cycle}, {load}, "
-              f"{sim.engine.n} discs ({sim.n_broken} broken); outputs in {out}")
+        print(f"crushbed: done in {sim.wall_seconds:.2f} s: cycle {sim.cycle}, "
+              f"{summary(scene, sim.rows[-1])}, {sim.engine.n} discs ({sim.n_broken} broken); "
+              f"outputs in {out}")
     return 0
 
 

@@ -24,7 +24,7 @@ from matplotlib.collections import EllipseCollection, LineCollection
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
-from matplotlib.ticker import FuncFormatter
+from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
 from crushbed.physics.contacts import Contacts
 
@@ -50,7 +50,9 @@ __all__ = [
     "force_curve",
     "network_segments",
     "periodic_cell",
+    "roller_loads",
     "shear_curve",
+    "size_distribution",
 ]
 
 DPI = 120
@@ -145,6 +147,11 @@ def break_cycles(x: np.ndarray, n_discs: np.ndarray) -> np.ndarray:
     return x[1:][np.diff(n) > 0]
 
 
+#: Axis labels of the columns a force curve may be drawn against, besides cycles.
+X_LABELS = {"volumetric_strain": "Volumetric strain 1 - A / A0 (the cell's area A)",
+            "time": "Time (time units)"}
+
+
 def force_curve(
     history: Mapping[str, np.ndarray],
     path: str | Path,
@@ -152,18 +159,23 @@ def force_curve(
     x: str = "cycle",
     wall_y0: float | None = None,
     y: str = "top_force",
+    label: str | None = None,
+    breaks: Sequence[int] | None = None,
 ) -> Path:
     """Top-wall force against calculation cycles, with the disc count (thesis Fig. 5.5).
 
-    With y = "cell_syy" (a periodic cell without walls) the cell's stress syy is drawn instead.
+    With y = "cell_syy" (a periodic cell without walls) the cell's stress syy is drawn instead;
+    any other column with `label` naming it ("Force on wall 'bottom' (force units)").
 
     The force (`top_force`, compressive positive) is drawn on a log axis, skipping non-positive
     samples (a linear axis is used if no sample is positive). The number of discs (`n_discs`) is
     drawn as a step curve on a twin right axis, and each break event (a row where the count goes
     up; breakage is tested only at discrete intervals, thesis 5.2) is marked with a small tick
-    at the bottom of the plot. When `x` is "cycle" the axis is in thousands of cycles, as in the
-    thesis. If the history has `top_wall_y` and the wall moves monotonically, a secondary top
-    axis gives the wall displacement (initial minus current `top_wall_y`).
+    at the bottom of the plot; `breaks` gives those cycles instead (events.csv's, which a
+    count that also rises with a feed cannot tell). When `x` is "cycle" the axis is in
+    thousands of cycles, as in the thesis. If the history has `top_wall_y` and the wall moves
+    monotonically, a secondary top axis gives the wall displacement (initial minus current
+    `top_wall_y`).
 
     Args:
         history: columns of the run's history (history.csv), each a 1-D array of equal length.
@@ -183,6 +195,9 @@ def force_curve(
     force = np.asarray(history[y], float)
     what, unit = (("Top-wall force", "force units") if y == "top_force" else
                   ("Cell stress syy", "force/length") if y == "cell_syy" else (y, "-"))
+    if label is not None:
+        what, unit = label.rsplit(" (", 1) if " (" in label else (label, "-)")
+        unit = unit[:-1]
     scale = 1e3 if x == "cycle" else 1.0
     xs = xv / scale
 
@@ -195,7 +210,8 @@ def force_curve(
     if use_log:
         ax.set_yscale("log")
         log_labels(ax.yaxis)
-    ax.set_xlabel("Calculation cycles (x 10^3)" if x == "cycle" else x)
+    ax.set_xlabel("Calculation cycles (x 10^3)" if x == "cycle" else
+                  X_LABELS.get(x, x))
     ax.set_ylabel(f"{what} ({unit})", color=CURVE_COLOUR)
     ax.tick_params(axis="y", colors=CURVE_COLOUR, which="both")
     ax.grid(True, which="major", alpha=0.5)
@@ -216,7 +232,11 @@ def force_curve(
             lo, hi = n.min(), n.max()
             pad = max(1.0, 0.08 * (hi - lo))
             ax2.set_ylim(lo - pad, hi + pad)
-        breaks = break_cycles(xs, n)
+        if breaks is None:
+            breaks = break_cycles(xs, n)
+        else:  # cycles, on this axis
+            cyc = np.asarray(history["cycle"], float)
+            breaks = np.interp(np.unique(np.asarray(breaks, float)), cyc, xv) / scale
         if len(breaks):
             ax.vlines(breaks, 0.0, 0.035, transform=ax.get_xaxis_transform(),
                       color=COUNT_COLOUR, lw=1.2)
@@ -640,3 +660,84 @@ def periodic_cell(
         ax.set_title(title)
     fig.subplots_adjust(left=0.02, right=0.98, bottom=0.08, top=0.94 if title else 0.99)
     return save(fig, path, tight=False)
+
+
+# --------------------------------------------------------------------------------------------
+# Rollers and feeds: what loads a roll press
+# --------------------------------------------------------------------------------------------
+
+
+def roller_loads(history: Mapping[str, np.ndarray], rollers: Sequence[str], path: str | Path,
+                 title: str = "", breaks: Sequence[int] | None = None,
+                 feed: bool = False) -> Path:
+    """Each roller's load over the run: the bed's force on it (magnitude), its torque and the
+    power it puts into the bed, and with `feed` the throughput (discs and area discharged
+    against time), with the break checks that broke discs (`breaks`, cycles) ticked on every
+    panel. Columns: history.csv's roller_<name>_fx, _fy, _torque, _power, n_discharged and
+    discharged_area."""
+    t = np.asarray(history["time"], float)
+    cyc = np.asarray(history["cycle"], float)
+    panels = [("Force on the roll\n(force units)", "force"), ("Torque\n(force*length)", "torque"),
+              ("Power into the bed\n(force*length/time)", "power")]
+    if feed:
+        panels.append(("Discharged area\n(length^2)", "discharged"))
+    fig = new_figure(8.0, 2.0 + 1.6 * len(panels))
+    axes = fig.subplots(len(panels), 1, sharex=True)
+    colours = ["tab:blue", "tab:orange", "tab:green", "tab:purple"]
+    for ax, (label, what) in zip(axes, panels, strict=True):
+        if what == "discharged":
+            ax.plot(t, history["discharged_area"], color=CURVE_COLOUR, lw=1.4)
+            ax2 = ax.twinx()
+            ax2.step(t, history["n_discharged"], where="post", color=COUNT_COLOUR, lw=1.2)
+            ax2.set_ylabel("Discs\ndischarged", color=COUNT_COLOUR, fontsize=9)
+            ax2.tick_params(axis="y", colors=COUNT_COLOUR, labelsize=8)
+        else:
+            for k, name in enumerate(rollers):
+                col = f"roller_{name}_"
+                v = (np.hypot(history[col + "fx"], history[col + "fy"]) if what == "force"
+                     else np.asarray(history[col + what], float))
+                ax.plot(t, v, color=colours[k % len(colours)], lw=1.3, label=name)
+        ax.set_ylabel(label, fontsize=9)
+        ax.tick_params(labelsize=8)
+        ax.grid(True, alpha=0.4)
+        if breaks is not None and len(breaks):
+            ax.vlines(np.interp(np.unique(np.asarray(breaks, float)), cyc, t), 0.0, 0.06,
+                      transform=ax.get_xaxis_transform(), color=COUNT_COLOUR, lw=1.0)
+    axes[0].legend(handles=[*axes[0].get_legend_handles_labels()[0],
+                            Line2D([], [], color=COUNT_COLOUR, marker="|", ls="none",
+                                   markersize=8, label=f"Checks with breaks "
+                                                       f"({len(np.unique(breaks or []))})")],
+                   fontsize=8, loc="upper left", framealpha=0.9)
+    axes[-1].set_xlabel("Time (time units)")
+    if title:
+        axes[0].set_title(title)
+    fig.align_ylabels(axes)
+    return save(fig, path)
+
+
+def size_distribution(curves: Sequence[tuple[str, np.ndarray, np.ndarray]], path: str | Path,
+                      title: str = "") -> Path:
+    """Cumulative % passing (by area, a 2-D bed's mass) against size on a log axis, the
+    mineral-processing convention; `curves` are (label, sizes, % passing at each size), the
+    sizes the upper bounds of the size classes (crushbed.sim.psd)."""
+    fig = new_figure(7.0, 4.6)
+    ax = fig.add_subplot()
+    styles = {"feed (the bed at the start)": dict(color="0.45", ls="--"),
+              "bed at the end": dict(color=CURVE_COLOUR, ls="-"),
+              "discharged product": dict(color=COUNT_COLOUR, ls="-")}
+    for label, size, passing in curves:
+        ax.plot(size, passing, marker="o", ms=3, lw=1.5, label=label,
+                **styles.get(label, {}))
+    ax.set_xscale("log")
+    # sizes as plain numbers at 1, 2 and 5 per decade (the default labels of minor ticks crowd)
+    ax.xaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+    ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _pos: f"{v:g}"))
+    ax.xaxis.set_minor_formatter(NullFormatter())
+    ax.set_ylim(0.0, 102.0)
+    ax.set_xlabel("Size: disc diameter (length units), size classes a factor sqrt 2 apart")
+    ax.set_ylabel("Cumulative area passing (%)")
+    ax.grid(True, which="both", alpha=0.35)
+    ax.legend(fontsize=9, loc="upper left")
+    if title:
+        ax.set_title(title)
+    return save(fig, path)

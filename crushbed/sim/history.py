@@ -99,6 +99,25 @@ EXPLICIT_FINES_UNITS = {
 #: The engine's energy() key of each loss column.
 LOSSES = {"loss_global_damping": "global_damping", "loss_contact_damping": "contact_damping",
           "loss_slip": "slip", "loss_velocity_cap": "velocity_cap"}
+#: The losses that are numerical devices, not physics, and the share of the work put into the
+#: bed above which a run says that its answer leans on them (issue 22).
+NUMERICAL_LOSSES = {"loss_velocity_cap": "the velocity cap (thesis 5.8.3)",
+                    "loss_global_damping": "global damping (thesis 3.3)"}
+NUMERICAL_SHARE = 0.05
+
+
+def numerical_losses(row: dict) -> list[str]:
+    """What a history row's budget says the numerical losses took, where one took more than
+    NUMERICAL_SHARE of the work put in (the walls', rollers', cell's and gravity's)."""
+    work = sum(v for k, v in row.items() if k.startswith("work_") or k == "gravity_work")
+    if not work > 0:
+        return []
+    return [f"{what} took {100.0 * row[col] / work:.1f} % of the work put into the bed (over "
+            f"{100.0 * NUMERICAL_SHARE:.0f} %): that share of the result is the numerical "
+            "device's, not the contacts' physics"
+            for col, what in NUMERICAL_LOSSES.items() if row.get(col, 0.0) > NUMERICAL_SHARE * work]
+
+
 #: energy_residual's unit line when an engine reports no losses (pymunk): they are in it.
 SOLVER_RESIDUAL = ("force*length (unaccounted: the solver's own losses, since the engine "
                    "reports no damping terms; from the first row)")
@@ -124,8 +143,7 @@ class CsvLog:
         self.columns = columns
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._file = open(self.path, "w", newline="")
-        self._file.write("# units: " + "; ".join(f"{c} [{units.get(c, '-')}]" for c in columns))
-        self._file.write("\n")
+        self._file.write(units_line(columns, units) + "\n")
         self._writer = csv.writer(self._file)
         self._writer.writerow(columns)
         self._file.flush()
@@ -162,9 +180,16 @@ def read_rows(path: str | Path, n: int) -> list[dict]:
 
 
 def _fmt(value) -> str:
+    if isinstance(value, str):
+        return value
     if isinstance(value, (int, np.integer)):
         return str(int(value))
     return repr(float(value) + 0.0)  # + 0.0 turns -0.0 into 0.0
+
+
+def units_line(columns: list[str], units: dict[str, str]) -> str:
+    """The comment line that opens every crushbed CSV: each column's unit."""
+    return "# units: " + "; ".join(f"{c} [{units.get(c, '-')}]" for c in columns)
 
 
 def read_csv(path: str | Path) -> dict[str, np.ndarray]:

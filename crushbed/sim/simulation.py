@@ -8,7 +8,6 @@ tool that looks at a run every N cycles attaches a writer.
 from __future__ import annotations
 
 import contextlib
-import os
 import signal
 import threading
 import time as _time
@@ -20,17 +19,21 @@ import numpy as np
 
 from crushbed.build.checks import scene_warnings
 from crushbed.engines import PORTABLE, Engine, loading_choice, make_engine, resolve_loading
-from crushbed.errors import Interrupted, SceneError, SimulationError
+from crushbed.errors import Interrupted, SimulationError
 from crushbed.model import Scene
 from crushbed.sim import checkpoint as ckpt
+from crushbed.sim import run_folder
 from crushbed.sim.checks import EnergyCheck, EscapeCheck, WallForceCheck
 from crushbed.sim.feed import Discharge, Discharged, Feed
+from crushbed.sim.history import numerical_losses
 from crushbed.sim.operations import Operations
+from crushbed.sim.psd import SizeDistribution
 from crushbed.sim.state import NEEDS, Records, State
 from crushbed.sim.updaters import Breakage, Loading
 from crushbed.sim.writers import (
     Checkpoints,
     Events,
+    Figures,
     FinalBed,
     History,
     Progress,
@@ -47,19 +50,21 @@ class Simulation:
     Made with the scene's own operations: the checks `EscapeCheck`, `EnergyCheck` and
     `WallForceCheck`; the updaters `Loading` and `Breakage` (when the scene breaks discs);
     the writer `History` (rows in memory, and history.csv with `out`) and, with `out`, the
-    writers `Events`, `FinalBed`, `RunInfo` and `Checkpoints`; `Progress` with `progress`.
-    Attach more to `operations.checks / updaters / writers`.
+    writers `Events`, `FinalBed`, `RunInfo` and `Checkpoints`, and `Figures` with `figures`;
+    `Progress` with `progress`. Attach more to `operations.checks / updaters / writers`.
 
     Args:
         scene: what to simulate.
         engine: engine name; default the scene's.
         out: output folder (history.csv, events.csv, run.json, bed_final.csv, checkpoints/).
             None keeps everything in memory (`rows`, `events`).
-        progress: draw a progress bar on stderr (only when stderr is a terminal).
+        progress: report progress on stderr (a bar on a terminal, else a line now and then).
+        figures: with `out`, draw the figures at the end of each run call (force_curve.png,
+            energy.png, bed_final.png, psd.png; crushbed.sim.writers.Figures).
     """
 
     def __init__(self, scene: Scene, engine: str | None = None, out: str | Path | None = None,
-                 progress: bool = False) -> None:
+                 progress: bool = False, figures: bool = False) -> None:
         # platen.mode "auto" made the engine's own (kinematic on ball, spring on pymunk)
         self.loading_choice = loading_choice(scene, engine)
         self.scene = scene = resolve_loading(scene, engine)
@@ -104,6 +109,10 @@ class Simulation:
                 Checkpoints(self.out / "checkpoints", _weakly(self.save_checkpoint),
                             scene.checkpoint_interval or None),
             ]
+        if self.out is not None:  # psd.csv always, its figure with the others
+            ops.writers.append(SizeDistribution(scene, self.out, figure=figures))
+        if figures and self.out is not None:
+            ops.writers.append(Figures(scene, self.history_writer, self.out))
         if progress:
             ops.writers.append(Progress())
         self.loading.apply_through(self.engine, 0)
@@ -134,7 +143,7 @@ class Simulation:
         cycles = self.scene.cycles if cycles is None else int(cycles)
         target = self.cycle + cycles
         self._target = target
-        with run_folder_lock(self.out), _signals_stop_the_loop() as signalled:
+        with run_folder.lock(self.out), _signals_stop_the_loop() as signalled:
             self._run(target, signalled)
         return self
 
@@ -215,12 +224,12 @@ class Simulation:
             op.write(state.view(op.needs))
 
     def _finish(self, started: float) -> None:
-        """Every operation's `finish`, each even when another one failed; the first failure is
-        raised after all have run."""
+        """Every operation's `finish`, each even when another one failed, run.json's last (it
+        lists the files the others wrote); the first failure is raised after all have run."""
         self.wall_seconds += _time.perf_counter() - started
         state = self.state()
         failed = None
-        for op in self.operations:
+        for op in sorted(self.operations, key=lambda op: isinstance(op, RunInfo)):
             try:
                 op.finish(state, self.status)
             except Exception as exc:
@@ -308,6 +317,11 @@ class Simulation:
         generation (0 = original disc), disc_id and strength. `crushbed run --bed` reads it."""
         return write_bed(path, self.state({"discs"}), [m.name for m in self.scene.materials])
 
+    def budget_warnings(self) -> list[str]:
+        """Where the velocity cap or global damping took more than 5 % of the work put in by
+        now (crushbed.sim.history.numerical_losses)."""
+        return numerical_losses(self.rows[-1]) if self.rows else []
+
     def run_info(self, status: str | None = None) -> dict:
         """What run.json holds: the status, counters, warnings and every parameter used."""
         return {
@@ -317,13 +331,12 @@ class Simulation:
             "wall_seconds": self.wall_seconds,
             "n_discs": self.engine.n,
             "n_broken": self.records.n_broken,
-            "warnings": [*self.scene_warnings, *self.engine.warnings],
+            "warnings": [*self.scene_warnings, *self.engine.warnings, *self.budget_warnings()],
             "scene": scene_summary(self.scene),
             **({"loading_choice": self.loading_choice} if self.loading_choice else {}),
             **({"restarted_from": self.restarted_from} if self.restarted_from else {}),
             "engine": self.engine.settings(),
-            "outputs": {"history": "history.csv", "events": "events.csv",
-                        "bed": "bed_final.csv", "checkpoints": "checkpoints/"},
+            "outputs": run_folder.outputs(self.out) if self.out is not None else [],
         }
 
     # ------------------------------------------------------------------ checkpoints
@@ -338,7 +351,7 @@ class Simulation:
     @classmethod
     def from_checkpoint(cls, path: str | Path, scene: Scene, out: str | Path | None = None,
                         progress: bool = False, engine: str | None = None,
-                        redraw_strengths: bool = False) -> Simulation:
+                        redraw_strengths: bool = False, figures: bool = False) -> Simulation:
         """Continue from a checkpoint. `scene` gives the settings (it may differ from the one
         that wrote the checkpoint, to branch a consolidated bed into variants, thesis 5.3); the
         discs, walls, contacts and counters come from the checkpoint. `engine` (default: the
@@ -347,7 +360,8 @@ class Simulation:
         `redraw_strengths` draws every disc's strength anew from the scene's strength model (a
         branch with another criterion's units, or Weibull strengths)."""
         ck = ckpt.load(path, scene)  # checked against the scene that continues it
-        sim = cls(scene, engine=engine or ck.engine, out=out, progress=progress)
+        sim = cls(scene, engine=engine or ck.engine, out=out, progress=progress,
+                  figures=figures)
         if sim.engine.name == ck.engine:
             sim.engine.set_state(ck.engine_state)
         else:  # another engine's checkpoint: start from its discs and walls
@@ -391,53 +405,6 @@ def _signals_stop_the_loop():
     finally:
         for s, handler in old.items():
             signal.signal(s, handler)
-
-
-@contextlib.contextmanager
-def run_folder_lock(folder: Path | None):
-    """One run at a time in an output folder: `folder`/.lock holds the running process's id. A
-    lock left by a process that no longer exists is taken over."""
-    if folder is None:
-        yield
-        return
-    lock = folder / ".lock"
-    folder.mkdir(parents=True, exist_ok=True)
-    for _ in range(2):
-        try:
-            fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
-            break
-        except FileExistsError:
-            pid = _lock_owner(lock)
-            if pid is not None and pid != os.getpid() and _alive(pid):
-                raise SceneError(
-                    f"output folder {folder} is in use by another run (process {pid}); wait "
-                    "for it to finish, or choose another --out") from None
-            lock.unlink(missing_ok=True)  # stale: its process is gone
-    else:
-        raise SceneError(f"output folder {folder}: cannot take its lock {lock}")
-    try:
-        os.write(fd, str(os.getpid()).encode())
-        os.close(fd)
-        yield
-    finally:
-        lock.unlink(missing_ok=True)
-
-
-def _lock_owner(lock: Path) -> int | None:
-    try:
-        return int(lock.read_text().strip() or "x")
-    except (OSError, ValueError):
-        return None
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
 
 
 def _weakly(method):

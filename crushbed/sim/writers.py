@@ -431,33 +431,34 @@ def snapshot(state: State, top: int | None, contacts: bool = True) -> Snapshot:
 
 
 class Figures(Writer):
-    """At the end of each run call: the force/deflection curve (thesis Fig. 5.5) and the final
-    bed with its force network (Figs. 5.3, 5.12), as force_curve.png and bed_final.png; in a
-    periodic cell also the cell and its eight images (Fig. 7.1), cell_final.png."""
+    """At the end of each run call: the load curve (force_curve.png: what loads the bed against
+    cycles, strain or time, crushbed.sim.loads; thesis Fig. 5.5 for a box), the energy budget
+    (energy.png) and the final bed with its force network (Figs. 5.3, 5.12), bed_final.png; in
+    a periodic cell also the cell and its eight images (Fig. 7.1), cell_final.png."""
 
     def __init__(self, scene: Scene, history: History, out: Path) -> None:
         super().__init__(NEVER)
-        self.name = scene.name
+        self.scene = scene
         self.history = history
         self.out = out
 
     def finish(self, state: State, status: str) -> None:
         from crushbed import plot
+        from crushbed.sim.loads import load_figure
 
         if not self.history.rows:
             return
+        name = self.scene.name
         columns = self.history.columns()
-        cell = "cell_syy" in columns and not state.walls  # a periodic cell, no walls
-        plot.force_curve(columns, self.out / "force_curve.png",
-                         title=f"{self.name}: {'cell stress' if cell else 'top-wall force'} "
-                               "and disc count", y="cell_syy" if cell else "top_force")
+        load_figure(self.scene, columns, [e["cycle"] for e in state.records.events],
+                    self.out / "force_curve.png")
         plot.energy_budget(columns, self.out / "energy.png",
-                           title=f"{self.name}: where the work put into the bed went")
+                           title=f"{name}: where the work put into the bed went")
         d = state.discs
         plot.bed(d["x"], d["r"], state.walls, self.out / "bed_final.png",
                  contacts=state.contacts, fragment=state.records.generation > 0,
-                 title=f"{self.name} at cycle {state.cycle}", rollers=state.rollers)
+                 title=f"{name} at cycle {state.cycle}", rollers=state.rollers)
         if state.cell is not None:  # the thesis's Fig. 7.1: the cell and its eight images
             plot.periodic_cell(d["x"], d["r"], state.cell, self.out / "cell_final.png",
                                fragment=state.records.generation > 0,
-                               title=f"{self.name}: the periodic cell at cycle {state.cycle}")
+                               title=f"{name}: the periodic cell at cycle {state.cycle}")

@@ -1,0 +1,99 @@
+"""What loads the bed in a scene, in words and as a figure: the run's summary line and its
+force_curve.png say what was measured, not "top-wall force" for every scene (issue 22).
+
+    loaded_by(scene)                 ("rollers", None) | ("cell", None) | ("wall", name) |
+                                     ("none", None)
+    summary(scene, row)              the load part of the run's last line, from a history row
+    load_figure(scene, columns, breaks, path)   force_curve.png for that load
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from crushbed.model import Scene
+
+
+def loaded_by(scene: Scene) -> tuple[str, str | None]:
+    """What puts the work into the bed: its rollers (a roll press, a roller drawn across), the
+    periodic cell's strain, a wall that moves (a loading step or its own velocity; the top
+    wall first), or nothing (a bed settling, a feed alone)."""
+    if scene.rollers:
+        return "rollers", None
+    if scene.cell is not None and scene.cell.path != "none":
+        return "cell", None
+    names = [w.name for w in scene.walls]
+    moved = ([s.wall for s in scene.loading if s.wall in names]
+             + [w.name for w in scene.walls if np.any(w.velocity) or w.spin])
+    if moved:
+        return "wall", scene.top_wall if scene.top_wall in moved else moved[0]
+    return "none", None
+
+
+def volumetric_strain(columns: Mapping[str, np.ndarray]) -> np.ndarray:
+    """1 - A / A0 of the periodic cell's area A = lx ly, from the first row."""
+    area = np.asarray(columns["cell_lx"], float) * np.asarray(columns["cell_ly"], float)
+    return 1.0 - area / area[0]
+
+
+def summary(scene: Scene, row: Mapping[str, float]) -> str:
+    """The load at a history row, in words: "force on wall 'top' 8.08e+09", "cell stress syy
+    2.7e+04 (sxx 1.1e+04) at volumetric strain 0.11", each roller's force, torque and power,
+    and with a feed what it fed and discharged."""
+    kind, wall = loaded_by(scene)
+    parts = []
+    if kind == "wall":
+        parts.append(f"force on wall '{wall}' {row[f'force_{wall}'] + 0.0:.3g}")
+    elif kind == "cell":
+        strain = 1.0 - row["cell_lx"] * row["cell_ly"] / (
+            (scene.cell.x1 - scene.cell.x0) * (scene.cell.y1 - scene.cell.y0))
+        parts.append(f"cell stress syy {row['cell_syy'] + 0.0:.3g} (sxx "
+                     f"{row['cell_sxx'] + 0.0:.3g}) at volumetric strain {strain:.3g}")
+    elif kind == "rollers":
+        for ro in scene.rollers:
+            c = f"roller_{ro.name}_"
+            parts.append(f"roller '{ro.name}' force {math.hypot(row[c + 'fx'], row[c + 'fy']):.3g}"
+                         f", torque {row[c + 'torque'] + 0.0:.3g}, power "
+                         f"{row[c + 'power'] + 0.0:.3g}")
+    else:
+        parts.append("no wall, roller or cell loads the bed")
+    if scene.inlets or scene.outlets:
+        rate = row["discharged_area"] / row["time"] if row["time"] > 0 else 0.0
+        parts.append(f"fed {row['n_fed']}, discharged {row['n_discharged']} (area "
+                     f"{row['discharged_area']:.3g}, {rate:.3g} per unit time)")
+    return "; ".join(parts)
+
+
+def load_figure(scene: Scene, columns: Mapping[str, np.ndarray], breaks: Sequence[int],
+                path: Path) -> Path:
+    """force_curve.png for what loads the bed (`loaded_by`), with the disc count and the break
+    checks that broke discs (`breaks`: events.csv's cycles): the wall's force against cycles
+    (thesis Fig. 5.5), the cell's stress against its volumetric strain, or the rollers' force,
+    torque and power (and the throughput) against time; a bed nothing loads shows its kinetic
+    energy and says so."""
+    from crushbed import plot
+
+    kind, wall = loaded_by(scene)
+    name = scene.name
+    if kind == "rollers":
+        return plot.roller_loads(columns, [ro.name for ro in scene.rollers], path,
+                                 title=f"{name}: the rollers' loads"
+                                       + (" and the throughput" if scene.outlets else ""),
+                                 breaks=breaks, feed=bool(scene.outlets))
+    if kind == "cell":
+        cols = dict(columns, volumetric_strain=volumetric_strain(columns))
+        return plot.force_curve(cols, path, x="volumetric_strain", y="cell_syy", breaks=breaks,
+                                title=f"{name}: cell stress against volumetric strain")
+    if kind == "wall":
+        y, label = ("top_force", None) if wall == scene.top_wall else (
+            f"force_{wall}", f"Force on wall '{wall}' (force units)")
+        return plot.force_curve(columns, path, y=y, label=label, breaks=breaks,
+                                title=f"{name}: {'top-wall' if y == 'top_force' else wall} "
+                                      "force and disc count")
+    return plot.force_curve(columns, path, y="kinetic_energy", breaks=breaks,
+                            label="Kinetic energy (force*length)",
+                            title=f"{name}: nothing loads the bed; its kinetic energy")
