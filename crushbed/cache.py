@@ -52,9 +52,8 @@ def use_user_cache() -> None:
 
 
 def _stamp(variant: str) -> Path:
-    """A marker for this installation's kernel sources and one kind of scene (`variant`):
-    the sources' paths and modification times, which are also what numba's cache index
-    checks."""
+    """A marker for this installation's kernel sources and one engine (`variant`): the
+    sources' paths and modification times, which are also what numba's cache index checks."""
     import numba
 
     root = Path(__file__).parent

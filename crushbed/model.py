@@ -218,6 +218,9 @@ class Bed:
         material: index into Scene.materials for each disc, shape (N,), int.
         v: velocities, shape (N, 2), length/time.
         w: spins, shape (N,), rad/time, counter-clockwise positive.
+        source: how a scene file gave the bed, so run.json can give it the same way:
+            {"region": [x0, x1, y0, y1], "sizes": [[r, n], ...]} (placed from the scene's
+            seed) or {"file": path}; None for discs listed or made in code.
     """
 
     x: np.ndarray
@@ -225,6 +228,7 @@ class Bed:
     material: np.ndarray
     v: np.ndarray | None = None
     w: np.ndarray | None = None
+    source: dict | None = field(default=None, compare=False, repr=False)
 
     def __post_init__(self) -> None:
         self.x = np.asarray(self.x, dtype=float).reshape(-1, 2)

@@ -775,13 +775,15 @@ def _build(cfg: dict, base_dir: Path, ctx: _Ctx, default_name: str) -> Scene:
         if bed_cfg["sizes"] is None:
             raise ctx.error(None, "missing required key 'bed.sizes' (bed.region needs it)")
         x, r = _wrap(ctx, "[bed]", place_discs, bed_cfg["sizes"], bed_cfg["region"], sc["seed"])
-        bed = Bed(x, r, bed_mat)
+        bed = Bed(x, r, bed_mat, source={"region": list(bed_cfg["region"]),
+                                         "sizes": [list(p) for p in bed_cfg["sizes"]]})
     elif given[0] == "file":
         path = Path(bed_cfg["file"])
         if not path.is_absolute():
             path = base_dir / path
         bed = _wrap(ctx, "bed.file", read_bed_csv, path, materials=names,
                     default_material=bed_mat)
+        bed.source = {"file": str(path.resolve())}
     else:
         d = bed_cfg["discs"]
         bed = _wrap(ctx, "bed.discs", Bed, d[:, :2], d[:, 2], bed_mat)
@@ -875,6 +877,61 @@ def parse_scene(
         data = _apply_overrides(data, overrides, ctx)
     cfg = _validate(_SCHEMA, data, [], ctx)
     return _build(cfg, Path(base_dir), ctx, default_name)
+
+
+def scene_data(scene: Scene) -> dict:
+    """The scene as a scene file's keys (a dict `parse_scene` builds the same scene from, and
+    tomllib could have read): run.json's record of the scene that ran. Walls are written as
+    [[wall]] tables (a [box] is its four walls), materials by name, `dt` "auto" for None, and
+    the bed as the file gave it (Bed.source: region and sizes, placed again from the seed, or
+    the file's absolute path), else as `discs` [[x, y, r], ...]."""
+    def plain(v: Any) -> Any:
+        if isinstance(v, np.ndarray):
+            return v.tolist()
+        if isinstance(v, (tuple, list)):
+            return [plain(u) for u in v]
+        if isinstance(v, dict):
+            return {k: plain(u) for k, u in v.items()}
+        if isinstance(v, np.generic):
+            return v.item()
+        if dataclasses.is_dataclass(v):  # a sub-table ([breakage.strength])
+            return table(v)
+        return v
+
+    names = [m.name for m in scene.materials]
+
+    def table(obj: Any, **replace: Any) -> dict:
+        d = {f.name.rstrip("_"): plain(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
+        d.update(replace)
+        return d
+
+    bed = scene.bed
+    given = dict(bed.source) if bed.source else {
+        "discs": np.column_stack([bed.x, bed.r]).tolist()}
+    data = {
+        "scene": {"name": scene.name, "seed": scene.seed, "cycles": scene.cycles,
+                  "sample_interval": scene.sample_interval,
+                  "checkpoint_interval": scene.checkpoint_interval,
+                  "top_wall": scene.top_wall, "engine": scene.engine, "open": scene.open},
+        "materials": {m.name: {k: v for k, v in table(m).items() if k != "name"}
+                      for m in scene.materials},
+        "wall": [table(w, material=names[w.material]) for w in scene.walls],
+        "roller": [table(ro, material=names[ro.material]) for ro in scene.rollers],
+        "inlet": [table(v, material=names[v.material]) for v in scene.inlets],
+        "outlet": [table(v) for v in scene.outlets],
+        "bed": {"material": names[int(bed.material[0])], **plain(given)},
+        "loading": [table(st) for st in scene.loading],
+        "timestep": table(scene.timestep, dt="auto" if scene.timestep.dt is None
+                          else scene.timestep.dt),
+        "damping": table(scene.damping),
+        "breakage": table(scene.breakage),
+        "motion": {"velocity_cap": scene.velocity_cap or 0.0, "gravity": plain(scene.gravity)},
+        "platen": table(scene.platen),
+        "engine": plain(scene.engine_options),
+    }
+    if scene.cell is not None:
+        data["cell"] = table(scene.cell)
+    return data
 
 
 def packaged_scenes() -> list[str]:

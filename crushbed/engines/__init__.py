@@ -381,24 +381,23 @@ def make_engine(scene: Scene, name: str | None = None) -> Engine:
     return ENGINES[name].load()(resolve_loading(scene, name))
 
 
-#: What compiling the ball engine's kernels for one kind of scene took on a 2-core machine
-#: (issue 22: 32 s for a box, 36 s for the periodic cell, numba 0.6x), for the announcement.
-COMPILE_SECONDS = 35
+#: What compiling the ball engine's kernels took on a 2-core machine (issue 22: 30-32 s, once
+#: for every kind of scene), for the announcement.
+COMPILE_SECONDS = 30
 
 
 def warm_up(scene: Scene, name: str, announce: Callable[[], None] | None = None) -> None:
     """Load (or, the first time, compile) engine `name`'s kernel for this scene's array types,
     on a throwaway engine, so a run's own timing is the run's. `announce` is called first when
-    the kernels for this kind of scene were not compiled before (crushbed.cache), so a caller
-    can say that the next half minute is a compile, not a hang."""
+    the engine's kernels were not compiled before (crushbed.cache), so a caller can say that
+    the next half minute is a compile, not a hang."""
     from crushbed import cache
 
     cls = ENGINES[name].load()
     if not cls.compiled:
         return
-    # the kernels numba compiles apart: a box and a cell, with rollers or not, per engine
-    variant = f"{name}-{'cell' if scene.cell is not None else 'box'}-{bool(scene.rollers)}"
-    if announce is not None and not cache.compiled_before(variant):
+    # one compile serves every scene (a box or a cell, rollers or not: the same signatures)
+    if announce is not None and not cache.compiled_before(name):
         announce()
     make_engine(scene, name).step(1)
-    cache.mark_compiled(variant)
+    cache.mark_compiled(name)

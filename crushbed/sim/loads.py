@@ -4,6 +4,7 @@ force_curve.png say what was measured, not "top-wall force" for every scene (iss
     loaded_by(scene)                 ("rollers", None) | ("cell", None) | ("wall", name) |
                                      ("none", None)
     summary(scene, row)              the load part of the run's last line, from a history row
+    short_load(scene, row)           the same in a few characters, for the progress bar
     load_figure(scene, columns, breaks, path)   force_curve.png for that load
 """
 
@@ -34,6 +35,11 @@ def loaded_by(scene: Scene) -> tuple[str, str | None]:
     return "none", None
 
 
+def _roller_force(row: Mapping[str, float], name: str) -> float:
+    """The magnitude of the bed's force on roller `name` at a history row."""
+    return math.hypot(row[f"roller_{name}_fx"], row[f"roller_{name}_fy"])
+
+
 def volumetric_strain(columns: Mapping[str, np.ndarray]) -> np.ndarray:
     """1 - A / A0 of the periodic cell's area A = lx ly, from the first row."""
     area = np.asarray(columns["cell_lx"], float) * np.asarray(columns["cell_ly"], float)
@@ -56,7 +62,7 @@ def summary(scene: Scene, row: Mapping[str, float]) -> str:
     elif kind == "rollers":
         for ro in scene.rollers:
             c = f"roller_{ro.name}_"
-            parts.append(f"roller '{ro.name}' force {math.hypot(row[c + 'fx'], row[c + 'fy']):.3g}"
+            parts.append(f"roller '{ro.name}' force {_roller_force(row, ro.name):.3g}"
                          f", torque {row[c + 'torque'] + 0.0:.3g}, power "
                          f"{row[c + 'power'] + 0.0:.3g}")
     else:
@@ -66,6 +72,19 @@ def summary(scene: Scene, row: Mapping[str, float]) -> str:
         parts.append(f"fed {row['n_fed']}, discharged {row['n_discharged']} (area "
                      f"{row['discharged_area']:.3g}, {rate:.3g} per unit time)")
     return "; ".join(parts)
+
+
+def short_load(scene: Scene, row: Mapping[str, float]) -> str:
+    """The load at a history row in a few characters, for the progress bar ("top 3.1e+06",
+    "syy 41", "left_roll 1.3e+09 right_roll 8.8e+08", "" when nothing loads the bed)."""
+    kind, wall = loaded_by(scene)
+    if kind == "wall":
+        return f"{wall} {row[f'force_{wall}'] + 0.0:.2g}"
+    if kind == "cell":
+        return f"syy {row['cell_syy'] + 0.0:.2g}"
+    if kind == "rollers":
+        return " ".join(f"{ro.name} {_roller_force(row, ro.name):.2g}" for ro in scene.rollers)
+    return ""
 
 
 def load_figure(scene: Scene, columns: Mapping[str, np.ndarray], breaks: Sequence[int],

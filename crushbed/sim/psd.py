@@ -56,7 +56,7 @@ def table(population: str, diameters: np.ndarray, generation: np.ndarray, edges:
     area = np.pi * d ** 2 / 4.0
     k = np.clip(np.searchsorted(edges, d, side="right") - 1, 0, len(edges) - 2)
     total = float(area.sum()) + fines_area
-    rows, passing = [], fines_area
+    rows, passing = [], 0.0
     classes = [(0.0, float(edges[0]), None)] if fines_area > 0 else []
     classes += [(float(edges[i]), float(edges[i + 1]), i) for i in range(len(edges) - 1)]
     for lower, upper, i in classes:

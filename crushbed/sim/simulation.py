@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from crushbed.build.checks import scene_warnings
+from crushbed.build.scene import scene_data
 from crushbed.engines import PORTABLE, Engine, loading_choice, make_engine, resolve_loading
 from crushbed.errors import Interrupted, SimulationError
 from crushbed.model import Scene
@@ -27,6 +28,7 @@ from crushbed.sim.checks import EnergyCheck, EscapeCheck, WallForceCheck
 from crushbed.sim.feed import Discharge, Discharged, Feed
 from crushbed.sim.history import numerical_losses
 from crushbed.sim.operations import Operations
+from crushbed.sim.progress import Progress
 from crushbed.sim.psd import SizeDistribution
 from crushbed.sim.state import NEEDS, Records, State
 from crushbed.sim.updaters import Breakage, Loading
@@ -36,7 +38,6 @@ from crushbed.sim.writers import (
     Figures,
     FinalBed,
     History,
-    Progress,
     RunInfo,
     Snapshot,
     snapshot,
@@ -114,7 +115,7 @@ class Simulation:
         if figures and self.out is not None:
             ops.writers.append(Figures(scene, self.history_writer, self.out))
         if progress:
-            ops.writers.append(Progress())
+            ops.writers.append(Progress(scene, self.history_writer))
         self.loading.apply_through(self.engine, 0)
         self._target = 0
 
@@ -323,7 +324,8 @@ class Simulation:
         return numerical_losses(self.rows[-1]) if self.rows else []
 
     def run_info(self, status: str | None = None) -> dict:
-        """What run.json holds: the status, counters, warnings and every parameter used."""
+        """What run.json holds: the status, counters, warnings, the scene that ran (every
+        setting, as the scene file's keys), the engine's settings and the output files."""
         return {
             "status": status or self.status,
             "cycle": self.cycle,
@@ -332,7 +334,10 @@ class Simulation:
             "n_discs": self.engine.n,
             "n_broken": self.records.n_broken,
             "warnings": [*self.scene_warnings, *self.engine.warnings, *self.budget_warnings()],
-            "scene": scene_summary(self.scene),
+            # the whole scene, as a scene file's keys: parse_scene(run.json's "scene") runs it
+            # again (crushbed.build.scene.scene_data); the bed's counts by radius beside it
+            "scene": scene_data(self.scene),
+            "bed": scene_summary(self.scene)["bed"],
             **({"loading_choice": self.loading_choice} if self.loading_choice else {}),
             **({"restarted_from": self.restarted_from} if self.restarted_from else {}),
             "engine": self.engine.settings(),

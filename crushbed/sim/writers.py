@@ -1,14 +1,14 @@
 """Writers: the operations that only observe a run (after HOOMD-blue's writers).
 
 A Simulation made with an output folder attaches `Events`, `History`, `FinalBed`, `RunInfo`
-and `Checkpoints`; `Progress` with `progress=True`. `Snapshots` keeps copies of the bed for
-figures, animations and measures; `Figures` draws the force curve and the final bed; `VTK`
-(crushbed.sim.vtk) writes ParaView files. Writers never change the bed.
+and `Checkpoints`; `Progress` (crushbed.sim.progress) with `progress=True`. `Snapshots` keeps
+copies of the bed for figures, animations and measures; `Figures` draws the load curve, the
+energy budget and the final bed; `SizeDistribution` (crushbed.sim.psd) writes psd.csv and
+psd.png; `VTK` (crushbed.sim.vtk) writes ParaView files. Writers never change the bed.
 """
 
 from __future__ import annotations
 
-import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -324,27 +324,6 @@ class Checkpoints(Writer):
         # failed, nor one an exception left inside a stretch (the engine past the cycle count)
         if status.startswith(("completed", "interrupted")):
             self.write(state)
-
-
-class Progress(Writer):
-    """A progress bar on stderr at every stop (only when stderr is a terminal)."""
-
-    def __init__(self) -> None:
-        super().__init__(None)
-        self.shown = sys.stderr.isatty()
-
-    def write(self, state: State) -> None:
-        if not self.shown:
-            return
-        frac = state.cycle / max(state.target, 1)
-        bar = "#" * int(30 * frac)
-        sys.stderr.write(f"\r[{bar:<30}] cycle {state.cycle}/{state.target}  discs "
-                         f"{state.n_discs}  broken {state.records.n_broken}")
-        sys.stderr.flush()
-
-    def finish(self, state: State, status: str) -> None:
-        if self.shown:
-            sys.stderr.write("\n")
 
 
 @dataclass
