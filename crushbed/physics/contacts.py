@@ -69,6 +69,57 @@ class Contacts:
         """Mask of rows that list each physical contact once (wall rows and disc < other)."""
         return (self.other < 0) | (self.disc < self.other)
 
+    def lines(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The contacts as the force network draws them (thesis 5.2): each physical contact
+        once (`unique()` rows), disc-disc from centre to centre, disc-wall (or roller) from the
+        disc's centre to the contact point; a pair that meets across a periodic cell's side as
+        two segments, each disc's centre to the contact point on its side (its own row), not
+        a line across the bed.
+
+        Args:
+            x: disc centres, shape (N, 2).
+
+        Returns:
+            the rows drawn (mask (M,)), their segments (K, 2, 2) in row order, and which of
+            them are half of a pair across a side (K,) bool.
+        """
+        x = np.asarray(x, float).reshape(-1, 2)
+        if not len(self):
+            return np.zeros(0, bool), np.zeros((0, 2, 2)), np.zeros(0, bool)
+        pair = self.other >= 0
+        start = x[self.disc]
+        other = x[np.where(pair, self.other, 0)]
+        # `build` puts each row's contact point on its own disc's side of a periodic cell: the
+        # two rows of a pair across a side have points a cell's side apart (a lattice vector),
+        # the two rows of any other pair the same point
+        key = np.where(pair, self.disc * self.n_discs + self.other, -1)
+        order = np.argsort(key, kind="stable")
+        wanted = self.other * self.n_discs + self.disc
+        twin = order[np.minimum(np.searchsorted(key[order], wanted), len(key) - 1)]
+        across = pair & (key[twin] == wanted) & (
+            np.hypot(*(self.point - self.point[twin]).T) > np.hypot(*(self.point - start).T))
+        rows = self.unique() | across
+        centre = (pair & ~across)[rows, None]
+        end = np.where(centre, other[rows], self.point[rows])
+        return rows, np.stack([start[rows], end], axis=1), across[rows]
+
+    def resultants(self, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The resultant of each disc's contact forces (N, 2) and their moment about its
+        centre (N,), + anticlockwise: r times the sum of the shear forces, as BALL's law
+        turns a disc (the shear at the rim; the normal force through the centre). The forces
+        are the records' (the ball engine's hold the springs, not the dashpots:
+        docs/engines.md), so in a bed at rest these are what holds each disc, and in a moving
+        one they leave out the contact damping.
+
+        Args:
+            r: disc radii (N,).
+        """
+        disc = self.disc.astype(np.int64)
+        f = self.force_on_disc()
+        total = [np.bincount(disc, weights=w, minlength=self.n_discs)
+                 for w in (f[:, 0], f[:, 1], self.fs)]
+        return np.stack(total[:2], axis=1), np.asarray(r, float).reshape(-1) * total[2]
+
     def of_disc(self, i: int) -> Contacts:
         """The records of disc i only (its SORT entry)."""
         return self.select(self.disc == i)

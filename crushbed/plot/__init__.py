@@ -325,12 +325,10 @@ def network_segments(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Line segments, widths and dotted mask of the contact-force network (thesis 5.2).
 
-    One segment per physical contact (`contacts.unique()` rows) that carries a compressive
-    normal force (Fn > 0): disc-disc from centre to centre, disc-wall from the disc's centre to
-    the contact point; a pair that meets across a periodic cell's side as two segments, each
-    disc's centre to the contact point on its side (not a line across the bed). The width is
-    proportional to Fn / max Fn, `MAX_WIDTH` points at the maximum and at least `MIN_WIDTH`;
-    contacts under `WEAK_FRACTION` of the maximum are dotted.
+    The contacts' lines (`Contacts.lines`: one per physical contact, a pair that meets across
+    a periodic cell's side as two half segments) that carry a compressive normal force
+    (Fn > 0). The width is proportional to Fn / max Fn, `MAX_WIDTH` points at the maximum and
+    at least `MIN_WIDTH`; contacts under `WEAK_FRACTION` of the maximum are dotted.
 
     Args:
         x: disc centres, shape (N, 2).
@@ -339,22 +337,12 @@ def network_segments(
     Returns:
         segments (K, 2, 2), widths (K,) in points, dotted (K,) bool.
     """
-    x = np.asarray(x, float).reshape(-1, 2)
-    pair = contacts.other >= 0
-    other = x[np.where(pair, contacts.other, 0)]
-    near = np.hypot(*(contacts.point - x[contacts.disc]).T) + np.hypot(
-        *(contacts.point - other).T)
-    # a pair whose contact point is off the line between the centres meets across a side
-    across = pair & (near > (1 + 1e-6) * np.hypot(*(other - x[contacts.disc]).T))
-    keep = (contacts.unique() | across) & (contacts.fn > 0)
-    c = contacts.select(keep)
-    if len(c) == 0:
+    rows, segments, _ = contacts.lines(x)
+    fn = contacts.fn[rows]
+    segments, fn = segments[fn > 0], fn[fn > 0]
+    if len(fn) == 0:
         return np.zeros((0, 2, 2)), np.zeros(0), np.zeros(0, bool)
-    start = x[c.disc]
-    centre = (c.other >= 0) & ~across[keep]
-    end = np.where(centre[:, None], x[np.where(centre, c.other, 0)], c.point)
-    segments = np.stack([start, end], axis=1)
-    ratio = c.fn / c.fn.max()
+    ratio = fn / fn.max()
     widths = np.maximum(MAX_WIDTH * ratio, MIN_WIDTH)
     dotted = ratio < WEAK_FRACTION
     return segments, widths, dotted
