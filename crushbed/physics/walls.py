@@ -80,3 +80,11 @@ def wall_normal_forces(forces: np.ndarray, segments: list[tuple[np.ndarray, np.n
 def wall_midpoints(segments: list[tuple[np.ndarray, np.ndarray]]) -> np.ndarray:
     """Each wall's midpoint, (W, 2)."""
     return np.array([0.5 * (a + b) for a, b in segments]).reshape(-1, 2)
+
+
+def roller_power(roller: dict) -> float:
+    """The power a roller puts into the bed, -(F.v + torque * spin), from its state as an
+    engine reports it (BallEngine.rollers: the bed's force fx, fy and moment on it, its
+    velocity and spin), force*length/time."""
+    return -(roller["fx"] * roller["vx"] + roller["fy"] * roller["vy"]
+             + roller["torque"] * roller["spin"])

@@ -17,6 +17,7 @@ import numpy as np
 
 from crushbed.model import Bed, Scene
 from crushbed.physics.contacts import Contacts
+from crushbed.physics.walls import roller_power
 from crushbed.sim.history import (
     CELL_UNITS,
     ENERGY_UNITS,
@@ -109,8 +110,7 @@ class History(Writer):
                             strict=True):
             row.update({f"roller_{name}_{k}": ro[k] for k in ("x", "y", "fx", "fy", "torque",
                                                                 "spin")})
-            row[f"roller_{name}_power"] = -(ro["fx"] * ro["vx"] + ro["fy"] * ro["vy"]
-                                            + ro["torque"] * ro["spin"])
+            row[f"roller_{name}_power"] = roller_power(ro)
         if self.has_feed:
             row.update(n_fed=rec.n_fed, n_discharged=rec.n_discharged,
                        discharged_area=float(sum(np.pi * e["r"] ** 2 for e in rec.discharges)))
