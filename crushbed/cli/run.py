@@ -120,7 +120,8 @@ def run(args: argparse.Namespace) -> int:
         sim.operations.writers.append(Figures(scene, sim.history_writer, out))
     if args.vtk is not None:
         from crushbed.sim.vtk import VTK
-        sim.operations.writers.append(VTK(out / "vtk", trigger=args.vtk))
+        sim.operations.writers.append(VTK(out / "vtk", trigger=args.vtk,
+                                          sweep_mode=scene.breakage.s11_max))
     if not args.quiet:
         t = time.perf_counter()
         warm_up(scene, sim.engine.name)
