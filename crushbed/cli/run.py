@@ -149,7 +149,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"crushbed: warning: {w}", file=sys.stderr)
     if args.vtk is not None:
         from crushbed.sim.vtk import VTK
-        sim.operations.writers.append(VTK(out / "vtk", trigger=args.vtk))
+        sim.operations.writers.append(VTK(out / "vtk", trigger=args.vtk,
+                                          sweep_mode=scene.breakage.s11_max))
     if not args.quiet:
         if aside is not None:
             print(f"crushbed: continuing the run in {out} from cycle {sim.cycle}; what it "
