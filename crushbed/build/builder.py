@@ -280,7 +280,9 @@ class SceneBuilder:
             x, r = place_discs(sizes, region, seed, **_given(max_attempts=max_attempts))
         except SceneError as e:
             raise self._error(f"bed: {e}") from None
-        return self._set_bed("bed_from_sizes", Bed(x, r, 0), material)
+        source = {"region": [float(v) for v in region],
+                  "sizes": [[float(size), int(n)] for size, n in sizes]}  # as a file's [bed]
+        return self._set_bed("bed_from_sizes", Bed(x, r, 0, source=source), material)
 
     def bed_from_csv(self, path: str | Path, *, material: MaterialRef = None) -> SceneBuilder:
         """The bed read from a CSV (build.scene.read_bed_csv: header x,y,r; optional columns
@@ -409,13 +411,15 @@ class SceneBuilder:
                                    default_material=default)
             except SceneError as e:
                 raise self._error(str(e)) from None
+            bed.source = {"file": str(Path(data).resolve())}
             return bed, True
         if isinstance(material, list):
             mat = np.array([self._resolve(m, f"bed disc {i}") for i, m in enumerate(material)],
                            dtype=np.int64)
         else:
             mat = self._resolve(material, how)
-        bed = Bed(data.x.copy(), data.r.copy(), mat, data.v.copy(), data.w.copy())
+        bed = Bed(data.x.copy(), data.r.copy(), mat, data.v.copy(), data.w.copy(),
+                  source=data.source)
         return bed, how == "bed"
 
     def build(self, *, check_geometry: bool = True, check_scales: bool = True) -> Scene:
