@@ -98,6 +98,7 @@ KINDS = {
     "b": "crushbed run standard --no-breakage --no-figures",
     "c": "LAMMPS, the same law on the same bed (the wheel's lmp executable)",
     "d": "LAMMPS through the wheel's `lmp` console script (Python wrapper)",
+    "e": "crushbed run standard (the README's job: breakage and figures; issue 22 item 10)",
 }
 LEAVES_OUT = [
     "the velocity cap (thesis 5.8.3: each velocity component clamped to +-v_cap)",
@@ -298,10 +299,12 @@ def fresh(folder: str) -> str:
 
 def run_kind(kind: str, work: str, lmp: tuple, cenv: dict) -> float:
     exe, script, lenv = lmp
-    if kind in "ab":
+    if kind in "abe":
         out = os.path.join(work, f"run_{kind}")
         clear(out)
-        cmd = crushbed_command() + ["run", "standard", "--no-breakage", "--out", out]
+        cmd = crushbed_command() + ["run", "standard", "--out", out]
+        if kind != "e":
+            cmd.append("--no-breakage")
         if kind == "b":
             cmd.append("--no-figures")
         return timed(cmd, cenv, work)
@@ -648,7 +651,7 @@ def main() -> None:
     cenv = child_env()
     lmp = lammps_programs()
     info = write_lammps_input(os.path.join(work, "input"))
-    kinds = "abcd" if lmp[1] is not None else "abc"
+    kinds = "abcde" if lmp[1] is not None else "abce"
     print(f"bench_end_to_end: {os.cpu_count()} cores, shared with other work: medians of "
           f"{ns.rounds} rounds, the order alternating; each run a fresh process, wall time "
           "launch to exit")
@@ -684,12 +687,14 @@ def main() -> None:
     med = {k: statistics.median(v) for k, v in times.items()}
     ratio_a = statistics.median(a / c for a, c in zip(times["a"], times["c"], strict=True))
     ratio_b = statistics.median(b / c for b, c in zip(times["b"], times["c"], strict=True))
+    ratio_e = statistics.median(e / c for e, c in zip(times["e"], times["c"], strict=True))
     print()
     print(f"| run (whole process, fresh each time) | median of {ns.rounds} (s) | range (s) "
           "| / LAMMPS (c), median of the rounds' ratios |")
     print("|---|---|---|---|")
     for k in kinds:
-        rat = {"a": f"{ratio_a:.2f}", "b": f"{ratio_b:.2f}", "c": "1.00"}.get(k, "-")
+        rat = {"a": f"{ratio_a:.2f}", "b": f"{ratio_b:.2f}", "c": "1.00",
+               "e": f"{ratio_e:.2f}"}.get(k, "-")
         print(f"| ({k}) {KINDS[k]} | {med[k]:.2f} | {min(times[k]):.2f}-{max(times[k]):.2f} "
               f"| {rat} |")
     print(f"ratio of the medians: (a)/(c) {med['a'] / med['c']:.2f}, (b)/(c) "
