@@ -60,17 +60,23 @@ def assert_same(a, b, path="scene"):
         assert a == b, f"{path}: {a!r} vs {b!r}"
 
 
-def standard(seed: int) -> SceneBuilder:
+def standard(seed: int, dense: float | None = None) -> SceneBuilder:
     """The thesis's standard scene (Appendix C, crushbed/data/standard.toml) in code: the
-    cards' values, everything else the model's defaults."""
-    return (
+    cards' values, everything else the model's defaults. dense: its discs packed to that
+    fraction instead (`crushbed bed --dense`)."""
+    b = (
         SceneBuilder("drlik_standard", seed=seed,
                      engine_options={"pymunk": {"cycles_per_step": 2}})
         .material("disc", kn=1.5e9, friction=0.05, cohesion=0.0, density=2000.0)  # NORMALSTIFF..
         .material("wall", kn=1.5e9, ks=1.5e9, friction=0.05)
         .box(25.0, 475.0, 25.0, 275.0, material="wall")  # DEFWALL BOT/RHS/TOP/LHS
-        .bed_from_sizes(STANDARD_SIZES, STANDARD_REGION, material="disc")  # AUTO 26 474 26 274
-        .move_wall("top", (0.0, -0.5))  # ALTWALL TOP 0. -0.5
+    )
+    if dense is None:
+        b.bed_from_sizes(STANDARD_SIZES, STANDARD_REGION, material="disc")  # AUTO 26 474 26 274
+    else:
+        b.dense(dense, STANDARD_SIZES, material="disc")
+    return (
+        b.move_wall("top", (0.0, -0.5))  # ALTWALL TOP 0. -0.5
         .timestep(frac=0.2)  # FRAC 0.2
         .damping(global_=0.5, contact=0.5)  # DAMPING 0.5 0.5
         .breakage(criterion="max_normal", strength=3.0e7, interval=250, min_diameter=6.0)
@@ -363,3 +369,170 @@ def test_example_in_the_module_docstring_builds():
     scene = ns["scene"]
     assert scene.bed.n == 100 and scene.breakage.criterion == "max_shear"
     assert scene.platen.mode == "spring" and math.isclose(scene.platen.stiffness, 1e9)
+
+
+# --- rollers, a periodic cell, feeds and dense beds -----------------------------------------
+
+THESIS_DISC = {"kn": 1.5e9, "ks": 1.5e9, "cohesion": 0.0, "density": 2000.0}
+STANDARD_BREAKAGE = {"criterion": "max_normal", "strength": 3.0e7, "interval": 250,
+                     "min_diameter": 6.0}
+
+
+def pinch_rolls() -> SceneBuilder:
+    """crushbed/data/pinch_rolls.toml in code."""
+    b = (SceneBuilder("pinch_rolls", seed=0)
+         .material("disc", friction=0.5, **THESIS_DISC)
+         .material("roll", friction=0.5, **THESIS_DISC))
+    for name, point, angle, length in [
+            ("hopper_left", (-210.0, 520.0), -90.0, 410.0),
+            ("funnel_left", (-210.0, 110.0), -48.30, 46.3),
+            ("funnel_right", (179.2, 75.4), 48.30, 46.3),
+            ("hopper_right", (210.0, 110.0), 90.0, 410.0),
+            ("floor", (-320.0, -320.0), 0.0, 640.0)]:
+        b.wall(name, point, angle, length, material="roll")
+    return (b.roller("left_roll", (-112.0, 0.0), 100.0, material="roll", spin=-0.02)
+            .roller("right_roll", (112.0, 0.0), 100.0, material="roll", spin=0.02)
+            .inlet("hopper", (-205.0, 205.0, 300.0, 515.0),
+                   [(21.0, 5), (19.0, 10), (15.0, 40), (10.0, 45)], material="disc",
+                   fill=0.35, interval=250)
+            .outlet("product", (-320.0, 320.0, -320.0, -150.0), interval=25)
+            .bed_from_sizes([(21.0, 3), (19.0, 5), (15.0, 20), (10.0, 22)],
+                            (-205.0, 205.0, 300.0, 515.0), material="disc")
+            .top_wall("floor")
+            .breakage(**STANDARD_BREAKAGE)
+            .velocity_cap(0.0)
+            .gravity(0.0, -10.0)
+            .cycles(40000, sample_interval=200))
+
+
+def periodic() -> SceneBuilder:
+    """crushbed/data/periodic.toml in code: the standard bed in a shrinking periodic cell."""
+    return (SceneBuilder("drlik_periodic", seed=0)
+            .material("disc", friction=0.05, **THESIS_DISC)
+            .cell(25.0, 475.0, 25.0, 275.0, periodic="xy", path="uniaxial", strain_rate=0.002)
+            .bed_from_sizes(STANDARD_SIZES, STANDARD_REGION)
+            .breakage(**STANDARD_BREAKAGE))
+
+
+def roller_across() -> SceneBuilder:
+    """crushbed/data/roller_across.toml in code: a roller drawn across the settled bed."""
+    return (SceneBuilder("roller_across", seed=0)
+            .material("disc", friction=1.0, **THESIS_DISC)
+            .material("wall", kn=1.5e9, friction=1.0)
+            .floor(25.0, 25.0, 475.0, name="bottom", material="wall")
+            .wall("right", (475.0, 25.0), 90.0, 330.0, material="wall")
+            .wall("left", (25.0, 355.0), 270.0, 330.0, material="wall")
+            .roller("roller", (100.0, 340.0), 60.0, material="wall", translate="kinematic",
+                    rotate="free")
+            .move_wall("roller", (0.0, -1.0))
+            .move_wall("roller", (1.5, -0.3), cycle=8000)
+            .bed_from_sizes(STANDARD_SIZES, STANDARD_REGION, material="disc")
+            .top_wall("bottom")
+            .breakage(**STANDARD_BREAKAGE)
+            .gravity(0.0, -10.0))
+
+
+@pytest.mark.parametrize("name, builder", [("pinch_rolls", pinch_rolls), ("periodic", periodic),
+                                           ("roller_across", roller_across)])
+def test_packaged_scenes_in_code_are_the_files(name, builder):
+    """Rollers, inlets, outlets and the cell built in code are the packaged file's, field by
+    field (the bed placed from the same seed, every default the model's)."""
+    built = builder().build()
+    assert_same(built, load_scene(name))
+    assert built.rollers or built.cell is not None
+
+
+def test_dense_bed_is_the_one_crushbed_bed_dense_writes(tmp_path, capsys):
+    """.dense(0.78, ...) in the standard box is the bed `crushbed bed --dense 0.78` writes, run
+    in the box it prints: the same discs to the bit, the top wall where the command sets it."""
+    from crushbed.cli import bed as bed_cli
+
+    assert bed_cli.main(["--dense", "0.78", "--seed", "2", "--out",
+                         str(tmp_path / "dense.csv")]) == 0
+    printed = capsys.readouterr().out
+    y1 = float(printed.split("box.y1=")[1].split()[0])
+    from_cli = load_scene("standard", {"scene.seed": 2, "bed.region": None, "bed.sizes": None,
+                                       "bed.file": str(tmp_path / "dense.csv"), "box.y1": y1})
+    built = standard(2, dense=0.78).build()
+    assert_same(built, from_cli)
+    top = built.walls[built.top_index]
+    np.testing.assert_allclose(np.max(built.bed.x[:, 1] + built.bed.r), top.point[1],
+                               rtol=1e-6)
+    np.testing.assert_allclose(built.bed.area() / (450.0 * (top.point[1] - 25.0)), 0.78)
+
+
+def test_dense_with_more_discs_widens_the_box():
+    s = (SceneBuilder("wide", seed=0).material("m", 1e6, friction=0.1)
+         .box(0.0, 100.0, 0.0, 100.0).dense(0.75, [(3.0, 10), (2.0, 20)], discs=120).build())
+    assert s.bed.n == 120
+    right = s.walls[s.wall_index("right")]
+    np.testing.assert_allclose(right.point[0], 200.0)  # 4x the discs: twice as wide
+
+
+def rolls() -> SceneBuilder:
+    return SceneBuilder("rolls").material("disc", 1e6, friction=0.5).box(0.0, 200.0, 0.0, 200.0)
+
+
+@pytest.mark.parametrize("build, message", [
+    (lambda b: b.roller("left", (50.0, 50.0), -1.0),
+     "scene 'rolls': roller 'left': key 'radius': must be positive, got -1.0"),
+    (lambda b: b.roller("left", (50.0, 50.0), 10.0, translate="fixed"),
+     "scene 'rolls': roller 'left': key 'translate': must be one of 'kinematic', 'free'; got "
+     "'fixed'"),
+    (lambda b: b.roller("left", (50.0,), 10.0),
+     "scene 'rolls': roller 'left': key 'centre': expected a list of 2 numbers, got array "
+     "[50.0]"),
+    (lambda b: b.inlet("feed", (10.0, 100.0, 150.0, 190.0), [(5.0, 1)], fill=0.95),
+     "scene 'rolls': inlet 'feed': key 'fill': must be in (0, 0.9], got 0.95"),
+    (lambda b: b.inlet("feed", (10.0, 100.0, 150.0, 190.0), [(5.0, 1.5)]),
+     "scene 'rolls': inlet 'feed': key 'sizes[0]': expected a [radius, count] pair (count an "
+     "integer), got array [5.0, 1.5]"),
+    (lambda b: b.inlet("feed", (10.0, 20.0, 150.0, 190.0), [(8.0, 1)]),
+     "scene 'rolls': inlet 'feed': a disc of radius 8 does not fit in its region 10 x 40"),
+    (lambda b: b.outlet("out", (0.0, 1.0, 2.0), interval=5),
+     "scene 'rolls': outlet 'out': key 'region': expected a list of 4 numbers [x0, x1, y0, y1], "
+     "got array [0.0, 1.0, 2.0]"),
+    (lambda b: b.outlet("out", (0.0, 10.0, 0.0, 10.0), interval=0),
+     "scene 'rolls': outlet 'out': key 'interval': must be >= 1, got 0"),
+    (lambda b: b.cell(0.0, 100.0, 0.0, 100.0, path="uniaxial"),
+     "scene 'rolls': cell path 'uniaxial' needs strain_rate > 0"),
+    (lambda b: b.cell(0.0, 100.0, 0.0, 100.0, periodic="z"),
+     "scene 'rolls': cell: key 'periodic': must be one of 'x', 'y', 'xy'; got 'z'"),
+    (lambda b: b.cell(0.0, 100.0, 0.0, 100.0, servo_gain=0.0),
+     "scene 'rolls': cell: key 'servo_gain': must be in (0, 1], got 0.0"),
+    (lambda b: b.dense(1.2, [(3.0, 10)]),
+     "scene 'rolls': dense: the packing fraction must be in (0, 1) (the discs' area over the "
+     "box's), got 1.2"),
+    (lambda b: SceneBuilder("rolls").material("m", 1e6, friction=0.1).dense(0.5, [(3.0, 10)]),
+     "scene 'rolls': dense: packs the bed into the scene's box: call .box(x0, x1, y0, y1) "
+     "first"),
+])
+def test_bad_tables_are_named_by_key(build, message):
+    """The scene loader's schema checks the builder's rollers, feeds and cell: the message
+    names the roller (inlet, outlet) and the key, in one line."""
+    assert one_line_error(lambda: build(rolls())) == message
+
+
+@pytest.mark.parametrize("build, words", [
+    (lambda b: b.roller("top", (100.0, 100.0), 20.0), ["roller 'top'", "a wall or roller"]),
+    (lambda b: b.roller("r", (100.0, 100.0), 20.0, material="steel"),
+     ["roller 'r'", "no material named 'steel'"]),
+    (lambda b: b.roller("r", (100.0, 20.0), 40.0), ["roller 'r' and wall 'bottom' overlap"]),
+    (lambda b: b.inlet("feed", (-10.0, 100.0, 150.0, 190.0), [(5.0, 1)]),
+     ["inlet 'feed': wall 'left' runs through its region"]),
+    (lambda b: b.outlet("out", (300.0, 400.0, 0.0, 10.0)), ["outlet 'out'", "no disc"]),
+    (lambda b: b.cell(0.0, 200.0, 0.0, 200.0, periodic="xy"),
+     ["a cell periodic along both sides has no walls"]),
+])
+def test_bad_scenes_with_rollers_feeds_or_cells_are_named(build, words):
+    """What only the whole scene shows (a name taken, a roller in a wall, an inlet a wall
+    crosses, an outlet out of reach, walls in a cell) is the model's check at build()."""
+    msg = one_line_error(lambda: build(rolls()).bed([[100.0, 150.0]], [5.0]).build())
+    assert msg.startswith("scene 'rolls': "), msg
+    for w in words:
+        assert w in msg, (w, msg)
+
+
+def test_dense_after_a_bed_is_refused_before_packing():
+    msg = one_line_error(lambda: rolls().bed([[100.0, 150.0]], [5.0]).dense(0.5, [(3.0, 10)]))
+    assert "the bed is already given (by bed)" in msg

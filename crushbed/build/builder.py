@@ -2,8 +2,13 @@
 
 A scene file (build.scene.load_scene) is one way to say what to simulate; `SceneBuilder` is the
 other, for a script. Each method sets one part of the scene and returns the builder; `build()`
-checks the whole and returns the `Scene`. The standard scene of the thesis (Appendix C), with
-the shear criterion and a spring platen instead:
+checks the whole and returns the `Scene`. Each table of a scene file has its method, taking
+its keys as keyword arguments (docs/scene-format.md): [materials.<name>] `material`, [box]
+`box`, [[wall]] `wall`, [[roller]] `roller`, [[inlet]] `inlet`, [[outlet]] `outlet`, [cell]
+`cell`, [bed] `bed` / `bed_from_sizes` / `bed_from_csv` (and `dense`, the bed of `crushbed bed
+--dense`), [[loading]] `move_wall`, [platen], [timestep], [damping], [breakage] theirs.
+The standard scene of the thesis (Appendix C), with the shear criterion and a spring platen
+instead:
 
     from crushbed.build.builder import SceneBuilder
     from crushbed.build.generate import STANDARD_REGION, STANDARD_SIZES
@@ -31,11 +36,16 @@ Rules:
     afresh: fields left out go back to the model's defaults, not to an earlier call's values.
   * Materials are referred to by name (or by index, in the order added); discs and walls
     given no material take the first one. Walls are named; a loading step names its wall.
+  * The keys of [[roller]], [[inlet]], [[outlet]] and [cell] are checked by the scene
+    loader's own schema (build.scene.check_table): the same types, ranges and choices, and the
+    same one-line error naming the key ("scene 'rolls': roller 'left': key 'radius': must be
+    positive, got -1.0").
   * `build()` checks what a scene file's build checks, with the same functions
     (build.scene.material_index; build.checks.check_bed_in_walls, check_overlaps,
-    check_scales): every material name exists, every disc lies inside the walls (inside
-    each box, in front of its nearest wall, overlapping no wall), the discs of an explicit bed
-    (arrays or CSV) overlap by at most 1 % of the smaller radius, and the scales make sense
+    check_overlaps_across, check_scales; the model's checks of rollers, feeds and cells):
+    every material name exists, every disc lies inside the walls (inside each box, in front
+    of its nearest wall, overlapping no wall), the discs of an explicit bed (arrays, CSV or
+    dense) overlap by at most 1 % of the smaller radius, and the scales make sense
     (positive finite masses and step, no wall faster than half the smallest radius a step,
     something moving). `build(check_geometry=False)` skips the walls and overlap checks, for a
     scene that starts pressed on purpose (a disc squeezed between plates by a set overlap, a
@@ -57,16 +67,21 @@ from typing import Any
 import numpy as np
 
 from crushbed.build import checks
+from crushbed.build.dense import pack_box
 from crushbed.build.generate import box_walls, place_discs
-from crushbed.build.scene import material_index, read_bed_csv
+from crushbed.build.scene import check_table, material_index, read_bed_csv
 from crushbed.errors import SceneError
 from crushbed.model import (
     Bed,
     Breakage,
+    Cell,
     Damping,
+    Inlet,
     LoadStep,
     Material,
+    Outlet,
     Platen,
+    Roller,
     Scene,
     Strength,
     Timestep,
@@ -111,6 +126,10 @@ class SceneBuilder:
         self.name = name
         self._materials: list[Material] = []
         self._walls: list[tuple[Wall, MaterialRef]] = []
+        self._box: tuple[int, tuple[float, float, float, float]] | None = None  # (first wall, box)
+        self._rollers: list[tuple[dict, MaterialRef]] = []  # checked [[roller]] keys, material
+        self._inlets: list[tuple[dict, MaterialRef]] = []
+        self._outlets: list[dict] = []
         self._bed: tuple[str, Any, Any] | None = None  # (how, data, material)
         self._loading: list[LoadStep] = []
         self._parts: dict[str, Any] = {}  # grouped settings: timestep, damping, ...
@@ -141,6 +160,12 @@ class SceneBuilder:
         except SceneError as e:
             raise self._error(f"{what}: {e}" if what and not str(e).startswith(what)
                               else str(e)) from None
+
+    def _table(self, table: str, what: str, skip: Sequence[str] = (),
+               **given: Any) -> dict[str, Any]:
+        """The keys of a scene file's `table` checked by the scene loader's schema
+        (build.scene.check_table): the same types, ranges, choices and defaults as a file's."""
+        return check_table(table, _given(**given), f"scene {self.name!r}: {what}", skip=skip)
 
     def _vec2(self, value: Any, what: str) -> tuple[float, float]:
         try:
@@ -240,8 +265,72 @@ class SceneBuilder:
             walls = box_walls(x0, x1, y0, y1, 0)
         except SceneError as e:
             raise self._error(f"box: {e}") from None
+        first = len(self._walls)
         for w in walls:
             self.wall(w.name, w.point, w.angle, w.length, material=material)
+        if self._box is None:  # the box `dense` packs into
+            self._box = (first, (float(x0), float(x1), float(y0), float(y1)))
+        return self
+
+    def roller(self, name: str, centre: Sequence[float], radius: float, *,
+               material: MaterialRef = None, velocity: Sequence[float] | None = None,
+               spin: float | None = None, translate: str | None = None,
+               rotate: str | None = None, mass: float | None = None,
+               inertia: float | None = None, force: Sequence[float] | None = None,
+               torque: float | None = None) -> SceneBuilder:
+        """Add a roller, a scene file's [[roller]] (model.Roller; thesis Ch. 7): a circular
+        rigid boundary whose translation and rotation are each "kinematic" (at `velocity` and
+        `spin`, changed by `move_wall(name, ...)`) or "free" (a body of `mass` and `inertia`,
+        0: a solid disc of its material, under the bed's load and `force`, `torque`)."""
+        what = f"roller {name!r}"
+        cfg = self._table("roller", what, skip=("material",), name=name, centre=centre,
+                          radius=radius, velocity=velocity, spin=spin, translate=translate,
+                          rotate=rotate, mass=mass, inertia=inertia, force=force, torque=torque)
+        self._make(Roller, what, **cfg, material=0)  # the model's own checks, now
+        self._rollers.append((cfg, material))
+        return self
+
+    def inlet(self, name: str, region: Sequence[float], sizes: Sequence[tuple[float, int]], *,
+              material: MaterialRef = None, rate: float | None = None,
+              fill: float | None = None, interval: int | None = None,
+              velocity: Sequence[float] | None = None, start: int | None = None,
+              stop: int | None = None) -> SceneBuilder:
+        """Add an inlet, a scene file's [[inlet]] (model.Inlet): discs of `sizes` ((radius,
+        share by count) pairs) fed into `region` (x0, x1, y0, y1) every `interval` cycles
+        from `start` to `stop` (-1: the end), at `rate` discs per unit time or, with rate 0,
+        keeping the region `fill`ed."""
+        what = f"inlet {name!r}"
+        cfg = self._table("inlet", what, skip=("material",), name=name, region=region,
+                          sizes=sizes, rate=rate, fill=fill, interval=interval,
+                          velocity=velocity, start=start, stop=stop)
+        self._make(Inlet, what, **cfg, material=0)
+        self._inlets.append((cfg, material))
+        return self
+
+    def outlet(self, name: str, region: Sequence[float], *,
+               interval: int | None = None) -> SceneBuilder:
+        """Add an outlet, a scene file's [[outlet]] (model.Outlet): every `interval` cycles
+        the discs whose centres are in `region` (x0, x1, y0, y1) leave, each recorded."""
+        what = f"outlet {name!r}"
+        cfg = self._table("outlet", what, name=name, region=region, interval=interval)
+        self._make(Outlet, what, **cfg)
+        self._outlets.append(cfg)
+        return self
+
+    def cell(self, x0: float, x1: float, y0: float, y1: float, *, periodic: str | None = None,
+             path: str | None = None, strain_rate: float | None = None,
+             start: int | None = None, lateral_stress: float | None = None,
+             servo_gain: float | None = None,
+             servo_rate_max: float | None = None) -> SceneBuilder:
+        """The periodic cell, a scene file's [cell] (model.Cell; thesis Ch. 7, Fig. 7.1): the
+        primary cell [x0, x1) x [y0, y1), its `periodic` sides ("x", "y" or "xy") and the
+        loading `path` ("uniaxial", "isotropic", "biaxial", "shear"; "none": held) at
+        `strain_rate` from cycle `start`. A grouped setting: a second call replaces it."""
+        cfg = self._table("cell", "cell", x0=x0, x1=x1, y0=y0, y1=y1, periodic=periodic,
+                          path=path, strain_rate=strain_rate, start=start,
+                          lateral_stress=lateral_stress, servo_gain=servo_gain,
+                          servo_rate_max=servo_rate_max)
+        self._parts["cell"] = self._make(Cell, "cell", **cfg)
         return self
 
     # ----------------------------------------------------------------------------- the bed
@@ -281,6 +370,31 @@ class SceneBuilder:
         except SceneError as e:
             raise self._error(f"bed: {e}") from None
         return self._set_bed("bed_from_sizes", Bed(x, r, 0), material)
+
+    def dense(self, fraction: float, sizes: Sequence[tuple[float, int]], *,
+              discs: int | None = None, material: MaterialRef = None) -> SceneBuilder:
+        """The bed packed dense, as `crushbed bed --dense FRACTION [--discs N]` packs it
+        (build.dense.pack_box; docs/dense-beds.md): the discs of `sizes` ((radius, count)
+        pairs; or `discs` of them in those proportions, the box widened with the square root
+        of their area) packed at random, from the scene's seed, into the box added by `box()`,
+        whose floor and sides stay and whose top wall comes down to where the discs cover
+        `fraction` of it. The bed starts unloaded, overlapping nothing, the top wall touching
+        it."""
+        if self._box is None:
+            raise self._error("dense: packs the bed into the scene's box: call .box(x0, x1, "
+                              "y0, y1) first")
+        if self._bed is not None:
+            self._set_bed("dense", None, material)  # the bed is already given: say so now
+        first, (x0, x1, y0, _) = self._box
+        seed = self._settings.get("seed", _default(Scene, "seed"))
+        try:
+            packing = pack_box(sizes, fraction, x0, x1, y0, seed, discs=discs)
+        except SceneError as e:
+            raise self._error(f"dense: {e}") from None
+        self._set_bed("dense", Bed(packing.x, packing.r, 0), material)
+        for k, w in enumerate(box_walls(*packing.region, 0)):  # the box cut to the packing
+            self._walls[first + k] = (w, self._walls[first + k][1])
+        return self
 
     def bed_from_csv(self, path: str | Path, *, material: MaterialRef = None) -> SceneBuilder:
         """The bed read from a CSV (build.scene.read_bed_csv: header x,y,r; optional columns
@@ -367,10 +481,10 @@ class SceneBuilder:
 
     def velocity_cap(self, cap: float) -> SceneBuilder:
         """Clamp each velocity component to +-cap after each update (thesis 5.8.3); 0 turns
-        it off."""
+        it off (None in the scene, as a scene file's motion.velocity_cap = 0 reads)."""
         if not (_is_number(cap) and cap >= 0):
             raise self._error(f"velocity_cap must be a number >= 0 (0: off), got {cap!r}")
-        self._settings["velocity_cap"] = cap
+        self._settings["velocity_cap"] = cap or None
         return self
 
     def gravity(self, gx: float, gy: float) -> SceneBuilder:
@@ -400,7 +514,7 @@ class SceneBuilder:
         """The bed with its materials resolved, and whether it is explicit (not placed)."""
         if self._bed is None:
             raise self._error("no bed: give one with .bed(x, r), .bed_from_sizes(sizes, "
-                              "region) or .bed_from_csv(path)")
+                              "region), .dense(fraction, sizes) or .bed_from_csv(path)")
         how, data, material = self._bed
         if how == "bed_from_csv":
             default = self._resolve(material, "bed_from_csv")
@@ -416,7 +530,7 @@ class SceneBuilder:
         else:
             mat = self._resolve(material, how)
         bed = Bed(data.x.copy(), data.r.copy(), mat, data.v.copy(), data.w.copy())
-        return bed, how == "bed"
+        return bed, how in ("bed", "dense")
 
     def build(self, *, check_geometry: bool = True, check_scales: bool = True) -> Scene:
         """The scene, checked (see the module docstring).
@@ -435,12 +549,20 @@ class SceneBuilder:
         walls = [Wall(w.name, w.point.copy(), w.angle, w.length,
                       self._resolve(ref, f"wall {w.name!r}"), w.velocity.copy(), w.spin)
                  for w, ref in self._walls]
+        rollers = [self._make(Roller, f"roller {cfg['name']!r}", **cfg, material=self._resolve(
+            ref, f"roller {cfg['name']!r}")) for cfg, ref in self._rollers]
+        inlets = [self._make(Inlet, f"inlet {cfg['name']!r}", **cfg, material=self._resolve(
+            ref, f"inlet {cfg['name']!r}")) for cfg, ref in self._inlets]
+        outlets = [Outlet(**cfg) for cfg in self._outlets]
         bed, explicit = self._build_bed()
+        cell = self._parts.get("cell")
         if check_geometry:
             try:
                 checks.check_bed_in_walls(bed, walls)
                 if explicit:
                     checks.check_overlaps(bed)
+                    if cell is not None:
+                        checks.check_overlaps_across(bed, cell)
             except SceneError as e:
                 raise self._error(str(e)) from None
         settings = dict(self._settings)
@@ -448,7 +570,8 @@ class SceneBuilder:
             settings["engine_options"] = dict(settings["engine_options"])
         scene = self._make(
             Scene, "", name=self.name, bed=bed, walls=walls, materials=list(self._materials),
-            loading=sorted(self._loading, key=lambda s: s.cycle), **self._parts, **settings)
+            loading=sorted(self._loading, key=lambda s: s.cycle), rollers=rollers,
+            inlets=inlets, outlets=outlets, **self._parts, **settings)
         if check_scales:
             try:
                 checks.check_scales(scene)

@@ -51,7 +51,8 @@ from crushbed.build.generate import (
 )
 from crushbed.errors import SceneError
 
-__all__ = ["OVERLAP_TOL", "DensePacking", "dense_region", "pack_discs", "scaled_sizes"]
+__all__ = ["OVERLAP_TOL", "DensePacking", "dense_region", "pack_box", "pack_discs",
+           "scaled_sizes"]
 
 OVERLAP_TOL = 1e-5
 """`pack_discs`'s tol: the overlap its padded discs may keep, as a fraction of the smaller
@@ -495,6 +496,23 @@ def pack_discs(sizes, region, seed: int, *, tol: float = OVERLAP_TOL,
     order = spatial_order(x, 2.0 * big)
     return DensePacking(x[order], radii[order], region, fraction, max(pair, wall),
                         int(iterations), attempt + 1)
+
+
+def pack_box(sizes, fraction: float, x0: float, x1: float, y0: float, seed: int, *,
+             discs: int | None = None) -> DensePacking:
+    """The discs of `sizes` packed to `fraction` in a box of floor y0 and sides x0, x1, its
+    top lowered to where they cover that fraction (`dense_region`): what `crushbed bed --dense`
+    and `SceneBuilder.dense` make. The packing's region is the box to run it in.
+
+    discs: N discs in the proportions of `sizes` instead (`scaled_sizes`), the box widened with
+        the square root of their area over that of `sizes` (a box 30x larger for 30x the
+        discs, as the scaled beds of the benchmarks).
+    """
+    if discs is not None:
+        scaled = scaled_sizes(sizes, discs)
+        ratio = sum(r * r * c for r, c in scaled) / sum(r * r * c for r, c in sizes)
+        sizes, x1 = scaled, x0 + (x1 - x0) * math.sqrt(ratio)
+    return pack_discs(sizes, dense_region(sizes, fraction, x0, x1, y0), seed)
 
 
 def spatial_order(x: np.ndarray, row: float) -> np.ndarray:

@@ -876,6 +876,32 @@ def parse_scene(
     return _build(cfg, Path(base_dir), ctx, default_name)
 
 
+def check_table(table: str, values: dict, source: str, *,
+                skip: Collection[str] = ()) -> dict[str, Any]:
+    """One table of a scene file (`[cell]`, or one `[[roller]]`, `[[inlet]]`, `[[outlet]]`)
+    checked exactly as the loader checks it: each key typed and in its range or choices, the
+    missing ones given the model's defaults. The builder takes the same settings as keyword
+    arguments and checks them here, so that a script and a file share one validator.
+
+    Args:
+        table: the table's name in a scene file ("roller", "cell", ...).
+        values: its keys and values (tuples and numpy values are read as TOML lists and
+            numbers).
+        source: what starts every error message, e.g. "scene 'rolls': roller 'left'".
+        skip: keys the caller resolves itself (a material given by name or index).
+
+    Raises:
+        SceneError: "<source>: key '<key>': <problem>", one line.
+    """
+    node = _SCHEMA.keys[table]
+    if isinstance(node, _Array):
+        node = node.item
+    if skip:
+        node = dataclasses.replace(node, keys={k: v for k, v in node.keys.items()
+                                               if k not in skip})
+    return _validate(node, _plain(dict(values)), [], _Ctx(source))
+
+
 def packaged_scenes() -> list[str]:
     """Names of the scene files shipped in crushbed/data (load them by name)."""
     return sorted(p.name[: -len(".toml")] for p in _data_dir().iterdir()

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 import time
 from collections.abc import Sequence
@@ -55,7 +54,7 @@ def _main(argv: Sequence[str] | None) -> int:
 
 
 def _dense(args: argparse.Namespace) -> int:
-    from crushbed.build.dense import dense_region, pack_discs, scaled_sizes
+    from crushbed.build.dense import pack_box
     from crushbed.build.scene import load_scene_config, material_index, write_bed_csv
     from crushbed.errors import SceneError
     from crushbed.model import Bed
@@ -68,16 +67,12 @@ def _dense(args: argparse.Namespace) -> int:
     if bed["sizes"] is None:
         raise SceneError(f"{cfg['source']}: --dense packs the discs of bed.sizes, and this "
                          "scene's bed is " + ("a file" if bed["file"] else "a list of discs"))
-    sizes = bed["sizes"]
-    x0, x1, y0 = box["x0"], box["x1"], box["y0"]
-    if args.discs is not None:
-        sizes = scaled_sizes(sizes, args.discs)
-        area = sum(r * r * c for r, c in sizes) / sum(r * r * c for r, c in bed["sizes"])
-        x1 = x0 + (x1 - x0) * math.sqrt(area)
-    region = dense_region(sizes, args.dense, x0, x1, y0)
+    x0, y0 = box["x0"], box["y0"]
     t = time.perf_counter()
-    packing = pack_discs(sizes, region, args.seed)
+    packing = pack_box(bed["sizes"], args.dense, x0, box["x1"], y0, args.seed,
+                       discs=args.discs)
     seconds = time.perf_counter() - t
+    region = packing.region
     mat = material_index(bed["material"], list(cfg["materials"]))
     write_bed_csv(args.out, Bed(packing.x, packing.r, mat))
     sets = (f" --set box.x1={region[1]!r}" if args.discs is not None else "") + \
