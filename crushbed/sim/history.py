@@ -1,8 +1,9 @@
 """What is sampled during a run and how it is written (history.csv, events.csv).
 
 Rows are appended and flushed as they are sampled, so a run that dies keeps what it wrote. The
-first line of each file is a comment that gives the unit of every column; `read_csv` (and
-numpy.genfromtxt, pandas with comment='#') skip it.
+first line of each file is a comment that gives the unit of every column; `read_csv` and
+pandas.read_csv(path, comment="#") skip it, numpy.genfromtxt needs skip_header=1 (with
+names=True alone it takes the names from that comment). docs/python.md shows each.
 """
 
 from __future__ import annotations
