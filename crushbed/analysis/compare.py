@@ -6,7 +6,8 @@
 One scene is run on several engine configurations (engine, timestep, solver settings, loading
 mode), each over several seeds (packings), to the same simulated time. Each is compared with
 the reference solution of its loading mode: the ball engine at a timestep small enough that
-halving it changes the results by less than the seed-to-seed spread (`convergence` shows it).
+halving it changes the results by less than the seed-to-seed spread (the table's convergence
+rows show it).
 Trajectories of a granular bed are chaotic, so the metrics compare statistics over seeds, not
 single runs:
 

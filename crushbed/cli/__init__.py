@@ -51,7 +51,7 @@ COMMANDS = {
             "force curve growing beside it",
     "study": "re-run one of the thesis's Chapter 5 studies over many packings (crushbed study "
              "--help lists them)",
-    "figures": "regenerate every thesis figure (SPEC 9) into docs/figures/",
+    "figures": "regenerate every thesis figure (Figs. 5.1-5.17 and 7.1) into docs/figures/",
     "microscenes": "thesis Figs. 5.7 and 5.16 from the few-disc micro-scenes, into OUT_DIR",
 }
 

@@ -14,8 +14,10 @@ from crushbed.cli import common
 def parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="crushbed compare", description=compare.__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("scene", nargs="?", default="standard")
-    ap.add_argument("--out", type=Path, default=Path("runs/compare"))
+    ap.add_argument("scene", nargs="?", default="standard",
+                    help="'standard' (default) or a scene .toml file")
+    ap.add_argument("--out", type=Path, default=Path("runs/compare"),
+                    help="folder for the table, CSV, JSON and charts (default runs/compare)")
     ap.add_argument("--seeds", type=int, default=3, help="seeds 0..N-1 (default 3)")
     ap.add_argument("--smoke", action="store_true",
                     help="two configurations, one seed, 2,000 cycles past jamming (CI size)")

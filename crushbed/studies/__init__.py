@@ -19,7 +19,7 @@ STUDIES = {
     "columns": "thesis 5.6: load-bearing columns, the force network 500 cycles apart",
     "velocity_cap": "thesis 5.8.3: with and without the velocity cap (Fig. 5.17)",
     "loading": "thesis 5.8.1-5.8.2: speed of loading and breakage interval",
-    "all_criteria": "beyond the thesis: every criterion of SPEC 6 and its fragment sizes",
+    "all_criteria": "beyond the thesis: every failure criterion of 4.2 and its fragment sizes",
     "repeatability": "thesis 6.2.2: do the force humps repeat when only the packing changes?",
 }
 

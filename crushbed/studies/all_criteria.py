@@ -1,10 +1,10 @@
-"""Beyond the thesis (SPEC 6 and 10): every failure criterion crushing the same bed.
+"""Beyond the thesis (its 4.2 and chapter 7): every failure criterion crushing the same bed.
 
-The standard bed is consolidated once per packing at low friction without breakage (as every
-study, `common.consolidate`) and crushed from there to 23K cycles once with each failure
-criterion registered in `crushbed.physics.failure.CRITERIA` (those of SPEC 6; a criterion
-registered before this module is imported joins the study, calibrated like hertz) and twice
-with Weibull strengths, six branches in all:
+The standard bed is consolidated once per packing at low friction without breakage (as in
+every study) and crushed from there to 23K cycles once with each failure criterion registered
+in `crushbed.physics.failure.CRITERIA` (those of the thesis's 4.2; a criterion registered
+before this module is imported joins the study, calibrated like hertz) and twice with Weibull
+strengths, six branches in all:
 
 - max_normal (eq. 4.5) and max_shear (eq. 4.6) at the thesis's sigma_yp = 3.0e7;
 - hertz (eq. 4.7-4.9) and contact_force (eq. 4.10), for which the thesis gives no strength;
@@ -15,8 +15,8 @@ with Weibull strengths, six branches in all:
 Calibration. The comparison only means something when the strengths are comparable. The rule,
 fixed before any study seed is run and never tuned on them: on five separate calibration
 packings (seeds 100-104) the bed is consolidated and crushed WITHOUT breakage to the
-reference cycle 22,000; every criterion's value is computed for every disc there
-(`failure.evaluate` with the criterion swapped in); q is the share of the pooled discs whose
+reference cycle 22,000; every criterion's value is computed for every disc there (as the
+breakage check computes it); q is the share of the pooled discs whose
 max_normal value reaches 3.0e7; each other criterion's strength is set to the value that the
 same share q of its discs reaches (the k-th largest value, k = q N). For Weibull the same rule
 applies to value / (d / d0)^(-3/m), which sets sigma_0; for random Weibull sigma_0 is the one

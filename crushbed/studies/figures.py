@@ -1,9 +1,11 @@
-"""`crushbed figures`: regenerate every figure of the thesis (SPEC 9) into docs/figures/.
+"""`crushbed figures`: regenerate every figure of the thesis into docs/figures/.
 
-Each figure comes from the study that reproduces it (crushbed.studies), run on the ball engine
-from seed 0 (or a few seeds where a figure averages, `SEEDS`), plus the micro-scenes of Figs.
-5.7 and 5.16 (crushbed.studies.microscenes). Every PNG is captioned in its title with the thesis
-figure it corresponds to; GALLERY.md lists them with their captions. (standard_*.png are the
+The thesis's Figs. 5.1-5.17 (the beds, force networks and force/deflection curves of chapter
+5) and 7.1 (the periodic cell), and the figures of the studies that go beyond it. Each figure
+comes from the study that reproduces it (`crushbed study NAME`), run on the ball engine from
+seed 0 (or a few seeds where a figure averages), plus the micro-scenes of Figs. 5.7 and 5.16
+(`crushbed microscenes`). Every PNG is captioned in its title with the thesis figure it
+corresponds to; GALLERY.md lists them with their captions. (standard_*.png are the
 README's `crushbed run standard` figures, stability_*.png come from `crushbed stability`.)
 
 Fig. 7.1 (the periodic cell, the thesis's first recommendation in Ch. 7) is drawn from a real
