@@ -17,6 +17,8 @@ from crushbed.analysis.compare import (
     ks_distance,
     metrics,
     pareto,
+    seeds_status,
+    write_outputs,
 )
 from crushbed.cli.compare import main
 
@@ -40,6 +42,58 @@ def _run(force_scale=1.0, first=60.0, seed=0):
     n = np.where(disp >= first, 100 + (disp - first) // 5 * 3, 100).astype(float)
     return RunResult("x", seed, "completed", disp, force, n, first, 0.5, 4,
                      np.array([0.5, 1.0, 1.5]), 1.0, 10.0, 100)
+
+
+def _ran(seed, stopped_by="", cycles=23000):
+    r = _run(seed=seed)
+    r.status, r.stopped_by, r.cycles = ("stopped" if stopped_by else "completed"), stopped_by, \
+        cycles
+    return r
+
+
+def test_a_configuration_status_is_one_statement():
+    """Seeds that all completed, some that stopped, all that stopped: one statement each, never
+    'completed; failed ...' (which reads as both at once)."""
+    assert seeds_status([_ran(0), _ran(1), _ran(2)]) == "completed on every seed"
+    assert seeds_status([_ran(4)]) == "completed (seed 4)"
+    some = seeds_status([_ran(0), _ran(1, "wall_force", 19500), _ran(2)])
+    assert some == ("completed on 2 of 3 seeds, whose metrics these are; stopped by a "
+                    "detector: seed 1 at cycle 19500 (wall_force)")
+    none = seeds_status([_ran(0, "escape", 21530), _ran(1, "nan", 300)])
+    assert none == ("stopped on every seed by a detector: seed 0 at cycle 21530 (escape), "
+                    "seed 1 at cycle 300 (nan); no metrics")
+    # the metrics are the completed seeds' only
+    ref = [_run(), _run(seed=1)]
+    stopped = _ran(1, "wall_force", 19500)
+    stopped.force = stopped.force * 10.0
+    assert metrics([_ran(0), stopped], ref)["force"] == pytest.approx(0.0, abs=1e-12)
+
+
+def test_an_exact_zero_error_is_marked_on_the_axis_floor(tmp_path):
+    """An error of 0 has no place on a log axis: its point sits on the floor, a decade below
+    the smallest error measured, whose tick says '0 (exact)'."""
+    from crushbed.analysis.compare import _chart
+
+    def row(name, cost, err):
+        return {"config": name, "engine": "ball", "loading": "spring", "failed": 0,
+                "status": "completed (seed 0)", "seconds_per_sim_second": cost,
+                "seconds_per_cycle": cost / 100.0, **{m: err for m in METRICS}}
+
+    rows = [row("exact", 2e-3, 0.0), row("close", 3e-3, 0.02), row("far", 4e-3, 0.3)]
+    fig = _chart(rows, "near_walls", "difference", [0], {"ball": "b", "pymunk": "r"},
+                 {"kinematic": "s", "spring": "o"})
+    ax = fig.axes[0]
+    fig.canvas.draw()
+    ticks = {t.get_text(): t.get_position()[1] for t in ax.get_yticklabels() if t.get_text()}
+    assert ticks["0 (exact)"] == pytest.approx(1e-3)
+    assert ax.get_ylim()[0] < 1e-3
+    texts = {t.get_text(): t for t in ax.texts}
+    assert " 1  exact\n 2  close\n 3  far" in texts  # the key to the points' numbers
+    boxes = [texts[n].get_window_extent() for n in ("1", "2", "3")]
+    assert not any(a.overlaps(b) for i, a in enumerate(boxes) for b in boxes[i + 1:])
+    written = write_outputs({"rows": rows, "convergence": [], "seeds": [0], "end_time": 1.0,
+                             "snapshot_time": 1.0}, tmp_path)
+    assert all(p.stat().st_size > 10000 for p in written if p.suffix == ".png")
 
 
 def test_metrics_by_hand():

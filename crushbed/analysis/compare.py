@@ -115,7 +115,8 @@ def sweep() -> list[Config]:
 
 @dataclass
 class RunResult:
-    """What one configuration did on one seed, on the wall-displacement axis."""
+    """What one configuration did on one seed, on the wall-displacement axis. status:
+    "completed", or "stopped" at cycle `cycles` by the detector `stopped_by`."""
 
     config: str
     seed: int
@@ -130,6 +131,7 @@ class RunResult:
     seconds: float
     sim_time: float
     cycles: int
+    stopped_by: str = ""  # the detector's kind (crushbed.sim.checks.KINDS) when stopped
 
 
 def run_one(scene_name: str, cfg: Config, seed: int, end_time: float, snapshot_time: float,
@@ -140,7 +142,7 @@ def run_one(scene_name: str, cfg: Config, seed: int, end_time: float, snapshot_t
     scene = sim.scene
     n_end = whole_stretches(end_time, sim)
     n_snap = whole_stretches(snapshot_time, sim)
-    status = "completed"
+    status, stopped_by = "completed", ""
     forces = np.zeros(0)
     snap = Snapshots(scene, Cycles([n_snap]))
     sim.operations.writers.append(snap)
@@ -148,7 +150,7 @@ def run_one(scene_name: str, cfg: Config, seed: int, end_time: float, snapshot_t
     try:
         sim.run(n_end)
     except SimulationError as exc:
-        status = f"failed ({exc.kind}) at cycle {sim.cycle}"
+        status, stopped_by = "stopped", exc.kind
     seconds = time.perf_counter() - t
     if snap.snapshots:
         c = snap.snapshots[0].contacts
@@ -161,7 +163,7 @@ def run_one(scene_name: str, cfg: Config, seed: int, end_time: float, snapshot_t
     near, n_breaks = _near_walls(sim, h)
     return RunResult(cfg.name, seed, status, disp, h["top_force"], h["n_discs"], first, near,
                      n_breaks, forces / forces.mean() if len(forces) else forces, seconds,
-                     sim.time, sim.cycle)
+                     sim.time, sim.cycle, stopped_by)
 
 
 def at_the_same_times(scene_name: str, overrides: dict, base_dt: float) -> Simulation:
@@ -279,8 +281,24 @@ def cost(runs: list[RunResult]) -> dict:
         "seconds_per_sim_second": float(np.median([r.seconds / r.sim_time for r in ok])),
         "seconds_per_cycle": float(np.median([r.seconds / max(r.cycles, 1) for r in ok])),
         "failed": sum(r.status != "completed" for r in runs),
-        "status": "; ".join(sorted({r.status for r in runs})),
+        "status": seeds_status(runs),
     }
+
+
+def seeds_status(runs: list[RunResult]) -> str:
+    """What one configuration's runs did, as one statement over its seeds: completed on all
+    of them; completed on some, and which seeds stopped where and why (the metrics are the
+    completed seeds', `metrics`); or stopped on every one (no metrics)."""
+    stops = [r for r in runs if r.status != "completed"]
+    where = ", ".join(f"seed {r.seed} at cycle {r.cycles} ({r.stopped_by or 'stopped'})"
+                      for r in stops)
+    n, done = len(runs), len(runs) - len(stops)
+    if not stops:
+        return "completed on every seed" if n > 1 else f"completed (seed {runs[0].seed})"
+    if not done:
+        return f"stopped on every seed by a detector: {where}; no metrics"
+    return (f"completed on {done} of {n} seeds, whose metrics these are; stopped by a "
+            f"detector: {where}")
 
 
 # ----------------------------------------------------------------------------- the study
@@ -349,9 +367,6 @@ def pareto(points: list[tuple[float, float]]) -> list[int]:
 def write_outputs(result: dict, out: Path) -> list[Path]:
     """One CSV of every configuration's metrics and cost, the convergence CSV, and one chart
     (PNG) per metric: error against cost, the Pareto front marked."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     rows = result["rows"]
@@ -377,58 +392,110 @@ def write_outputs(result: dict, out: Path) -> list[Path]:
     colours = {"ball": "tab:blue", "pymunk": "tab:orange"}
     markers = {"kinematic": "s", "spring": "o"}
     for metric, meaning in METRICS.items():
-        fig = Figure(figsize=(8.5, 5.5), dpi=110)
-        FigureCanvasAgg(fig)
-        ax = fig.add_subplot(111)
-        pts = [(r["seconds_per_sim_second"], r[metric]) for r in rows]
-        front = set(pareto(pts))
-        for i, (r, (c, e)) in enumerate(zip(rows, pts, strict=True)):
-            failed = r["failed"] > 0
-            y = e if np.isfinite(e) else np.nan
-            style = {"marker": "x"} if failed else {
-                "marker": markers[r["loading"]],
-                "edgecolors": "black" if i in front else "none"}
-            ax.scatter([c], [max(y, 1e-4) if np.isfinite(y) else np.nan],
-                       color=colours[r["engine"]], s=70 if i in front else 35, linewidths=1.2,
-                       zorder=3, **style)
-            if np.isfinite(y):
-                # alternate label sides so that neighbouring points stay readable
-                # errors below the axis floor (1e-4; often exactly 0) are drawn on it and say so
-                label = r["config"] + (f" (error {y:.1g})" if y < 1e-4 else "")
-                ax.annotate(label, (c, max(y, 1e-4)), fontsize=6, color="0.25",
-                            xytext=(4, 3 if i % 2 else -8), textcoords="offset points")
-        if not any(np.isfinite(e) for _, e in pts):
-            ax.text(0.5, 0.5, "no configuration gave this metric (no breaks, or all failed)",
-                    transform=ax.transAxes, ha="center")
-            path = out / f"compare_{metric}.png"
-            fig.savefig(path)
-            written.append(path)
-            continue
-        fr = sorted((pts[i] for i in front), key=lambda p: p[0])
-        if fr:
-            ax.plot([p[0] for p in fr], [max(p[1], 1e-4) for p in fr], color="0.3", lw=1,
-                    ls="--", zorder=2, label="Pareto front")
-        ax.set_xscale("log")
-        ax.set_yscale("log")
-        ax.set_xlabel("cost: wall-clock seconds per simulated second (log)")
-        ax.set_ylabel(f"error: {meaning} (log)", fontsize=8)
-        ax.set_title(f"speed against accuracy: {metric} (seeds {result['seeds']})", fontsize=10)
-        from matplotlib.lines import Line2D
-
-        handles = [Line2D([], [], color=colours[e], marker="o", ls="none", label=e)
-                   for e in colours]
-        handles += [Line2D([], [], color="0.4", marker=markers[m], ls="none", label=m)
-                    for m in markers]
-        handles += [Line2D([], [], color="0.4", marker="x", ls="none",
-                           label="stopped by a detector"),
-                    Line2D([], [], color="0.3", ls="--", label="Pareto front (outlined)")]
-        ax.legend(handles=handles, fontsize=7, loc="best")
-        ax.grid(True, which="both", alpha=0.3)
-        fig.tight_layout()
         path = out / f"compare_{metric}.png"
-        fig.savefig(path)
+        _chart(rows, metric, meaning, result["seeds"], colours, markers).savefig(path)
         written.append(path)
     return written
+
+
+def _chart(rows: list[dict], metric: str, meaning: str, seeds, colours: dict, markers: dict):
+    """Error against cost for one metric, on log axes, the Pareto front marked. An error of
+    exactly 0 has no place on a log axis: it is drawn on the axis floor (a decade below the
+    smallest error measured) with its own marker, and said so."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    from matplotlib.lines import Line2D
+    from matplotlib.ticker import (
+        FixedLocator,
+        FuncFormatter,
+        LogLocator,
+        NullFormatter,
+        NullLocator,
+    )
+
+    from crushbed.plot import place_labels
+
+    fig = Figure(figsize=(9.0, 6.0), dpi=110)
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(111)
+    # cost in ms per simulated second (as docs/compare.md's table), so that its ticks read
+    pts = [(1e3 * r["seconds_per_sim_second"], r[metric]) for r in rows]
+    measured = [e for _, e in pts if np.isfinite(e) and e > 0]
+    if not any(np.isfinite(e) for _, e in pts):
+        ax.text(0.5, 0.5, "no configuration gave this metric (no breaks, or all failed)",
+                transform=ax.transAxes, ha="center")
+        return fig
+    floor = 10.0 ** (math.floor(math.log10(min(measured))) - 1) if measured else 1e-4
+    shown = [(c, floor if e == 0.0 else e) for c, e in pts]  # nan stays nan: not drawn
+    front = set(pareto(pts))
+    for i, (r, (c, y)) in enumerate(zip(rows, shown, strict=True)):
+        exact = pts[i][1] == 0.0
+        if r["failed"] > 0:
+            style = {"marker": "x"}
+        elif exact:
+            style = {"marker": "v", "facecolors": "none", "edgecolors": colours[r["engine"]]}
+        else:
+            style = {"marker": markers[r["loading"]],
+                     "edgecolors": "black" if i in front else "none"}
+        ax.scatter([c], [y], s=70 if i in front else 35, linewidths=1.2, zorder=3,
+                   **({"color": colours[r["engine"]]} if "facecolors" not in style else {}),
+                   **style)
+    fr = sorted((shown[i] for i in front), key=lambda p: p[0])
+    if fr:
+        ax.plot([p[0] for p in fr], [p[1] for p in fr], color="0.3", lw=1, ls="--", zorder=2)
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    finite = [y for _, y in shown if np.isfinite(y)]
+    zeros = any(e == 0.0 for _, e in pts)
+    lo = math.log10(floor / 2.0 if zeros else min(measured) / 3.0)
+    hi = math.log10(max(finite) * 2.0)
+    hi += 0.06 * (hi - lo)  # room above the highest point for its number
+    ax.set_ylim(10.0 ** lo, 10.0 ** hi)
+    top = math.ceil(hi)
+    low = round(math.log10(floor)) if zeros else math.floor(lo)
+    step = max(1, math.ceil((top - low) / 8))
+    ax.yaxis.set_major_locator(FixedLocator([10.0 ** k for k in range(low, top + 1, step)]))
+    ax.yaxis.set_minor_locator(NullLocator() if step > 1 else LogLocator(subs="auto"))
+    if zeros:
+        # the floor's tick says what is drawn there: no error at all, not 10^low
+        ax.axhline(floor, color="0.6", lw=0.8, ls=":", zorder=1)
+        decade = ax.yaxis.get_major_formatter()
+        ax.yaxis.set_major_formatter(FuncFormatter(
+            lambda v, pos: "0 (exact)" if math.isclose(v, floor) else decade(v, pos)))
+    costs = [c for c, _ in pts if np.isfinite(c) and c > 0]
+    ax.set_xlim(min(costs) / 1.15, max(costs) * 1.15)
+    nice = [m * 10.0 ** k for k in range(-3, 7) for m in (1, 1.5, 2, 3, 5, 7)]
+    ax.xaxis.set_major_locator(FixedLocator([v for v in nice
+                                             if min(costs) / 1.15 <= v <= max(costs) * 1.15]))
+    ax.xaxis.set_major_formatter(FuncFormatter(lambda v, pos: f"{v:g}"))
+    ax.xaxis.set_minor_formatter(NullFormatter())
+    ax.set_xlabel("cost: wall-clock ms per simulated second (log)")
+    ax.set_ylabel(f"error: {meaning} (log)", fontsize=8)
+    ax.set_title(f"speed against accuracy: {metric} (seeds {seeds})", fontsize=10)
+    handles = [Line2D([], [], color=colours[e], marker="o", ls="none", label=e)
+               for e in colours]
+    handles += [Line2D([], [], color="0.4", marker=markers[m], ls="none", label=m)
+                for m in markers]
+    if zeros:
+        handles.append(Line2D([], [], color="0.4", marker="v", mfc="none", ls="none",
+                              label="error 0 (exact), on the axis floor"))
+    if any(r["failed"] > 0 for r in rows):
+        handles.append(Line2D([], [], color="0.4", marker="x", ls="none",
+                              label="a seed stopped by a detector\n(the others' metrics)"))
+    handles.append(Line2D([], [], color="0.3", ls="--", label="Pareto front (outlined)"))
+    legend = ax.legend(handles=handles, fontsize=7, loc="upper left",
+                       bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
+    # the points are numbered and the numbers keyed beside the plot: the configurations
+    # cluster (pymunk's variants differ little), and names at the points would overlap
+    key = "\n".join(f"{i + 1:>2}  {r['config']}" + ("" if np.isfinite(shown[i][1]) else
+                                                     "  (no value)")
+                     for i, r in enumerate(rows))
+    ax.annotate(key, (0, 0), xycoords=legend, xytext=(0, -8), textcoords="offset points",
+                va="top", ha="left", fontsize=6.5, family="monospace", color="0.2")
+    ax.grid(True, which="both", alpha=0.3)
+    fig.tight_layout()  # makes room for the legend and the key beside the axes
+    place_labels(ax, shown, [str(i + 1) for i in range(len(rows))], fontsize=7)
+    return fig
 
 
 def smoke_compare(scene_name: str = "standard", log=print) -> dict:

@@ -50,6 +50,7 @@ __all__ = [
     "force_curve",
     "network_segments",
     "periodic_cell",
+    "place_labels",
     "shear_curve",
 ]
 
@@ -121,6 +122,64 @@ def log_labels(axis) -> None:
 
     axis.set_major_formatter(FuncFormatter(_power_of_ten))
     axis.set_minor_formatter(FuncFormatter(minor))
+
+
+def place_labels(ax, xy: Sequence[tuple[float, float]], labels: Sequence[str],
+                 fontsize: float = 6.0, color: str = "0.25") -> list:
+    """Label points (data coordinates) so that no label overlaps another label or a point:
+    each label goes to the nearest free place on rings around its point (right, left, above,
+    below, then further out, to 8 rings), one off the first ring joined to its point by a thin
+    line; where no place is free, the least crowded. Call it when the axes' scales, limits and
+    layout are final: the places are measured on the canvas. Returns the annotations."""
+    fig = ax.figure
+    renderer = fig.canvas.get_renderer()
+    box = ax.get_window_extent(renderer)
+    px = fig.dpi / 72.0  # pixels a point
+    data = np.asarray(xy, float).reshape(-1, 2)
+    with np.errstate(all="ignore"):
+        pts = ax.transData.transform(data)
+    mark = 4.0 * px  # a marker's half-size
+    taken = [(x - mark, y - mark, x + mark, y + mark) for x, y in pts if np.isfinite([x, y]).all()]
+    angles = np.radians([20, -20, 160, -160, 60, -60, 120, -120, 90, -90, 0, 180])
+
+    def crowding(b) -> float:
+        if b[0] < box.x0 or b[2] > box.x1 or b[1] < box.y0 or b[3] > box.y1:
+            return np.inf
+        return sum(max(0.0, min(b[2], t[2]) - max(b[0], t[0]))
+                   * max(0.0, min(b[3], t[3]) - max(b[1], t[1])) for t in taken)
+
+    out = []
+    for (x, y), point, label in zip(pts, data, labels, strict=True):
+        if not np.isfinite([x, y]).all():
+            continue
+        probe = ax.text(0, 0, label, fontsize=fontsize)
+        ext = probe.get_window_extent(renderer)
+        probe.remove()
+        w, h = ext.width + 2.0 * px, ext.height + 2.0 * px
+        best = None
+        for ring in range(8):
+            r = (5.0 + 9.0 * ring) * px
+            for a in angles:
+                c, s = np.cos(a), np.sin(a)
+                cx = x + r * c + np.sign(np.round(c, 6)) * w / 2.0
+                cy = y + r * s + np.sign(np.round(s, 6)) * h / 2.0
+                b = (cx - w / 2.0, cy - h / 2.0, cx + w / 2.0, cy + h / 2.0)
+                score = crowding(b)
+                if best is None or score < best[0]:
+                    best = (score, ring, cx, cy, b)
+                if score == 0.0:
+                    break
+            if best[0] == 0.0:
+                break
+        _, ring, cx, cy, b = best
+        taken.append(b)
+        line = {"arrowstyle": "-", "color": "0.6", "lw": 0.5, "shrinkA": 0, "shrinkB": 2}
+        an = ax.annotate(label, tuple(point), xytext=((cx - x) / px, (cy - y) / px),
+                         textcoords="offset points", fontsize=fontsize, color=color,
+                         ha="center", va="center", arrowprops=line if ring else None)
+        an.set_in_layout(False)
+        out.append(an)
+    return out
 
 
 def save(fig: Figure, path: str | Path, tight: bool = True) -> Path:
