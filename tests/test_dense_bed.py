@@ -214,6 +214,35 @@ def test_crushbed_bed_dense_then_run_it(tmp_path, capsys):
                  "--out", str(out), "--quiet", "--no-figures"]) == 0
 
 
+def test_the_printed_command_ends_the_packed_bed_where_the_scene_ends_its_own(tmp_path,
+                                                                              capsys):
+    """The command `crushbed bed --dense` prints starts the top wall on the packed bed and
+    runs it for the cycles that bring it to the nominal packing fraction the scene's own run
+    ends at (the standard: the wall at 275 - 0.5 * 23,000 dt = 180.85), not the scene's 23,000
+    cycles, which would drive it 94 into the packed bed (650 of its discs broke so, against
+    8 in the standard run). Run to there it breaks as few discs as the standard run does."""
+    from crushbed.build.checks import cycle_length
+
+    bed = tmp_path / "dense.csv"
+    assert main(["bed", "--dense", "0.78", "--out", str(bed)]) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    command = lines[-1].split("run it with: ")[1].split()
+    assert "94.15" in lines[1] and "0.865" in lines[1], lines[1]
+    y1 = float(command[command.index("--set") + 1].split("=")[1])
+    cycles = int(command[command.index("--cycles") + 1])
+    scene = load_scene("standard", {"bed.region": None, "bed.sizes": None,
+                                    "bed.file": str(bed), "box.y1": y1})
+    top = float(np.max(scene.bed.x[:, 1] + scene.bed.r))
+    assert 0.0 < y1 - top < 1e-3  # the wall stands on the bed
+    dt, _ = cycle_length(scene.materials, np.pi * 2000.0 * scene.bed.r**2, scene.bed.material,
+                         scene.timestep)
+    loose_end = 275.0 - 0.5 * dt * 23000
+    end = y1 - 0.5 * dt * cycles
+    assert loose_end - 0.5 * dt * scene.sample_interval < end <= loose_end
+    sim = Simulation(scene).run(cycles)
+    assert 0 < sim.n_broken < 30  # measured 10 (the standard run: 8)
+
+
 @pytest.mark.parametrize("args, says", [
     (["--dense", "0.9"], "cannot pack 100 discs to 0.9 of the region"),
     (["--dense", "1.5"], "must be in (0, 1)"),

@@ -13,12 +13,13 @@ from collections.abc import Sequence
 import numpy as np
 
 from crushbed.errors import SceneError
-from crushbed.model import Bed, Cell, Scene, Wall, disc_masses
+from crushbed.model import Bed, Cell, Material, Scene, Timestep, Wall, disc_masses
 from crushbed.physics import periodic as periodic_mod
 from crushbed.physics.contacts import overlapping_pairs
 from crushbed.physics.timestep import frac_step
 
-__all__ = ["check_bed_in_walls", "check_overlaps", "check_scales", "scene_warnings"]
+__all__ = ["check_bed_in_walls", "check_overlaps", "check_scales", "cycle_length",
+           "scene_warnings"]
 
 _DEFAULT_DISC_TOL = 0.01  # explicit beds: overlap allowed, as a fraction of the smaller radius
 
@@ -230,6 +231,24 @@ def check_overlaps_across(bed: Bed, cell: Cell, tol: float = _DEFAULT_DISC_TOL) 
 # Scales
 
 
+def cycle_length(materials: Sequence[Material], mass: np.ndarray, material: np.ndarray,
+                 timestep: Timestep) -> tuple[float, str]:
+    """The cycle length dt a bed of discs of `mass` (and `material` indices) starts at, and
+    what sets it: timestep.dt when pinned, else the FRAC rule of the lightest disc and the
+    largest body stiffness (thesis 5.2, SPEC 3; the engines' rule, physics.timestep)."""
+    if timestep.dt is not None:
+        return float(timestep.dt), f"timestep.dt = {timestep.dt:g}"
+    stiff = max(materials, key=lambda m: max(m.kn, m.ks))
+    k = max(stiff.kn, stiff.ks)
+    light = materials[int(material[int(np.argmin(mass))])]
+    with np.errstate(all="ignore"):
+        dt = frac_step(float(mass.min()), k, timestep.frac)
+    return dt, (f"timestep.frac = {timestep.frac:g}, the lightest disc's mass {mass.min():g} "
+                f"(materials.{light.name}.density = {light.density:g}) and the largest "
+                f"stiffness {k:g} (materials.{stiff.name}."
+                f"{'kn' if stiff.kn >= stiff.ks else 'ks'})")
+
+
 def check_scales(scene: Scene) -> None:
     """Check that the scene's numbers make a run that means something (thesis 3.2, SPEC 3).
 
@@ -255,19 +274,7 @@ def check_scales(scene: Scene) -> None:
             f"disc {i} (r={bed.r[i]:g}): its mass pi r^2 density = {mass[i]:g} is not a "
             f"positive finite number (materials.{m.name}.density = {m.density:g})")
     r_min = float(bed.r.min())
-    ts = scene.timestep
-    if ts.dt is not None:
-        dt, source = float(ts.dt), f"timestep.dt = {ts.dt:g}"
-    else:
-        stiff = max(mats, key=lambda m: max(m.kn, m.ks))
-        k = max(stiff.kn, stiff.ks)
-        light = mats[int(bed.material[int(np.argmin(mass))])]
-        with np.errstate(all="ignore"):
-            dt = frac_step(float(mass.min()), k, ts.frac)
-        source = (f"timestep.frac = {ts.frac:g}, the lightest disc's mass {mass.min():g} "
-                  f"(materials.{light.name}.density = {light.density:g}) and the largest "
-                  f"stiffness {k:g} (materials.{stiff.name}."
-                  f"{'kn' if stiff.kn >= stiff.ks else 'ks'})")
+    dt, source = cycle_length(mats, mass, bed.material, scene.timestep)
     if not (math.isfinite(dt) and dt > 0):
         raise SceneError(f"the step dt = {dt:g} is not a positive finite number ({source})")
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import time
 from collections.abc import Sequence
@@ -24,7 +25,10 @@ def parser() -> argparse.ArgumentParser:
                         "of placing them loose: the box keeps its floor and sides and its top "
                         "comes down to where the discs cover FRACTION of it (up to about 0.82 "
                         "for the standard sizes from 1,000 discs, 0.78 for the standard 100; "
-                        "docs/dense-beds.md). Prints the --set box.y1=... to run it with")
+                        "docs/dense-beds.md). Prints the command that runs it: the box cut "
+                        "to the bed (--set box.y1=...) and the --cycles that bring the top "
+                        "wall, starting on the bed, down to the compaction the scene's own "
+                        "run ends at")
     b.add_argument("--discs", type=common.positive_int, default=None, metavar="N",
                    help="with --dense: N discs in the scene's size proportions, the box's "
                         "width scaled with the square root of their area (a box 30x larger "
@@ -54,6 +58,8 @@ def _main(argv: Sequence[str] | None) -> int:
 
 
 def _dense(args: argparse.Namespace) -> int:
+    import numpy as np
+
     from crushbed.build.dense import pack_box
     from crushbed.build.scene import load_scene_config, material_index, write_bed_csv
     from crushbed.errors import SceneError
@@ -77,12 +83,65 @@ def _dense(args: argparse.Namespace) -> int:
     write_bed_csv(args.out, Bed(packing.x, packing.r, mat))
     sets = (f" --set box.x1={region[1]!r}" if args.discs is not None else "") + \
         f" --set box.y1={region[3]!r}"
+    gap = region[3] - float(np.max(packing.x[:, 1] + packing.r))
+    cycles, how = _cycles(cfg, packing, mat)
     print(f"crushbed: wrote {len(packing.r)} discs packed to {packing.fraction:.4f} of the box "
           f"x {x0:g}..{region[1]:.6g}, y {y0:g}..{region[3]:.6g} (seed {args.seed}, "
-          f"{packing.iterations} iterations, {seconds:.2f} s, no overlap) to {args.out}; run "
-          f"it with: crushbed run {args.scene} --bed {args.out}{sets}")
+          f"{packing.iterations} iterations, {seconds:.2f} s, no overlap) to {args.out}; its "
+          f"top wall stands on the bed, {gap:.2g} above the highest disc")
+    print(f"crushbed: {how}")
+    print(f"crushbed: run it with: crushbed run {args.scene} --bed {args.out}{sets}"
+          + (f" --cycles {cycles}" if cycles else ""))
     return 0
 
+
+def _cycles(cfg: dict, packing, material: int) -> tuple[int | None, str]:
+    """The run length for the packed bed, and why: its top wall, starting on the bed, comes
+    down to the compaction the scene's own run ends at (the same nominal packing fraction,
+    the discs' area over the box's under the wall), which its loose bed reaches only after
+    most of the run's travel (the standard's wall jams that bed near 19,000 of its 23,000
+    cycles). The scene's cycles would drive the wall that much further into the packed bed.
+    None, and what to set instead, when the scene's top wall is not driven down at one
+    speed."""
+    import numpy as np
+
+    from crushbed.build.checks import cycle_length
+    from crushbed.model import Material, Timestep, disc_masses
+
+    sc, box, sizes = cfg["scene"], cfg["box"], cfg["bed"]["sizes"]
+    steps = [s for s in cfg["loading"] if s["wall"] == "top"]
+    if len(steps) != 1 or steps[0]["cycle"] != 0 or not steps[0]["velocity"][1] < 0:
+        return None, ("the scene's top wall is not driven down at one speed from the start, "
+                      "so no run length is suggested: give --cycles for the travel you want "
+                      "(the wall starts on the bed)")
+    mats = [Material(name=n, **m) for n, m in cfg["materials"].items()]
+    mass = disc_masses(mats, packing.r, np.full(len(packing.r), material))
+    dt, _ = cycle_length(mats, mass, np.full(len(packing.r), material),
+                         Timestep(**cfg["timestep"]))
+    speed = -steps[0]["velocity"][1]
+    end = box["y1"] - speed * dt * sc["cycles"]  # where the scene's own run leaves its wall
+    area = math.pi * sum(r * r * c for r, c in sizes)
+    if not end > box["y0"] or area / ((box["x1"] - box["x0"]) * (end - box["y0"])) >= 1.0:
+        return None, (f"the scene's own run drives its top wall to y = {end:.4g}, past its "
+                      "bed: give --cycles for the travel you want (the wall starts on the bed)")
+    fraction = area / ((box["x1"] - box["x0"]) * (end - box["y0"]))
+    x0, x1, y0, y1 = packing.region
+    per_cycle = speed * dt
+    whole = f"{sc['cycles']} cycles would drive it {per_cycle * sc['cycles']:.4g}, " \
+        f"{100.0 * per_cycle * sc['cycles'] / (y1 - y0):.0f} % of the bed's height, into it"
+    if fraction <= packing.fraction:
+        return None, (f"the scene's own {sc['cycles']}-cycle run ends at a nominal packing "
+                      f"fraction of {fraction:.3f}, looser than this bed: give --cycles for the "
+                      f"travel you want (the wall starts on the bed and comes down "
+                      f"{per_cycle:.3g} a cycle; the scene's {whole})")
+    low = y0 + float(np.pi * np.sum(packing.r**2)) / (fraction * (x1 - x0))
+    every = sc["sample_interval"]
+    cycles = max(every, math.ceil((y1 - low) / per_cycle / every) * every)
+    return cycles, (
+        f"--cycles {cycles} brings the top wall, at {speed:g} a unit of time, down "
+        f"{per_cycle * cycles:.4g} to y = {y1 - per_cycle * cycles:.5g}: the nominal packing "
+        f"fraction {fraction:.3f} at which the scene's own {sc['cycles']}-cycle run ends (its "
+        f"{whole})")
 
 if __name__ == "__main__":
     sys.exit(main())
