@@ -219,8 +219,8 @@ def test_the_printed_command_ends_the_packed_bed_where_the_scene_ends_its_own(tm
     """The command `crushbed bed --dense` prints starts the top wall on the packed bed and
     runs it for the cycles that bring it to the nominal packing fraction the scene's own run
     ends at (the standard: the wall at 275 - 0.5 * 23,000 dt = 180.85), not the scene's 23,000
-    cycles, which would drive it 94 into the packed bed (650 of its discs broke so, against
-    8 in the standard run). Run to there it breaks as few discs as the standard run does."""
+    cycles, which would drive it 94 into the packed bed (650 breaks so, against 8 in the
+    standard run). Run to there it breaks as few discs as the standard run does."""
     from crushbed.build.checks import cycle_length
 
     bed = tmp_path / "dense.csv"
