@@ -44,7 +44,8 @@ def assert_same(a, b, path="scene"):
     if dataclasses.is_dataclass(a):
         assert type(a) is type(b), f"{path}: {type(a).__name__} vs {type(b).__name__}"
         for f in dataclasses.fields(a):
-            assert_same(getattr(a, f.name), getattr(b, f.name), f"{path}.{f.name}")
+            if f.compare:  # not Bed.source: how the discs were given, not which they are
+                assert_same(getattr(a, f.name), getattr(b, f.name), f"{path}.{f.name}")
     elif isinstance(a, np.ndarray):
         assert isinstance(b, np.ndarray) and a.dtype == b.dtype and a.shape == b.shape, path
         assert a.tobytes() == b.tobytes(), f"{path} differs"
@@ -398,7 +399,7 @@ def pinch_rolls() -> SceneBuilder:
             .outlet("product", (-320.0, 320.0, -320.0, -150.0), interval=25)
             .bed_from_sizes([(21.0, 3), (19.0, 5), (15.0, 20), (10.0, 22)],
                             (-205.0, 205.0, 300.0, 515.0), material="disc")
-            .top_wall("floor")
+            .top_wall("floor").open()
             .breakage(**STANDARD_BREAKAGE)
             .velocity_cap(0.0)
             .gravity(0.0, -10.0)
@@ -427,7 +428,7 @@ def roller_across() -> SceneBuilder:
             .move_wall("roller", (0.0, -1.0))
             .move_wall("roller", (1.5, -0.3), cycle=8000)
             .bed_from_sizes(STANDARD_SIZES, STANDARD_REGION, material="disc")
-            .top_wall("bottom")
+            .top_wall("bottom").open()
             .breakage(**STANDARD_BREAKAGE)
             .gravity(0.0, -10.0))
 

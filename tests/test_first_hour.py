@@ -171,16 +171,17 @@ def test_the_summary_names_what_loads_the_bed(packaged_runs, name, says):
 def test_the_break_marks_are_events_csv_s_break_cycles(tmp_path, monkeypatch):
     """A feed raises the disc count too: the marks come from events.csv, not from the
     count (pinch_rolls marked 41 checks with breaks where events.csv held 22 breaks)."""
-    from crushbed import plot
+    from crushbed.sim.painter import Painter
 
     seen = {}
-    real = plot.roller_loads
+    real = Painter.draw
 
-    def spy(*args, **kwargs):
-        seen["breaks"] = list(kwargs["breaks"])
-        return real(*args, **kwargs)
+    def spy(self, name, *args, **kwargs):
+        if name == "roller_loads":
+            seen["breaks"] = list(kwargs["breaks"])
+        return real(self, name, *args, **kwargs)
 
-    monkeypatch.setattr(plot, "roller_loads", spy)
+    monkeypatch.setattr(Painter, "draw", spy)
     out = tmp_path / "p"
     Simulation(load_scene("pinch_rolls", {"scene.cycles": 12000}), out=out, figures=True).run()
     events = read_csv(out / "events.csv")
@@ -189,6 +190,7 @@ def test_the_break_marks_are_events_csv_s_break_cycles(tmp_path, monkeypatch):
     h = read_csv(out / "history.csv")
     rises = int(np.sum(np.diff(h["n_discs"]) > 0))
     assert rises > len(set(seen["breaks"]))  # the count rose at feeds too
+    assert (out / "force_curve.png").stat().st_size > 10_000
 
 
 def test_every_run_writes_its_size_distribution(packaged_runs):

@@ -510,6 +510,12 @@ class SceneBuilder:
         self._settings["top_wall"] = name
         return self
 
+    def open(self, is_open: bool = True) -> SceneBuilder:
+        """The walls leave the bed open on purpose (a hopper, a trough): no warning that they
+        do not enclose it (the scene file's scene.open)."""
+        self._settings["open"] = bool(is_open)
+        return self
+
     # ----------------------------------------------------------------------------- build
 
     def _build_bed(self) -> tuple[Bed, bool]:

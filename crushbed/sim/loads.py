@@ -5,7 +5,7 @@ force_curve.png say what was measured, not "top-wall force" for every scene (iss
                                      ("none", None)
     summary(scene, row)              the load part of the run's last line, from a history row
     short_load(scene, row)           the same in a few characters, for the progress bar
-    load_figure(scene, columns, breaks, path)   force_curve.png for that load
+    load_figure(scene, columns, breaks, path)   force_curve.png for that load (a plot call)
 """
 
 from __future__ import annotations
@@ -88,31 +88,31 @@ def short_load(scene: Scene, row: Mapping[str, float]) -> str:
 
 
 def load_figure(scene: Scene, columns: Mapping[str, np.ndarray], breaks: Sequence[int],
-                path: Path) -> Path:
-    """force_curve.png for what loads the bed (`loaded_by`), with the disc count and the break
-    checks that broke discs (`breaks`: events.csv's cycles): the wall's force against cycles
-    (thesis Fig. 5.5), the cell's stress against its volumetric strain, or the rollers' force,
-    torque and power (and the throughput) against time; a bed nothing loads shows its kinetic
-    energy and says so."""
-    from crushbed import plot
-
+                path: Path) -> tuple[str, tuple, dict]:
+    """force_curve.png for what loads the bed (`loaded_by`), as a crushbed.plot call (name,
+    args, kwargs: sim.painter.Painter draws it), with the disc count and the break checks
+    that broke discs (`breaks`: events.csv's cycles): the wall's force against cycles (thesis
+    Fig. 5.5), the cell's stress against its volumetric strain, or the rollers' force, torque
+    and power (and the throughput) against time; a bed nothing loads shows its kinetic energy
+    and says so."""
     kind, wall = loaded_by(scene)
     name = scene.name
     if kind == "rollers":
-        return plot.roller_loads(columns, [ro.name for ro in scene.rollers], path,
-                                 title=f"{name}: the rollers' loads"
-                                       + (" and the throughput" if scene.outlets else ""),
-                                 breaks=breaks, feed=bool(scene.outlets))
+        return "roller_loads", (columns, [ro.name for ro in scene.rollers], path), dict(
+            title=f"{name}: the rollers' loads" + (" and the throughput" if scene.outlets
+                                                   else ""),
+            breaks=breaks, feed=bool(scene.outlets))
     if kind == "cell":
         cols = dict(columns, volumetric_strain=volumetric_strain(columns))
-        return plot.force_curve(cols, path, x="volumetric_strain", y="cell_syy", breaks=breaks,
-                                title=f"{name}: cell stress against volumetric strain")
+        return "force_curve", (cols, path), dict(
+            x="volumetric_strain", y="cell_syy", breaks=breaks,
+            title=f"{name}: cell stress against volumetric strain")
     if kind == "wall":
         y, label = ("top_force", None) if wall == scene.top_wall else (
             f"force_{wall}", f"Force on wall '{wall}' (force units)")
-        return plot.force_curve(columns, path, y=y, label=label, breaks=breaks,
-                                title=f"{name}: {'top-wall' if y == 'top_force' else wall} "
-                                      "force and disc count")
-    return plot.force_curve(columns, path, y="kinetic_energy", breaks=breaks,
-                            label="Kinetic energy (force*length)",
-                            title=f"{name}: nothing loads the bed; its kinetic energy")
+        return "force_curve", (columns, path), dict(
+            y=y, label=label, breaks=breaks,
+            title=f"{name}: {'top-wall' if y == 'top_force' else wall} force and disc count")
+    return "force_curve", (columns, path), dict(
+        y="kinetic_energy", breaks=breaks, label="Kinetic energy (force*length)",
+        title=f"{name}: nothing loads the bed; its kinetic energy")

@@ -85,40 +85,47 @@ def populations(scene: Scene, state: State) -> dict[str, tuple[np.ndarray, np.nd
     return out
 
 
-class SizeDistribution(Writer):
-    """psd.csv and psd.png (cumulative % passing against size, log axis) in `out` at the end of
-    each run call; `figure` False writes the table alone."""
+def rows(scene: Scene, state: State) -> tuple[list[dict], dict[str, str]]:
+    """psd.csv's rows for every population (finest class first) and its columns' units."""
+    pops = populations(scene, state)
+    edges = class_edges(np.concatenate([d for d, _, _ in pops.values()]))
+    top = max(int(g.max(initial=0)) for _, g, _ in pops.values())
+    out = [r for name, (d, g, fines) in pops.items() for r in table(name, d, g, edges, fines, top)]
+    units = dict(PSD_UNITS, **{f"count_gen{g}": "- (of generation g: 0 original or fed)"
+                               for g in range(top + 1)},
+                 **{f"area_gen{g}": "length^2" for g in range(top + 1)})
+    return out, units
 
-    def __init__(self, scene: Scene, out: Path, figure: bool = True) -> None:
+
+LABELS = {"feed": "feed (the bed at the start)", "bed": "bed at the end",
+          "discharged": "discharged product"}
+
+
+def curves(table_rows: list[dict]) -> list[tuple[str, np.ndarray, np.ndarray]]:
+    """psd.png's curves (label, class upper sizes, % passing): the bed, and the feed and the
+    discharged product where they hold discs."""
+    out = []
+    for name, label in LABELS.items():
+        mine = [r for r in table_rows if r["population"] == name]
+        if mine and (sum(r["count"] for r in mine) or name == "bed"):
+            out.append((label, np.array([r["size_upper"] for r in mine]),
+                        np.array([r["passing"] for r in mine])))
+    return out
+
+
+class SizeDistribution(Writer):
+    """psd.csv in `out` at the end of each run call (psd.png is drawn with the other figures,
+    crushbed.sim.writers.Figures)."""
+
+    def __init__(self, scene: Scene, out: Path) -> None:
         super().__init__(NEVER)
         self.scene = scene
         self.out = Path(out)
-        self.figure = figure
 
     def finish(self, state: State, status: str) -> None:
         from crushbed.sim.checkpoint import atomic
 
-        pops = populations(self.scene, state)
-        edges = class_edges(np.concatenate([d for d, _, _ in pops.values()]))
-        top = max(int(g.max(initial=0)) for _, g, _ in pops.values())
-        rows = [r for name, (d, g, fines) in pops.items()
-                for r in table(name, d, g, edges, fines, top)]
-        units = dict(PSD_UNITS, **{f"count_gen{g}": "- (of generation g: 0 original or fed)"
-                                   for g in range(top + 1)},
-                     **{f"area_gen{g}": "length^2" for g in range(top + 1)})
+        table_rows, units = rows(self.scene, state)
         with atomic(self.out / "psd.csv") as f:
-            f.write("\n".join([units_line(list(rows[0]), units), *row_lines(rows), ""]).encode())
-        if self.figure:
-            from crushbed import plot
-
-            labels = {"feed": "feed (the bed at the start)", "bed": "bed at the end",
-                      "discharged": "discharged product"}
-            curves = []
-            for name in pops:
-                mine = [r for r in rows if r["population"] == name]
-                if sum(r["count"] for r in mine) or name == "bed":
-                    curves.append((labels[name], np.array([r["size_upper"] for r in mine]),
-                                   np.array([r["passing"] for r in mine])))
-            plot.size_distribution(curves, self.out / "psd.png",
-                                   title=f"{self.scene.name}: size distribution at cycle "
-                                         f"{state.cycle}")
+            f.write("\n".join([units_line(list(table_rows[0]), units), *row_lines(table_rows),
+                               ""]).encode())

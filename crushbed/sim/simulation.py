@@ -110,8 +110,8 @@ class Simulation:
                 Checkpoints(self.out / "checkpoints", _weakly(self.save_checkpoint),
                             scene.checkpoint_interval or None),
             ]
-        if self.out is not None:  # psd.csv always, its figure with the others
-            ops.writers.append(SizeDistribution(scene, self.out, figure=figures))
+        if self.out is not None:  # psd.csv always, psd.png with the other figures
+            ops.writers.append(SizeDistribution(scene, self.out))
         if figures and self.out is not None:
             ops.writers.append(Figures(scene, self.history_writer, self.out))
         if progress:

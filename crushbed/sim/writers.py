@@ -412,32 +412,45 @@ def snapshot(state: State, top: int | None, contacts: bool = True) -> Snapshot:
 class Figures(Writer):
     """At the end of each run call: the load curve (force_curve.png: what loads the bed against
     cycles, strain or time, crushbed.sim.loads; thesis Fig. 5.5 for a box), the energy budget
-    (energy.png) and the final bed with its force network (Figs. 5.3, 5.12), bed_final.png; in
-    a periodic cell also the cell and its eight images (Fig. 7.1), cell_final.png."""
+    (energy.png), the final bed with its force network (Figs. 5.3, 5.12), bed_final.png, and
+    the size distribution (psd.png, crushbed.sim.psd); in a periodic cell also the cell and its
+    eight images (Fig. 7.1), cell_final.png.
 
-    def __init__(self, scene: Scene, history: History, out: Path) -> None:
+    They are drawn by `workers` processes started now, whose imports overlap the run
+    (crushbed.sim.painter.Painter); 0 draws them in this process."""
+
+    def __init__(self, scene: Scene, history: History, out: Path, workers: int = 2) -> None:
+        from crushbed.sim.painter import Painter
+
         super().__init__(NEVER)
         self.scene = scene
         self.history = history
         self.out = out
+        self.painter = Painter(workers)
 
     def finish(self, state: State, status: str) -> None:
-        from crushbed import plot
+        from crushbed.sim import psd
         from crushbed.sim.loads import load_figure
 
         if not self.history.rows:
             return
-        name = self.scene.name
+        name, draw = self.scene.name, self.painter.draw
         columns = self.history.columns()
-        load_figure(self.scene, columns, [e["cycle"] for e in state.records.events],
-                    self.out / "force_curve.png")
-        plot.energy_budget(columns, self.out / "energy.png",
-                           title=f"{name}: where the work put into the bed went")
+        fragment = state.records.generation > 0
         d = state.discs
-        plot.bed(d["x"], d["r"], state.walls, self.out / "bed_final.png",
-                 contacts=state.contacts, fragment=state.records.generation > 0,
-                 title=f"{name} at cycle {state.cycle}", rollers=state.rollers)
+        # the dearest first, so that the two workers finish together
+        draw("energy_budget", columns, self.out / "energy.png",
+             title=f"{name}: where the work put into the bed went")
+        load, args, kwargs = load_figure(self.scene, columns,
+                                         [e["cycle"] for e in state.records.events],
+                                         self.out / "force_curve.png")
+        draw(load, *args, **kwargs)
+        draw("size_distribution", psd.curves(psd.rows(self.scene, state)[0]),
+             self.out / "psd.png", title=f"{name}: size distribution at cycle {state.cycle}")
+        draw("bed", d["x"], d["r"], state.walls, self.out / "bed_final.png",
+             contacts=state.contacts, fragment=fragment, rollers=state.rollers,
+             title=f"{name} at cycle {state.cycle}")
         if state.cell is not None:  # the thesis's Fig. 7.1: the cell and its eight images
-            plot.periodic_cell(d["x"], d["r"], state.cell, self.out / "cell_final.png",
-                               fragment=state.records.generation > 0,
-                               title=f"{name}: the periodic cell at cycle {state.cycle}")
+            draw("periodic_cell", d["x"], d["r"], state.cell, self.out / "cell_final.png",
+                 fragment=fragment, title=f"{name}: the periodic cell at cycle {state.cycle}")
+        self.painter.wait()
