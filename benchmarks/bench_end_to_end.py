@@ -72,11 +72,13 @@ process on the same bed".
    the run makes, the scene, Simulation() (the engine built), warm_up (the compiled kernel's
    cache load), the cycle loop (the kernel's steps, and the loop's stops: state reads, checks,
    history rows), the outputs written at the end, the figures, each figure (force_curve.png,
-   energy.png, bed_final.png) drawn and saved (and drawn once more in the same process, which
-   tells matplotlib's one-time set-up from the figure's own cost), and the interpreter's exit
+   energy.png, bed_final.png, psd.png) drawn and saved (and drawn once more in the same
+   process, which tells matplotlib's one-time set-up from the figure's own cost; these runs draw
+   them in their own process, to time each, where a real run draws them in a worker process
+   started with it, crushbed.sim.painter), and the interpreter's exit
    (atexit, then the finalization: modules torn down, objects freed, numba's compiled kernel
    and matplotlib's among them). The instrumented runs time by wrapping crushbed's functions
-   from outside (nothing in crushbed/ is changed); their overhead is a few hundred calls of a
+   from outside (nothing in crushbed/ is edited); their overhead is a few hundred calls of a
    timer.
 
 The machine these figures are measured on has 2 cores shared with other work: read the
@@ -367,11 +369,13 @@ CHILD_PHASES = [
     ("finish", "finish: outputs and figures", 1),
     ("outputs", "outputs: history.csv closed, bed_final.csv, run.json, the last checkpoint, "
                 "events.csv", 2),
-    ("figures", "figures (Figures.finish)", 2),
+    ("figures", "figures (Figures.finish), drawn here in this instrumented run (a real run "
+                "draws them in a worker process started with it: crushbed.sim.painter)", 2),
     ("import plot", "import crushbed.plot (matplotlib)", 3),
     ("fig force_curve.png", "force_curve.png", 3),
     ("fig energy.png", "energy.png", 3),
     ("fig bed_final.png", "bed_final.png", 3),
+    ("fig psd.png", "psd.png", 3),
     ("main rest", "the rest of main (arguments, printing)", 0),
     ("exit", "interpreter exit (after main returned)", 0),
     ("atexit", "atexit handlers", 1),
@@ -420,7 +424,7 @@ def child_breakdown(out: str, launched: float) -> None:
     t = p()
     import crushbed.build.scene  # noqa: F401
     import crushbed.sim.simulation as simulation
-    import crushbed.sim.writers as writers  # noqa: F401
+    import crushbed.sim.writers as writers
     T["import run modules"] = p() - t
     t = p()
     import numba
@@ -492,7 +496,8 @@ def child_breakdown(out: str, launched: float) -> None:
             from crushbed import plot
             T["import plot"] = p() - t
             for fn, png in (("force_curve", "force_curve.png"),
-                            ("energy_budget", "energy.png"), ("bed", "bed_final.png")):
+                            ("energy_budget", "energy.png"), ("bed", "bed_final.png"),
+                            ("size_distribution", "psd.png")):
                 f = getattr(plot, fn)
 
                 def draw(*a, _f=f, _png=png, **k):
@@ -535,6 +540,9 @@ def child_breakdown(out: str, launched: float) -> None:
 
     Sim.state = timed_state
 
+    # the figures drawn in this process, where their timers are (Figures(workers=0))
+    figures_init = writers.Figures.__init__
+    writers.Figures.__init__ = lambda self, *a, **k: figures_init(self, *a, **{**k, "workers": 0})
     t = p()
     code = crushbed.cli.main(["run", "standard", "--no-breakage", "--out", out])
     T["main"] = p() - t
@@ -727,10 +735,9 @@ def main() -> None:
           + ("yes" if same else "NO: not the same job"))
     print("  (docs/engines.md: LAMMPS's explicit scheme carries 5-16 % less than ball at this "
           "step, the same at 2 sub-steps)")
-    figs = [f for f in ("force_curve.png", "energy.png", "bed_final.png")
-            if os.path.exists(os.path.join(work, "run_a", f))]
-    nofigs = [f for f in ("force_curve.png", "energy.png", "bed_final.png")
-              if os.path.exists(os.path.join(work, "run_b", f))]
+    pngs = ("force_curve.png", "energy.png", "bed_final.png", "psd.png")
+    figs = [f for f in pngs if os.path.exists(os.path.join(work, "run_a", f))]
+    nofigs = [f for f in pngs if os.path.exists(os.path.join(work, "run_b", f))]
     print(f"  (a) drew {', '.join(figs) or 'no figures'}; (b) drew "
           f"{', '.join(nofigs) or 'none'}")
     hist = os.path.join(work, "run_a", "history.csv")

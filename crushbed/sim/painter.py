@@ -1,9 +1,9 @@
 """A run's figures drawn in worker processes, started when the run starts (issue 22 item 10).
 
-Importing matplotlib and drawing four PNGs took 1.4-1.6 s of a 3 s `crushbed run standard`,
-one after the other, after the run. `Painter` starts its workers (fresh interpreters that import
-crushbed.plot) at once, so their imports overlap the run on the other core, and at the end the
-figures are drawn two at a time:
+Importing matplotlib (0.6-0.9 s in a fresh process here) and drawing four PNGs took 1.4-1.6 s
+of a 3 s `crushbed run standard`, after the run. `Painter` starts its workers (fresh
+interpreters that import crushbed.plot) at once, so that their imports overlap the run on
+another core, and at the end the figures are shared out among them:
 
     painter = Painter()                       # at the start of the run
     painter.draw("force_curve", columns, path, title=...)     # at the end: queued

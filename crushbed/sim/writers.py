@@ -417,16 +417,22 @@ class Figures(Writer):
     eight images (Fig. 7.1), cell_final.png.
 
     They are drawn by `workers` processes started now, whose imports overlap the run
-    (crushbed.sim.painter.Painter); 0 draws them in this process."""
+    (crushbed.sim.painter.Painter; default: 1 on a machine of 2 cores or fewer, where a second
+    worker's import slows the run as much as it saves, else 2); 0 draws them in this
+    process."""
 
-    def __init__(self, scene: Scene, history: History, out: Path, workers: int = 2) -> None:
+    def __init__(self, scene: Scene, history: History, out: Path,
+                 workers: int | None = None) -> None:
+        import os
+
         from crushbed.sim.painter import Painter
 
         super().__init__(NEVER)
         self.scene = scene
         self.history = history
         self.out = out
-        self.painter = Painter(workers)
+        self.painter = Painter(workers if workers is not None else
+                               1 if (os.cpu_count() or 1) <= 2 else 2)
 
     def finish(self, state: State, status: str) -> None:
         from crushbed.sim import psd
