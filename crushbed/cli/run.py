@@ -17,11 +17,13 @@ from crushbed.physics.failure import CRITERIA
 def parser() -> argparse.ArgumentParser:
     r = argparse.ArgumentParser(
         prog="crushbed run",
-        description="Run a scene and write history.csv, events.csv, run.json, the final bed "
-                    "and figures into --out. SCENE is 'standard' or a .toml file "
-                    "(see docs/scene-format.md).",
+        description="Run a scene and write history.csv, events.csv, psd.csv (the size "
+                    "distribution), run.json (the whole scene that ran, every output), the "
+                    "final bed, checkpoints and figures into a new folder runs/<scene>-<n>, "
+                    "or --out. SCENE is a packaged scene (standard, periodic, roller_across, "
+                    "pinch_rolls) or a .toml file (see docs/scene-format.md).",
     )
-    r.add_argument("scene", help="'standard' or a path to a scene .toml file")
+    r.add_argument("scene", help="a packaged scene's name or a path to a scene .toml file")
     r.add_argument("--out", type=Path, default=None,
                    help="output folder (default: a new runs/<scene name>-<n>); one that holds "
                         "a run is refused, unless --overwrite, or --restart from one of its own "
@@ -137,13 +139,19 @@ def run(args: argparse.Namespace) -> int:
     else:
         out, in_place = output_folder(args, scene)
     figures = not args.no_figures
-    if args.restart is not None:
-        sim = Simulation.from_checkpoint(args.restart, scene, out=out, figures=figures,
-                                         progress=not args.quiet, engine=args.engine)
-        cycles = args.cycles if args.cycles is not None else max(scene.cycles - sim.cycle, 0)
-    else:
-        sim = Simulation(scene, out=out, progress=not args.quiet, figures=figures)
-        cycles = scene.cycles
+    try:
+        if args.restart is not None:
+            sim = Simulation.from_checkpoint(args.restart, scene, out=out, figures=figures,
+                                             progress=not args.quiet, engine=args.engine)
+            cycles = (args.cycles if args.cycles is not None
+                      else max(scene.cycles - sim.cycle, 0))
+        else:
+            sim = Simulation(scene, out=out, progress=not args.quiet, figures=figures)
+            cycles = scene.cycles
+    except BaseException:
+        if args.out is None and rank == 0 and not any(out.iterdir()):
+            out.rmdir()  # the folder made for this run, which never started
+        raise
     aside = run_folder.set_aside(out, sim.cycle, len(sim.rows)) if in_place else None
     for w in sim.scene_warnings:
         print(f"crushbed: warning: {w}", file=sys.stderr)
