@@ -101,6 +101,7 @@ KINDS = {
     "c": "LAMMPS, the same law on the same bed (the wheel's lmp executable)",
     "d": "LAMMPS through the wheel's `lmp` console script (Python wrapper)",
     "e": "crushbed run standard (the README's job: breakage and figures; issue 22 item 10)",
+    "f": "(e) on the checkout given with --before (an earlier version, for before and after)",
 }
 LEAVES_OUT = [
     "the velocity cap (thesis 5.8.3: each velocity component clamped to +-v_cap)",
@@ -299,8 +300,16 @@ def fresh(folder: str) -> str:
     return folder
 
 
+#: --before's checkout (kind f), set by main
+BEFORE: str | None = None
+
+
 def run_kind(kind: str, work: str, lmp: tuple, cenv: dict) -> float:
     exe, script, lenv = lmp
+    if kind == "f":  # the same job as (e), on the earlier checkout
+        out = clear(os.path.join(work, "run_f"))
+        return timed([sys.executable, "-m", "crushbed.cli", "run", "standard", "--out", out],
+                     dict(os.environ, PYTHONPATH=BEFORE), work)
     if kind in "abe":
         out = os.path.join(work, f"run_{kind}")
         clear(out)
@@ -650,6 +659,9 @@ def main() -> None:
     ap.add_argument("--breakdown-runs", type=int, default=3,
                     help="instrumented runs of (a) for the breakdown, one after each of the "
                          "first rounds (default 3, at most --rounds; 0 skips the breakdown)")
+    ap.add_argument("--before", default=None, metavar="CHECKOUT",
+                    help="also time (e) on this checkout of an earlier version (f), in the "
+                         "same rounds: before and after from one run")
     ap.add_argument("--keep", default=None, metavar="DIR",
                     help="work in DIR and keep it (the LAMMPS input, every run's outputs)")
     ns = ap.parse_args()
@@ -660,6 +672,10 @@ def main() -> None:
     lmp = lammps_programs()
     info = write_lammps_input(os.path.join(work, "input"))
     kinds = "abcde" if lmp[1] is not None else "abce"
+    if ns.before:
+        global BEFORE
+        BEFORE = os.path.abspath(ns.before)
+        kinds += "f"
     print(f"bench_end_to_end: {os.cpu_count()} cores, shared with other work: medians of "
           f"{ns.rounds} rounds, the order alternating; each run a fresh process, wall time "
           "launch to exit")
@@ -703,6 +719,9 @@ def main() -> None:
     for k in kinds:
         rat = {"a": f"{ratio_a:.2f}", "b": f"{ratio_b:.2f}", "c": "1.00",
                "e": f"{ratio_e:.2f}"}.get(k, "-")
+        if k == "f":
+            pairs = zip(times["f"], times["c"], strict=True)
+            rat = f"{statistics.median(f / c for f, c in pairs):.2f}"
         print(f"| ({k}) {KINDS[k]} | {med[k]:.2f} | {min(times[k]):.2f}-{max(times[k]):.2f} "
               f"| {rat} |")
     print(f"ratio of the medians: (a)/(c) {med['a'] / med['c']:.2f}, (b)/(c) "
