@@ -14,6 +14,7 @@ file's error names the key with the same rule.
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Collection
 from dataclasses import MISSING, dataclass, field, fields
 from typing import Any
@@ -124,6 +125,18 @@ def setting_problem(f: Any, value: Any) -> str | None:
     return f"must be one of {', '.join(choices)}{note}; got {value!r}"
 
 
+#: What a name may hold (a wall's, roller's, material's, inlet's or outlet's): it becomes a
+#: CSV column (force_<wall>, roller_<name>_fx) and a key, so letters, digits, _ and - only.
+NAME = re.compile(r"[A-Za-z0-9_-]+")
+
+
+def check_name(name: Any, what: str) -> None:
+    """SceneError unless `name` is a NAME (`what`: "wall", "roller", ...)."""
+    if not isinstance(name, str) or not NAME.fullmatch(name):
+        raise SceneError(f"{what} name {name!r}: use letters, digits, '_' and '-' only (it "
+                         "names CSV columns and keys)")
+
+
 def check_settings(obj: Any, where: str) -> None:
     """Check every setting field of the dataclass `obj` (`setting`); raise SceneError naming
     `where` and the field, e.g. "timestep frac must be in (0, 1], got 1.5"."""
@@ -155,6 +168,7 @@ class Material:
     density: float = setting(2000.0, range=POSITIVE_FINITE)
 
     def __post_init__(self) -> None:
+        check_name(self.name, "material")
         check_settings(self, f"material {self.name!r}: ")
 
 
@@ -194,6 +208,7 @@ class Wall:
     def __post_init__(self) -> None:
         self.point = np.asarray(self.point, dtype=float).reshape(2)
         self.velocity = np.asarray(self.velocity, dtype=float).reshape(2)
+        check_name(self.name, "wall")
         check_settings(self, f"wall {self.name!r}: ")
 
     @property
@@ -499,6 +514,7 @@ class Roller:
         self.centre = np.asarray(self.centre, dtype=float).reshape(2)
         self.velocity = np.asarray(self.velocity, dtype=float).reshape(2)
         self.force = np.asarray(self.force, dtype=float).reshape(2)
+        check_name(self.name, "roller")
         check_settings(self, f"roller {self.name!r}: ")
         for key in ("centre", "velocity", "force"):
             if not np.all(np.isfinite(getattr(self, key))):
@@ -521,6 +537,10 @@ def _region(value, what: str) -> tuple[float, float, float, float]:
         raise SceneError(f"{what}: region must be [x0, x1, y0, y1] with x1 > x0 and y1 > y0, "
                          f"got {list(out)}")
     return out
+
+
+#: The densest packing of equal discs in the plane, hexagonal: pi / (2 sqrt 3).
+HEXAGONAL = math.pi / (2.0 * math.sqrt(3.0))
 
 
 @dataclass
@@ -548,6 +568,7 @@ class Inlet:
     stop: int = setting(-1, range=at_least(-1), note="-1: never")
 
     def __post_init__(self) -> None:
+        check_name(self.name, "inlet")
         self.region = _region(self.region, f"inlet {self.name!r}")
         self.velocity = np.asarray(self.velocity, dtype=float).reshape(2)
         check_settings(self, f"inlet {self.name!r}: ")
@@ -562,6 +583,23 @@ class Inlet:
                              f"its region {x1 - x0:g} x {y1 - y0:g}")
         if not np.all(np.isfinite(self.velocity)):
             raise SceneError(f"inlet {self.name!r}: velocity must be finite")
+        if 0 <= self.stop < self.start:
+            raise SceneError(f"inlet {self.name!r}: stop (cycle {self.stop}) is before start "
+                             f"(cycle {self.start}): it would never feed")
+
+    def area(self) -> float:
+        """The region's area."""
+        x0, x1, y0, y1 = self.region
+        return (x1 - x0) * (y1 - y0)
+
+    def mean_disc_area(self) -> float:
+        """The mean area of a fed disc (the sizes' shares by count)."""
+        return float(np.sum(self.weights() * np.pi * self.radii() ** 2))
+
+    def most_discs(self) -> int:
+        """The most discs the region could hold: its area at the densest packing of equal
+        discs (hexagonal, pi / (2 sqrt 3) = 0.907) in discs of its smallest size."""
+        return int(HEXAGONAL * self.area() / (np.pi * float(self.radii().min()) ** 2))
 
     def radii(self) -> np.ndarray:
         """The sizes' radii."""
@@ -584,6 +622,7 @@ class Outlet:
 
     def __post_init__(self) -> None:
         self.region = _region(self.region, f"outlet {self.name!r}")
+        check_name(self.name, "outlet")
         check_settings(self, f"outlet {self.name!r}: ")
 
 

@@ -13,7 +13,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from crushbed.errors import SceneError
-from crushbed.model import Bed, Cell, Material, Scene, Timestep, Wall, disc_masses
+from crushbed.model import HEXAGONAL, Bed, Cell, Material, Scene, Timestep, Wall, disc_masses
 from crushbed.physics import periodic as periodic_mod
 from crushbed.physics.contacts import overlapping_pairs
 from crushbed.physics.timestep import frac_step
@@ -313,6 +313,8 @@ def check_scales(scene: Scene) -> None:
             f"disc {fast} starts at speed {speed[fast]:g}: {speed[fast] * dt:g} in one step of "
             f"dt = {dt:g}, more than half the smallest disc radius ({r_min:g})")
 
+    check_feeds(scene, dt, r_min)
+
     moved = max([fall, *travel.values()])
     if moves and moved < 1e-6 * r_min:
         raise SceneError(
@@ -320,6 +322,62 @@ def check_scales(scene: Scene) -> None:
             f"travel at most {max(travel.values(), default=0.0):g} and gravity moves a disc "
             f"{fall:g}, less than a millionth of the smallest radius ({r_min:g}); dt comes "
             f"from {source}")
+
+
+#: The most discs one feed may add at once (placing each costs up to 200 tries).
+MAX_FEED = 100_000
+
+
+def check_feeds(scene: Scene, dt: float, r_min: float) -> None:
+    """What can be known of each inlet before the run (issue 23): a rate whose feed asks for
+    more disc area than the region holds at the densest packing, or a feed of more than
+    MAX_FEED discs at once, is refused (the run would try to place discs that cannot fit); so
+    are a region outside the walls' extent (its discs would leave the box) or reached into by
+    a roller, and a velocity that carries a fed disc more than half the smallest radius in a
+    step (as for loading steps)."""
+    walls = scene.walls
+    ends = (np.array([p for w in walls for p in (w.point, w.point + w.length * w.direction)])
+            if walls else None)
+    for inlet in scene.inlets:
+        name = f"inlet {inlet.name!r}"
+        x0, x1, y0, y1 = inlet.region
+        mean, area = inlet.mean_disc_area(), inlet.area()
+        if inlet.rate > 0:
+            per = inlet.rate * inlet.interval * dt
+            most = inlet.most_discs() * float(np.pi * inlet.radii().min() ** 2) / mean
+            if per > most:
+                raise SceneError(
+                    f"{name}: its rate of {inlet.rate:g} discs per unit time asks for {per:.3g} "
+                    f"discs at each feed (every {inlet.interval} cycles of dt = {dt:.4g}), "
+                    f"{per * mean:.3g} of disc area where its region holds {HEXAGONAL * area:.3g}"
+                    f" at the densest packing: at most {most / (inlet.interval * dt):.3g} "
+                    "discs per unit time")
+        else:
+            per = inlet.fill * area / mean
+        if per > MAX_FEED:
+            raise SceneError(
+                f"{name}: a feed would add {per:.3g} discs at once (region {x1 - x0:g} x "
+                f"{y1 - y0:g}, mean disc area {mean:.3g}); at most {MAX_FEED:,}: larger sizes, "
+                "a smaller region or a lower rate")
+        speed = math.hypot(*inlet.velocity)
+        smallest = min(r_min, float(inlet.radii().min()))
+        if speed * dt > 0.5 * smallest:
+            raise SceneError(
+                f"{name}: its velocity {inlet.velocity.tolist()} carries a fed disc "
+                f"{speed * dt:g} in one step of dt = {dt:.4g}, more than half the smallest "
+                f"radius ({smallest:g}): at most {0.5 * smallest / dt:.3g} length/time")
+        if ends is not None:
+            lo, hi = ends.min(axis=0), ends.max(axis=0)
+            if x0 < lo[0] or x1 > hi[0] or y0 < lo[1] or y1 > hi[1]:
+                raise SceneError(
+                    f"{name}: its region [{x0:g}, {x1:g}] x [{y0:g}, {y1:g}] is not inside "
+                    f"the walls' extent [{lo[0]:g}, {hi[0]:g}] x [{lo[1]:g}, {hi[1]:g}]: its "
+                    "discs would leave the box")
+        for ro in scene.rollers:
+            near = np.clip(ro.centre, [x0, y0], [x1, y1])
+            if math.hypot(*(near - ro.centre)) < ro.radius:
+                raise SceneError(f"{name}: roller {ro.name!r} reaches into its region: keep "
+                                 "the region clear of the rollers")
 
 
 # ---------------------------------------------------------------------------------------------

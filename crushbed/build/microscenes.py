@@ -78,7 +78,7 @@ def three_discs_scene(friction: float = 1.0, top_friction: float | None = None,
     b = _micro("three_discs", kn, friction)
     top = "disc"
     if top_friction is not None:
-        top = "top disc"
+        top = "top_disc"
         b.material(top, kn, friction=top_friction, cohesion=0.0, density=1.0)
     return (
         b.floor(0.0, -50.0, 50.0, material="disc")

@@ -172,7 +172,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"crushbed: {scene.name}, engine {sim.engine.name}{loading}, {sim.engine.n} "
               f"discs, dt = {sim.engine.dt:.4g}, {cycles} cycles -> {out}", flush=True)
     sim.run(cycles)
-    for w in sim.engine.warnings + sim.budget_warnings():
+    for w in sim.run_warnings():
         print(f"crushbed: warning: {w}", file=sys.stderr)
     if not args.quiet:
         print(f"crushbed: done in {sim.wall_seconds:.2f} s: cycle {sim.cycle}, "

@@ -6,6 +6,7 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import json
+import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -43,6 +44,9 @@ class Checkpoint:
             None: the checkpoint writes them beside itself.
         scene: the scene summary of the run that wrote it (for reading, not for restoring).
         path: where it was read from (no suffix), for messages; None if it was not read.
+        feed: what the inlets carry from feed to feed: {"rng": their random stream's state,
+            "inlets": [{"owed": discs a rate still owes, "last_time": the last feed's time or
+            None}, one per inlet]}; None without inlets (and in checkpoints from before).
     """
 
     engine: str
@@ -55,6 +59,7 @@ class Checkpoint:
     scene: dict
     history: Path | None = None
     path: Path | None = None
+    feed: dict | None = None
 
     def where(self, suffix: str) -> str:
         """Its file with `suffix` (".npz", ".json"), for messages."""
@@ -90,6 +95,7 @@ def save(path: str | Path, ck: Checkpoint) -> Path:
         "n_discharged": rec.n_discharged,
         "discharges": rec.discharges,
         "rng": ck.rng,
+        **({"feed": ck.feed} if ck.feed is not None else {}),
         "history": _save_history(path, ck),
         "events": rec.events,
         "scene": ck.scene,
@@ -245,6 +251,7 @@ def check(meta: dict, arrays: dict[str, np.ndarray], path: str | Path = "?",
     discharges = m.records("discharges", required=DISCHARGE_UNITS, optional=True) or []
     rng = m.get("rng", (dict,))
     check_rng(rng, f"{js}: key 'rng'")
+    feed = _check_feed(m.get("feed", (dict,), optional=True), f"{js}: key 'feed'")
     events = m.records("events", required=EVENT_UNITS)
     rows = m.records("rows", optional=True) if fmt == 1 else _load_history(path, m)
     summary = m.get("scene", (dict,), optional=True, default={})
@@ -283,7 +290,34 @@ def check(meta: dict, arrays: dict[str, np.ndarray], path: str | Path = "?",
                       breakage_energy=breakage_energy, fines_energy=fines_energy,
                       parent=parent, feed_energy=feed_energy, n_fed=n_fed,
                       n_discharged=n_discharged, discharges=list(discharges))
-    return Checkpoint(engine, state, cycle, time, records, rng, rows, summary, path=path)
+    return Checkpoint(engine, state, cycle, time, records, rng, rows, summary, path=path,
+                      feed=feed)
+
+
+def _check_feed(feed, where: str) -> dict | None:
+    """The checkpoint's feed state (Checkpoint.feed) checked: a random stream's state, and per
+    inlet a finite owed count >= 0 and a last feed time that is None or finite and >= 0."""
+    if feed is None:
+        return None
+    if set(feed) != {"rng", "inlets"} or not isinstance(feed["inlets"], list):
+        raise SceneError(f"{where}: expected {{rng: a state, inlets: [...]}}, got "
+                         f"{_show(feed)}")
+    check_rng(feed["rng"], f"{where}.rng")
+    for k, inlet in enumerate(feed["inlets"]):
+        at = f"{where}.inlets[{k}]"
+        if not isinstance(inlet, dict) or set(inlet) != {"owed", "last_time"}:
+            raise SceneError(f"{at}: expected {{owed, last_time}}, got {_show(inlet)}")
+        owed, last = inlet["owed"], inlet["last_time"]
+        if not (_is_real(owed) and math.isfinite(owed) and owed >= 0):
+            raise SceneError(f"{at}.owed: expected a finite number >= 0, got {_show(owed)}")
+        if last is not None and not (_is_real(last) and math.isfinite(last) and last >= 0):
+            raise SceneError(f"{at}.last_time: expected null or a finite number >= 0, got "
+                             f"{_show(last)}")
+    return feed
+
+
+def _is_real(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
 def _same_walls_and_materials(summary: dict, scene: Scene, where: str) -> None:

@@ -26,6 +26,8 @@ from crushbed.sim.writers import RecordRows
 
 #: random places a fed disc tries before it waits for the next feed
 TRIES = 200
+#: discs in a row that find no room before a feed stops (the region is full for now)
+MISSES = 10
 
 
 def _energy(engine) -> float:
@@ -55,6 +57,16 @@ class Feed(Updater):
         self.scene, self.inlet, self.rng = scene, inlet, rng
         self.owed = 0.0  # discs a rate owes, carried to the next feed
         self.last_time: float | None = None
+        self.most = inlet.most_discs()  # the most one feed could ever place
+        self.warnings: list[str] = []  # said once: the feed cannot keep up with its rate
+
+    def state(self) -> dict:
+        """What this feed carries from one feed to the next (a checkpoint's)."""
+        return {"owed": self.owed, "last_time": self.last_time}
+
+    def restore(self, state: dict) -> None:
+        """Continue from `state` (a checkpoint's `state()`, checked by its loader)."""
+        self.owed, self.last_time = float(state["owed"]), state["last_time"]
 
     def update(self, state: State, engine) -> bool:
         inlet = self.inlet
@@ -72,11 +84,15 @@ class Feed(Updater):
             have = float(np.sum(np.pi * d["r"][_inside(d["x"], inlet.region)] ** 2))
             mean = float(np.sum(inlet.weights() * np.pi * inlet.radii() ** 2))
             want = max(0, math.ceil((inlet.fill * (x1 - x0) * (y1 - y0) - have) / mean))
+        want = min(want, self.most)
         if want == 0:
             return False
         x, r = self._place(want, d["x"], d["r"], state)
         if inlet.rate > 0:
-            self.owed -= len(r)  # what found no room stays owed
+            self.owed -= len(r)  # what found no room stays owed, up to one region's worth
+            if self.owed > self.most:
+                self._cannot_keep_up(state)
+                self.owed = float(self.most)
         if len(r) == 0:
             return False
         rec = state.records
@@ -94,36 +110,63 @@ class Feed(Updater):
         rec.n_fed += m
         return True
 
+    def _cannot_keep_up(self, state: State) -> None:
+        if self.warnings:
+            return
+        inlet = self.inlet
+        self.warnings.append(
+            f"inlet {inlet.name!r} cannot keep up with its rate of {inlet.rate:g} discs per "
+            f"unit time: by cycle {state.cycle} {self.owed:.0f} discs were waiting for room in "
+            f"its region (fed {state.records.n_fed} so far); what it owes is capped at what "
+            f"the region holds ({self.most}), so the feed is set by the room the bed leaves, "
+            "not by the rate")
+
     def _place(self, want: int, x: np.ndarray, r: np.ndarray, state: State):
         """Up to `want` new discs at random in the region, clear of every disc (the new ones
-        too), wall and roller."""
+        too), wall and roller; MISSES discs in a row that find no room in TRIES tries each end
+        the feed (the region is full for now), so that its work is bounded.
+
+        Each disc's TRIES places are drawn at once and judged together; the random stream is
+        then set back to just after the place taken, so it is the one the same tries made one
+        at a time would leave (two draws a place: numpy's uniform takes one 64-bit output a
+        double)."""
         inlet = self.inlet
         x0, x1, y0, y1 = inlet.region
         radii, weights = inlet.radii(), inlet.weights()
         pad = 2.0 * float(radii.max())
         near = np.flatnonzero((x[:, 0] + r > x0 - pad) & (x[:, 0] - r < x1 + pad)
                               & (x[:, 1] + r > y0 - pad) & (x[:, 1] - r < y1 + pad))
-        px, pr = list(x[near]), list(r[near])
-        out_x, out_r = [], []
+        px, pr = x[near], r[near]
         walls = state.walls
-        rollers = state.rollers
+        rollers = [(np.array([ro["x"], ro["y"]]), ro["radius"]) for ro in state.rollers]
+        bits = self.rng.bit_generator
+        out_x, out_r = [], []
+        missed = 0
         for _ in range(want):
             rad = float(self.rng.choice(radii, p=weights))
-            for _ in range(TRIES):
-                c = np.array([self.rng.uniform(x0 + rad, x1 - rad),
-                              self.rng.uniform(y0 + rad, y1 - rad)])
-                if px and np.any(np.hypot(*(np.asarray(px) - c).T) < np.asarray(pr) + rad):
-                    continue
-                if any(float(np.hypot(*segment_offsets(c, a, b)[0])) < rad for a, b in walls):
-                    continue
-                if any(math.hypot(c[0] - ro["x"], c[1] - ro["y"]) < ro["radius"] + rad
-                       for ro in rollers):
-                    continue
-                px.append(c)
-                pr.append(rad)
-                out_x.append(c)
-                out_r.append(rad)
-                break
+            before = bits.state
+            c = self.rng.uniform([x0 + rad, y0 + rad], [x1 - rad, y1 - rad], size=(TRIES, 2))
+            free = np.ones(TRIES, bool)
+            if len(pr):
+                gap = np.hypot(c[:, None, 0] - px[None, :, 0], c[:, None, 1] - px[None, :, 1])
+                free &= ~np.any(gap < pr[None, :] + rad, axis=1)
+            for a, b in walls:
+                free &= np.hypot(*segment_offsets(c, a, b).T) >= rad
+            for centre, radius in rollers:
+                free &= np.hypot(*(c - centre).T) >= radius + rad
+            hit = np.flatnonzero(free)
+            if len(hit) == 0:
+                missed += 1
+                if missed == MISSES:
+                    break
+                continue
+            missed = 0
+            k = int(hit[0])
+            bits.state = before
+            bits.advance(2 * (k + 1))
+            px, pr = np.vstack([px, c[k]]), np.append(pr, rad)
+            out_x.append(c[k])
+            out_r.append(rad)
         return np.array(out_x).reshape(-1, 2), np.array(out_r)
 
 

@@ -31,7 +31,9 @@ ASIDE = "before_restart_"
 
 
 def new_folder(root: Path, name: str) -> Path:
-    """`root`/`name`-n for the first n >= 1 that no folder has, made now."""
+    """`root`/`name`-n for the first n >= 1 that no folder has, made now (a name's characters
+    other than letters, digits, '_', '.' and '-' made '_', so it stays one folder in root)."""
+    name = re.sub(r"[^A-Za-z0-9_.-]", "_", name).lstrip(".") or "scene"
     root = Path(root)
     root.mkdir(parents=True, exist_ok=True)
     pattern = re.compile(re.escape(name) + r"-(\d+)")

@@ -94,8 +94,9 @@ class Simulation:
                        WallForceCheck(scene, (breakage or self.history_writer).trigger)]
         ops.updaters += [self.loading] + ([breakage] if breakage else [])
         # the charge fed in and the product taken out (their own random stream)
-        feed_rng = np.random.default_rng([scene.seed, 2])
-        ops.updaters += [Feed(scene, inlet, feed_rng) for inlet in scene.inlets]
+        self.feed_rng = np.random.default_rng([scene.seed, 2])
+        self.feeds = [Feed(scene, inlet, self.feed_rng) for inlet in scene.inlets]
+        ops.updaters += self.feeds
         ops.updaters += [Discharge(outlet, k) for k, outlet in enumerate(scene.outlets)]
         if self.out is not None:
             self.out.mkdir(parents=True, exist_ok=True)
@@ -318,6 +319,12 @@ class Simulation:
         generation (0 = original disc), disc_id and strength. `crushbed run --bed` reads it."""
         return write_bed(path, self.state({"discs"}), [m.name for m in self.scene.materials])
 
+    def run_warnings(self) -> list[str]:
+        """What the run found doubtful by now: the engine's, an inlet that cannot keep up with
+        its rate, and the budget's (`budget_warnings`); the scene's are `scene_warnings`."""
+        return [*self.engine.warnings, *(w for f in self.feeds for w in f.warnings),
+                *self.budget_warnings()]
+
     def budget_warnings(self) -> list[str]:
         """Where the velocity cap or global damping took more than 5 % of the work put in by
         now (crushbed.sim.history.numerical_losses)."""
@@ -333,7 +340,7 @@ class Simulation:
             "wall_seconds": self.wall_seconds,
             "n_discs": self.engine.n,
             "n_broken": self.records.n_broken,
-            "warnings": [*self.scene_warnings, *self.engine.warnings, *self.budget_warnings()],
+            "warnings": [*self.scene_warnings, *self.run_warnings()],
             # the whole scene, as a scene file's keys: parse_scene(run.json's "scene") runs it
             # again (crushbed.build.scene.scene_data); the bed's counts by radius beside it
             "scene": scene_data(self.scene),
@@ -351,7 +358,9 @@ class Simulation:
         return ckpt.save(path, ckpt.Checkpoint(
             self.engine.name, self.engine.get_state(), self.cycle, self.time, self.records,
             self.rng.bit_generator.state, self.rows, scene_summary(self.scene),
-            self.out / "history.csv" if self.history_writer.out is not None else None))
+            self.out / "history.csv" if self.history_writer.out is not None else None,
+            feed={"rng": self.feed_rng.bit_generator.state,
+                  "inlets": [f.state() for f in self.feeds]} if self.feeds else None))
 
     @classmethod
     def from_checkpoint(cls, path: str | Path, scene: Scene, out: str | Path | None = None,
@@ -379,6 +388,7 @@ class Simulation:
                               "bed": f"the checkpoint's {sim.engine.n} discs (the scene's "
                                      "[bed] is not used)"}
         ckpt.restore_rng(sim.rng, ck)
+        sim._restore_feed(ck)
         sim.history_writer.rows = ck.rows
         if sim.engine.name != ck.engine:
             sim.history_writer.engine_changed(sim.state({"energy"}))
@@ -388,6 +398,23 @@ class Simulation:
             sim.records.strength = scene.breakage.strength.sample(
                 2.0 * sim.engine.discs()["r"], sim.rng)
         return sim
+
+
+    def _restore_feed(self, ck: ckpt.Checkpoint) -> None:
+        """The inlets go on where the checkpoint's left off: their random stream, what each
+        rate still owes and when each last fed. A scene with other inlets than the checkpoint's
+        run starts their feed afresh, and run.json's restarted_from says so."""
+        if not self.feeds:
+            return
+        saved = ck.feed["inlets"] if ck.feed is not None else []
+        if len(saved) != len(self.feeds):
+            self.restarted_from["feed"] = (
+                f"the scene's {len(self.feeds)} inlet(s) start their feed afresh (the "
+                f"checkpoint's run had {len(saved)})")
+            return
+        self.feed_rng.bit_generator.state = ck.feed["rng"]
+        for feed, state in zip(self.feeds, saved, strict=True):
+            feed.restore(state)
 
 
 @contextlib.contextmanager
