@@ -386,11 +386,18 @@ def check_feeds(scene: Scene, dt: float, r_min: float) -> None:
 
 def scene_warnings(scene: Scene) -> list[str]:
     """What is doubtful in the scene but may be meant; run.json records these and `crushbed
-    run` prints them before the run. Today: walls that leave the bed open (a box with a side
+    run` prints them before the run: walls that leave the bed open (a box with a side
     missing), named by the gap a disc can see out through, unless the scene says it is open on
-    purpose (scene.open)."""
+    purpose (scene.open); an outlet that overlaps an inlet."""
     gap = None if scene.open else open_gap(scene.walls, scene.bed.x)
-    return [] if gap is None else [gap]
+    said = [] if gap is None else [gap]
+    for outlet in scene.outlets:  # a product taken out where the charge comes in
+        for inlet in scene.inlets:
+            (a0, a1, b0, b1), (c0, c1, d0, d1) = outlet.region, inlet.region
+            if a0 < c1 and c0 < a1 and b0 < d1 and d0 < b1:
+                said.append(f"outlet {outlet.name!r} overlaps inlet {inlet.name!r}: what is "
+                            "fed there can be taken out before it reaches the bed")
+    return said
 
 
 _RAYS = 16  # directions looked along from each disc
