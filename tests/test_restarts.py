@@ -6,7 +6,9 @@ the checkpoint."""
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
+import numpy as np
 import pytest
 
 from crushbed.cli import main
@@ -36,3 +38,118 @@ def test_a_restart_gives_the_uninterrupted_runs_outputs_byte_for_byte(tmp_path, 
     final = f"cycle_{cycles:07d}.npz"
     assert (part / "checkpoints" / final).read_bytes() == (
         whole / "checkpoints" / final).read_bytes()
+
+
+# ------------------------------------------------------------------ rollers across engines
+def _roller_rows(path):
+    from crushbed.sim.history import read_csv
+
+    h = read_csv(path)
+    return {int(c): (x, y) for c, x, y in zip(h["cycle"], h["roller_roller_x"],
+                                              h["roller_roller_y"], strict=True)}
+
+
+@pytest.mark.parametrize("first, then", [("pymunk", "ball"), ("ball", "pymunk")])
+def test_a_roller_goes_on_where_it_was_on_the_other_engine(tmp_path, first, then):
+    """Issue 23 rows 4 and 5: a pymunk checkpoint continued on ball put the roller back at its
+    scene start; a ball one was refused by pymunk ("array 'engine/roller_state' is
+    missing"). The roller is driven at (1.5, -0.3) from cycle 1000: after the restart it
+    goes on from where it was, at that drive, on either engine."""
+    args = ["run", "roller_across", "--no-figures", "--quiet", "--set", "loading.1.cycle=1000"]
+    a, b = tmp_path / "a", tmp_path / "b"
+    assert main([*args, "--engine", first, "--cycles", "2000", "--checkpoint-every", "2000",
+                 "--out", str(a)]) == 0
+    assert main([*args, "--engine", then, "--restart",
+                 str(a / "checkpoints" / "cycle_0002000"), "--cycles", "500",
+                 "--out", str(b)]) == 0
+    before, after = _roller_rows(a / "history.csv"), _roller_rows(b / "history.csv")
+    assert after[2000] == before[2000]
+    dt = json.loads((b / "run.json").read_text())["engine"]["dt"]
+    moved = np.subtract(after[2500], after[2000])
+    np.testing.assert_allclose(moved, np.array([1.5, -0.3]) * 500 * dt, rtol=1e-9)
+
+
+def test_a_restart_applies_a_changed_roller_and_says_so(tmp_path):
+    """Issue 23 row 6: --set roller.0.spin (or radius) on a restart was silently ignored."""
+    a, b = tmp_path / "a", tmp_path / "b"
+    args = ["run", "pinch_rolls", "--no-figures", "--quiet"]
+    assert main([*args, "--cycles", "1000", "--checkpoint-every", "1000", "--out", str(a)]) == 0
+    assert main([*args, "--restart", str(a / "checkpoints" / "cycle_0001000"), "--cycles",
+                 "200", "--set", "roller.0.spin=-0.05", "--set", "roller.1.radius=90.0",
+                 "--out", str(b)]) == 0
+    info = json.loads((b / "run.json").read_text())
+    assert info["restarted_from"]["changed"] == [
+        "roller 'left_roll' spin: -0.02 -> -0.05", "roller 'right_roll' radius: 100 -> 90"]
+    from crushbed.sim.history import read_csv
+
+    h = read_csv(b / "history.csv")
+    assert h["roller_left_roll_spin"][-1] == -0.05 and h["roller_right_roll_spin"][-1] == 0.02
+
+
+def test_a_restart_with_other_rollers_is_refused(tmp_path, capsys):
+    a = tmp_path / "a"
+    assert main(["run", "pinch_rolls", "--no-figures", "--quiet", "--cycles", "200",
+                 "--out", str(a)]) == 0
+    capsys.readouterr()
+    ck = a / "checkpoints" / "cycle_0000200"
+    assert main(["run", "pinch_rolls", "--quiet", "--restart", str(ck), "--cycles", "10",
+                 "--set", 'roller.1.name="third"', "--out", str(tmp_path / "b")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "whose rollers are left_roll, right_roll (here left_roll, third)" \
+        in err[0]
+
+
+# ------------------------------------------------------------------ nonsense in a checkpoint
+def _broken(tmp_path, scene: str, cycles: int, change) -> Path:
+    """A checkpoint of `scene` after `cycles` cycles with `change(arrays, meta)` applied."""
+    out = tmp_path / "src"
+    assert main(["run", scene, "--no-figures", "--quiet", "--cycles", str(cycles),
+                 "--out", str(out)]) == 0
+    ck = out / "checkpoints" / f"cycle_{cycles:07d}"
+    with np.load(ck.with_suffix(".npz")) as z:
+        arrays = {k: z[k].copy() for k in z.files}
+    meta = json.loads(ck.with_suffix(".json").read_text())
+    change(arrays, meta)
+    np.savez(ck.with_suffix(".npz"), **arrays)
+    ck.with_suffix(".json").write_text(json.dumps(meta))
+    return ck
+
+
+def _rol(col, value):
+    from crushbed.engines.ball import roller_kernel as rk
+
+    def change(arrays, meta):
+        arrays["engine/rol"][0, getattr(rk, col)] = value
+    return change
+
+
+@pytest.mark.parametrize("scene, change, says", [
+    ("pinch_rolls", _rol("KN", -1.5e9), "array 'engine/rol': roller 0's kn is -1500000000.0"),
+    ("pinch_rolls", _rol("INERTIA", -1.0), "roller 0's moment of inertia is -1.0, not > 0"),
+    ("pinch_rolls", _rol("MASS", 0.0), "roller 0's mass is 0.0, not > 0"),
+    ("pinch_rolls", _rol("FREE_TURN", 7.0), "roller 0's rotate flag is 7.0, not 0"),
+    ("pinch_rolls", _rol("CX", np.nan), "array 'engine/rol'"),
+    ("periodic", lambda a, m: a["engine/x"].__setitem__((0, 0), 1e6),
+     "array 'engine/x': disc 0 at x = 1000000.0 is outside the periodic cell"),
+    ("pinch_rolls", lambda a, m: a.__setitem__("sim/parent", a["sim/disc_id"].copy()),
+     "array 'sim/parent': disc 0 (id 0) has parent 0, not an older disc"),
+    ("pinch_rolls", lambda a, m: m["discharges"][0].__setitem__("r", float("nan")),
+     "key 'discharges': entry 0: 'r' is float nan, not a finite number"),
+    ("pinch_rolls", lambda a, m: m["discharges"][0].__setitem__("outlet", 3),
+     "key 'discharges': entry 0: radius"),
+    ("pinch_rolls", lambda a, m: m["feed"]["inlets"][0].__setitem__("owed", -4.0),
+     "key 'feed'.inlets[0].owed: expected a finite number >= 0, got float -4.0"),
+])
+def test_a_checkpoint_with_nonsense_in_the_new_arrays_is_refused(tmp_path, capsys, scene,
+                                                                 change, says):
+    """Issue 23 rows 7 and 8: a roller's stiffness -1.5e9 crashed (ZeroDivisionError);
+    inertia -1, mass 0, a mode flag 7, a disc at x = 1e6 in a periodic cell, every parent its
+    own id, a discharge of radius NaN were accepted."""
+    ck = _broken(tmp_path, scene, 4000 if scene == "pinch_rolls" else 200, change)
+    capsys.readouterr()
+    out = tmp_path / "again"
+    assert main(["run", scene, "--quiet", "--no-figures", "--restart", str(ck), "--cycles",
+                 "10", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"crushbed: error: checkpoint {ck}."), err
+    assert says in err[0], err[0]

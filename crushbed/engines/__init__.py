@@ -135,6 +135,10 @@ class Engine(Protocol):
 # Keys of Engine.portable_state: x (N,2), r, v (N,2), w, mat (N,); wall_p0 (W,2), wall_angle
 # (W,) radians, wall_velocity (W,2), wall_spin (W,).
 PORTABLE = ("x", "r", "v", "w", "mat", "wall_p0", "wall_angle", "wall_velocity", "wall_spin")
+# and, in a scene with rollers, each roller's motion (K of them): roller_x (K,2) its centre,
+# roller_angle (K,) how far it has turned, roller_velocity (K,2), roller_spin (K,). Its
+# settings (radius, material, mass, drive) are the scene's that continues the run.
+ROLLER_PORTABLE = ("roller_x", "roller_angle", "roller_velocity", "roller_spin")
 
 
 def check_portable(state, scene: Scene | None = None, prefix: str = "engine/portable/",
@@ -151,6 +155,19 @@ def check_portable(state, scene: Scene | None = None, prefix: str = "engine/port
     out["wall_angle"] = arrays.get("wall_angle", "f", ("W",))
     out["wall_velocity"] = arrays.get("wall_velocity", "f", ("W", 2))
     out["wall_spin"] = arrays.get("wall_spin", "f", ("W",))
+    rollers = len(scene.rollers) if scene is not None else None
+    if rollers or any(arrays.has(k) for k in ROLLER_PORTABLE):
+        if not arrays.has("roller_x"):
+            raise SceneError("it holds no rollers' motion for another engine (a checkpoint "
+                             "written before rollers moved between engines): continue it on "
+                             "the engine that wrote it")
+        out["roller_x"] = arrays.get("roller_x", "f", ("K", 2))
+        out["roller_angle"] = arrays.get("roller_angle", "f", ("K",))
+        out["roller_velocity"] = arrays.get("roller_velocity", "f", ("K", 2))
+        out["roller_spin"] = arrays.get("roller_spin", "f", ("K",))
+        if rollers is not None and len(out["roller_x"]) != rollers:
+            raise SceneError(f"its run had {len(out['roller_x'])} rollers, the scene that "
+                             f"continues it {rollers}")
     return out
 
 

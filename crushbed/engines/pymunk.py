@@ -799,10 +799,17 @@ class PymunkEngine:
         d = self.discs()
         p0, ang = self._wall_geometry()
         wb = self._wall_bodies
-        return {"x": d["x"], "r": d["r"], "v": d["v"], "w": d["w"], "mat": d["material"],
-                "wall_p0": p0, "wall_angle": ang,
-                "wall_velocity": np.array([tuple(b.velocity) for b in wb]).reshape(-1, 2),
-                "wall_spin": np.array([b.angular_velocity for b in wb]).reshape(-1)}
+        out = {"x": d["x"], "r": d["r"], "v": d["v"], "w": d["w"], "mat": d["material"],
+               "wall_p0": p0, "wall_angle": ang,
+               "wall_velocity": np.array([tuple(b.velocity) for b in wb]).reshape(-1, 2),
+               "wall_spin": np.array([b.angular_velocity for b in wb]).reshape(-1)}
+        if self._rollers:
+            rb = self._rollers
+            out.update(roller_x=np.array([tuple(b.position) for b in rb]),
+                       roller_angle=np.array([b.angle for b in rb]),
+                       roller_velocity=np.array([tuple(b.velocity) for b in rb]),
+                       roller_spin=np.array([b.angular_velocity for b in rb]))
+        return out
 
     def load_portable(self, state: dict[str, np.ndarray]) -> None:
         """Start from another engine's state; a platen's spring starts relaxed. The arrays are
@@ -816,6 +823,13 @@ class PymunkEngine:
             "wall_spin": state["wall_spin"],
             "timestep": np.array([self._dt, self._substeps, 0.0]),
         }
+        if "roller_x" in state:  # the rollers' motion; their sums start at 0 here
+            k = len(state["roller_x"])
+            mine.update(roller_state=np.column_stack([
+                state["roller_x"], state["roller_angle"], state["roller_velocity"],
+                state["roller_spin"]]), roller_drive=np.column_stack([
+                    state["roller_velocity"], state["roller_spin"]]),
+                roller_work=np.zeros(k), roller_then=np.zeros((k, 3)))
         self.set_state(mine)
 
     @staticmethod
@@ -853,6 +867,9 @@ class PymunkEngine:
             for key, shape in (("roller_state", ("K", 6)), ("roller_drive", ("K", 3)),
                                ("roller_work", ("K",)), ("roller_then", ("K", 3))):
                 out[key] = a.get(key, "f", shape)
+            if scene is not None and len(out["roller_state"]) != len(scene.rollers):
+                a.fail("roller_state", f"{len(out['roller_state'])} rollers, where the scene "
+                                       f"that continues the run has {len(scene.rollers)}")
         return out
 
     def set_state(self, state: dict[str, np.ndarray]) -> None:
@@ -861,7 +878,10 @@ class PymunkEngine:
         self._add_walls()
         self._add_rollers()
         if "roller_state" in state:
-            # in place: the rollers' velocity functions hold this list
+            # the rollers (the continuing scene's settings) moved as the run left them, their
+            # kinematic parts at the drive they had reached (in place: the rollers' velocity
+            # functions hold this list; a restart applies the scene's drive where it changes
+            # it, Simulation.from_checkpoint)
             self._roller_drive[:] = [[row[:2].copy(), float(row[2])]
                                      for row in state["roller_drive"]]
             for b, row in zip(self._rollers, state["roller_state"], strict=True):

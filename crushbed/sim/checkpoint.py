@@ -280,6 +280,18 @@ def check(meta: dict, arrays: dict[str, np.ndarray], path: str | Path = "?",
     if parent is not None and len(parent) and parent.max() >= next_id:
         raise SceneError(f"{npz}: array 'sim/parent': id {int(parent.max())} is not below "
                          f"next_id {next_id} (in {json_file})")
+    if parent is not None and np.any((parent >= 0) & (parent >= disc_id)):
+        k = int(np.flatnonzero((parent >= 0) & (parent >= disc_id))[0])
+        raise SceneError(f"{npz}: array 'sim/parent': disc {k} (id {int(disc_id[k])}) has "
+                         f"parent {int(parent[k])}, not an older disc (a smaller id)")
+    # the outlets of the run that wrote it, where its scene summary lists them
+    outlets = len(summary["outlets"]) if isinstance(summary.get("outlets"), list) else None
+    for k, d in enumerate(discharges):
+        if not (d["r"] > 0 and d["outlet"] == int(d["outlet"]) and d["outlet"] >= 0
+                and (outlets is None or d["outlet"] < outlets)):
+            m.fail("discharges", f"entry {k}: radius {d['r']!r}, outlet {d['outlet']!r}: "
+                                 "expected a radius > 0 and one of its run's outlets "
+                                 f"(0 to {outlets - 1 if outlets else 'none'})")
     ids, counts = np.unique(disc_id, return_counts=True)
     if np.any(counts > 1):
         raise SceneError(f"{npz}: array 'sim/disc_id': id {int(ids[counts > 1][0])} is "
@@ -334,6 +346,12 @@ def _same_walls_and_materials(summary: dict, scene: Scene, where: str) -> None:
 
     ck_mats = [m.get("name") for m in summary.get("materials", []) if isinstance(m, dict)]
     names = [m.name for m in scene.materials]
+    if isinstance(summary.get("rollers"), list):  # the rollers are the run's, moved on
+        ck_rollers = [ro.get("name") for ro in summary["rollers"] if isinstance(ro, dict)]
+        here = [ro.name for ro in scene.rollers]
+        if ck_rollers != here:
+            fail(f"rollers are {', '.join(map(str, ck_rollers)) or 'none'} (here "
+                 f"{', '.join(here) or 'none'})")
     if "walls" in summary:
         ck_walls = [w for w in summary["walls"] if isinstance(w, dict)]
         ck_names = [w.get("name") for w in ck_walls]
@@ -351,6 +369,31 @@ def _same_walls_and_materials(summary: dict, scene: Scene, where: str) -> None:
             same = theirs == value if isinstance(value, str) else _close(theirs, value)
             if not same:
                 fail(f"wall {w.name!r} has {key} {_plain(theirs)} (here {_plain(value)})")
+
+
+def changed_settings(summary: dict, now: dict) -> list[str]:
+    """The rollers', inlets', outlets' and cell's settings that the scene continuing a run
+    (`now`, its scene_summary) changes from the checkpoint's (`summary`), each as "roller
+    'left_roll' spin: -0.02 -> -0.05"; a restart applies them. Checkpoints from before these
+    were recorded give none."""
+    out = []
+    for key, what in (("rollers", "roller"), ("inlets", "inlet"), ("outlets", "outlet")):
+        old, new = summary.get(key), now.get(key, [])
+        if not isinstance(old, list):
+            continue
+        if len(old) != len(new):
+            out.append(f"{key}: {len(old)} -> {len(new)}")
+            continue
+        for a, b in zip(old, new, strict=True):
+            if not isinstance(a, dict):
+                continue
+            out += [f"{what} {b.get('name')!r} {k}: {_plain(a.get(k))} -> {_plain(v)}"
+                    for k, v in b.items() if a.get(k) != v]
+    old, new = summary.get("cell", {}), now.get("cell")
+    if "cell" in summary and isinstance(old, dict) and isinstance(new, dict):
+        out += [f"cell {k}: {_plain(old.get(k))} -> {_plain(v)}" for k, v in new.items()
+                if old.get(k) != v]
+    return out
 
 
 def _plain(v) -> str:
@@ -418,6 +461,8 @@ class _Keys:
             for name, x in rec.items():
                 if not isinstance(x, (int, float)) or isinstance(x, bool):
                     self.fail(key, f"entry {k}: {name!r} is {_show(x)}, not a number")
+                if not math.isfinite(x):
+                    self.fail(key, f"entry {k}: {name!r} is {_show(x)}, not a finite number")
         return v
 
 

@@ -19,7 +19,14 @@ import numpy as np
 
 from crushbed.build.checks import scene_warnings
 from crushbed.build.scene import scene_data
-from crushbed.engines import PORTABLE, Engine, loading_choice, make_engine, resolve_loading
+from crushbed.engines import (
+    PORTABLE,
+    ROLLER_PORTABLE,
+    Engine,
+    loading_choice,
+    make_engine,
+    resolve_loading,
+)
 from crushbed.errors import Interrupted, SimulationError
 from crushbed.model import Scene
 from crushbed.sim import checkpoint as ckpt
@@ -379,7 +386,9 @@ class Simulation:
         if sim.engine.name == ck.engine:
             sim.engine.set_state(ck.engine_state)
         else:  # another engine's checkpoint: start from its discs and walls
-            sim.engine.load_portable({k: ck.engine_state[f"portable/{k}"] for k in PORTABLE})
+            sim.engine.load_portable({k: ck.engine_state[f"portable/{k}"]
+                                      for k in (*PORTABLE, *ROLLER_PORTABLE)
+                                      if f"portable/{k}" in ck.engine_state})
         sim.records = ck.records
         sim.cycle, sim.time = ck.cycle, ck.time
         # the discs and walls are the checkpoint's, whatever the scene's [bed] says
@@ -387,6 +396,13 @@ class Simulation:
                               "engine": ck.engine, "scene": ck.scene.get("name"),
                               "bed": f"the checkpoint's {sim.engine.n} discs (the scene's "
                                      "[bed] is not used)"}
+        changed = ckpt.changed_settings(ck.scene, scene_summary(scene))
+        if changed:  # applied: the discs and rollers are the checkpoint's, the settings these
+            sim.restarted_from["changed"] = changed
+        for k, ro in enumerate(scene.rollers):  # a drive the scene changes: its own
+            if any(c.startswith((f"roller {ro.name!r} velocity:", f"roller {ro.name!r} spin:"))
+                   for c in changed):
+                sim.engine.set_roller_motion(k, ro.velocity, ro.spin)
         ckpt.restore_rng(sim.rng, ck)
         sim._restore_feed(ck)
         sim.history_writer.rows = ck.rows
@@ -479,4 +495,9 @@ def scene_summary(scene: Scene) -> dict:
         "loading": [asdict(s) for s in scene.loading],
         "top_wall": scene.top_wall,
         "engine_options": scene.engine_options,
+        # what a restart compares (checkpoint.changed_settings), as a scene file gives them
+        **{key: data[table] for key, table in (("rollers", "roller"), ("inlets", "inlet"),
+                                               ("outlets", "outlet"))
+           if (data := scene_data(scene))},
+        "cell": scene_data(scene).get("cell"),
     }

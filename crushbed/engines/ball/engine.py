@@ -592,13 +592,42 @@ class BallEngine:
                     or bool(c[cell_kernel.PY]) != scene.cell.y_periodic):
                 a.fail("cell", "its periodic sides are not the scene's cell's "
                                f"({scene.cell.periodic!r})")
+            # the kernel wraps every centre into the cell along a periodic side each step
+            for axis, (px, x0, lx) in enumerate(((cell_kernel.PX, cell_kernel.X0, cell_kernel.LX),
+                                                 (cell_kernel.PY, cell_kernel.Y0, cell_kernel.LY))):
+                if c[px]:
+                    lo, hi = float(c[x0]), float(c[x0] + c[lx])
+                    out_of = np.flatnonzero((out["x"][:, axis] < lo - 1e-9 * c[lx])
+                                            | (out["x"][:, axis] > hi + 1e-9 * c[lx]))
+                    if len(out_of):
+                        i = int(out_of[0])
+                        a.fail("x", f"disc {i} at {'xy'[axis]} = {float(out['x'][i, axis])!r} is "
+                                    f"outside the periodic cell [{lo!r}, {hi!r}]")
         if a.has("rol") or (scene is not None and scene.rollers):
             out["rol"] = a.get("rol", "f", ("K", roller_kernel.SIZE))
             out["rol_out"] = a.get("rol_out", "f", ("K", roller_kernel.OUT))
             for key in ("rfs", "rfn"):
                 out[key] = a.get(key, "f", ("N", "K"))
-            if np.any(out["rol"][:, roller_kernel.R] <= 0):
-                a.fail("rol", "a roller's radius is not > 0")
+            rol, rk = out["rol"], roller_kernel
+            if scene is not None and len(rol) != len(scene.rollers):
+                a.fail("rol", f"{len(rol)} rollers, where the scene that continues the run has "
+                              f"{len(scene.rollers)}")
+            for col, what in ((rk.R, "radius"), (rk.KN, "kn"), (rk.KS, "ks"),
+                              (rk.MASS, "mass"), (rk.INERTIA, "moment of inertia")):
+                bad = np.flatnonzero(~(rol[:, col] > 0))
+                if len(bad):
+                    a.fail("rol", f"roller {int(bad[0])}'s {what} is {float(rol[bad[0], col])!r}"
+                                  ", not > 0")
+            for col, what in ((rk.MU, "friction"), (rk.COH, "cohesion")):
+                bad = np.flatnonzero(~(rol[:, col] >= 0))
+                if len(bad):
+                    a.fail("rol", f"roller {int(bad[0])}'s {what} is {float(rol[bad[0], col])!r}"
+                                  ", not >= 0")
+            for col, what in ((rk.FREE_MOVE, "translate"), (rk.FREE_TURN, "rotate")):
+                bad = np.flatnonzero(~np.isin(rol[:, col], (0.0, 1.0)))
+                if len(bad):
+                    a.fail("rol", f"roller {int(bad[0])}'s {what} flag is "
+                                  f"{float(rol[bad[0], col])!r}, not 0 (kinematic) or 1 (free)")
         return out
 
     def set_state(self, state: dict[str, np.ndarray]) -> None:
@@ -614,9 +643,20 @@ class BallEngine:
         self._energy = state.get("energy", np.zeros(5)).copy()
         self._wall_work = state.get("wall_work", np.zeros(len(self._wp))).copy()
         if "cell" in state:
+            # the cell where the run left it, its servo set as the continuing scene says (its
+            # path and strain rate are the scene's at every step: _set_cell_rates)
+            settings = self._make_cell(self.scene.cell)
             self._cell = state["cell"].copy()
+            for k in (cell_kernel.TARGET, cell_kernel.GAIN, cell_kernel.RATE_MAX):
+                self._cell[k] = settings[k]
         if "rol" in state:
-            for key in ("rol", "rol_out", "rfs", "rfn"):
+            # where the run left the rollers, with the settings of the scene that continues it
+            # (a restart with another spin or radius takes them: run.json's restarted_from)
+            rk, ck = roller_kernel, state["rol"]
+            self._rol = self._roller_motion(
+                self._make_rollers(self.scene)[0], ck[:, [rk.CX, rk.CY]], ck[:, rk.ANGLE],
+                ck[:, [rk.VX, rk.VY]], ck[:, rk.SPIN])
+            for key in ("rol_out", "rfs", "rfn"):
                 setattr(self, f"_{key}", state[key].copy())
         else:  # no rollers: their contact arrays follow the checkpoint's discs
             self._rfs = np.zeros((self.n, len(self._rol)))
@@ -719,10 +759,28 @@ class BallEngine:
         return self._r[i] - dist, np.sum((wv - self._v[i]) * n, axis=1)
 
     def portable_state(self) -> dict[str, np.ndarray]:
-        return {"x": self._x.copy(), "r": self._r.copy(), "v": self._v.copy(),
-                "w": self._w.copy(), "mat": self._mat.copy(), "wall_p0": self._wp.copy(),
-                "wall_angle": self._wang.copy(), "wall_velocity": self._wvel.copy(),
-                "wall_spin": self._wspin.copy()}
+        rk, rol = roller_kernel, self._rol
+        out = {"x": self._x.copy(), "r": self._r.copy(), "v": self._v.copy(),
+               "w": self._w.copy(), "mat": self._mat.copy(), "wall_p0": self._wp.copy(),
+               "wall_angle": self._wang.copy(), "wall_velocity": self._wvel.copy(),
+               "wall_spin": self._wspin.copy()}
+        if len(rol):
+            out.update(roller_x=rol[:, [rk.CX, rk.CY]].copy(), roller_angle=rol[:, rk.ANGLE].copy(),
+                       roller_velocity=rol[:, [rk.VX, rk.VY]].copy(),
+                       roller_spin=rol[:, rk.SPIN].copy())
+        return out
+
+    def _roller_motion(self, rol: np.ndarray, x, angle, velocity, spin) -> np.ndarray:
+        """The scene's rollers (`rol`: its settings, from _make_rollers) moved as a run left
+        them: centre, angle turned, velocity and spin (a kinematic part's: the drive it had
+        reached; a restart applies the scene's where it changes them,
+        Simulation.from_checkpoint)."""
+        rk = roller_kernel
+        rol[:, [rk.CX, rk.CY]] = x
+        rol[:, rk.ANGLE] = angle
+        rol[:, [rk.VX, rk.VY]] = velocity
+        rol[:, rk.SPIN] = spin
+        return rol
 
     def load_portable(self, state: dict[str, np.ndarray]) -> None:
         """Start from another engine's state: no contacts yet (the first step finds them, with
@@ -742,6 +800,10 @@ class BallEngine:
         self._unevaluated = np.arange(self.n)
         self._wfs = np.zeros((self.n, len(self._wp)))
         self._wfn = np.zeros((self.n, len(self._wp)))
+        if "roller_x" in state:
+            self._rol = self._roller_motion(
+                self._make_rollers(self.scene)[0], state["roller_x"], state["roller_angle"],
+                state["roller_velocity"], state["roller_spin"])
         self._rfs = np.zeros((self.n, len(self._rol)))
         self._rfn = np.zeros((self.n, len(self._rol)))
         self._xref = np.full_like(self._x, np.inf)
