@@ -40,18 +40,20 @@ def _safe(name: str) -> str:
 class Cases:
     """Writes the cases of one source checkpoint into `out`."""
 
-    def __init__(self, src: Path, out: Path, engine: str, other: str | None) -> None:
+    def __init__(self, src: Path, out: Path, engine: str, other: str | None,
+                 scene: str = "standard") -> None:
         self.arrays, self.meta = read(src)
         self.npz = src.with_suffix(".npz").read_bytes()
         self.json = src.with_suffix(".json").read_bytes()
-        self.out, self.engine, self.other = out, engine, other
+        self.out, self.engine, self.other, self.scene = out, engine, other, scene
         self.cases: list[dict] = []
 
     def add(self, name, arrays=None, meta=None, npz=None, text=None, expect="error",
             names=(), engine=None):
         """One case: the arrays (or raw npz bytes) and meta (or raw JSON bytes); None keeps
         the source's. A missing file: npz or text = False."""
-        name = _safe(f"{self.engine}-{name}")
+        name = _safe(f"{self.scene}-{self.engine}-{name}" if self.scene != "standard"
+                     else f"{self.engine}-{name}")
         base = self.out / name
         if npz is None and arrays is not None:
             with open(base.with_suffix(".npz"), "wb") as f:
@@ -63,7 +65,8 @@ class Cases:
         if text is not False:
             base.with_suffix(".json").write_bytes(self.json if text is None else text)
         self.cases.append({"case": name, "path": str(base), "expect": expect,
-                           "names": list(names), "engine": engine or self.engine})
+                           "names": list(names), "engine": engine or self.engine,
+                           "scene": self.scene})
 
     def with_array(self, key, value):
         a = dict(self.arrays)
@@ -256,6 +259,33 @@ class Cases:
             self.add(f"claims:{self.other}", meta=self.with_meta("engine", self.other),
                      names=[])
 
+    def chapter7_cases(self):
+        """The feed's and the outlets' keys of the JSON (issue 23): removed (an older
+        checkpoint: the feed starts afresh, nothing discharged before), and bad values."""
+        m = self.meta
+        if "feed" in m:
+            self.add("nokey:feed", meta=self.with_meta("feed", None, drop=True), expect="ok")
+            inlet = m["feed"]["inlets"][0]
+            bad = [{}, "x", [], {"rng": {}, "inlets": []},
+                   {"rng": m["rng"], "inlets": "x"},
+                   {"rng": m["rng"], "inlets": [{**inlet, "owed": -1.0}]},
+                   {"rng": m["rng"], "inlets": [{**inlet, "owed": float("nan")}]},
+                   {"rng": m["rng"], "inlets": [{**inlet, "owed": "1"}]},
+                   {"rng": m["rng"], "inlets": [{**inlet, "last_time": -5.0}]},
+                   {"rng": m["rng"], "inlets": [{**inlet, "last_time": "now"}]},
+                   {"rng": m["rng"], "inlets": [{"owed": 0.0}]},
+                   {"rng": {"bit_generator": "MT19937"}, "inlets": m["feed"]["inlets"]}]
+            for k, v in enumerate(bad):
+                self.add(f"bad{k}:feed", meta=self.with_meta("feed", v), names=["feed"])
+        if m.get("discharges"):
+            row = m["discharges"][0]
+            bad = [[{**row, "r": -1.0}], [{**row, "r": float("nan")}], [{**row, "r": "x"}],
+                   [{**row, "outlet": 7}], [{**row, "outlet": -1}], [{**row, "outlet": 0.5}],
+                   [{k: v for k, v in row.items() if k != "disc_id"}], [3], "x"]
+            for k, v in enumerate(bad):
+                self.add(f"bad{k}:discharges", meta=self.with_meta("discharges", v),
+                         names=["discharges"])
+
     def controls(self):
         """Restarts that must work: the checkpoint as written, and on the other engine."""
         self.add("ok", expect="ok")
@@ -264,24 +294,29 @@ class Cases:
 
 
 def write_cases(src: Path, out: Path, engine: str, other: str | None = None,
-                keys=None, seed=0) -> list[dict]:
-    """All the cases of checkpoint `src` (no suffix), written into `out` (with the history
-    file the checkpoint's JSON names beside it, as the copies name the same one)."""
+                keys=None, seed=0, scene: str = "standard", new_only: bool = False) -> list[dict]:
+    """All the cases of checkpoint `src` (no suffix) of packaged scene `scene`, written into
+    `out` (with the history file the checkpoint's JSON names beside it, as the copies name the
+    same one). `new_only`: the arrays `keys` and the feed's and outlets' keys alone (what a
+    standard scene's checkpoint has not: rollers, cell, feed, discharges)."""
     history = src.with_name(src.name + ".history.csv")
     if history.exists():
         shutil.copyfile(history, out / history.name)
-    c = Cases(src, out, engine, other)
+    c = Cases(src, out, engine, other, scene)
     c.controls()
     c.array_cases(keys)
-    c.special_cases()
-    c.file_cases(seed)
-    c.meta_cases()
+    if not new_only:
+        c.special_cases()
+        c.file_cases(seed)
+        c.meta_cases()
+    c.chapter7_cases()
     return c.cases
 
 
 def argv(case: dict, out: Path, cycles: int = 300) -> list[str]:
     """The `crushbed` command line that restarts from `case`."""
-    return ["run", "standard", "--restart", case["path"], "--cycles", str(cycles),
+    return ["run", case.get("scene", "standard"), "--restart", case["path"], "--cycles",
+            str(cycles),
             "--out", str(out), "--quiet", "--no-figures", "--engine", case["engine"]]
 
 

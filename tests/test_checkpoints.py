@@ -99,6 +99,47 @@ def test_every_broken_checkpoint_is_a_one_line_error(checkpoints, tmp_path):
     assert len(cases) > 500
 
 
+#: The chapter-7 machinery's checkpoints (issue 23): the rollers and the feed and outlets of
+#: pinch_rolls after feeds, breaks and discharges, on each engine, and the periodic cell.
+CHAPTER7 = [("pinch_rolls", "ball", "pymunk", 4000), ("pinch_rolls", "pymunk", "ball", 4000),
+            ("periodic", "ball", None, 300)]
+
+
+def _new_arrays(arrays: dict, standard: dict) -> list[str]:
+    """The arrays a standard scene's checkpoint of the same engine has not."""
+    return sorted(k for k in arrays if k not in standard)
+
+
+def test_every_broken_roller_cell_and_feed_array_is_a_one_line_error(checkpoints, tmp_path):
+    cases = []
+    for scene, engine, other, cycles in CHAPTER7:
+        sim = Simulation(load_scene(scene, {"scene.cycles": cycles, "scene.engine": engine}))
+        src = sim.run().save_checkpoint(tmp_path / f"{scene}-{engine}")
+        keys = _new_arrays(fuzz.read(src)[0], fuzz.read(checkpoints[engine])[0])
+        assert keys, (scene, engine)
+        folder = tmp_path / f"cases-{scene}-{engine}"
+        folder.mkdir()
+        cases += fuzz.write_cases(src, folder, engine, other, keys=keys, scene=scene,
+                                  new_only=True)
+    names = {c["case"] for c in cases}
+    assert any("rol" in n for n in names) and any("cell" in n for n in names)
+    assert any("bad0~feed" in n for n in names) and any("bad0~discharges" in n for n in names)
+    spec = tmp_path / "cases.json"
+    spec.write_text(json.dumps({"cases": cases, "out": str(tmp_path / "out"), "cycles": 50}))
+    child = [sys.executable, str(ROOT / "tests" / "checkpoint_fuzz.py"), str(spec)]
+    done = subprocess.run(child, cwd=tmp_path, env=_env(), capture_output=True, text=True,
+                          timeout=600)
+    results = {r["case"]: r for r in map(json.loads, done.stdout.splitlines())}
+    if done.returncode != 0:
+        dead = next(c["case"] for c in cases if c["case"] not in results)
+        pytest.fail(f"restarting from {dead} ended the process (exit {done.returncode}): "
+                    f"{done.stderr[-2000:]}")
+    wrong = {c["case"]: (why, results[c["case"]]["stderr"].strip()[-300:])
+             for c in cases if (why := _judge(c, results[c["case"]]["rc"],
+                                              results[c["case"]]["stderr"]))}
+    assert not wrong, f"{len(wrong)} of {len(cases)} cases: {json.dumps(wrong, indent=1)}"
+
+
 #: Run as a user would, each in its own process: the issue's two crashes (rc 139, glibc's
 #: abort) and one of each kind of damage.
 CLI_CASES = [

@@ -153,3 +153,23 @@ def test_a_checkpoint_with_nonsense_in_the_new_arrays_is_refused(tmp_path, capsy
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith(f"crushbed: error: checkpoint {ck}."), err
     assert says in err[0], err[0]
+
+
+def test_an_older_checkpoint_without_the_rollers_motion_continues_on_its_engine(tmp_path,
+                                                                                capsys):
+    """Written before rollers moved between engines (no portable roller arrays): it continues
+    on the engine that wrote it, and another engine says why it cannot."""
+    def drop(arrays, meta):
+        for k in [k for k in arrays if k.startswith("engine/portable/roller_")]:
+            del arrays[k]
+
+    ck = _broken(tmp_path, "pinch_rolls", 300, drop)
+    args = ["run", "pinch_rolls", "--quiet", "--no-figures", "--restart", str(ck),
+            "--cycles", "10"]
+    assert main([*args, "--out", str(tmp_path / "same")]) == 0
+    capsys.readouterr()
+    assert main([*args, "--engine", "pymunk", "--out", str(tmp_path / "other")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"crushbed: error: checkpoint {ck}.npz: array 'engine/portable/roller_x' is "
+                   "missing: it was written before rollers moved between engines; continue it "
+                   "on the ball engine"]

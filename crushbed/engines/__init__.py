@@ -155,12 +155,10 @@ def check_portable(state, scene: Scene | None = None, prefix: str = "engine/port
     out["wall_angle"] = arrays.get("wall_angle", "f", ("W",))
     out["wall_velocity"] = arrays.get("wall_velocity", "f", ("W", 2))
     out["wall_spin"] = arrays.get("wall_spin", "f", ("W",))
+    # the rollers' motion (absent from checkpoints written before rollers moved between
+    # engines: those continue on their own engine, Simulation.from_checkpoint)
     rollers = len(scene.rollers) if scene is not None else None
-    if rollers or any(arrays.has(k) for k in ROLLER_PORTABLE):
-        if not arrays.has("roller_x"):
-            raise SceneError("it holds no rollers' motion for another engine (a checkpoint "
-                             "written before rollers moved between engines): continue it on "
-                             "the engine that wrote it")
+    if any(arrays.has(k) for k in ROLLER_PORTABLE):
         out["roller_x"] = arrays.get("roller_x", "f", ("K", 2))
         out["roller_angle"] = arrays.get("roller_angle", "f", ("K",))
         out["roller_velocity"] = arrays.get("roller_velocity", "f", ("K", 2))

@@ -27,7 +27,7 @@ from crushbed.engines import (
     make_engine,
     resolve_loading,
 )
-from crushbed.errors import Interrupted, SimulationError
+from crushbed.errors import Interrupted, SceneError, SimulationError
 from crushbed.model import Scene
 from crushbed.sim import checkpoint as ckpt
 from crushbed.sim import run_folder
@@ -381,6 +381,11 @@ class Simulation:
         `redraw_strengths` draws every disc's strength anew from the scene's strength model (a
         branch with another criterion's units, or Weibull strengths)."""
         ck = ckpt.load(path, scene)  # checked against the scene that continues it
+        if ((engine or ck.engine) != ck.engine and scene.rollers
+                and "portable/roller_x" not in ck.engine_state):
+            raise SceneError(f"checkpoint {ck.where('.npz')}: array 'engine/portable/roller_x' "
+                             "is missing: it was written before rollers moved between engines;"
+                             f" continue it on the {ck.engine} engine")
         sim = cls(scene, engine=engine or ck.engine, out=out, progress=progress,
                   figures=figures)
         if sim.engine.name == ck.engine:
