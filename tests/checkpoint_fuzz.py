@@ -277,6 +277,14 @@ class Cases:
                    {"rng": {"bit_generator": "MT19937"}, "inlets": m["feed"]["inlets"]}]
             for k, v in enumerate(bad):
                 self.add(f"bad{k}:feed", meta=self.with_meta("feed", v), names=["feed"])
+        if m.get("discharged"):
+            ref = m["discharged"]
+            bad = [{}, "x", [], {**ref, "rows": -1}, {**ref, "rows": 10**6},
+                   {**ref, "sha256": "0" * 64}, {**ref, "file": "nope.csv"},
+                   {**ref, "file": 3}]
+            for k, v in enumerate(bad):
+                self.add(f"bad{k}:discharged", meta=self.with_meta("discharged", v),
+                         names=["discharge"])
         if m.get("discharges"):
             row = m["discharges"][0]
             bad = [[{**row, "r": -1.0}], [{**row, "r": float("nan")}], [{**row, "r": "x"}],
@@ -299,9 +307,10 @@ def write_cases(src: Path, out: Path, engine: str, other: str | None = None,
     `out` (with the history file the checkpoint's JSON names beside it, as the copies name the
     same one). `new_only`: the arrays `keys` and the feed's and outlets' keys alone (what a
     standard scene's checkpoint has not: rollers, cell, feed, discharges)."""
-    history = src.with_name(src.name + ".history.csv")
-    if history.exists():
-        shutil.copyfile(history, out / history.name)
+    for log in (".history.csv", ".discharge.csv"):  # the logs the checkpoint's JSON names
+        path = src.with_name(src.name + log)
+        if path.exists():
+            shutil.copyfile(path, out / path.name)
     c = Cases(src, out, engine, other, scene)
     c.controls()
     c.array_cases(keys)

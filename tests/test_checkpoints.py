@@ -123,7 +123,7 @@ def test_every_broken_roller_cell_and_feed_array_is_a_one_line_error(checkpoints
                                   new_only=True)
     names = {c["case"] for c in cases}
     assert any("rol" in n for n in names) and any("cell" in n for n in names)
-    assert any("bad0~feed" in n for n in names) and any("bad0~discharges" in n for n in names)
+    assert any("bad0~feed" in n for n in names) and any("bad0~discharged" in n for n in names)
     spec = tmp_path / "cases.json"
     spec.write_text(json.dumps({"cases": cases, "out": str(tmp_path / "out"), "cycles": 50}))
     child = [sys.executable, str(ROOT / "tests" / "checkpoint_fuzz.py"), str(spec)]
@@ -202,7 +202,7 @@ def test_a_format_1_checkpoint_with_its_rows_inline_still_loads(checkpoints, tmp
     src = checkpoints["ball"]
     rows = ckpt.load(src).rows
     meta = json.loads(src.with_suffix(".json").read_text())
-    assert set(meta["history"]) == {"file", "rows", "sha256"} and "rows" not in meta
+    assert set(meta["history"]) == {"file", "rows", "sha256", "last"} and "rows" not in meta
     meta.update(format=1, rows=rows)
     del meta["history"]
     path = tmp_path / "old"

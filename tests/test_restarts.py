@@ -12,6 +12,12 @@ import numpy as np
 import pytest
 
 from crushbed.cli import main
+from crushbed.sim.history import read_csv
+
+
+def _data_lines(path: Path) -> list[str]:
+    """A CSV log's header and rows (its units line left out)."""
+    return [ln for ln in path.read_text().splitlines() if ln and not ln.startswith("#")]
 
 #: scene: (cycles, checkpoint cycle): the checkpoint after the scene's first break (standard
 #: 22,250, roller_across 21,750) and, in pinch_rolls, after feeds, breaks and discharges; the
@@ -109,10 +115,43 @@ def _broken(tmp_path, scene: str, cycles: int, change) -> Path:
     with np.load(ck.with_suffix(".npz")) as z:
         arrays = {k: z[k].copy() for k in z.files}
     meta = json.loads(ck.with_suffix(".json").read_text())
+    CHECKPOINT_DIR[:] = [ck.parent]
     change(arrays, meta)
     np.savez(ck.with_suffix(".npz"), **arrays)
     ck.with_suffix(".json").write_text(json.dumps(meta))
     return ck
+
+
+def _discharge_rows(meta) -> tuple[Path, list[dict]]:
+    from crushbed.sim.history import read_rows
+
+    file = CHECKPOINT_DIR[0] / meta["discharged"]["file"]
+    return file, read_rows(file, meta["discharged"]["rows"])
+
+
+def _forge_discharge(meta, key, value) -> None:
+    """The first discharge's `key` set to `value` in the CSV, and the hash made to agree."""
+    from crushbed.sim import checkpoint as ckpt
+    from crushbed.sim.history import DISCHARGE_UNITS, CsvLog, row_lines
+
+    file, rows = _discharge_rows(meta)
+    rows[0][key] = value
+    log = CsvLog(file, list(DISCHARGE_UNITS), DISCHARGE_UNITS)
+    for row in rows:
+        log.write(row)
+    log.close()
+    meta["discharged"]["sha256"] = ckpt._digest(row_lines(rows))
+
+
+def _list_discharges(meta, key, value) -> None:
+    """The discharges listed in the JSON, as checkpoints before the CSV had them."""
+    _, rows = _discharge_rows(meta)
+    rows[0][key] = value
+    del meta["discharged"]
+    meta["discharges"] = rows
+
+
+CHECKPOINT_DIR: list[Path] = []  # the folder of the checkpoint `_broken` changes
 
 
 def _rol(col, value):
@@ -133,10 +172,17 @@ def _rol(col, value):
      "array 'engine/x': disc 0 at x = 1000000.0 is outside the periodic cell"),
     ("pinch_rolls", lambda a, m: a.__setitem__("sim/parent", a["sim/disc_id"].copy()),
      "array 'sim/parent': disc 0 (id 0) has parent 0, not an older disc"),
-    ("pinch_rolls", lambda a, m: m["discharges"][0].__setitem__("r", float("nan")),
-     "key 'discharges': entry 0: 'r' is float nan, not a finite number"),
-    ("pinch_rolls", lambda a, m: m["discharges"][0].__setitem__("outlet", 3),
-     "key 'discharges': entry 0: radius"),
+    # a discharge of radius NaN or from an outlet the run had not, its CSV and hash made to
+    # agree (a forged file), and in the older form, listed in the JSON
+    ("pinch_rolls", lambda a, m: _forge_discharge(m, "r", float("nan")),
+     "key 'discharged': entry 0: 'r' is float nan, not a finite number"),
+    ("pinch_rolls", lambda a, m: _forge_discharge(m, "outlet", 3),
+     "key 'discharges': entry 0: radius 7.5, outlet 3: expected a radius > 0 and one of its "
+     "run's outlets (0 to 0)"),
+    ("pinch_rolls", lambda a, m: _list_discharges(m, "r", -1.0),
+     "key 'discharges': entry 0: radius -1.0"),
+    ("pinch_rolls", lambda a, m: m["discharged"].__setitem__("sha256", "0" * 64),
+     "is not the discharges it was written with"),
     ("pinch_rolls", lambda a, m: m["feed"]["inlets"][0].__setitem__("owed", -4.0),
      "key 'feed'.inlets[0].owed: expected a finite number >= 0, got float -4.0"),
 ])
@@ -151,7 +197,7 @@ def test_a_checkpoint_with_nonsense_in_the_new_arrays_is_refused(tmp_path, capsy
     assert main(["run", scene, "--quiet", "--no-figures", "--restart", str(ck), "--cycles",
                  "10", "--out", str(out)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and err[0].startswith(f"crushbed: error: checkpoint {ck}."), err
+    assert len(err) == 1 and err[0].startswith(f"crushbed: error: checkpoint {ck}"), err
     assert says in err[0], err[0]
 
 
@@ -173,3 +219,54 @@ def test_an_older_checkpoint_without_the_rollers_motion_continues_on_its_engine(
     assert err == [f"crushbed: error: checkpoint {ck}.npz: array 'engine/portable/roller_x' is "
                    "missing: it was written before rollers moved between engines; continue it "
                    "on the ball engine"]
+
+
+# ------------------------------------------------------------------ the logs beside a checkpoint
+def test_checkpoints_refer_to_discharge_csv_and_do_not_grow_with_it(tmp_path):
+    """Issue 23 row 12: each checkpoint's JSON copied every discharge so far (15 -> 104 KB
+    over a run); it now names discharge.csv's first rows and their hash, as the history."""
+    out = tmp_path / "a"
+    assert main(["run", "pinch_rolls", "--no-figures", "--quiet", "--cycles", "12000",
+                 "--checkpoint-every", "4000", "--out", str(out)]) == 0
+    sizes = []
+    for c in (4000, 8000, 12000):
+        meta = json.loads((out / "checkpoints" / f"cycle_{c:07d}.json").read_text())
+        assert "discharges" not in meta and meta["discharged"]["file"] == "../discharge.csv"
+        sizes.append((out / "checkpoints" / f"cycle_{c:07d}.json").stat().st_size)
+    assert meta["discharged"]["rows"] == len(read_csv(out / "discharge.csv")["r"]) > 10
+    assert max(sizes) < 1.5 * min(sizes)
+
+
+def test_a_restart_without_the_outlets_keeps_the_discharges_so_far(tmp_path):
+    """Issue 23 row 11: with the feed removed (--set inlet=[] --set outlet=[]) the restart
+    wrote no discharge.csv, although the checkpoint held the discharges."""
+    a, b = tmp_path / "a", tmp_path / "b"
+    assert main(["run", "pinch_rolls", "--no-figures", "--quiet", "--cycles", "6000",
+                 "--out", str(a)]) == 0
+    assert main(["run", "pinch_rolls", "--no-figures", "--quiet", "--restart",
+                 str(a / "checkpoints" / "cycle_0006000"), "--cycles", "100", "--set",
+                 "inlet=[]", "--set", "outlet=[]", "--out", str(b)]) == 0
+    assert (b / "discharge.csv").read_bytes() == (a / "discharge.csv").read_bytes()
+    assert "discharged" in set(read_csv(b / "psd.csv")["population"])
+
+
+def test_a_restart_whose_history_is_gone_goes_on_from_the_row_it_carries(tmp_path, capsys):
+    """Issue 23 row 13: a restart after the run's history.csv was deleted was refused, with
+    no word on how to go on. The checkpoint carries its last row: the restart goes on, says
+    that the history before it is gone, and its residual and sums go on as if it were
+    there."""
+    a, b, whole = tmp_path / "a", tmp_path / "b", tmp_path / "whole"
+    args = ["run", "standard", "--no-figures", "--quiet"]
+    assert main([*args, "--cycles", "3000", "--checkpoint-every", "2000", "--out", str(a)]) == 0
+    assert main([*args, "--cycles", "3000", "--out", str(whole)]) == 0
+    (a / "history.csv").unlink()
+    capsys.readouterr()
+    assert main([*args, "--restart", str(a / "checkpoints" / "cycle_0002000"), "--cycles",
+                 "1000", "--out", str(b)]) == 0
+    err = capsys.readouterr().err
+    assert "warning: the history before cycle 2000 is gone" in err
+    info = json.loads((b / "run.json").read_text())
+    assert "history.csv is missing" in info["restarted_from"]["history"]
+    rows = _data_lines(b / "history.csv")
+    ref = _data_lines(whole / "history.csv")
+    assert rows[0] == ref[0] and rows[1:] == ref[-len(rows) + 1:]

@@ -47,6 +47,10 @@ class Checkpoint:
         feed: what the inlets carry from feed to feed: {"rng": their random stream's state,
             "inlets": [{"owed": discs a rate still owes, "last_time": the last feed's time or
             None}, one per inlet]}; None without inlets (and in checkpoints from before).
+        discharges: the CSV log that holds records.discharges as its first rows (the run's
+            discharge.csv), or None: the checkpoint writes them beside itself.
+        history_missing: set by `load` when the history file a checkpoint names is gone: the
+            rows are then its last row alone, which the checkpoint carries.
     """
 
     engine: str
@@ -60,6 +64,8 @@ class Checkpoint:
     history: Path | None = None
     path: Path | None = None
     feed: dict | None = None
+    discharges: Path | None = None
+    history_missing: str | None = None
 
     def where(self, suffix: str) -> str:
         """Its file with `suffix` (".npz", ".json"), for messages."""
@@ -93,10 +99,13 @@ def save(path: str | Path, ck: Checkpoint) -> Path:
         "feed_energy": rec.feed_energy,
         "n_fed": rec.n_fed,
         "n_discharged": rec.n_discharged,
-        "discharges": rec.discharges,
+        # the discharges by reference, as the history: the checkpoint does not grow with them
+        **({"discharged": _save_log(path, rec.discharges, ck.discharges, ".discharge.csv")}
+           if rec.discharges else {}),
         "rng": ck.rng,
         **({"feed": ck.feed} if ck.feed is not None else {}),
-        "history": _save_history(path, ck),
+        "history": dict(_save_log(path, ck.rows, ck.history, ".history.csv"),
+                        **({"last": ck.rows[-1]} if ck.rows else {})),
         "events": rec.events,
         "scene": ck.scene,
     }
@@ -105,41 +114,46 @@ def save(path: str | Path, ck: Checkpoint) -> Path:
     return path
 
 
-def _save_history(path: Path, ck: Checkpoint) -> dict:
-    """Where the checkpoint's history rows are: the run's own log when it holds them, else a
-    file `path`.history.csv written now; with a hash of their lines, so a log that another run
-    has since rewritten is not taken for this one's."""
-    lines = row_lines(ck.rows)
-    if ck.history is not None and ck.history.exists():
-        file = Path(os.path.relpath(ck.history, path.parent))
+def _save_log(path: Path, rows: list[dict], log: Path | None, suffix: str) -> dict:
+    """Where a checkpoint's rows of a log are (the history, the discharges): the run's own
+    log when it holds them, else a file `path``suffix` written now; with a hash of their
+    lines, so a log that another run has since rewritten is not taken for this one's."""
+    lines = row_lines(rows)
+    if log is not None and log.exists():
+        file = Path(os.path.relpath(log, path.parent))
     else:
-        file = Path(path.name + ".history.csv")
+        file = Path(path.name + suffix)
         with atomic(path.parent / file) as f:
             f.write("".join(ln + "\n" for ln in lines).encode())
-    return {"file": str(file), "rows": len(ck.rows), "sha256": _digest(lines)}
+    return {"file": str(file), "rows": len(rows), "sha256": _digest(lines)}
 
 
 def _digest(lines: list[str]) -> str:
     return hashlib.sha256("\n".join(lines).encode()).hexdigest()
 
 
-def _load_history(path: Path, m: _Keys) -> list[dict]:
-    """The history rows of checkpoint `path` (format 2: in the CSV its key 'history' names)."""
-    h = m.get("history", (dict,))
+def _load_log(path: Path, m: _Keys, key: str, what: str,
+              missing_ok: bool = False) -> tuple[list[dict], Path | None]:
+    """The rows of a log of checkpoint `path` (the CSV its key `key` names: format 2's
+    history, the discharges), and None; with `missing_ok`, a file that is gone gives ([],
+    the file) instead of an error."""
+    h = m.get(key, (dict,))
     file, n, digest = h.get("file"), h.get("rows"), h.get("sha256")
     if not (isinstance(file, str) and isinstance(n, int) and not isinstance(n, bool) and n >= 0
             and isinstance(digest, str)):
-        m.fail("history", f"expected {{file: str, rows: int >= 0, sha256: str}}, got {_show(h)}")
+        m.fail(key, f"expected {{file: str, rows: int >= 0, sha256: str}}, got {_show(h)}")
     file = path.parent / file
+    if missing_ok and not file.exists():
+        return [], file
     try:
         rows = read_rows(file, n)
     except (OSError, ValueError, UnicodeDecodeError) as exc:
-        raise SceneError(f"checkpoint {path}: its history {file} cannot be read: "
+        raise SceneError(f"checkpoint {path}: its {what} {file} cannot be read: "
                          f"{getattr(exc, 'strerror', None) or exc}") from exc
     if _digest(row_lines(rows)) != digest:
-        raise SceneError(f"checkpoint {path}: {file} is not the history it was written with "
+        raise SceneError(f"checkpoint {path}: {file} is not the {what} it was written with "
                          "(another run into the same folder has rewritten it)")
-    return rows
+    return rows, None
 
 
 @contextlib.contextmanager
@@ -248,12 +262,24 @@ def check(meta: dict, arrays: dict[str, np.ndarray], path: str | Path = "?",
     feed_energy = m.number("feed_energy", signed=True, default=0.0)
     n_fed = m.integer("n_fed", default=0)
     n_discharged = m.integer("n_discharged", default=0)
-    discharges = m.records("discharges", required=DISCHARGE_UNITS, optional=True) or []
+    # the discharges: by reference to their CSV (or, in checkpoints from before, listed)
+    discharges = (m.records_of("discharged", _load_log(path, m, "discharged", "discharges")[0],
+                               required=DISCHARGE_UNITS) if "discharged" in meta
+                  else m.records("discharges", required=DISCHARGE_UNITS, optional=True) or [])
     rng = m.get("rng", (dict,))
     check_rng(rng, f"{js}: key 'rng'")
     feed = _check_feed(m.get("feed", (dict,), optional=True), f"{js}: key 'feed'")
     events = m.records("events", required=EVENT_UNITS)
-    rows = m.records("rows", optional=True) if fmt == 1 else _load_history(path, m)
+    history_missing = None
+    if fmt == 1:
+        rows = m.records("rows", optional=True)
+    else:
+        # a history file that is gone: the checkpoint carries its last row, enough to go on
+        last = meta["history"].get("last") if isinstance(meta.get("history"), dict) else None
+        rows, gone = _load_log(path, m, "history", "history", missing_ok=isinstance(last, dict))
+        if gone is not None:
+            rows = m.records_of("history", [last])
+            history_missing = str(gone)
     summary = m.get("scene", (dict,), optional=True, default={})
     if scene is not None and summary:
         _same_walls_and_materials(summary, scene, js)
@@ -303,7 +329,7 @@ def check(meta: dict, arrays: dict[str, np.ndarray], path: str | Path = "?",
                       parent=parent, feed_energy=feed_energy, n_fed=n_fed,
                       n_discharged=n_discharged, discharges=list(discharges))
     return Checkpoint(engine, state, cycle, time, records, rng, rows, summary, path=path,
-                      feed=feed)
+                      feed=feed, history_missing=history_missing)
 
 
 def _check_feed(feed, where: str) -> dict | None:
@@ -450,7 +476,11 @@ class _Keys:
     def records(self, key: str, required=None, optional: bool = False) -> list[dict]:
         """A list of dicts of numbers: each with the keys `required`, or (without) each with
         the first one's keys."""
-        v = self.get(key, (list,), optional=optional, default=[])
+        return self.records_of(key, self.get(key, (list,), optional=optional, default=[]),
+                               required)
+
+    def records_of(self, key: str, v: list, required=None) -> list[dict]:
+        """`records` for the list `v` found under `key`."""
         keys = set(required or (v[0] if v and isinstance(v[0], dict) else ()))
         for k, rec in enumerate(v):
             if not isinstance(rec, dict):

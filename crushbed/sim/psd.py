@@ -79,7 +79,7 @@ def populations(scene: Scene, state: State) -> dict[str, tuple[np.ndarray, np.nd
     out = {"feed": (2.0 * np.asarray(scene.bed.r, float), np.zeros(scene.bed.n, int), 0.0),
            "bed": (2.0 * np.asarray(state.discs["r"], float), np.asarray(rec.generation, int),
                    float(rec.fines_area) if scene.breakage.fines == "tracked" else 0.0)}
-    if scene.outlets:
+    if scene.outlets or rec.discharges:
         out["discharged"] = (np.array([2.0 * e["r"] for e in rec.discharges], float),
                              np.array([e["generation"] for e in rec.discharges], int), 0.0)
     return out

@@ -366,6 +366,8 @@ class Simulation:
             self.engine.name, self.engine.get_state(), self.cycle, self.time, self.records,
             self.rng.bit_generator.state, self.rows, scene_summary(self.scene),
             self.out / "history.csv" if self.history_writer.out is not None else None,
+            discharges=(self.out / "discharge.csv"
+                        if self.operations.find(Discharged) is not None else None),
             feed={"rng": self.feed_rng.bit_generator.state,
                   "inlets": [f.state() for f in self.feeds]} if self.feeds else None))
 
@@ -411,6 +413,16 @@ class Simulation:
         ckpt.restore_rng(sim.rng, ck)
         sim._restore_feed(ck)
         sim.history_writer.rows = ck.rows
+        if ck.history_missing:  # the checkpoint's last row carries the history on
+            sim.history_writer.continue_after(ck.rows[-1])
+            said = (f"the history before cycle {ck.cycle} is gone ({ck.history_missing} is "
+                    f"missing): this run's history.csv starts at cycle {ck.cycle}, from the "
+                    "row the checkpoint carries")
+            sim.restarted_from["history"] = said
+            sim.scene_warnings.append(said)
+        if sim.out is not None and ck.records.discharges and not scene.outlets:
+            # a restart without the outlets still keeps the discharges so far
+            sim.operations.writers.insert(1, Discharged(sim.out))
         if sim.engine.name != ck.engine:
             sim.history_writer.engine_changed(sim.state({"energy"}))
         # Loading steps already passed stay in force: re-apply the latest one for each wall.

@@ -161,6 +161,12 @@ class History(Writer):
             cols["energy_feed"] = rec.feed_energy
         return cols
 
+    def continue_after(self, last: dict) -> None:
+        """The rows before `last` are gone (a restart whose history file is missing): the
+        residual goes on from `last`'s, as if the earlier rows were there."""
+        if "energy_residual" in last:
+            self._constant = float(last["energy_residual"]) - _unaccounted(last)
+
     def engine_changed(self, state: State) -> None:
         """The run continues on another engine (Simulation.from_checkpoint), whose sums start
         at 0: they are carried on from the last row, and the residual continues from the last
