@@ -86,8 +86,8 @@ def test_an_out_that_holds_a_run_is_refused_and_overwrite_replaces_it(tmp_path, 
     (out / "notes.txt").write_text("mine")
     assert main(["run", "standard", "--cycles", "300", "--out", str(out), "--quiet"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert err == [f"crushbed: error: output folder {out} holds a run already (run.json, "
-                   "history.csv): choose another --out, or add --overwrite to replace it"]
+    assert err == [f"crushbed: error: output folder {out} holds a run already (completed): "
+                   "choose another --out, or add --overwrite to replace it"]
     assert {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()} == {
         **before, "notes.txt": b"mine"}
     assert main(["run", "standard", "--cycles", "300", "--out", str(out), "--quiet",

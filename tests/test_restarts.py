@@ -6,6 +6,10 @@ the checkpoint."""
 from __future__ import annotations
 
 import json
+import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -270,3 +274,69 @@ def test_a_restart_whose_history_is_gone_goes_on_from_the_row_it_carries(tmp_pat
     rows = _data_lines(b / "history.csv")
     ref = _data_lines(whole / "history.csv")
     assert rows[0] == ref[0] and rows[1:] == ref[-len(rows) + 1:]
+
+
+# ------------------------------------------------------------------ run.json and signals
+def test_run_json_is_rewritten_in_place_when_the_disk_is_full(tmp_path, monkeypatch):
+    """Issue 23 row 14: a full disk ended the run with one line, but run.json still said
+    "running" (its atomic update needs room for a second copy). It is rewritten in place."""
+    from crushbed.build.scene import load_scene
+    from crushbed.sim import checkpoint as ckpt
+    from crushbed.sim.simulation import Simulation
+
+    out = tmp_path / "full"
+    sim = Simulation(load_scene("standard", {"scene.cycles": 200}), out=out)
+    real = ckpt.atomic
+    started = []
+
+    def full(path):
+        if path.name == "run.json" and started:
+            raise OSError(28, "No space left on device")
+        started.append(path)
+        return real(path)
+
+    monkeypatch.setattr(ckpt, "atomic", full)
+    with pytest.raises(OSError, match="No space left"):
+        sim.run()
+    assert json.loads((out / "run.json").read_text())["status"] == "completed"
+
+
+def test_a_killed_run_reads_as_interrupted(tmp_path):
+    """kill -9 leaves run.json at "running" and the lock: whoever reads the folder is told
+    the run was interrupted, since the lock's process is gone."""
+    from crushbed.sim import run_folder
+
+    proc = subprocess.Popen([sys.executable, "-m", "crushbed.cli", "run", "standard",
+                             "--cycles", "10000000", "--quiet", "--no-figures",
+                             "--out", str(tmp_path / "k")])
+    deadline = time.time() + 120
+    while time.time() < deadline and run_folder.status(tmp_path / "k") != "running":
+        time.sleep(0.05)
+    assert run_folder.status(tmp_path / "k") == "running"
+    proc.kill()
+    proc.wait()
+    assert json.loads((tmp_path / "k" / "run.json").read_text())["status"] == "running"
+    assert run_folder.status(tmp_path / "k").startswith("interrupted: its process ended")
+
+
+@pytest.mark.parametrize("scene", ["pinch_rolls", "periodic"])
+def test_sigterm_stops_a_chapter7_run_within_2_s_at_an_exact_checkpoint(tmp_path, scene):
+    out = tmp_path / "s"
+    proc = subprocess.Popen([sys.executable, "-m", "crushbed.cli", "run", scene, "--cycles",
+                             "10000000", "--quiet", "--no-figures", "--out", str(out)],
+                            stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 120
+    while time.time() < deadline:
+        h = out / "history.csv"
+        if h.exists() and len(h.read_text().splitlines()) > 8:
+            break
+        time.sleep(0.05)
+    t = time.perf_counter()
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert time.perf_counter() - t < 2.0
+    assert proc.returncode == 130, err
+    cycle = int(err.split("at cycle ")[1].split(";")[0])
+    info = json.loads((out / "run.json").read_text())
+    assert info["status"] == f"interrupted at cycle {cycle}: SIGTERM"
+    assert (out / "checkpoints" / f"cycle_{cycle:07d}.json").exists()

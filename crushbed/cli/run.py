@@ -113,8 +113,10 @@ def output_folder(args: argparse.Namespace, scene) -> tuple[Path, bool]:
         return out, False
     if args.restart is not None and run_folder.own_checkpoint(out, args.restart):
         return out, True
-    raise SceneError(f"output folder {out} holds a run already (run.json, history.csv): "
-                     "choose another --out, or add --overwrite to replace it")
+    said = run_folder.status(out)
+    raise SceneError(f"output folder {out} holds a run already"
+                     + (f" ({said.split(':')[0]})" if said else "")
+                     + ": choose another --out, or add --overwrite to replace it")
 
 
 def run(args: argparse.Namespace) -> int:

@@ -9,6 +9,8 @@
                                 checkpoint of `cycle`: move what lies past that checkpoint into
                                 folder/before_restart_<n>/, where its checkpoints stay usable
     lock(folder)                one run at a time in a folder
+    status(folder)              run.json's status, "running" read as interrupted when the
+                                run's process is gone
     outputs(folder)             the output files a run left there, for run.json
 """
 
@@ -102,6 +104,24 @@ def set_aside(folder: Path, cycle: int, rows: int) -> Path | None:
     for p in later:
         os.replace(p, aside / "checkpoints" / p.name)
     return aside
+
+
+def status(folder: Path) -> str:
+    """What run.json says of the run in `folder`, read as a user should: a run it calls
+    "running" whose process is gone (the lock names it, or there is no lock: killed, the
+    machine stopped) was interrupted; "" where there is no readable run.json."""
+    import json
+
+    try:
+        said = str(json.loads((Path(folder) / "run.json").read_text()).get("status", ""))
+    except (OSError, ValueError, AttributeError):
+        return ""
+    if said == "running":
+        pid = lock_owner(folder)
+        if pid is None or not alive(pid):
+            return ("interrupted: its process ended without a word (killed, or the machine "
+                    "stopped); its last checkpoint is where it can go on")
+    return said
 
 
 def outputs(folder: Path) -> list[str]:

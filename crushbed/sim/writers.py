@@ -9,6 +9,7 @@ psd.png; `VTK` (crushbed.sim.vtk) writes ParaView files. Writers never change th
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -307,8 +308,25 @@ class RunInfo(Writer):
 
         from crushbed.sim.checkpoint import atomic, json_default
 
-        with atomic(self.path) as f:
-            f.write(json.dumps(self.info(status), indent=2, default=json_default).encode())
+        data = json.dumps(self.info(status), indent=2, default=json_default).encode()
+        try:
+            with atomic(self.path) as f:
+                f.write(data)
+        except OSError:
+            # a full disk has no room for the copy that replaces the file whole: rewrite it in
+            # place (its blocks freed by the truncation hold the new text), so that it never
+            # says "running" after the run ended; if even that fails, the first error stands
+            if not self.path.exists():
+                raise
+            try:
+                with open(self.path, "r+b") as f:
+                    f.truncate(0)
+                    f.write(data)
+                    f.flush()
+                    os.fsync(f.fileno())
+            except OSError:
+                pass
+            raise
 
 
 class Checkpoints(Writer):
