@@ -280,3 +280,35 @@ def test_a_restart_keeps_a_rollers_motion_and_its_drive(tmp_path, engine):
     assert b["spin"] == pytest.approx(0.7) and a["spin"] == pytest.approx(0.7)
     assert (b["x"], b["y"], b["angle"]) == pytest.approx((a["x"], a["y"], a["angle"]),
                                                          rel=1e-9)
+
+
+@pytest.mark.parametrize("fines", ["tracked", "explicit"])
+def test_the_pieces_of_a_disc_pressed_on_a_roll_go_no_deeper_into_it(fines):
+    """Issue 23 row 15: the pieces of a broken disc are laid clear of a roller as of a wall:
+    a fragment or a fine overlaps the roll by no more (of its own radius) than its parent did
+    (the relaxation's limit; the parent here touches nothing else). A disc pressed 10 % of
+    its radius into a roll, whose strength it exceeds at once."""
+    from crushbed.build.builder import SceneBuilder
+
+    R, r, depth = 100.0, 10.0, 0.10
+    scene = (SceneBuilder("pressed")
+             .material("m", 1e6, friction=0.5, density=1.0)
+             .roller("roll", [0.0, 0.0], R, material="m")
+             .bed([[0.0, R + r + 1.0]], [r], material="m")
+             .breakage(criterion="contact_force", strength=1.0, interval=1,
+                       min_diameter=4.0, fines=fines)
+             .damping(global_=0.0, contact=0.0).velocity_cap(0.0)
+             .cycles(1).build())
+    sim = Simulation(scene)
+    pressed = sim.engine.portable_state()  # a scene may not start pressed: the engine may
+    pressed["x"][0, 1] = R + r * (1.0 - depth)
+    sim.engine.load_portable(pressed)
+    # its spring's energy came from nowhere the budget knows: the energy check would stop it
+    from crushbed.sim.checks import EnergyCheck
+
+    sim.operations.checks = [c for c in sim.operations.checks if not isinstance(c, EnergyCheck)]
+    sim.run(1)
+    assert sim.n_broken == 1 and sim.engine.n > 1
+    d = sim.engine.discs()
+    over = (R + d["r"] - np.hypot(*d["x"].T)) / d["r"]
+    assert over.max() <= depth + 1e-9
