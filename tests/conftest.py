@@ -98,8 +98,15 @@ def ceiling(y, x1=100.0, length=200.0, mat=0, name="ceiling"):
 
 
 def pytest_sessionfinish(session, exitstatus):
-    """Free the engines the tests left in reference cycles while pymunk's C library is still
-    loaded (at interpreter exit its Space finalisers would fail, noisily but harmlessly)."""
+    """Free the engines the tests left in reference cycles or in their modules' caches
+    (functools.cache of a micro-scene's run) while pymunk's C library is still loaded: at
+    interpreter exit their Space finalisers would fail, printing after the test summary."""
     import gc
+    import sys
 
+    for name, module in list(sys.modules.items()):
+        if name.startswith("test_") or name == "conftest":
+            for value in list(vars(module).values()):
+                if callable(getattr(value, "cache_clear", None)):
+                    value.cache_clear()
     gc.collect()

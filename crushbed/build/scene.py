@@ -879,12 +879,13 @@ def parse_scene(
     return _build(cfg, Path(base_dir), ctx, default_name)
 
 
-def scene_data(scene: Scene) -> dict:
+def scene_data(scene: Scene, bed: bool = True) -> dict:
     """The scene as a scene file's keys (a dict `parse_scene` builds the same scene from, and
     tomllib could have read): run.json's record of the scene that ran. Walls are written as
     [[wall]] tables (a [box] is its four walls), materials by name, `dt` "auto" for None, and
     the bed as the file gave it (Bed.source: region and sizes, placed again from the seed, or
-    the file's absolute path), else as `discs` [[x, y, r], ...]."""
+    the file's absolute path), else as `discs` [[x, y, r], ...]; `bed` False leaves the
+    discs out (its material alone), for a summary that needs the rest."""
     def plain(v: Any) -> Any:
         if isinstance(v, np.ndarray):
             return v.tolist()
@@ -905,9 +906,8 @@ def scene_data(scene: Scene) -> dict:
         d.update(replace)
         return d
 
-    bed = scene.bed
-    given = dict(bed.source) if bed.source else {
-        "discs": np.column_stack([bed.x, bed.r]).tolist()}
+    given = (dict(scene.bed.source) if scene.bed.source else
+             {"discs": np.column_stack([scene.bed.x, scene.bed.r]).tolist()} if bed else {})
     data = {
         "scene": {"name": scene.name, "seed": scene.seed, "cycles": scene.cycles,
                   "sample_interval": scene.sample_interval,
@@ -919,7 +919,7 @@ def scene_data(scene: Scene) -> dict:
         "roller": [table(ro, material=names[ro.material]) for ro in scene.rollers],
         "inlet": [table(v, material=names[v.material]) for v in scene.inlets],
         "outlet": [table(v) for v in scene.outlets],
-        "bed": {"material": names[int(bed.material[0])], **plain(given)},
+        "bed": {"material": names[int(scene.bed.material[0])], **plain(given)},
         "loading": [table(st) for st in scene.loading],
         "timestep": table(scene.timestep, dt="auto" if scene.timestep.dt is None
                           else scene.timestep.dt),

@@ -406,10 +406,14 @@ class Simulation:
         changed = ckpt.changed_settings(ck.scene, scene_summary(scene))
         if changed:  # applied: the discs and rollers are the checkpoint's, the settings these
             sim.restarted_from["changed"] = changed
-        for k, ro in enumerate(scene.rollers):  # a drive the scene changes: its own
-            if any(c.startswith((f"roller {ro.name!r} velocity:", f"roller {ro.name!r} spin:"))
-                   for c in changed):
-                sim.engine.set_roller_motion(k, ro.velocity, ro.spin)
+        # a roller's drive the scene changes is the scene's (else the one the run had reached)
+        was = ck.scene.get("rollers")
+        now = scene_data(scene, bed=False)["roller"]
+        if isinstance(was, list) and len(was) == len(now):
+            for k, (old, new) in enumerate(zip(was, now, strict=True)):
+                if isinstance(old, dict) and any(old.get(key) != new[key]
+                                                 for key in ("velocity", "spin")):
+                    sim.engine.set_roller_motion(k, new["velocity"], new["spin"])
         ckpt.restore_rng(sim.rng, ck)
         sim._restore_feed(ck)
         sim.history_writer.rows = ck.rows
@@ -489,6 +493,7 @@ def _union(ops) -> set[str]:
 def scene_summary(scene: Scene) -> dict:
     """The scene's parameters for run.json (the bed as counts by radius, not every disc)."""
     radii, counts = np.unique(np.round(scene.bed.r, 9), return_counts=True)
+    data = scene_data(scene, bed=False)
     return {
         "name": scene.name,
         "seed": scene.seed,
@@ -513,8 +518,8 @@ def scene_summary(scene: Scene) -> dict:
         "top_wall": scene.top_wall,
         "engine_options": scene.engine_options,
         # what a restart compares (checkpoint.changed_settings), as a scene file gives them
-        **{key: data[table] for key, table in (("rollers", "roller"), ("inlets", "inlet"),
-                                               ("outlets", "outlet"))
-           if (data := scene_data(scene))},
-        "cell": scene_data(scene).get("cell"),
+        "rollers": data["roller"],
+        "inlets": data["inlet"],
+        "outlets": data["outlet"],
+        "cell": data.get("cell"),
     }
