@@ -1,9 +1,10 @@
 """Where numba keeps crushbed's compiled kernels: a user cache folder, not the package.
 
-    folder()              the folder used: $NUMBA_CACHE_DIR when set, else
-                          $CRUSHBED_CACHE_DIR/numba, else the platform's cache folder
-                          (~/.cache/crushbed/numba on Linux, ~/Library/Caches/crushbed/numba
-                          on macOS, %LOCALAPPDATA%/crushbed/cache/numba on Windows)
+    folder()              the folder used: $NUMBA_CACHE_DIR when you set it, else a folder
+                          named by the kernel sources' contents under $CRUSHBED_CACHE_DIR/numba
+                          or the platform's cache folder (~/.cache/crushbed/numba on Linux,
+                          ~/Library/Caches/crushbed/numba on macOS,
+                          %LOCALAPPDATA%/crushbed/cache/numba on Windows)
     compiled_before()     whether this installation's kernels were compiled there already,
                           so a run can say before it compiles that it will
 
@@ -11,6 +12,11 @@ numba writes its cache beside a function's source file (__pycache__) unless NUMB
 set; inside site-packages those files belong to no package and outlive `pip uninstall`
 (issue 22). Setting NUMBA_CACHE_DIR also moves the caches of other numba code in the same
 process there, which is harmless: entries are keyed by each source file's full path.
+
+The folder is named by a hash of every file that holds compiled code (KERNEL_SOURCES), so an
+edit to any of them compiles anew: numba's own index checks only the file of the function it
+compiled, not the files whose functions it inlined (issue 24: no more "touch kernel.py").
+Folders of sources no longer in use can be deleted at will.
 """
 
 from __future__ import annotations
@@ -20,7 +26,14 @@ import os
 import sys
 from pathlib import Path
 
-__all__ = ["compiled_before", "folder", "mark_compiled", "use_user_cache"]
+__all__ = ["KERNEL_SOURCES", "compiled_before", "folder", "mark_compiled", "use_user_cache"]
+
+_ROOT = Path(__file__).parent
+#: The files whose functions numba compiles (and inlines into each other).
+KERNEL_SOURCES = ("engines/ball/*.py", "engines/lammps.py", "build/dense.py")
+#: Set to the folder use_user_cache chose, so that NUMBA_CACHE_DIR set by crushbed (and passed
+#: on to child processes) is told from one a user set.
+_OURS = "CRUSHBED_NUMBA_CACHE"
 
 
 def _platform_cache() -> Path:
@@ -32,20 +45,33 @@ def _platform_cache() -> Path:
     return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "crushbed"
 
 
+def _sources() -> list[Path]:
+    return sorted(p for pattern in KERNEL_SOURCES for p in _ROOT.glob(pattern))
+
+
+def sources_digest() -> str:
+    """A hash of the kernel sources' contents (KERNEL_SOURCES)."""
+    h = hashlib.sha256()
+    for p in _sources():
+        h.update(p.relative_to(_ROOT).as_posix().encode() + b"\0" + p.read_bytes() + b"\0")
+    return h.hexdigest()[:16]
+
+
 def folder() -> Path:
     """The folder numba's cache of crushbed's kernels lives in."""
-    if os.environ.get("NUMBA_CACHE_DIR"):
-        return Path(os.environ["NUMBA_CACHE_DIR"])
-    if os.environ.get("CRUSHBED_CACHE_DIR"):
-        return Path(os.environ["CRUSHBED_CACHE_DIR"]) / "numba"
-    return _platform_cache() / "numba"
+    given = os.environ.get("NUMBA_CACHE_DIR")
+    if given and given != os.environ.get(_OURS):
+        return Path(given)
+    base = (Path(os.environ["CRUSHBED_CACHE_DIR"]) if os.environ.get("CRUSHBED_CACHE_DIR")
+            else _platform_cache())
+    return base / "numba" / sources_digest()
 
 
 def use_user_cache() -> None:
     """Point numba's cache at `folder()` (called when crushbed is imported, before numba is).
     If numba was imported first, its configuration is updated in place."""
     path = str(folder())
-    os.environ["NUMBA_CACHE_DIR"] = path
+    os.environ["NUMBA_CACHE_DIR"] = os.environ[_OURS] = path
     config = sys.modules.get("numba.core.config")
     if config is not None:
         config.CACHE_DIR = path
@@ -56,11 +82,8 @@ def _stamp(variant: str) -> Path:
     sources' paths and modification times, which are also what numba's cache index checks."""
     import numba
 
-    root = Path(__file__).parent
-    sources = sorted([*(root / "engines" / "ball").glob("*.py"), root / "engines" / "lammps.py",
-                      root / "build" / "dense.py"])
     key = "\n".join([variant, numba.__version__, sys.version]
-                    + [f"{p}:{p.stat().st_mtime_ns}" for p in sources])
+                    + [f"{p}:{p.stat().st_mtime_ns}" for p in _sources()])
     return folder() / "crushbed-compiled" / hashlib.sha256(key.encode()).hexdigest()[:20]
 
 

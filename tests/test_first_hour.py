@@ -42,10 +42,30 @@ def test_the_cache_folder_can_be_chosen(tmp_path):
     env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
     said = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           env={**env, "CRUSHBED_CACHE_DIR": str(tmp_path)}, check=True).stdout
-    assert Path(said.strip()) == tmp_path / "numba"
+    assert Path(said.strip()) == tmp_path / "numba" / crushbed.cache.sources_digest()
     said = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           env={**env, "NUMBA_CACHE_DIR": str(tmp_path / "x")}, check=True).stdout
     assert Path(said.strip()) == tmp_path / "x"
+
+
+def test_an_edit_to_any_kernel_file_compiles_anew(tmp_path, monkeypatch):
+    """numba's index checks only the file of the function it compiled: an edit to a file whose
+    functions it inlined (cell_kernel.py, roller_kernel.py) kept the old code ("touch
+    kernel.py"). The cache folder is named by every kernel file's contents instead."""
+    from crushbed import cache
+
+    for pattern in cache.KERNEL_SOURCES:
+        for p in PACKAGE.glob(pattern):
+            dest = tmp_path / p.relative_to(PACKAGE)
+            dest.parent.mkdir(parents=True, exist_ok=True)
+            dest.write_bytes(p.read_bytes())
+    monkeypatch.setattr(cache, "_ROOT", tmp_path)
+    monkeypatch.delenv("NUMBA_CACHE_DIR")
+    before = cache.folder()
+    assert before.name == cache.sources_digest() == crushbed.cache.folder().name
+    roller = tmp_path / "engines" / "ball" / "roller_kernel.py"
+    roller.write_text(roller.read_text() + "\n# an edit\n")
+    assert cache.folder() != before and cache.folder().parent == before.parent
 
 
 def test_the_installed_command_runs_after_both_readme_installs(tmp_path):

@@ -14,9 +14,8 @@ field's difference between the two centres, E d, d the branch vector from i to j
 the geometry and strain rate in, the stress and the cell's work out (and its geometry, as the
 step moves it). Everything here takes and returns scalars or whole arrays the caller owns.
 
-numba's on-disk cache of kernel.advance, which inlines what it calls from here, is keyed on
-kernel.py alone: after editing this file, touch kernel.py (or clear its __pycache__), or the
-cached kernel keeps the old code. An install writes every file anew, so users never meet this.
+numba's cache of the kernels is kept in a folder named by every kernel file's contents
+(crushbed.cache), so an edit here compiles the kernels anew: nothing to touch or clear.
 """
 
 from __future__ import annotations

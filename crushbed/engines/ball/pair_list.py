@@ -2,8 +2,8 @@
 cell_kernel.build_pairs_cell in a periodic cell): growing the pair arrays as pairs are found,
 and sorting the found pairs with the shear history of those that were already listed.
 
-numba's on-disk cache of the kernels, which call these, is keyed on their own files: after
-editing this file, touch kernel.py and cell_kernel.py (or clear their __pycache__).
+numba's cache of the kernels is kept in a folder named by every kernel file's contents
+(crushbed.cache), so an edit here compiles the kernels anew: nothing to touch or clear.
 """
 
 from __future__ import annotations

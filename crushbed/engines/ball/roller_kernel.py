@@ -11,9 +11,8 @@ a wall's go to the wall; a roller's free parts (translation, rotation) then move
 the kernel reports: the bed's force and moment on each roller at the last step, and the work
 each roller has done on the bed, summed.
 
-numba's on-disk cache of kernel.advance, which inlines what it calls from here, is keyed on
-kernel.py alone: after editing this file, touch kernel.py (or clear its __pycache__), or the
-cached kernel keeps the old code. An install writes every file anew, so users never meet this.
+numba's cache of the kernels is kept in a folder named by every kernel file's contents
+(crushbed.cache), so an edit here compiles the kernels anew: nothing to touch or clear.
 """
 
 from __future__ import annotations
