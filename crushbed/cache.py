@@ -29,8 +29,12 @@ from pathlib import Path
 __all__ = ["KERNEL_SOURCES", "compiled_before", "folder", "mark_compiled", "use_user_cache"]
 
 _ROOT = Path(__file__).parent
-#: The files whose functions numba compiles (and inlines into each other).
-KERNEL_SOURCES = ("engines/ball/*.py", "engines/lammps.py", "build/dense.py")
+#: The files whose functions numba compiles, inlines into each other, or whose constants it
+#: freezes into them (roller_kernel's column indices): not engine.py, whose edits compile
+#: nothing.
+KERNEL_SOURCES = ("engines/ball/kernel.py", "engines/ball/cell_kernel.py",
+                  "engines/ball/roller_kernel.py", "engines/ball/pair_list.py",
+                  "engines/lammps.py", "build/dense.py")
 #: Set to the folder use_user_cache chose, so that NUMBA_CACHE_DIR set by crushbed (and passed
 #: on to child processes) is told from one a user set.
 _OURS = "CRUSHBED_NUMBA_CACHE"

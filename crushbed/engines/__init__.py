@@ -131,6 +131,41 @@ class Engine(Protocol):
         """Start from another engine's portable_state (contact histories start empty); the
         arrays are checked first (`check_portable`)."""
 
+    # the optional capabilities: an engine without them takes `Capabilities`'s answers
+    def cell(self) -> dict | None:
+        """The periodic cell now (its corner, sides, strain rates, stress, work), or None."""
+
+    def rollers(self) -> list[dict]:
+        """Each roller now (centre, velocity, spin, angle, the bed's force and moment on it,
+        its work), [] without rollers."""
+
+    def set_cell_loading(self, on: bool) -> None:
+        """Start (or stop) the cell's loading path from the next step."""
+
+    def set_roller_motion(self, roller: int, velocity, spin: float = 0.0) -> None:
+        """A roller's kinematic parts move at `velocity` and spin at `spin` from now on."""
+
+
+class Capabilities:
+    """The Engine protocol's optional capabilities as an engine that has none of them answers:
+    no cell, no rollers. An engine that runs cells or rollers overrides these; a scene that
+    needs what an engine lacks is refused by name before it reaches it (`refusal`), so the run
+    loop asks every engine the same way (no hasattr)."""
+
+    name = "?"
+
+    def cell(self) -> dict | None:
+        return None
+
+    def rollers(self) -> list[dict]:
+        return []
+
+    def set_cell_loading(self, on: bool) -> None:
+        """No cell: nothing to load."""
+
+    def set_roller_motion(self, roller: int, velocity, spin: float = 0.0) -> None:
+        raise SceneError(f"the {self.name} engine runs no rollers")
+
 
 # Keys of Engine.portable_state: x (N,2), r, v (N,2), w, mat (N,); wall_p0 (W,2), wall_angle
 # (W,) radians, wall_velocity (W,2), wall_spin (W,).

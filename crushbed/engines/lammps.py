@@ -72,14 +72,20 @@ import sys
 import numpy as np
 from numba import njit
 
-from crushbed.engines import Option, StepReport, check_portable, engine_options
+from crushbed.engines import Capabilities, Option, StepReport, check_portable, engine_options
 from crushbed.errors import SceneError, SimulationError
 from crushbed.model import Scene, disc_masses
 from crushbed.physics import contacts as contacts_mod
 from crushbed.physics.breakage import surviving_order
 from crushbed.physics.contact_law import restitution
 from crushbed.physics.state_arrays import MAX_SUBSTEPS, StateArrays, check_discs, whole
-from crushbed.physics.timestep import critical_step, frac_step, stuck_spin_step
+from crushbed.physics.timestep import (
+    after_breakage,
+    critical_step,
+    frac_step,
+    step_above_limit,
+    stuck_spin_warning,
+)
 from crushbed.physics.walls import discs_behind_walls, platen_settings
 
 INSTALL = "pip install 'crushbed[lammps]'"
@@ -242,7 +248,7 @@ def _num(x: float) -> str:
     return repr(float(x))
 
 
-class LammpsEngine:
+class LammpsEngine(Capabilities):
     """The scene in a LAMMPS instance (see the module docstring for the mapping)."""
 
     name = "lammps"
@@ -310,18 +316,13 @@ class LammpsEngine:
         return critical_step(m_min, self._k_max, self._zeta, implicit=False)
 
     def _warn_stuck_spin(self, m_min: float) -> None:
-        """As the ball engine with explicit dashpots: a small disc held by stuck contacts spins
-        unstably at FRAC 0.2 once friction makes contacts stick (docs/stability.md)."""
-        mu = max(m.friction for m in self._materials)
-        h = self._dt / self._substeps
-        lim = stuck_spin_step(m_min, self._k_max, self._zeta, 4, False, True)
-        need = stuck_spin_step(m_min, self._k_max, self._zeta, 6, False, True)
-        if mu > 0.2 and h > lim and not self.warnings:
-            self.warnings.append(
-                f"friction {mu:g} with a step of {h:.4g}: a disc held by 4 or more stuck "
-                f"contacts is unstable above {lim:.4g} with LAMMPS's explicit dashpots "
-                f"(docs/stability.md), so results depend on the step; use "
-                f"engine.lammps.substeps = {math.ceil(self._dt / need)} or more")
+        """As the ball engine with explicit dashpots (LAMMPS's are): say in run.json where
+        friction makes a small disc's spin unstable at this step, once."""
+        said = stuck_spin_warning(self.name, max(m.friction for m in self._materials),
+                                  self._dt, self._substeps, m_min, self._k_max, self._zeta,
+                                  implicit=False)
+        if said and not self.warnings:
+            self.warnings.append(said)
 
     @staticmethod
     def _box(x, r, walls) -> tuple[float, float, float, float]:
@@ -798,10 +799,8 @@ class LammpsEngine:
         h_need = frac_step(m_min, self._k_max, self._frac)
         old = self._dt / self._substeps
         walls = [self._wall_now(k) for k in range(len(self.wall_names))]  # at the old step
-        if self._policy == "substep":
-            self._substeps = max(self._substeps, math.ceil(self._dt / h_need - 1e-9))
-        elif self._policy == "shrink":
-            self._dt = min(self._dt, h_need)
+        self._dt, self._substeps = after_breakage(self._policy, self._dt, self._substeps,
+                                                  h_need)
         h = self._dt / self._substeps
         if h != old:
             for k, (p, a) in enumerate(walls):
@@ -810,13 +809,9 @@ class LammpsEngine:
             for k in range(len(self.wall_names)):
                 self._move_wall(k)
         self._warn_stuck_spin(m_min)
-        limit = self.stable_step(m_min)
-        if h > limit and self._check_step:
-            raise SimulationError(
-                f"after breakage the step {h:.4g} is above the stable limit {limit:.4g} for the "
-                f"smallest disc (radius {self._r.min():.4g}); after_breakage = 'fixed' keeps the "
-                "thesis's step: use 'substep' or 'shrink', or a size cut-off (min_diameter)",
-                "step")
+        said = step_above_limit(h, self.stable_step(m_min), float(self._r.min()))
+        if said and self._check_step:
+            raise SimulationError(said, "step")
 
     # ----------------------------------------------------------------- energy
     def _mark_energy(self) -> None:

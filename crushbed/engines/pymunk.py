@@ -34,7 +34,14 @@ import numpy as np
 import pymunk
 import pymunk.batch as pb
 
-from crushbed.engines import Option, StepReport, check_portable, engine_options, resolve_loading
+from crushbed.engines import (
+    Capabilities,
+    Option,
+    StepReport,
+    check_portable,
+    engine_options,
+    resolve_loading,
+)
 from crushbed.errors import SceneError, SimulationError
 from crushbed.model import Scene, disc_masses
 from crushbed.physics import contacts as contacts_mod
@@ -98,7 +105,7 @@ def _platen_velocity(body, gravity, damping, dt) -> None:
     pymunk.Body.update_velocity(body, (0.0, 0.0), 1.0, dt)
 
 
-class PymunkEngine:
+class PymunkEngine(Capabilities):
     """The scene in a pymunk Space (see the module docstring for the mapping)."""
 
     name = "pymunk"

@@ -57,3 +57,54 @@ def stuck_spin_step(m_min: float, k: float, zeta: float, n: int, implicit: bool 
 def frac_step(m_min: float, k: float, frac: float) -> float:
     """BALL's automatic timestep dt = FRAC * 2 * sqrt(m_min / k) (thesis 5.2, SPEC 3)."""
     return frac * 2.0 * math.sqrt(m_min / k)
+
+
+def after_breakage(policy: str, dt: float, substeps: int, h_need: float) -> tuple[float, int]:
+    """Thesis 4.2.3: fragments are lighter, so the step the bed started with may be too large
+    for them. The scene's after_breakage policy (model.Timestep) on a cycle of length `dt` cut
+    into `substeps`, where the lightest disc needs steps of at most `h_need`: "substep" cuts
+    the cycle into more steps (cycles keep their length), "shrink" shortens the cycle, "fixed"
+    keeps both (the thesis's step). Returns (dt, substeps)."""
+    if policy == "substep":
+        substeps = max(substeps, math.ceil(dt / h_need - 1e-9))
+    elif policy == "shrink":
+        dt = min(dt, h_need)
+    return dt, substeps
+
+
+def step_above_limit(h: float, limit: float, r_min: float) -> str | None:
+    """What a run stopped by a step above its stable limit after breakage says (None when the
+    step is within it)."""
+    if h <= limit:
+        return None
+    return (f"after breakage the step {h:.4g} is above the stable limit {limit:.4g} for the "
+            f"smallest disc (radius {r_min:.4g}); after_breakage = 'fixed' keeps the thesis's "
+            "step: use 'substep' or 'shrink', or a size cut-off (min_diameter)")
+
+
+def stuck_spin_warning(engine: str, mu: float, dt: float, substeps: int, m_min: float,
+                       k_max: float, zeta: float, implicit: bool) -> str | None:
+    """Friction makes contacts stick, and the spin of a small disc with stuck contacts has a
+    lower stable step than one disc on one spring (`critical_step`): what run.json says of it,
+    with the sub-steps of `engine` (its option engine.<engine>.substeps) that fix it, or None
+    (docs/stability.md, `stuck_spin_step`).
+
+    Implicit dashpots: the worst case is the smallest disc held by six stuck contacts (the most
+    a disc among equal ones has) whose neighbours turn with it, h < 2 sqrt(m / k) / sqrt(12),
+    FRAC 0.289: the standard scene (FRAC 0.2) passes. Explicit dashpots (BALL's, LAMMPS's):
+    four stuck contacts of a caged disc are unstable above FRAC 0.159 (measured: the
+    high-friction standard scene's force came out 3x low at FRAC 0.2), and six need FRAC
+    0.109, which the sub-steps asked for give."""
+    h = dt / substeps
+    if implicit:
+        what = "6 stuck contacts whose neighbours turn with it"
+        lim = need = stuck_spin_step(m_min, k_max, zeta, 6)
+    else:
+        what = "4 or more stuck contacts (explicit dashpots)"
+        lim = stuck_spin_step(m_min, k_max, zeta, 4, False, True)
+        need = stuck_spin_step(m_min, k_max, zeta, 6, False, True)
+    if not (mu > 0.2 and h > lim):
+        return None
+    return (f"friction {mu:g} with a step of {h:.4g}: a disc held by {what} is unstable above "
+            f"{lim:.4g} (docs/stability.md), so results depend on the step; use "
+            f"engine.{engine}.substeps = {math.ceil(dt / need)} or more")

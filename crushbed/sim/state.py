@@ -126,9 +126,9 @@ class State:
         if "energy" in needs:
             got["energy"] = engine.energy()
         if "cell" in needs:  # the periodic cell (None: none, or an engine without cells)
-            got["cell"] = engine.cell() if hasattr(engine, "cell") else None
+            got["cell"] = engine.cell()
         if "rollers" in needs:
-            got["rollers"] = engine.rollers() if hasattr(engine, "rollers") else []
+            got["rollers"] = engine.rollers()
         return cls(_fetched=got, **kw)
 
     def fetched(self, name: str):

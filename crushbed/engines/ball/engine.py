@@ -23,7 +23,14 @@ import time
 import numba
 import numpy as np
 
-from crushbed.engines import KERNEL_THREADS_CAP, Option, StepReport, check_portable, engine_options
+from crushbed.engines import (
+    KERNEL_THREADS_CAP,
+    Capabilities,
+    Option,
+    StepReport,
+    check_portable,
+    engine_options,
+)
 from crushbed.engines.ball import cell_kernel, kernel, kernel_choice, roller_kernel
 from crushbed.engines.ball.kernel_choice import KernelChoice
 from crushbed.errors import SceneError, SimulationError
@@ -33,7 +40,13 @@ from crushbed.physics import energy as energy_mod
 from crushbed.physics import periodic as periodic_mod
 from crushbed.physics.breakage import surviving_order
 from crushbed.physics.state_arrays import MAX_SUBSTEPS, StateArrays, check_discs, whole
-from crushbed.physics.timestep import critical_step, frac_step, stuck_spin_step
+from crushbed.physics.timestep import (
+    after_breakage,
+    critical_step,
+    frac_step,
+    step_above_limit,
+    stuck_spin_warning,
+)
 from crushbed.physics.walls import platen_settings, segment_offsets
 
 OPTIONS = {
@@ -71,7 +84,7 @@ def auto_threads() -> int:
     return max(1, threads)
 
 
-class BallEngine:
+class BallEngine(Capabilities):
     """The BALL law on numpy arrays, advanced by a compiled kernel.
 
     Args:
@@ -306,33 +319,13 @@ class BallEngine:
         self._coh = np.array([m.cohesion for m in mats], dtype=float)[material]
 
     def _warn_stuck_spin(self) -> None:
-        """Friction makes contacts stick, and the spin of a small disc with stuck contacts has
-        a lower stable step than one disc on one spring (`stable_step`); say so in run.json,
-        with the sub-steps that fix it (docs/stability.md, timestep.stuck_spin_step).
-
-        Implicit dashpots: the worst case is the smallest disc held by six stuck contacts
-        (the most a disc among equal ones has) whose neighbours turn with it, h < 2 sqrt(m / k)
-        / sqrt(12), FRAC 0.289: the standard scene (FRAC 0.2) passes. Explicit dashpots (BALL's):
-        four stuck contacts of a caged disc are unstable above FRAC 0.159 (measured: the
-        high-friction standard scene's force came out 3x low at FRAC 0.2), and six need FRAC
-        0.109, which the sub-steps asked for give."""
-        mu = max(m.friction for m in self._materials)
-        h = self._dt / self._substeps
-        implicit = self._dashpot == kernel.IMPLICIT
-        if implicit:
-            what = "6 stuck contacts whose neighbours turn with it"
-            lim = need_lim = stuck_spin_step(self._m_min(), self._k_max(), self._zeta, 6)
-        else:
-            what = "4 or more stuck contacts (explicit dashpots)"
-            lim = stuck_spin_step(self._m_min(), self._k_max(), self._zeta, 4, False, True)
-            need_lim = stuck_spin_step(self._m_min(), self._k_max(), self._zeta, 6, False, True)
-        if mu > 0.2 and h > lim and not self.warnings:
-            need = math.ceil(self._dt / need_lim)
-            self.warnings.append(
-                f"friction {mu:g} with a step of {h:.4g}: a disc held by {what} is unstable "
-                f"above {lim:.4g} (docs/stability.md), so results depend on the step; use "
-                f"engine.ball.substeps = {need} or more"
-            )
+        """Say in run.json where friction makes a small disc's spin unstable at this step
+        (physics.timestep.stuck_spin_warning), once."""
+        said = stuck_spin_warning(self.name, max(m.friction for m in self._materials),
+                                  self._dt, self._substeps, self._m_min(), self._k_max(),
+                                  self._zeta, self._dashpot == kernel.IMPLICIT)
+        if said and not self.warnings:
+            self.warnings.append(said)
 
     def _m_min(self) -> float:
         return float(self._mass.min())
@@ -504,21 +497,14 @@ class BallEngine:
     def _adapt_timestep(self) -> None:
         """Thesis 4.2.3: fragments are lighter, so the step the bed started with may now be too
         large. Apply the scene's after_breakage policy (see model.Timestep)."""
-        h_need = frac_step(self._m_min(), self._k_max(), self._frac)
-        if self._policy == "substep":
-            self._substeps = max(self._substeps, math.ceil(self._dt / h_need - 1e-9))
-        elif self._policy == "shrink":
-            self._dt = min(self._dt, h_need)
+        self._dt, self._substeps = after_breakage(
+            self._policy, self._dt, self._substeps,
+            frac_step(self._m_min(), self._k_max(), self._frac))
         self._warn_stuck_spin()
-        limit = self.stable_step()
-        h = self._dt / self._substeps
-        if h > limit and self._check_step:
-            raise SimulationError(
-                f"after breakage the step {h:.4g} is above the stable limit {limit:.4g} for the "
-                f"smallest disc (radius {self._r.min():.4g}); after_breakage = 'fixed' keeps the "
-                "thesis's step: use 'substep' or 'shrink', or a size cut-off (min_diameter)",
-                "step",
-            )
+        said = step_above_limit(self._dt / self._substeps, self.stable_step(),
+                                float(self._r.min()))
+        if said and self._check_step:
+            raise SimulationError(said, "step")
 
     # ----------------------------------------------------------------- checkpoints
     _STATE = ("_x", "_r", "_v", "_w", "_mat", "_pi", "_pj", "_pfs", "_pfn", "_wfs", "_wfn",
