@@ -431,9 +431,9 @@ def make_engine(scene: Scene, name: str | None = None) -> Engine:
     return ENGINES[name].load()(resolve_loading(scene, name))
 
 
-#: What compiling the ball engine's kernels took on a 2-core machine (issue 22: 30-32 s, once
-#: for every kind of scene), for the announcement.
-COMPILE_SECONDS = 30
+#: What compiling the ball engine's kernels takes on a 2-core machine, once for every kind of
+#: scene (benchmarks/bench_compile.py: 14-15 s quiet, 20-30 s loaded), for the announcement.
+COMPILE_SECONDS = 20
 
 
 def warm_up(scene: Scene, name: str, announce: Callable[[], None] | None = None) -> None:

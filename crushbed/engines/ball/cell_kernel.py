@@ -49,7 +49,7 @@ def empty() -> np.ndarray:
     return np.zeros(SIZE)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def image(d, length, on):
     """The nearest image of a separation d along a periodic side of `length` (`on` false: d).
     Two centres in the primary cell are less than a side apart, so one shift at most does
@@ -154,12 +154,7 @@ def build_pairs_cell(x, r, skin, cell, old_i, old_j, old_fs, old_n):
         cx[i] = min(max(int((x[i, 0] - lo[0]) / span[0] * ncx), 0), ncx - 1)
         cy[i] = min(max(int((x[i, 1] - lo[1]) / span[1] * ncy), 0), ncy - 1)
         cid[i] = cx[i] * ncy + cy[i]
-    order = np.argsort(cid)
-    start = np.zeros(ncx * ncy + 1, np.int64)
-    for i in range(n):
-        start[cid[i] + 1] += 1
-    for c in range(ncx * ncy):
-        start[c + 1] += start[c]
+    order, start = pair_list.by_cell(cid, ncx * ncy)
     cap = 8 * n + 16
     pi = np.empty(cap, np.int64)
     pj = np.empty(cap, np.int64)

@@ -31,7 +31,7 @@ OK, NAN, ESCAPE, OVERLAP, CELL = 0, 1, 2, 3, 4
 EXPLICIT, IMPLICIT = 0, 1
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def contact_law(d, vn, vt, k_n, k_s, mstar, mu, coh, fs_old, h, zeta):
     """One contact of the BALL law (SPEC 2), disc-disc or disc-wall: the normal spring k_n d,
     the shear spring incremented by k_s vt h and held to the Coulomb limit mu fn + coh, and the
@@ -56,7 +56,7 @@ def contact_law(d, vn, vt, k_n, k_s, mstar, mu, coh, fs_old, h, zeta):
     return fn, fs, fn_t, fs_t, c_n, c_s
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _add_dashpots(a, i, wgt, c_n, c_s, nx, ny, tx, ty, lever):
     """Add to disc i's dashpot matrix a[i] (xx, xy, yy, xw, yw, ww) `wgt` times one contact's
     dashpots: c_n n n^T on translation and c_s g g^T with g = (t, lever) on (v, w), lever = +R
@@ -72,7 +72,7 @@ def _add_dashpots(a, i, wgt, c_n, c_s, nx, ny, tx, ty, lever):
     a[i, 5] += cs * lever * lever
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _add_pair_dashpots(a, i, j, wi, wj, c_n, c_s, nx, ny, ri, rj):
     """_add_dashpots for both discs of a disc-disc contact (t = (-ny, nx) is i's tangent:
     lever +R_i for i, -R_j for j), the products shared."""
@@ -95,7 +95,7 @@ def _add_pair_dashpots(a, i, j, wi, wj, c_n, c_s, nx, ny, ri, rj):
     a[j, 5] += wj * c_s * rj * rj
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _invert(a, i, m0, i0, hh, rotation, out):
     """out[i] = the inverse of diag(m0, m0, i0) + hh A_i (xx, xy, yy, xw, yw, ww), A_i = a[i]
     disc i's dashpot matrix: symmetric positive definite, inverted by its cofactors (the
@@ -125,7 +125,7 @@ def _invert(a, i, m0, i0, hh, rotation, out):
     out[i, 5] = (a00 * a11 - a01 * a01) * rdet
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _apply(inv, i, b0, b1, b2):
     """inv[i] (xx, xy, yy, xw, yw, ww of a symmetric 3x3) times (b0, b1, b2)."""
     return (inv[i, 0] * b0 + inv[i, 1] * b1 + inv[i, 3] * b2,
@@ -133,7 +133,7 @@ def _apply(inv, i, b0, b1, b2):
             inv[i, 3] * b0 + inv[i, 4] * b1 + inv[i, 5] * b2)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _slip_loss(trial, fs, k_s):
     """What slip loses in one step: the Coulomb limit |fs| times the slip (|trial| - |fs|) /
     k_s, where trial is the shear spring before it was held to the limit (0 if it held)."""
@@ -281,12 +281,7 @@ def build_pairs(x, r, skin, old_i, old_j, old_fs, old_n):
         cx[i] = int((x[i, 0] - xmin) / cell)
         cy[i] = int((x[i, 1] - ymin) / cell)
         cid[i] = cx[i] * ny + cy[i]
-    order = np.argsort(cid)
-    start = np.full(nx * ny + 1, 0, np.int64)
-    for i in range(n):
-        start[cid[i] + 1] += 1
-    for c in range(nx * ny):
-        start[c + 1] += start[c]
+    order, start = pair_list.by_cell(cid, nx * ny)
     cap = 8 * n + 16
     pi = np.empty(cap, np.int64)
     pj = np.empty(cap, np.int64)
@@ -686,7 +681,7 @@ def _corrects(lo, hi, sweep, solve):
             dq[i, 2] = dq0[i, 2] + c2
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _cap_and_budget(vxo, vyo, wo, vx, vy, wi, m, inertia, sfx, sfy, smz, h, alpha, gx, gy,
                     vcap):
     """A disc's step after its velocity update (vx, vy, wi) from (vxo, vyo, wo): the velocity
@@ -757,11 +752,19 @@ def _moves(lo, hi, discs, forces, h, da, db, alpha, gx, gy, vcap, rotation, impl
         vnew[i, 2] = wi
 
 
-@njit(cache=True, inline="always")
+# element by element, not dst[:] = src: numba's slice assignment compiles its shape checks
+# and their error messages (string formatting), seconds of a first run's compile
+@njit(cache=True)
 def _copy2(src, dst):
     for i in range(src.shape[0]):
         for k in range(src.shape[1]):
             dst[i, k] = src[i, k]
+
+
+@njit(cache=True)
+def _copy1(src, dst):
+    for i in range(src.shape[0]):
+        dst[i] = src[i]
 
 
 # The parts of a step that advance_threads runs across threads: each part's items write only
@@ -1250,7 +1253,7 @@ def advance(
             if sweeps:
                 npair = pi.shape[0]
                 a_i, a_j, a_l, a_li, acn, acs, a_nx, a_ny = _pair_buffers(npair)
-            xref[:, :] = x
+            _copy2(x, xref)
             rebuilds += 1
         last = step == steps - 1
         for i in range(n):
@@ -1268,9 +1271,9 @@ def advance(
         nwc = 0
         nact = 0
         if last:
-            x_force[:, :] = x
-            wp_force[:, :] = wp
-            wang_force[:] = wang
+            _copy2(x, x_force)
+            _copy2(wp, wp_force)
+            _copy1(wang, wang_force)
         max_ratio = 0.0
         # the cell's stress (contact part), stiffness against a strain in x, and work
         cxx = cyy = cxy = kxx = cwork = 0.0
@@ -1536,7 +1539,7 @@ def advance(
             # stays the undamped one, and it shrinks the added inertia h (D - C) / 2. The last
             # sweep's per-disc solve is done in the update below.
             if sweeps > 1:
-                dq0[:, :] = dq
+                _copy2(dq, dq0)
             for sweep in range(sweeps):
                 if sweep > 0:
                     corr[:, :] = 0.0
@@ -1671,7 +1674,7 @@ def advance(
                 rol_out[k, rk.OUT_FY] = rf[k, 1]
                 rol_out[k, rk.OUT_TORQUE] = rf[k, 2]
         if last:
-            wall_force[:, :] = wf
+            _copy2(wf, wall_force)
         if periodic:
             # the cell's stress at this step, the kinetic part sum m v (x) v (of the velocities
             # relative to the mean field) added; then the step's strain, and the servo's rate
