@@ -71,19 +71,15 @@ def _judge(case: dict, rc: int, stderr: str) -> str | None:
     return None
 
 
-def test_every_broken_checkpoint_is_a_one_line_error(checkpoints, tmp_path):
-    cases = []
-    for engine, other in ENGINES.items():
-        folder = tmp_path / engine
-        folder.mkdir()
-        cases += fuzz.write_cases(checkpoints[engine], folder, engine, other,
-                                  seed=len(engine))
-    spec = tmp_path / "cases.json"
-    spec.write_text(json.dumps({"cases": cases, "out": str(tmp_path / "out")}))
-    child = [sys.executable, str(ROOT / "tests" / "checkpoint_fuzz.py"), str(spec)]
+def _restart_all(cases: list[dict], tmp_path: Path, timeout: float, **spec) -> None:
+    """Restart from every case in one child process (checkpoint_fuzz.py); fail naming the
+    cases whose restart was not what they expect, or the one the child died or hung on."""
+    path = tmp_path / "cases.json"
+    path.write_text(json.dumps({"cases": cases, "out": str(tmp_path / "out"), **spec}))
+    child = [sys.executable, str(ROOT / "tests" / "checkpoint_fuzz.py"), str(path)]
     try:
         done = subprocess.run(child, cwd=tmp_path, env=_env(), capture_output=True, text=True,
-                              timeout=300)
+                              timeout=timeout)
     except subprocess.TimeoutExpired as exc:  # a case hung (memory read out of bounds can)
         done = subprocess.CompletedProcess(child, "timeout", exc.stdout or "", exc.stderr or "")
     stdout = done.stdout if isinstance(done.stdout, str) else done.stdout.decode()
@@ -96,6 +92,16 @@ def test_every_broken_checkpoint_is_a_one_line_error(checkpoints, tmp_path):
              for c in cases if (why := _judge(c, results[c["case"]]["rc"],
                                               results[c["case"]]["stderr"]))}
     assert not wrong, f"{len(wrong)} of {len(cases)} cases: {json.dumps(wrong, indent=1)}"
+
+
+def test_every_broken_checkpoint_is_a_one_line_error(checkpoints, tmp_path):
+    cases = []
+    for engine, other in ENGINES.items():
+        folder = tmp_path / engine
+        folder.mkdir()
+        cases += fuzz.write_cases(checkpoints[engine], folder, engine, other,
+                                  seed=len(engine))
+    _restart_all(cases, tmp_path, timeout=300)
     assert len(cases) > 500
 
 
@@ -124,20 +130,7 @@ def test_every_broken_roller_cell_and_feed_array_is_a_one_line_error(checkpoints
     names = {c["case"] for c in cases}
     assert any("rol" in n for n in names) and any("cell" in n for n in names)
     assert any("bad0~feed" in n for n in names) and any("bad0~discharged" in n for n in names)
-    spec = tmp_path / "cases.json"
-    spec.write_text(json.dumps({"cases": cases, "out": str(tmp_path / "out"), "cycles": 50}))
-    child = [sys.executable, str(ROOT / "tests" / "checkpoint_fuzz.py"), str(spec)]
-    done = subprocess.run(child, cwd=tmp_path, env=_env(), capture_output=True, text=True,
-                          timeout=600)
-    results = {r["case"]: r for r in map(json.loads, done.stdout.splitlines())}
-    if done.returncode != 0:
-        dead = next(c["case"] for c in cases if c["case"] not in results)
-        pytest.fail(f"restarting from {dead} ended the process (exit {done.returncode}): "
-                    f"{done.stderr[-2000:]}")
-    wrong = {c["case"]: (why, results[c["case"]]["stderr"].strip()[-300:])
-             for c in cases if (why := _judge(c, results[c["case"]]["rc"],
-                                              results[c["case"]]["stderr"]))}
-    assert not wrong, f"{len(wrong)} of {len(cases)} cases: {json.dumps(wrong, indent=1)}"
+    _restart_all(cases, tmp_path, timeout=600, cycles=50)
 
 
 #: Run as a user would, each in its own process: the issue's two crashes (rc 139, glibc's
