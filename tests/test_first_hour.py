@@ -117,6 +117,22 @@ def test_an_out_that_holds_a_run_is_refused_and_overwrite_replaces_it(tmp_path, 
     assert (out / "notes.txt").read_text() == "mine"  # not crushbed's: kept
 
 
+def test_overwrite_never_clears_a_folder_a_live_run_holds(tmp_path, capsys):
+    out = tmp_path / "busy"
+    assert main(["run", "standard", "--cycles", "100", "--out", str(out), "--quiet"]) == 0
+    sleeper = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        (out / ".lock").write_text(str(sleeper.pid))
+        before = sorted(p.name for p in out.iterdir())
+        assert main(["run", "standard", "--cycles", "100", "--out", str(out), "--quiet",
+                     "--overwrite"]) == 2
+        assert f"in use by another run (process {sleeper.pid})" in capsys.readouterr().err
+        assert sorted(p.name for p in out.iterdir()) == before
+    finally:
+        sleeper.kill()
+        sleeper.wait()
+
+
 def _rows(path: Path) -> list[str]:
     return [ln for ln in path.read_text().splitlines() if ln and not ln.startswith("#")]
 

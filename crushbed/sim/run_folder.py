@@ -58,13 +58,30 @@ def holds_run(folder: Path) -> bool:
 
 def clear(folder: Path) -> None:
     """Remove a run's outputs (FILES, FOLDERS and what earlier restarts set aside) from
-    `folder`; any other file there is kept."""
+    `folder`; any other file there is kept. A folder a live run holds (its lock) is refused
+    before anything is removed."""
     folder = Path(folder)
+    _refuse_if_busy(folder)
     for name in FILES:
         (folder / name).unlink(missing_ok=True)
     for p in [*(folder / n for n in FOLDERS), *folder.glob(ASIDE + "*")]:
         if p.is_dir():
             shutil.rmtree(p)
+
+
+def _busy(folder: Path) -> SceneError | None:
+    """The error for a folder whose lock a live process other than this one holds."""
+    pid = lock_owner(folder)
+    if pid is not None and pid != os.getpid() and alive(pid):
+        return SceneError(f"output folder {folder} is in use by another run (process {pid}); "
+                          "wait for it to finish, or choose another --out")
+    return None
+
+
+def _refuse_if_busy(folder: Path) -> None:
+    err = _busy(folder)
+    if err is not None:
+        raise err
 
 
 def own_checkpoint(folder: Path, checkpoint: Path) -> bool:
@@ -86,6 +103,7 @@ def set_aside(folder: Path, cycle: int, rows: int) -> Path | None:
     (a checkpoint there reads the history beside it, so it can still be restarted) and that
     folder is returned; else nothing moves and None is returned."""
     folder = Path(folder)
+    _refuse_if_busy(folder)
     later = [p for p in (folder / "checkpoints").glob("cycle_*")
              if (m := re.match(r"cycle_(\d+)", p.name)) and int(m.group(1)) > cycle]
     history = folder / "history.csv"
@@ -145,11 +163,9 @@ def lock(folder: Path | None):
             fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
             break
         except FileExistsError:
-            pid = lock_owner(folder)
-            if pid is not None and pid != os.getpid() and alive(pid):
-                raise SceneError(
-                    f"output folder {folder} is in use by another run (process {pid}); wait "
-                    "for it to finish, or choose another --out") from None
+            busy = _busy(folder)
+            if busy is not None:
+                raise busy from None
             path.unlink(missing_ok=True)  # stale: its process is gone
     else:
         raise SceneError(f"output folder {folder}: cannot take its lock {path}")
