@@ -74,6 +74,9 @@ def folder() -> Path:
 def use_user_cache() -> None:
     """Point numba's cache at `folder()` (called when crushbed is imported, before numba is).
     If numba was imported first, its configuration is updated in place."""
+    given = os.environ.get("NUMBA_CACHE_DIR")
+    if given and given != os.environ.get(_OURS):
+        return  # the user's choice: numba reads it as it is
     path = str(folder())
     os.environ["NUMBA_CACHE_DIR"] = os.environ[_OURS] = path
     config = sys.modules.get("numba.core.config")

@@ -43,9 +43,11 @@ def test_the_cache_folder_can_be_chosen(tmp_path):
     said = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           env={**env, "CRUSHBED_CACHE_DIR": str(tmp_path)}, check=True).stdout
     assert Path(said.strip()) == tmp_path / "numba" / crushbed.cache.sources_digest()
+    code = ("import crushbed, os, numba; from crushbed import cache; "
+            "print(os.environ['NUMBA_CACHE_DIR'], numba.config.CACHE_DIR, cache.folder())")
     said = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           env={**env, "NUMBA_CACHE_DIR": str(tmp_path / "x")}, check=True).stdout
-    assert Path(said.strip()) == tmp_path / "x"
+    assert said.split() == [str(tmp_path / "x")] * 3  # the user's, for numba and crushbed
 
 
 def test_an_edit_to_any_kernel_file_compiles_anew(tmp_path, monkeypatch):
@@ -133,6 +135,24 @@ def test_overwrite_never_clears_a_folder_a_live_run_holds(tmp_path, capsys):
         sleeper.wait()
 
 
+def test_overwrite_keeps_the_checkpoint_it_restarts_from(tmp_path, capsys):
+    """--overwrite with a restart from the folder's own checkpoint continues it in place; from
+    a checkpoint set aside inside the folder it is refused (clearing would delete it)."""
+    out = tmp_path / "a"
+    args = ["run", "standard", "--no-figures", "--quiet", "--checkpoint-every", "100"]
+    assert main([*args, "--cycles", "300", "--out", str(out)]) == 0
+    ck = out / "checkpoints" / "cycle_0000100"
+    assert main([*args, "--cycles", "100", "--restart", str(ck), "--out", str(out),
+                 "--overwrite"]) == 0
+    kept = out / "before_restart_1" / "checkpoints" / "cycle_0000300"
+    assert kept.with_suffix(".json").exists()
+    capsys.readouterr()
+    assert main([*args, "--cycles", "100", "--restart", str(kept), "--out", str(out),
+                 "--overwrite"]) == 2
+    assert "--overwrite would delete the checkpoint" in capsys.readouterr().err
+    assert kept.with_suffix(".json").exists()
+
+
 def _rows(path: Path) -> list[str]:
     return [ln for ln in path.read_text().splitlines() if ln and not ln.startswith("#")]
 
@@ -149,7 +169,7 @@ def test_a_restart_in_place_keeps_what_lay_past_its_checkpoint(tmp_path, capsys)
     ck = out / "checkpoints" / "cycle_0001000"
     assert main([*args, "--restart", str(ck), "--cycles", "2000", "--out", str(out)]) == 0
     aside = out / "before_restart_1"
-    assert f"what it held past that cycle is in {aside}" in capsys.readouterr().out
+    assert f"its outputs and checkpoints past that cycle are in {aside}" in capsys.readouterr().out
     assert _rows(aside / "history.csv") == old
     assert sorted(p.name for p in (aside / "checkpoints").iterdir()) == [
         f"cycle_000{c}000.{s}" for c in (2, 3) for s in ("json", "npz")]

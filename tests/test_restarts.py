@@ -340,3 +340,16 @@ def test_sigterm_stops_a_chapter7_run_within_2_s_at_an_exact_checkpoint(tmp_path
     info = json.loads((out / "run.json").read_text())
     assert info["status"] == f"interrupted at cycle {cycle}: SIGTERM"
     assert (out / "checkpoints" / f"cycle_{cycle:07d}.json").exists()
+
+
+def test_a_restart_that_adds_the_feed_ends_with_its_summary_and_figures(tmp_path, capsys):
+    """The history keeps its first row's columns, so a feed added at a restart has none: the
+    summary and the load figure go without them instead of failing at the end."""
+    a, b = tmp_path / "a", tmp_path / "b"
+    assert main(["run", "pinch_rolls", "--no-figures", "--quiet", "--cycles", "300",
+                 "--set", "inlet=[]", "--set", "outlet=[]", "--out", str(a)]) == 0
+    assert main(["run", "pinch_rolls", "--restart", str(a / "checkpoints" / "cycle_0000300"),
+                 "--cycles", "300", "--out", str(b)]) == 0
+    assert "roller 'left_roll' force" in capsys.readouterr().out.splitlines()[-1]
+    assert (b / "force_curve.png").exists()
+    assert "feed" in json.loads((b / "run.json").read_text())["restarted_from"]

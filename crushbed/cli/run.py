@@ -108,11 +108,14 @@ def output_folder(args: argparse.Namespace, scene) -> tuple[Path, bool]:
     out = args.out
     if not run_folder.holds_run(out):
         return out, False
+    if args.restart is not None and run_folder.own_checkpoint(out, args.restart):
+        return out, True  # a restart in place: nothing of the run is lost (set_aside)
     if args.overwrite:
+        if args.restart is not None and out.resolve() in Path(args.restart).resolve().parents:
+            raise SceneError(f"--overwrite would delete the checkpoint {args.restart} it "
+                             f"restarts from (it is in {out}): choose another --out")
         run_folder.clear(out)
         return out, False
-    if args.restart is not None and run_folder.own_checkpoint(out, args.restart):
-        return out, True
     said = run_folder.status(out)
     raise SceneError(f"output folder {out} holds a run already"
                      + (f" ({said.split(':')[0]})" if said else "")
@@ -163,8 +166,9 @@ def run(args: argparse.Namespace) -> int:
                                           sweep_mode=scene.breakage.s11_max))
     if not args.quiet:
         if aside is not None:
-            print(f"crushbed: continuing the run in {out} from cycle {sim.cycle}; what it "
-                  f"held past that cycle is in {aside}")
+            print(f"crushbed: continuing the run in {out} from cycle {sim.cycle}; its outputs "
+                  f"and checkpoints past that cycle are in {aside} (a vtk/ series goes on in "
+                  "place, its frames past that cycle written anew)")
         warm_up(scene, sim.engine.name, announce=lambda: print(
             f"crushbed: compiling the engine once (about {COMPILE_SECONDS} s; later runs load "
             f"it from {cache.folder()}) ...", flush=True))

@@ -67,7 +67,7 @@ def summary(scene: Scene, row: Mapping[str, float]) -> str:
                          f"{row[c + 'power'] + 0.0:.3g}")
     else:
         parts.append("no wall, roller or cell loads the bed")
-    if scene.inlets or scene.outlets:
+    if "n_fed" in row:  # a feed from the run's start (a restart that adds one has no columns)
         rate = row["discharged_area"] / row["time"] if row["time"] > 0 else 0.0
         parts.append(f"fed {row['n_fed']}, discharged {row['n_discharged']} (area "
                      f"{row['discharged_area']:.3g}, {rate:.3g} per unit time)")
@@ -101,7 +101,7 @@ def load_figure(scene: Scene, columns: Mapping[str, np.ndarray], breaks: Sequenc
         return "roller_loads", (columns, [ro.name for ro in scene.rollers], path), dict(
             title=f"{name}: the rollers' loads" + (" and the throughput" if scene.outlets
                                                    else ""),
-            breaks=breaks, feed=bool(scene.outlets))
+            breaks=breaks, feed=bool(scene.outlets) and "discharged_area" in columns)
     if kind == "cell":
         cols = dict(columns, volumetric_strain=volumetric_strain(columns))
         return "force_curve", (cols, path), dict(

@@ -41,14 +41,14 @@ class Painter:
     def __init__(self, workers: int = 2) -> None:
         self._procs: list[subprocess.Popen] = []
         self._jobs: list[tuple[str, tuple, dict]] = []
-        env = dict(os.environ)
-        # the workers import this crushbed, whatever the path they would find on their own
-        env["PYTHONPATH"] = os.pathsep.join([_PACKAGE_ROOT, env.get("PYTHONPATH", "")])
+        # the workers import this crushbed, first on their path whatever their folder holds
+        code = (f"import sys; sys.path.insert(0, {_PACKAGE_ROOT!r}); "
+                "from crushbed.sim.painter import serve; serve()")
         for _ in range(workers):
             try:
                 self._procs.append(subprocess.Popen(
-                    [sys.executable, "-m", "crushbed.sim.painter"], stdin=subprocess.PIPE,
-                    stdout=subprocess.PIPE, env=env))
+                    [sys.executable, "-c", code], stdin=subprocess.PIPE,
+                    stdout=subprocess.PIPE))
             except OSError:  # no process to be had: draw here
                 break
 
@@ -138,7 +138,3 @@ def serve() -> None:
             answer = f"{type(exc).__name__}: {exc}"
         pickle.dump(answer, stdout)
         stdout.flush()
-
-
-if __name__ == "__main__":
-    serve()

@@ -406,13 +406,14 @@ class Simulation:
         changed = ckpt.changed_settings(ck.scene, scene_summary(scene))
         if changed:  # applied: the discs and rollers are the checkpoint's, the settings these
             sim.restarted_from["changed"] = changed
-        # a roller's drive the scene changes is the scene's (else the one the run had reached)
+        # a roller's drive the scene changes (or a part it makes kinematic) is the scene's,
+        # else the one the run had reached
         was = ck.scene.get("rollers")
         now = scene_data(scene, bed=False)["roller"]
         if isinstance(was, list) and len(was) == len(now):
             for k, (old, new) in enumerate(zip(was, now, strict=True)):
-                if isinstance(old, dict) and any(old.get(key) != new[key]
-                                                 for key in ("velocity", "spin")):
+                if isinstance(old, dict) and any(old.get(key) != new[key] for key in
+                                                 ("velocity", "spin", "translate", "rotate")):
                     sim.engine.set_roller_motion(k, new["velocity"], new["spin"])
         ckpt.restore_rng(sim.rng, ck)
         sim._restore_feed(ck)
