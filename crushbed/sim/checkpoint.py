@@ -426,7 +426,7 @@ def _plain(v) -> str:
     """A wall's value as a scene file writes it: 475, [25, 275], 'wall'."""
     if isinstance(v, (list, tuple)):
         return "[" + ", ".join(_plain(x) for x in v) + "]"
-    if isinstance(v, (int, float)) and not isinstance(v, bool):
+    if _is_real(v):
         return f"{v:g}"
     return repr(v)
 
@@ -489,7 +489,7 @@ class _Keys:
             if missing:
                 self.fail(key, f"entry {k} lacks {sorted(missing)}")
             for name, x in rec.items():
-                if not isinstance(x, (int, float)) or isinstance(x, bool):
+                if not _is_real(x):
                     self.fail(key, f"entry {k}: {name!r} is {_show(x)}, not a number")
                 if not math.isfinite(x):
                     self.fail(key, f"entry {k}: {name!r} is {_show(x)}, not a finite number")

@@ -34,8 +34,8 @@ class Painter:
     """Worker processes that draw crushbed.plot figures.
 
     Args:
-        workers: how many (default 2: the figures of a run come in twos, and a 2-core machine
-            draws two at once); 0 draws every figure in this process.
+        workers: how many (writers.Figures chooses: one on 2 cores, where a second one's
+            import slows the run as much as it saves); 0 draws every figure in this process.
     """
 
     def __init__(self, workers: int = 2) -> None:

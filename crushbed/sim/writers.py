@@ -3,8 +3,9 @@
 A Simulation made with an output folder attaches `Events`, `History`, `FinalBed`, `RunInfo`
 and `Checkpoints`; `Progress` (crushbed.sim.progress) with `progress=True`. `Snapshots` keeps
 copies of the bed for figures, animations and measures; `Figures` draws the load curve, the
-energy budget and the final bed; `SizeDistribution` (crushbed.sim.psd) writes psd.csv and
-psd.png; `VTK` (crushbed.sim.vtk) writes ParaView files. Writers never change the bed.
+energy budget, the final bed and the size distribution (psd.png); `SizeDistribution`
+(crushbed.sim.psd) writes psd.csv; `VTK` (crushbed.sim.vtk) writes ParaView files. Writers
+never change the bed.
 """
 
 from __future__ import annotations
@@ -447,8 +448,6 @@ class Figures(Writer):
 
     def __init__(self, scene: Scene, history: History, out: Path,
                  workers: int | None = None) -> None:
-        import os
-
         from crushbed.sim.painter import Painter
 
         super().__init__(NEVER)
@@ -468,7 +467,7 @@ class Figures(Writer):
         columns = self.history.columns()
         fragment = state.records.generation > 0
         d = state.discs
-        # the dearest first, so that the two workers finish together
+        # the dearest first, so that two workers, where there are two, finish together
         draw("energy_budget", columns, self.out / "energy.png",
              title=f"{name}: where the work put into the bed went")
         load, args, kwargs = load_figure(self.scene, columns,
