@@ -25,7 +25,7 @@ SIMD_COLUMNS = ("value", "angle")
 @pytest.mark.parametrize("case", [c for c in RUNS if c.startswith("ball")])
 def test_ball_standard_runs_are_byte_identical(case, tmp_path):
     run_case(case, tmp_path)
-    for f in FILES:
+    for f in _files(case, tmp_path):
         got, want = (tmp_path / f).read_bytes(), (HERE / case / f).read_bytes()
         if f == "events.csv" and got != want:
             g, w = read_csv(tmp_path / f), read_csv(HERE / case / f)
@@ -43,7 +43,7 @@ def test_ball_standard_runs_are_byte_identical(case, tmp_path):
 @pytest.mark.parametrize("case", [c for c in RUNS if not c.startswith("ball")])
 def test_pymunk_standard_run_matches_within_its_repeatability(case, tmp_path):
     run_case(case, tmp_path)
-    for f in FILES:
+    for f in _files(case, tmp_path):
         got, want = read_csv(tmp_path / f), read_csv(HERE / case / f)
         assert list(got) == list(want), f"{case}/{f}: columns differ"
         for col in want:
@@ -60,6 +60,13 @@ def test_micro_scenes_match(engine):
                 assert np.array_equal(got[k], z[k]), f"micro-scene {engine} {k} differs"
             else:
                 _close(got[k], z[k], f"micro-scene {engine} {k}")
+
+
+def _files(case: str, out: Path) -> list[str]:
+    """The outputs of FILES the golden case holds; the run must have written the same ones."""
+    want = [f for f in FILES if (HERE / case / f).exists()]
+    assert [f for f in FILES if (out / f).exists()] == want, f"{case}: other output files"
+    return want
 
 
 def _close(got, want, what: str) -> None:
