@@ -162,7 +162,7 @@ def write_lammps_input(folder: str) -> dict:
     from crushbed.engines import make_engine
     from crushbed.engines.lammps import LammpsEngine
     from crushbed.model import disc_masses
-    from crushbed.physics.contact_law import restitution
+    from crushbed.physics.linear_law import restitution
 
     scene = load_scene("standard", {"breakage.enabled": False})
     dt = make_engine(scene, "ball").dt

@@ -2,7 +2,7 @@
 
     python benchmarks/bench_numpy_cycle.py
 
-Times the same cycle as crushbed.engines.ball.kernel.advance (disc-disc and disc-wall
+Times the same cycle as crushbed.engines.ball.step.advance (disc-disc and disc-wall
 force-displacement with series stiffness, shear springs, Coulomb slip, dashpots, then the law of
 motion with global damping and the velocity cap) on the standard bed jammed at 20,000 cycles,
 with a fixed pair list (no neighbour rebuilds, which only flatters numpy), and prints it beside

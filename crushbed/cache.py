@@ -30,11 +30,12 @@ __all__ = ["KERNEL_SOURCES", "compiled_before", "folder", "mark_compiled", "use_
 
 _ROOT = Path(__file__).parent
 #: The files whose functions numba compiles, inlines into each other, or whose constants it
-#: freezes into them (roller_kernel's column indices): not engine.py, whose edits compile
-#: nothing.
-KERNEL_SOURCES = ("engines/ball/kernel.py", "engines/ball/cell_kernel.py",
-                  "engines/ball/roller_kernel.py", "engines/ball/pair_list.py",
+#: freezes into them (roller_kernel's column indices, the records' fields, the contact laws'
+#: kernel functions): every file of the ball kernel but engine.py and kernel_choice.py, whose
+#: edits compile nothing.
+KERNEL_SOURCES = ("engines/ball/*.py", "physics/contact_laws.py", "physics/*_law.py",
                   "engines/lammps.py", "build/dense.py")
+_NOT_COMPILED = ("engines/ball/engine.py", "engines/ball/kernel_choice.py")
 #: Set to the folder use_user_cache chose, so that NUMBA_CACHE_DIR set by crushbed (and passed
 #: on to child processes) is told from one a user set.
 _OURS = "CRUSHBED_NUMBA_CACHE"
@@ -50,7 +51,8 @@ def _platform_cache() -> Path:
 
 
 def _sources() -> list[Path]:
-    return sorted(p for pattern in KERNEL_SOURCES for p in _ROOT.glob(pattern))
+    return sorted(p for pattern in KERNEL_SOURCES for p in _ROOT.glob(pattern)
+                  if p.relative_to(_ROOT).as_posix() not in _NOT_COMPILED)
 
 
 def sources_digest() -> str:

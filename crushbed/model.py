@@ -711,6 +711,8 @@ class Scene:
         seed: the seed the bed was generated from, and of random strengths.
         engine: engine name ("ball" or "pymunk").
         engine_options: engine-specific settings.
+        contact_law: the contact law's name (crushbed.physics.contact_laws.LAWS; "linear":
+            BALL's, SPEC 2).
         top_wall: name of the wall whose force is reported as top_force.
         platen: how the loading wall is driven (kinematic or through a spring).
         cell: the periodic cell (None: none; walls and a cell's periodic side must not meet).
@@ -737,6 +739,7 @@ class Scene:
     seed: int = setting(0, range=NON_NEGATIVE)
     engine: str = "ball"
     engine_options: dict = field(default_factory=dict)
+    contact_law: str = "linear"
     top_wall: str = "top"
     platen: Platen = Platen()
     cell: Cell | None = None

@@ -265,7 +265,7 @@ def test_sweeps_converge_to_dashpots_centred_on_both_discs():
     0.2, no walls, no global damping): time-centred dashpots on both discs conserve momentum
     exactly, the per-disc solve alone (dashpot_sweeps = 0) only for a single contact. Each
     Jacobi sweep shrinks the momentum error (by about 3 here) and 20 take it to rounding: the
-    sweeps converge to the centred scheme (crushbed.engines.ball.kernel.advance)."""
+    sweeps converge to the centred scheme (crushbed.engines.ball.step.advance)."""
     x = [[0.0, 0.0], [1.99, 0.0], [-1.0, 1.72], [-0.95, -1.8]]
     r = [1.0, 1.0, 1.0, 0.9]
     v = [[0.3, 0.1], [-1.0, 0.0], [0.5, -1.0], [0.3, 1.0]]

@@ -287,8 +287,6 @@ def test_engines_without_a_periodic_cell_say_why():
     with pytest.raises(SceneError, match="pymunk engine cannot run .* periodic cell .* no "
                                          "periodic boundary"):
         make_engine(scene, "pymunk")
-    with pytest.raises(SceneError, match="threaded kernel has no periodic cell"):
-        make_engine(load_scene("periodic", {"engine.ball.threads": 2}), "ball")
 
 
 def test_the_box_against_cell_study_runs_at_smoke_size(tmp_path, capsys, monkeypatch):

@@ -83,7 +83,7 @@ def test_ten_percent_boundary():
         x, np.ones(4), np.ones(4),
         pair_i=[0, 1, 2], pair_j=[1, 2, 3], pair_fn=[10.0, 1.0, 0.999], pair_fs=[0, 0, 0],
         wall_disc=[], wall_index=[], wall_fn=[], wall_fs=[], wall_point=np.zeros((0, 2)),
-        wall_kn=np.ones(1),
+        wall_params=np.ones(1),
     )
     _, widths, dotted = plot.network_segments(x, c)
     assert dotted.tolist() == [False, False, True]

@@ -239,9 +239,6 @@ def test_engines_without_rollers_say_why():
     scene = nip_scene(0.3)
     with pytest.raises(SceneError, match="lammps engine cannot run .* rollers"):
         make_engine(scene, "lammps")
-    with pytest.raises(SceneError, match="threaded kernel has no rollers"):
-        make_engine(Scene(**{**scene.__dict__, "engine_options": {"ball": {"threads": 2}}}),
-                    "ball")
 
 
 def test_the_roller_across_the_standard_bed_scene():

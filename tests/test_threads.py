@@ -1,11 +1,13 @@
-"""The ball engine's threaded kernel (kernel.advance_threads) gives what the serial kernel
-(kernel.advance) gives, to the bit, for any number of threads: the same run, the same stop.
+"""The ball engine's threaded kernel (step.advance_threads) gives what the serial kernel
+(step.advance) gives, to the bit, for any number of threads: the same run, the same stop.
 
-Why it can: every sum over contacts is added in the serial kernel's order (a disc's from its
-pairs in the list's order, then its walls; the walls' and the budget's in one serial pass),
-and each threaded part writes only its own rows. So two threads must reproduce one bit for
-bit, on a loaded bed with breaks (implicit dashpots, one and two sweeps), on BALL's explicit
-dashpots, under the spring platen, and at a disc's escape through a wall.
+Why it can: they are one loop compiled twice, every sum over contacts is added in one order (a
+disc's from its pairs in the list's order, then its walls and rollers; the bodies' and the
+budget's in one serial pass), and each threaded part writes only its own rows. So two threads
+must reproduce one bit for bit, on a loaded bed with breaks (implicit dashpots, one and two
+sweeps), on BALL's explicit dashpots, under the spring platen, in the periodic cell, under the
+rollers of roller_across and pinch_rolls (with its feed and discharge), and at a disc's escape
+through a wall.
 """
 
 from __future__ import annotations
@@ -28,7 +30,8 @@ pytestmark = pytest.mark.skipif(
     reason="numba has one thread here (NUMBA_NUM_THREADS): nothing to compare")
 
 STATE = ("_x", "_v", "_w", "_r", "_wfs", "_wfn", "_pi", "_pj", "_pfs", "_pfn", "_wp", "_wvel",
-         "_wang", "_wdrive", "_energy", "_wall_work", "_wall_force")
+         "_wang", "_wdrive", "_energy", "_wall_work", "_wall_force", "_rfs", "_rfn", "_rol",
+         "_rol_out", "_cell")
 
 
 def _state(engine) -> dict:
@@ -41,26 +44,30 @@ def _assert_same(a: dict, b: dict) -> None:
         assert a[k].tobytes() == b[k].tobytes(), f"{k} differs between 1 and 2 threads"
 
 
-def _run(overrides: dict, threads: int, cycles: int):
-    sim = Simulation(load_scene("standard", {**overrides, "engine.ball.threads": threads}))
+def _run(name: str, overrides: dict, threads: int, cycles: int):
+    sim = Simulation(load_scene(name, {**overrides, "engine.ball.threads": threads}))
     sim.run(cycles)
     assert sim.engine.threads() == threads
     return sim
 
 
-@pytest.mark.parametrize("overrides", [
-    {},  # implicit dashpots, one sweep, the kinematic wall, breakage
-    {"platen.mode": "spring", "engine.ball.dashpot_sweeps": 2, "breakage.enabled": False},
-    {"engine.ball.implicit_dashpots": False, "breakage.enabled": False},
-], ids=["breakage", "spring-2-sweeps", "explicit"])
-def test_two_threads_give_the_serial_run_to_the_bit(overrides):
-    cycles = 23000 if not overrides else 20000
-    one, two = (_run(overrides, t, cycles) for t in (1, 2))
+@pytest.mark.parametrize("name, overrides, cycles", [
+    # implicit dashpots, one sweep, the kinematic wall, breakage
+    ("standard", {}, 23000),
+    ("standard", {"platen.mode": "spring", "engine.ball.dashpot_sweeps": 2,
+                  "breakage.enabled": False}, 20000),
+    ("standard", {"engine.ball.implicit_dashpots": False, "breakage.enabled": False}, 20000),
+    ("periodic", {}, 23000),
+    ("roller_across", {}, 23000),
+    ("pinch_rolls", {}, 12000),
+], ids=["breakage", "spring-2-sweeps", "explicit", "periodic", "roller_across", "pinch_rolls"])
+def test_two_threads_give_the_serial_run_to_the_bit(name, overrides, cycles):
+    one, two = (_run(name, overrides, t, cycles) for t in (1, 2))
     _assert_same(_state(one.engine), _state(two.engine))
     h1, h2 = one.history(), two.history()
     for k in h1.keys():
         assert np.asarray(h1[k]).tobytes() == np.asarray(h2[k]).tobytes(), k
-    if not overrides:
+    if name in ("standard", "roller_across") and not overrides:
         assert one.engine.n > 100  # discs broke on the way
 
 
@@ -99,7 +106,7 @@ def test_auto_times_both_kernels_once_the_bed_passes_the_floor_and_stays_bitwise
     assert auto.engine.n > 110
     timed = auto.run_info()["engine"]["threads_timed"]
     assert timed["s_per_cycle"]["1"] > 0 and timed["s_per_cycle"]["2"] > 0  # both ran
-    one = _run({}, 1, 23000)
+    one = _run("standard", {}, 1, 23000)
     _assert_same(_state(one.engine), _state(auto.engine))
     assert auto.run_info()["engine"]["threads"] == "auto"
 

@@ -88,6 +88,7 @@ from crushbed.model import (
     Wall,
 )
 from crushbed.physics import failure
+from crushbed.physics.contact_laws import law_named
 
 __all__ = ["SceneBuilder"]
 
@@ -508,6 +509,16 @@ class SceneBuilder:
     def top_wall(self, name: str) -> SceneBuilder:
         """The wall whose force the history reports as the top-wall force."""
         self._settings["top_wall"] = name
+        return self
+
+    def contact_law(self, name: str) -> SceneBuilder:
+        """The contact law, by its name in crushbed.physics.contact_laws.LAWS (the scene file's
+        scene.contact_law; "linear", BALL's, by default)."""
+        try:
+            law_named(name)
+        except SceneError as e:
+            raise self._error(str(e)) from None
+        self._settings["contact_law"] = name
         return self
 
     def open(self, is_open: bool = True) -> SceneBuilder:

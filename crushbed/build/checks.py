@@ -15,6 +15,7 @@ import numpy as np
 from crushbed.errors import SceneError
 from crushbed.model import HEXAGONAL, Bed, Cell, Material, Scene, Timestep, Wall, disc_masses
 from crushbed.physics import periodic as periodic_mod
+from crushbed.physics.contact_laws import DEFAULT, law_named
 from crushbed.physics.contacts import overlapping_pairs
 from crushbed.physics.timestep import frac_step
 
@@ -232,21 +233,21 @@ def check_overlaps_across(bed: Bed, cell: Cell, tol: float = _DEFAULT_DISC_TOL) 
 
 
 def cycle_length(materials: Sequence[Material], mass: np.ndarray, material: np.ndarray,
-                 timestep: Timestep) -> tuple[float, str]:
+                 timestep: Timestep, law: str = DEFAULT) -> tuple[float, str]:
     """The cycle length dt a bed of discs of `mass` (and `material` indices) starts at, and
     what sets it: timestep.dt when pinned, else the FRAC rule of the lightest disc and the
     largest body stiffness (thesis 5.2, SPEC 3; the engines' rule, physics.timestep)."""
     if timestep.dt is not None:
         return float(timestep.dt), f"timestep.dt = {timestep.dt:g}"
-    stiff = max(materials, key=lambda m: max(m.kn, m.ks))
-    k = max(stiff.kn, stiff.ks)
+    k = law_named(law).step_stiffness(materials)
     light = materials[int(material[int(np.argmin(mass))])]
     with np.errstate(all="ignore"):
         dt = frac_step(float(mass.min()), k, timestep.frac)
+    stiff = next((f"materials.{m.name}.{key}" for m in materials for key in ("kn", "ks")
+                  if getattr(m, key) == k), f"the {law} contact law's")
     return dt, (f"timestep.frac = {timestep.frac:g}, the lightest disc's mass {mass.min():g} "
                 f"(materials.{light.name}.density = {light.density:g}) and the largest "
-                f"stiffness {k:g} (materials.{stiff.name}."
-                f"{'kn' if stiff.kn >= stiff.ks else 'ks'})")
+                f"stiffness {k:g} ({stiff})")
 
 
 def check_scales(scene: Scene) -> None:
@@ -274,7 +275,7 @@ def check_scales(scene: Scene) -> None:
             f"disc {i} (r={bed.r[i]:g}): its mass pi r^2 density = {mass[i]:g} is not a "
             f"positive finite number (materials.{m.name}.density = {m.density:g})")
     r_min = float(bed.r.min())
-    dt, source = cycle_length(mats, mass, bed.material, scene.timestep)
+    dt, source = cycle_length(mats, mass, bed.material, scene.timestep, scene.contact_law)
     if not (math.isfinite(dt) and dt > 0):
         raise SceneError(f"the step dt = {dt:g} is not a positive finite number ({source})")
 

@@ -56,6 +56,7 @@ from crushbed.model import (
     Timestep,
     Wall,
 )
+from crushbed.physics.contact_laws import LAWS
 from crushbed.physics.failure import CRITERIA
 
 _EXPECTED = {
@@ -188,8 +189,8 @@ _SCHEMA = _Table(
     {
         "scene": _Table(_from_model(
             Scene, "name", "seed", "cycles", "sample_interval", "checkpoint_interval", "top_wall",
-            "engine", "open", name={"default": None},  # None: the file's stem
-            engine={"choices": ENGINES})),
+            "engine", "contact_law", "open", name={"default": None},  # None: the file's stem
+            engine={"choices": ENGINES}, contact_law={"choices": LAWS})),
         "materials": _Map(_Table(_from_model(Material, skip=("name",))), required=True),
         "box": _Table(
             {
@@ -834,6 +835,7 @@ def _build(cfg: dict, base_dir: Path, ctx: _Ctx, default_name: str) -> Scene:
         seed=sc["seed"],
         engine=sc["engine"],
         engine_options=dict(cfg["engine"]),
+        contact_law=sc["contact_law"],
         top_wall=sc["top_wall"],
         platen=platen,
         cell=cell,
@@ -912,7 +914,8 @@ def scene_data(scene: Scene, bed: bool = True) -> dict:
         "scene": {"name": scene.name, "seed": scene.seed, "cycles": scene.cycles,
                   "sample_interval": scene.sample_interval,
                   "checkpoint_interval": scene.checkpoint_interval,
-                  "top_wall": scene.top_wall, "engine": scene.engine, "open": scene.open},
+                  "top_wall": scene.top_wall, "engine": scene.engine,
+                  "contact_law": scene.contact_law, "open": scene.open},
         "materials": {m.name: {k: v for k, v in table(m).items() if k != "name"}
                       for m in scene.materials},
         "wall": [table(w, material=names[w.material]) for w in scene.walls],

@@ -77,7 +77,7 @@ from crushbed.errors import SceneError, SimulationError
 from crushbed.model import Scene, disc_masses
 from crushbed.physics import contacts as contacts_mod
 from crushbed.physics.breakage import surviving_order
-from crushbed.physics.contact_law import restitution
+from crushbed.physics.contact_laws import law_named
 from crushbed.physics.state_arrays import MAX_SUBSTEPS, StateArrays, check_discs, whole
 from crushbed.physics.timestep import (
     after_breakage,
@@ -268,7 +268,11 @@ class LammpsEngine(Capabilities):
         self._skin_frac = opts["skin"]
         self._check_step = opts["check_step"]
         self._substeps = opts["substeps"]
-        self._e = restitution(self._zeta)
+        self._law = law_named(scene.contact_law)
+        if self._law.lammps is None:
+            raise SceneError(f"scene.contact_law = {self._law.name!r}: LAMMPS has no such law "
+                             "(the law gives no pair_style granular mapping); run it on ball")
+        self._e = self._law.restitution(self._zeta)
         bed = scene.bed
         walls = scene.walls
         self.wall_names = [w.name for w in walls]
@@ -379,7 +383,7 @@ class LammpsEngine(Capabilities):
         """)
         for a in range(nmat):
             for b in range(a, nmat):
-                self._cmd(f"pair_coeff {a + 1} {b + 1} {self._law(a, b)}")
+                self._cmd(f"pair_coeff {a + 1} {b + 1} {self._pair_coeff(a, b)}")
         self._cmd(f"timestep {_num(self._dt / self._substeps)}")
         self._steps = 0  # LAMMPS steps run on this instance
         self._ids = np.zeros(0, np.int64)
@@ -410,18 +414,11 @@ class LammpsEngine(Capabilities):
         self._fresh = True  # no step yet: no forces
         self._cache: dict = {}
 
-    def _law(self, a: int, b: int) -> str:
-        """pair_coeff / wall fix arguments of the BALL law between materials a and b."""
-        ma, mb = self._materials[a], self._materials[b]
-        kn = ma.kn * mb.kn / (ma.kn + mb.kn)
-        ks = ma.ks * mb.ks / (ma.ks + mb.ks)
-        mu = min(ma.friction, mb.friction)
-        xt = math.sqrt(ks / kn)
-        # without contact damping: a velocity dashpot of 0 (LAMMPS wants a damping model)
-        damping = ("damping coeff_restitution" if self._zeta > 0 else "damping velocity")
-        e = self._e if self._zeta > 0 else 0.0
-        return (f"hooke {_num(kn)} {_num(e)} tangential linear_history {_num(ks)} {_num(xt)} "
-                f"{_num(mu)} {damping}")
+    def _pair_coeff(self, a: int, b: int) -> str:
+        """pair_coeff / wall fix arguments of the scene's contact law between materials a and
+        b (its ContactLaw.lammps)."""
+        rows = self._law.rows(self._materials, [a, b])
+        return self._law.lammps(rows[0], rows[1], self._zeta)
 
     def _cmd(self, text: str, running: bool = False) -> None:
         """LAMMPS commands. A LAMMPS error inside a run is a SimulationError (lost atoms: an
@@ -500,7 +497,7 @@ class LammpsEngine(Capabilities):
                 if (k, m) not in self._wall_fixes:
                     fid = f"wall{k}_{m}"
                     self._cmd(f"fix {fid} mat{m} wall/gran/region granular "
-                              f"{self._law(m, int(self._wmat[k]))} region wall{k} contacts")
+                              f"{self._pair_coeff(m, int(self._wmat[k]))} region wall{k} contacts")
                     self._wall_fixes[(k, m)] = fid
                     self._reorder_fixes()
 
@@ -736,16 +733,16 @@ class LammpsEngine(Capabilities):
 
     def contacts(self) -> contacts_mod.Contacts:
         d = self._now("discs")
-        kn = np.array([m.kn for m in self._materials])
-        wall_kn = np.array([self._materials[int(k)].kn for k in self._wmat])
+        params = self._law.rows(self._materials, d["material"])
+        walls = self._law.rows(self._materials, self._wmat)
         if self._fresh:  # no step yet, so no forces (the ball engine reports none either)
             e, z = np.zeros(0, np.int64), np.zeros(0)
-            return contacts_mod.build(d["x"], d["r"], kn[d["material"]], e, e, z, z, e, e, z,
-                                      z, np.zeros((0, 2)), wall_kn)
+            return contacts_mod.build(d["x"], d["r"], params, e, e, z, z, e, e, z, z,
+                                      np.zeros((0, 2)), walls, law=self._law)
         i, j, fn, fs = self._now("lists")
         (wd, wk, wfn, wfs, q), _ = self._now("walls")
-        return contacts_mod.build(d["x"], d["r"], kn[d["material"]], i, j, fn, fs, wd, wk, wfn,
-                                  wfs, q, wall_kn)
+        return contacts_mod.build(d["x"], d["r"], params, i, j, fn, fs, wd, wk, wfn, wfs, q,
+                                  walls, law=self._law)
 
     def wall_forces(self) -> np.ndarray:
         if self._fresh:
@@ -944,7 +941,7 @@ class LammpsEngine(Capabilities):
             "stable_step_limit": self.stable_step(),
             "pair_style": "granular",
             "pair_coeff": {f"{self._materials[a].name}-{self._materials[b].name}":
-                           self._law(a, b) for a in range(nmat) for b in range(a, nmat)},
+                           self._pair_coeff(a, b) for a in range(nmat) for b in range(a, nmat)},
             "contact_law": "hooke normal spring (series stiffness) with coeff_restitution "
                            "dashpot; linear_history tangential spring, Coulomb limit on the "
                            "whole tangential force (spring and dashpot) at min(mu) * |normal "

@@ -46,7 +46,7 @@ from crushbed.errors import SceneError, SimulationError
 from crushbed.model import Scene, disc_masses
 from crushbed.physics import contacts as contacts_mod
 from crushbed.physics.breakage import surviving_order
-from crushbed.physics.contact_law import restitution
+from crushbed.physics.contact_laws import law_named
 from crushbed.physics.state_arrays import MAX_SUBSTEPS, StateArrays, check_discs, whole
 from crushbed.physics.timestep import frac_step
 from crushbed.physics.walls import discs_behind_walls, platen_settings
@@ -134,7 +134,9 @@ class PymunkEngine(Capabilities):
         if self._bias == 1.0:
             raise SceneError("engine option engine.pymunk.collision_bias must be < 1 (1 never "
                              "corrects an overlap); got 1.0")
-        self._e = restitution(scene.damping.contact)
+        # a rigid engine takes from the contact law only its restitution
+        self._law = law_named(scene.contact_law)
+        self._e = self._law.restitution(scene.damping.contact)
         self._alpha = scene.damping.global_
         self._vcap = float(scene.velocity_cap or 0.0)
 
@@ -693,7 +695,6 @@ class PymunkEngine(Capabilities):
     def contacts(self) -> contacts_mod.Contacts:
         pa, wa = self._contact_lists()
         d = self.discs()
-        kn = np.array([m.kn for m in self._materials])
         wd, wk = wa[:, 0].astype(np.int64), wa[:, 1].astype(np.int64)
         p0, ang = self._wall_geometry()
         nw = len(self._wall_bodies)
@@ -706,12 +707,12 @@ class PymunkEngine(Capabilities):
             c = np.array([tuple(self._rollers[k].position) for k in rk]).reshape(-1, 2)
             rad = np.array([self.scene.rollers[k].radius for k in rk])
             q[~at_wall] = contacts_mod.rim_points(d["x"][wd[~at_wall]], c, rad)
-        wall_kn = np.array([self._materials[w.material].kn for w in self._walls_init]
-                           + [self._materials[ro.material].kn for ro in self.scene.rollers])
+        bodies = self._law.rows(self._materials, [w.material for w in self._walls_init]
+                                + [ro.material for ro in self.scene.rollers])
         return contacts_mod.build(
-            d["x"], d["r"], kn[d["material"]], pa[:, 0].astype(np.int64),
-            pa[:, 1].astype(np.int64), pa[:, 2], pa[:, 3], wd, wk, wa[:, 2], wa[:, 3], q,
-            wall_kn,
+            d["x"], d["r"], self._law.rows(self._materials, d["material"]),
+            pa[:, 0].astype(np.int64), pa[:, 1].astype(np.int64), pa[:, 2], pa[:, 3], wd, wk,
+            wa[:, 2], wa[:, 3], q, bodies, law=self._law,
         )
 
     def wall_forces(self) -> np.ndarray:

@@ -18,6 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from crushbed.physics.contact_laws import ContactLaw, effective_radius
+from crushbed.physics.linear_law import LINEAR
 from crushbed.physics.periodic import nearest_image
 
 
@@ -182,7 +184,7 @@ def rim_points(x: np.ndarray, centre: np.ndarray, radius: np.ndarray) -> np.ndar
 def build(
     x: np.ndarray,
     r: np.ndarray,
-    kn: np.ndarray,
+    params: np.ndarray,
     pair_i: np.ndarray,
     pair_j: np.ndarray,
     pair_fn: np.ndarray,
@@ -192,20 +194,23 @@ def build(
     wall_fn: np.ndarray,
     wall_fs: np.ndarray,
     wall_point: np.ndarray,
-    wall_kn: np.ndarray,
+    wall_params: np.ndarray,
     cell: tuple | None = None,
+    law: ContactLaw = LINEAR,
 ) -> Contacts:
     """Per-disc records from an engine's raw contact lists (TEST + SORT).
 
     Args:
-        x, r, kn: disc centres (N, 2), radii (N,), normal stiffnesses (N,).
+        x, r, params: disc centres (N, 2), radii (N,), the contact law's parameters (N, M):
+            law.rows of the discs' materials.
         pair_i, pair_j, pair_fn, pair_fs: P touching disc pairs; Fs is along disc i's tangent.
         wall_disc, wall_index, wall_fn, wall_fs, wall_point: Q disc-wall contacts, the point
             where the disc touches the wall (Q, 2).
-        wall_kn: normal stiffness of each wall (W,).
+        wall_params: the law's parameters of each wall (W, M) (and roller, after the walls).
         cell: in a periodic cell, its (lower corner, lengths, periodic sides)
             (physics.periodic.sides): a pair is seen through the nearest image, and each disc's
             row has the contact point on its own side of the cell.
+        law: the contact law, which says where the contact point is (its contact_share).
     """
     n = len(r)
     pi = np.asarray(pair_i, np.int64)
@@ -220,7 +225,9 @@ def build(
     # disc j's row: the same point (in a periodic cell, its image on j's side)
     point_j = point if cell is None else x[pj] - d * (r[pj] / (r[pi] + r[pj]))[:, None]
     overlap = r[pi] + r[pj] - dist
-    share_i = kn[pj] / (kn[pi] + kn[pj])
+    params = np.asarray(params, float).reshape(n, -1)
+    share_i = law.contact_share(params[pi], params[pj], overlap,
+                                effective_radius(r[pi], r[pj]))
 
     wd = np.asarray(wall_disc, np.int64)
     wi = np.asarray(wall_index, np.int64)
@@ -228,7 +235,9 @@ def build(
     dw = wp - x[wd]
     beta_w = np.degrees(np.arctan2(dw[:, 1], dw[:, 0]))
     overlap_w = r[wd] - np.hypot(dw[:, 0], dw[:, 1])
-    share_w = wall_kn[wi] / (kn[wd] + wall_kn[wi]) if len(wi) else np.zeros(0)
+    wall_params = np.asarray(wall_params, float).reshape(-1, params.shape[1])
+    share_w = law.contact_share(params[wd], wall_params[wi], overlap_w, r[wd]) if len(wi) \
+        else np.zeros(0)
 
     disc = np.concatenate([pi, pj, wd])
     other = np.concatenate([pj, pi, -1 - wi])

@@ -13,7 +13,9 @@ from collections.abc import Sequence
 import numpy as np
 
 from crushbed.model import Material
+from crushbed.physics.contact_laws import ContactLaw, effective_radius
 from crushbed.physics.contacts import overlapping_pairs, overlapping_pairs_of
+from crushbed.physics.linear_law import LINEAR
 from crushbed.physics.walls import segment_offsets
 
 __all__ = ["kinetic_energy", "normal_energy", "series", "shear_energy", "spring_energy"]
@@ -27,7 +29,8 @@ def series(a: np.ndarray | float, b: np.ndarray | float) -> np.ndarray:
 
 def normal_energy(x: np.ndarray, r: np.ndarray, material: np.ndarray,
                   materials: Sequence[Material], walls: Sequence[tuple[np.ndarray, np.ndarray]],
-                  wall_material: Sequence[int], of: np.ndarray | None = None) -> float:
+                  wall_material: Sequence[int], of: np.ndarray | None = None,
+                  law: ContactLaw = LINEAR) -> float:
     """Energy in the normal springs of every contact that involves a disc of `of` (indices;
     None: every disc), from the geometry: sum of k_n d^2 / 2 over disc-disc overlaps (each pair
     once, also when both discs are in `of`) and over disc-wall overlaps.
@@ -38,9 +41,10 @@ def normal_energy(x: np.ndarray, r: np.ndarray, material: np.ndarray,
         walls: each wall's end points (p0, p1), as `engine.wall_segments()` gives them.
         wall_material: each wall's material index.
         of: the discs whose contacts count.
+        law: the contact law (its normal_energy; the linear law's is k_n d^2 / 2).
     """
     x, r = np.asarray(x, float).reshape(-1, 2), np.asarray(r, float).reshape(-1)
-    kn = np.array([m.kn for m in materials])[np.asarray(material, np.int64)]
+    rows = law.rows(materials, np.asarray(material, np.int64))
     if of is None:
         of = np.arange(len(r))
         pairs = overlapping_pairs(x, r, tol=0.0)  # on a cell grid: any bed size
@@ -49,11 +53,11 @@ def normal_energy(x: np.ndarray, r: np.ndarray, material: np.ndarray,
         pairs = overlapping_pairs_of(x, r, of)
     i, j = pairs[:, 0], pairs[:, 1]
     d = r[i] + r[j] - np.hypot(*(x[j] - x[i]).T)
-    total = float(np.sum(0.5 * series(kn[i], kn[j]) * d**2))
+    total = float(np.sum(law.normal_energy(rows[i], rows[j], d, effective_radius(r[i], r[j]))))
     for (p0, p1), m in zip(walls, wall_material, strict=True):
         d = r[of] - np.hypot(*segment_offsets(x[of], p0, p1).T)
-        k = series(kn[of], materials[m].kn)
-        total += float(np.sum(np.where(d > 0, 0.5 * k * d**2, 0.0)))
+        e = law.normal_energy(rows[of], law.rows(materials, [m])[0], d, r[of])
+        total += float(np.sum(np.where(d > 0, e, 0.0)))
     return total
 
 

@@ -30,6 +30,7 @@ import numpy as np
 
 from crushbed.errors import SimulationError
 from crushbed.model import Scene, disc_masses
+from crushbed.physics.contact_laws import law_named
 from crushbed.physics.walls import discs_outside, wall_midpoints
 from crushbed.sim.operations import Check
 from crushbed.sim.state import State
@@ -157,8 +158,9 @@ class WallForceCheck(Check):
 
     def __init__(self, scene: Scene, trigger: Trigger | int) -> None:
         super().__init__(trigger)
-        self.kn_disc = np.array([m.kn for m in scene.materials])
-        self.kn_wall = np.array([scene.materials[w.material].kn for w in scene.walls])
+        self.law = law_named(scene.contact_law)
+        self.disc_rows = self.law.rows(scene.materials, range(len(scene.materials)))
+        self.wall_rows = self.law.rows(scene.materials, [w.material for w in scene.walls])
         self.names = [w.name for w in scene.walls]
 
     def check(self, state: State) -> None:
@@ -169,10 +171,10 @@ class WallForceCheck(Check):
         wc = c.select(c.is_wall & (c.wall < len(self.names)))  # walls, not rollers
         if len(wc) == 0:
             return
-        kn_disc = self.kn_disc[d["material"]][wc.disc]
-        kw = self.kn_wall[wc.wall]
-        cap = np.bincount(wc.wall, weights=kn_disc * kw / (kn_disc + kw) * d["r"][wc.disc],
-                          minlength=len(state.wall_forces))
+        r = d["r"][wc.disc]
+        full = self.law.normal_force(self.disc_rows[d["material"]][wc.disc],
+                                     self.wall_rows[wc.wall], r, r)
+        cap = np.bincount(wc.wall, weights=full, minlength=len(state.wall_forces))
         normal = state.wall_normal_forces
         over = np.flatnonzero(normal > cap * (1 + 1e-9))
         if len(over):

@@ -25,7 +25,7 @@ import math
 import numpy as np
 from numba import njit
 
-from crushbed.engines.ball import pair_list
+from crushbed.engines.ball import jit, pair_list
 
 # The layout of the `cell` array.
 PX, PY = 0, 1  # periodic in x, in y (1.0 or 0.0)
@@ -49,7 +49,7 @@ def empty() -> np.ndarray:
     return np.zeros(SIZE)
 
 
-@njit(cache=True)
+@jit.part
 def image(d, length, on):
     """The nearest image of a separation d along a periodic side of `length` (`on` false: d).
     Two centres in the primary cell are less than a side apart, so one shift at most does
@@ -100,7 +100,7 @@ def strain_and_wrap(x, cell, h):
         cell[X0 + axis] = start[axis]
 
 
-@njit(cache=True)
+@jit.part
 def list_is_stale(x, xref, cell, reach, skin):
     """Whether the Verlet list of the last build may miss a pair now: a disc has moved more
     than half the skin from where the cell's strain alone would have carried it, counting the
@@ -206,7 +206,7 @@ def _neighbours(c, nc, periodic, out):
     return k
 
 
-@njit(cache=True)
+@jit.part
 def servo_rate(cell, h):
     """The strain rate in x that brings the cell's sxx to TARGET in about 1 / GAIN steps: the
     contacts' stiffness against a strain in x, STIFF_X (sum k_n n_x^2 d_x^2 / A), is the

@@ -1,14 +1,15 @@
 """The reference engine: the soft-contact BALL law of Cundall & Strack, as Drlik ran it.
 
-Thesis chapter 3 (BALL) and SPEC 2-3: linear normal spring with series stiffness, incremental
-shear spring with Coulomb slip and cohesion, a dashpot in parallel with each spring, mass-
-proportional global damping, central differences (eq. 3.4-3.5), the velocity cap of 5.8.3 and
-the automatic timestep dt = FRAC * 2 * sqrt(m_min / k). The inner loop is compiled
-(`kernel.py`); this wrapper holds the arrays, the timestep policy and the engine protocol.
-This engine is the one every other engine is checked against.
+Thesis chapter 3 (BALL) and SPEC 2-3: the scene's contact law (crushbed.physics.contact_laws;
+BALL's by default: linear normal spring with series stiffness, incremental shear spring with
+Coulomb slip and cohesion, a dashpot in parallel with each spring), mass-proportional global
+damping, central differences (eq. 3.4-3.5), the velocity cap of 5.8.3 and the automatic timestep
+dt = FRAC * 2 * sqrt(m_min / k). The inner loop is compiled (`step.py` and its parts); this
+wrapper holds the arrays, the timestep policy and the engine protocol. This engine is the one
+every other engine is checked against.
 
 The contact dashpots are integrated implicitly per disc by default (each disc's own velocity at
-mid-step, as eq. 3.4-3.5 take it in the global damping; kernel.IMPLICIT), so that they do not
+mid-step, as eq. 3.4-3.5 take it in the global damping; step.py), so that they do not
 lower the stable step: with BALL's explicit dashpots a small disc with four or more stuck
 contacts spins unstably at FRAC 0.2 (docs/stability.md). `implicit_dashpots = false` runs the
 explicit ones.
@@ -31,14 +32,16 @@ from crushbed.engines import (
     check_portable,
     engine_options,
 )
-from crushbed.engines.ball import cell_kernel, kernel, kernel_choice, roller_kernel
+from crushbed.engines.ball import cell_kernel, kernel_choice, roller_kernel, step
 from crushbed.engines.ball.kernel_choice import KernelChoice
+from crushbed.engines.ball.records import Discs, Report, Rollers, Settings, Springs, Walls
 from crushbed.errors import SceneError, SimulationError
 from crushbed.model import Scene, disc_masses
 from crushbed.physics import contacts as contacts_mod
 from crushbed.physics import energy as energy_mod
 from crushbed.physics import periodic as periodic_mod
 from crushbed.physics.breakage import surviving_order
+from crushbed.physics.contact_laws import law_named
 from crushbed.physics.state_arrays import MAX_SUBSTEPS, StateArrays, check_discs, whole
 from crushbed.physics.timestep import (
     after_breakage,
@@ -63,7 +66,7 @@ OPTIONS = {
     "dashpot_sweeps": Option(1, "Jacobi sweeps of the implicit dashpots towards dashpots "
                                 "centred on both discs' velocities (0: each disc's own solve "
                                 "only)", 0, 20),
-    "threads": Option("auto", "threads of the kernel: above 1, kernel.advance_threads, which "
+    "threads": Option("auto", "threads of the kernel: above 1, step.advance_threads, which "
                               "gives the same results to the bit; \"auto\": from "
                               "20,000 discs on, whichever of 1 and all of the machine's "
                               "threads times faster (kernel_choice.py, docs/scaling.md)",
@@ -109,21 +112,15 @@ class BallEngine(Capabilities):
         self._skin = opts["skin"] * float(bed.r.min())
         self._rotation = opts["rotation"]
         self._threads_option = opts["threads"]
-        # the threaded kernel has no periodic cell and no rollers: "auto" is then one thread
-        self._choice = KernelChoice(auto_threads()) \
-            if self._threads_option == "auto" and scene.cell is None and not scene.rollers \
-            else None
-        serial_only = "periodic cell" if scene.cell is not None else \
-            "rollers" if scene.rollers else None
-        if serial_only and self._threads_option not in ("auto", 1):
-            raise SceneError(f"engine option ball.threads = {self._threads_option}: the "
-                             f"threaded kernel has no {serial_only} yet; use 1 (or \"auto\")")
+        self._choice = KernelChoice(auto_threads()) if self._threads_option == "auto" else None
         if self._threads_option != "auto" and \
                 self._threads_option > numba.config.NUMBA_NUM_THREADS:
             raise SceneError(
                 f"engine option ball.threads = {self._threads_option} is more than the "
                 f"{numba.config.NUMBA_NUM_THREADS} threads numba has here (NUMBA_NUM_THREADS)")
-        self._dashpot = kernel.IMPLICIT if opts["implicit_dashpots"] else kernel.EXPLICIT
+        self._implicit = bool(opts["implicit_dashpots"])
+        self._law = law_named(scene.contact_law)
+        self._law_settings = self._law.make_settings(scene.damping)
         self._sweeps = opts["dashpot_sweeps"]
         self._check_step = opts["check_step"]
 
@@ -140,6 +137,8 @@ class BallEngine(Capabilities):
         self._wks = np.array([m.ks for m in wm], dtype=float).reshape(-1)
         self._wmu = np.array([m.friction for m in wm], dtype=float).reshape(-1)
         self._wcoh = np.array([m.cohesion for m in wm], dtype=float).reshape(-1)
+        self._wparams = self._law.rows(self._materials, [wl.material for wl in walls])
+        self._wunit = np.zeros((len(walls), 2))  # the kernel's scratch: each wall's direction
         nw = len(walls)
         # The platen on a load cell (model.Platen), if the scene drives a wall that way.
         pl = scene.platen
@@ -165,6 +164,7 @@ class BallEngine(Capabilities):
         self._xref = np.full_like(self._x, np.inf)  # forces a list build on the first step
         self._cell = self._make_cell(scene.cell)
         self._rol, self._rol_out = self._make_rollers(scene)
+        self._rparams = self._law.rows(self._materials, [ro.material for ro in scene.rollers])
         self._rfs = np.zeros((self.n, len(scene.rollers)))
         self._rfn = np.zeros((self.n, len(scene.rollers)))
         self._cell_loading = False  # the cell's path under way (set_cell_loading)
@@ -172,7 +172,7 @@ class BallEngine(Capabilities):
         self._wp_force = self._wp.copy()
         self._wang_force = self._wang.copy()
         self._wall_force = np.zeros((nw, 2))
-        # the energy budget's sums since the run began (kernel.advance: gravity's work,
+        # the energy budget's sums since the run began (step.advance: gravity's work,
         # global damping, dashpots, slip, velocity cap) and each wall's work
         self._energy = np.zeros(5)
         self._wall_work = np.zeros(nw)
@@ -317,13 +317,14 @@ class BallEngine(Capabilities):
         self._ks = np.array([m.ks for m in mats], dtype=float)[material]
         self._mu = np.array([m.friction for m in mats], dtype=float)[material]
         self._coh = np.array([m.cohesion for m in mats], dtype=float)[material]
+        self._params = self._law.rows(mats, material)
 
     def _warn_stuck_spin(self) -> None:
         """Say in run.json where friction makes a small disc's spin unstable at this step
         (physics.timestep.stuck_spin_warning), once."""
         said = stuck_spin_warning(self.name, max(m.friction for m in self._materials),
                                   self._dt, self._substeps, self._m_min(), self._k_max(),
-                                  self._zeta, self._dashpot == kernel.IMPLICIT)
+                                  self._zeta, self._implicit)
         if said and not self.warnings:
             self.warnings.append(said)
 
@@ -331,7 +332,8 @@ class BallEngine(Capabilities):
         return float(self._mass.min())
 
     def _k_max(self) -> float:
-        return float(max(self._kn.max(), self._ks.max()))
+        """The step rule's stiffness: the law's, of the materials the discs are made of."""
+        return self._law.step_stiffness([self._materials[m] for m in np.unique(self._mat)])
 
     # ----------------------------------------------------------------- protocol
     @property
@@ -349,44 +351,80 @@ class BallEngine(Capabilities):
     def stable_step(self) -> float:
         """The stable limit of one integration step for the current smallest disc on one
         spring (the implicit dashpots do not lower it; BALL's explicit ones do)."""
-        return critical_step(self._m_min(), self._k_max(), self._zeta,
-                             self._dashpot == kernel.IMPLICIT)
+        return critical_step(self._m_min(), self._k_max(), self._zeta, self._implicit)
 
     def step(self, cycles: int) -> StepReport:
         if cycles <= 0:
             return StepReport(0.0, 0.0, 0)
-        diag = np.zeros(7)
         h = self._dt / self._substeps
         self._set_cell_rates(h)
         threads = self.threads()
         if threads > 1:
             numba.set_num_threads(threads)
-        advance = kernel.advance_threads if threads > 1 else kernel.advance
+        kernels = step.kernels(self._law)
+        advance = kernels.advance_threads if threads > 1 else kernels.advance
+        report = Report(self._x_force, self._wp_force, self._wang_force, self._wall_force,
+                        self._energy, self._wall_work, np.zeros(7))
+        contacts = self._springs_record()
         n, started = self.n, time.perf_counter()
         self._pi, self._pj, self._pfs, self._pfn = advance(
-            cycles * self._substeps, h, self._x, self._v, self._w, self._r, self._mass,
-            self._inertia, self._kn, self._ks, self._mu, self._coh,
-            self._wp, self._wang, self._wlen, self._wvel, self._wspin,
-            self._wkn, self._wks, self._wmu, self._wcoh,
-            self._wmode, self._wmass, self._wspring, self._wdamp, self._wdrive, self._wdrive_vel,
-            self._pi, self._pj, self._pfs, self._pfn, self._wfs, self._wfn, self._xref,
-            self._skin, self._alpha, self._zeta, self._vcap,
-            float(self._gravity[0]), float(self._gravity[1]), self._overlap_limit,
-            self._rotation, self._dashpot, self._sweeps,
-            self._x_force, self._wp_force, self._wang_force, self._wall_force,
-            self._energy, self._wall_work,
-            *((self._rol, self._rol_out, self._rfs, self._rfn, self._cell) if threads == 1
-              else ()), diag,
-        )
+            cycles * self._substeps, self._law_settings, self._settings_record(h),
+            self._discs_record(), self._walls_record(), self._rollers_record(),
+            self._periodic_cell(), contacts, report, self._xref)
+        self._keep_body_springs(contacts)
         if self._choice is not None:
             self._choice.record(threads, time.perf_counter() - started, cycles, n)
         self._unevaluated = np.zeros(0, np.int64)
+        diag = report.diag
         code = int(diag[0])
-        if code != kernel.OK:
+        if code != step.OK:
             exc = self._error(code, diag)
             exc.cycle_in_stretch = int(diag[6]) // self._substeps + 1
             raise exc
         return StepReport(float(diag[4]), float(diag[5]), int(diag[3]))
+
+    # The kernel's records (records.py) of the engine's arrays: views, not copies.
+    def _settings_record(self, h: float) -> Settings:
+        return Settings(float(h), float(self._alpha), float(self._vcap),
+                        float(self._gravity[0]), float(self._gravity[1]),
+                        float(self._overlap_limit), float(self._skin), bool(self._rotation),
+                        self._implicit, int(self._sweeps))
+
+    def _discs_record(self) -> Discs:
+        return Discs(self._x, self._v, self._w, self._r, self._mass, self._inertia,
+                     1.0 / self._mass, self._params)
+
+    def _walls_record(self) -> Walls:
+        return Walls(self._wp, self._wang, self._wlen, self._wvel, self._wspin, self._wunit,
+                     self._wparams, self._wmode, self._wmass, self._wspring, self._wdamp,
+                     self._wdrive, self._wdrive_vel)
+
+    def _rollers_record(self) -> Rollers | None:
+        """The rollers; None without (the kernel is then compiled without them)."""
+        return Rollers(self._rol, self._rol_out, self._rparams) if len(self._rol) else None
+
+    def _periodic_cell(self) -> np.ndarray | None:
+        """The cell array in a periodic cell; None in a box (the kernel is then compiled
+        without the cell)."""
+        c = self._cell
+        return c if c[cell_kernel.PX] != 0.0 or c[cell_kernel.PY] != 0.0 else None
+
+    def _springs_record(self) -> Springs:
+        """The contacts' springs; the disc-body ones as one (N, walls + rollers) table, which
+        is the walls' own array when there are no rollers."""
+        if len(self._rol) == 0:
+            return Springs(self._pi, self._pj, self._pfs, self._pfn, self._wfs, self._wfn)
+        return Springs(self._pi, self._pj, self._pfs, self._pfn,
+                       np.concatenate([self._wfs, self._rfs], axis=1),
+                       np.concatenate([self._wfn, self._rfn], axis=1))
+
+    def _keep_body_springs(self, contacts: Springs) -> None:
+        """The disc-body springs the kernel left in `contacts` back into the walls' and the
+        rollers' arrays."""
+        if len(self._rol):
+            nw = len(self._wp)
+            self._wfs, self._rfs = contacts.bfs[:, :nw].copy(), contacts.bfs[:, nw:].copy()
+            self._wfn, self._rfn = contacts.bfn[:, :nw].copy(), contacts.bfn[:, nw:].copy()
 
     def threads(self) -> int:
         """The kernel's threads for the next stretch (engine option threads; "auto": the
@@ -397,22 +435,22 @@ class BallEngine(Capabilities):
 
     def _error(self, code: int, diag: np.ndarray) -> SimulationError:
         """The SimulationError of kernel code `code` (diag: the kernel's diagnostics)."""
-        if code == kernel.NAN:
+        if code == step.NAN:
             return SimulationError(f"disc {int(diag[1])}: velocity became NaN or infinite",
                                    "nan")
-        if code == kernel.CELL:
+        if code == step.CELL:
             return SimulationError(
                 f"the periodic cell shrank to {diag[2]:.4g}, below twice the largest disc's "
                 f"diameter {self._cell[cell_kernel.LMIN]:.4g}: a disc could now touch two "
                 "images of another; stop the loading earlier (fewer cycles or a lower "
                 "strain_rate)", "cell")
-        if code == kernel.ESCAPE:
+        if code == step.ESCAPE:
             return SimulationError(
                 f"disc {int(diag[1])} passed through wall {self.wall_names[int(diag[2])]!r} "
                 f"(at x = {self._x[int(diag[1])].round(3).tolist()}): the step is too large for "
                 "its speed, or the wall moves too fast", "escape"
             )
-        return SimulationError(  # kernel.OVERLAP
+        return SimulationError(  # step.OVERLAP
             f"runaway overlap: {diag[2]:.3f} of the smaller radius (limit "
             f"{self._overlap_limit}); the bed is loaded beyond what the contact stiffness "
             "can carry, or the timestep is unstable", "overlap"
@@ -427,7 +465,7 @@ class BallEngine(Capabilities):
         wd, wk = np.nonzero(self._wfn > 0)
         x = self._x_force
         q = contacts_mod.wall_points(x, wd, wk, self._wp_force, self._wang_force, self._wlen)
-        wfn, wfs, wkn = self._wfn[wd, wk], self._wfs[wd, wk], self._wkn
+        wfn, wfs, body = self._wfn[wd, wk], self._wfs[wd, wk], self._wparams
         if len(self._rol):  # a roller's contacts as a wall's, k = walls + roller
             rd, rr = np.nonzero(self._rfn > 0)
             rim = contacts_mod.rim_points(
@@ -437,10 +475,10 @@ class BallEngine(Capabilities):
             q = np.concatenate([q.reshape(-1, 2), rim])
             wfn = np.concatenate([wfn, self._rfn[rd, rr]])
             wfs = np.concatenate([wfs, self._rfs[rd, rr]])
-            wkn = np.concatenate([wkn, self._rol[:, roller_kernel.KN]])
+            body = np.concatenate([body, self._rparams])
         return contacts_mod.build(
-            x, self._r, self._kn, self._pi[live], self._pj[live], self._pfn[live],
-            self._pfs[live], wd, wk, wfn, wfs, q, wkn, cell=self._cell_geometry(),
+            x, self._r, self._params, self._pi[live], self._pj[live], self._pfn[live],
+            self._pfs[live], wd, wk, wfn, wfs, q, body, cell=self._cell_geometry(), law=self._law,
         )
 
     def wall_forces(self) -> np.ndarray:
@@ -666,7 +704,7 @@ class BallEngine(Capabilities):
 
     def _springs(self) -> float:
         """The energy in the contact springs, such that its change is exactly the work the
-        kernel's steps take from the springs (kernel.advance: h F.q_mid, q_mid the mean of the
+        kernel's steps take from the springs (step.advance: h F.q_mid, q_mid the mean of the
         velocities before and after the step). A contact whose force the last step found from
         the overlap d_n, at positions one step older than the stored ones, holds k d_n d_{n+1}
         / 2 with d_{n+1} the overlap now: the steps' sum of k d_m (d_{m+1} - d_{m-1}) / 2
@@ -676,10 +714,9 @@ class BallEngine(Capabilities):
         now. What is left is the error of a contact's first and last step, at most about
         k (vn h)^2 / 8 each (tests/test_energy.py)."""
         h = self._dt / self._substeps
-        total = kernel.stored_spring_energy(
-            self._x, self._v, self._w, self._r, self._ks, self._pi, self._pj, self._pfn,
-            self._pfs, self._wp, self._wang, self._wlen, self._wvel, self._wspin, self._wks,
-            self._wfn, self._wfs, h, self._cell, self._rol, self._rfn, self._rfs)
+        total = step.kernels(self._law).stored(
+            self._law_settings, self._discs_record(), self._springs_record(),
+            self._walls_record(), self._rollers_record(), self._periodic_cell(), h)
         new = self._unevaluated
         if len(new):
             kn = self._kn
@@ -807,8 +844,8 @@ class BallEngine(Capabilities):
             "substeps": self._substeps,
             "after_breakage": self._policy,
             "stable_step_limit": self.stable_step(),
-            "contact_law": "linear spring, series stiffness; incremental shear spring, Coulomb "
-                           "slip at min(mu) * Fn + min(c)",
+            "contact_law": self._law.name,
+            "contact_law_meaning": self._law.description,
             "contact_damping_fraction_of_critical": self._zeta,
             "contact_damping_meaning": "dashpots 2*zeta*sqrt(m* k) in parallel with the normal "
                                        "and shear springs; the shear one is off while slipping",
@@ -817,7 +854,7 @@ class BallEngine(Capabilities):
                                 "weighted by m_i/m*, neighbours' velocities at n-1/2, then "
                                 f"{self._sweeps} Jacobi sweep(s) towards dashpots centred on "
                                 "both discs"
-            if self._dashpot == kernel.IMPLICIT else
+            if self._implicit else
             "explicit (BALL's): the relative velocity at n-1/2",
             "global_damping_alpha": self._alpha,
             "global_damping_meaning": "mass-proportional, on absolute velocity and spin, "

@@ -1,0 +1,347 @@
+"""Force-displacement of the ball kernel (thesis 3.1, subroutine FORD; SPEC 2): every contact's
+force by the scene's contact law (law.py), and each disc's sum of them.
+
+Computed per contact, then gathered per disc in a fixed order, so that one thread or many give
+the same bits: `pair_contacts` evaluates the disc-disc pairs of a range of the Verlet list;
+`gather_pairs` gathers, for a range of discs, each disc's pair forces in the list's order
+(pair_list.pair_index), and `body_forces` evaluates its contacts with the walls and then the
+rollers, body by body; `contact_sums` then adds what sums over contacts (the energy budget,
+each body's force, work and moment, the periodic cell's stress) serially, pairs in the list's
+order, then body by body, disc by disc.
+
+Conventions (geometry.py): the force on disc i is -Fn n + Fs t and on the other body the
+opposite; both get the moment +Fs R (R their own radius).
+
+A part that runs per range takes the kernel's records and reads their arrays once; a helper
+that runs per contact takes arrays and scalars: a call with whole records copies all their
+arrays, and LLVM does not inline such a call.
+"""
+
+from __future__ import annotations
+
+import math
+
+from crushbed.engines.ball import cell_kernel as ck
+from crushbed.engines.ball import geometry as geo
+from crushbed.engines.ball import jit, motion
+from crushbed.engines.ball import law as laws
+from crushbed.engines.ball import roller_kernel as rk
+
+# what a disc-body contact gave in the step (BodyWork.out's columns): the force on the disc,
+# the body's work on the disc and that work's dashpot part, the slip loss, the overlap ratio,
+# the dashpots, the normal and the contact point
+OUT_FX, OUT_FY, OUT_WORK, OUT_DASH, OUT_SLIP, OUT_RATIO = 0, 1, 2, 3, 4, 5
+OUT_CN, OUT_CS, OUT_NX, OUT_NY, OUT_QX, OUT_QY = 6, 7, 8, 9, 10, 11
+OUT_SIZE = 12
+
+
+@jit.law_part  # takes the law
+def pair_contacts(lo, hi, law, d, pairs, pw, cell, h):
+    """FORD for the pairs lo..hi - 1: the law on each pair's overlap, its springs stored in
+    pfn, pfs (0 when not touching: a contact that ended drops its shear history), the rest
+    kept in pw for the per-disc sums."""
+    x = d.x
+    r = d.r
+    for p in range(lo, hi):
+        i = pairs.pi[p]
+        j = pairs.pj[p]
+        dx, dy = geo.branch(x, i, j, cell)
+        d2 = dx * dx + dy * dy
+        reach = r[i] + r[j]
+        if d2 >= reach * reach or d2 == 0.0:
+            pairs.pfs[p] = 0.0
+            pairs.pfn[p] = 0.0
+            pw.touch[p] = 0
+            continue
+        dist = math.sqrt(d2)
+        overlap = reach - dist
+        pw.ratio[p] = overlap / min(r[i], r[j])
+        nx = dx / dist
+        ny = dy / dist
+        vn, vt = geo.pair_motion(d.v, d.w, r, i, j, cell, dx, dy, nx, ny)
+        fn, fs, fn_t, fs_t, c_n, c_s, loss = laws.contact(
+            law, d.params, i, d.params, j, overlap, vn, vt,
+            d.mass[i] * d.mass[j] / (d.mass[i] + d.mass[j]), pairs.pfs[p], h)
+        pairs.pfs[p] = fs
+        pairs.pfn[p] = fn
+        pw.touch[p] = 1
+        pw.slip[p] = loss
+        pw.fnt[p] = fn_t
+        pw.fst[p] = fs_t
+        pw.cn[p] = c_n
+        pw.cs[p] = c_s
+        pw.nx[p] = nx
+        pw.ny[p] = ny
+        if cell is not None:
+            # sigma = (1/A) sum f_j (x) d, f_j = -(ex, ey) the force on j: compressive +;
+            # the strain's part E d h of the relative motion, against the springs (at the
+            # mean of the rates of the half steps before and after: ck.EXX_BEFORE)
+            ex = -fn_t * nx + fs_t * -ny
+            ey = -fn_t * ny + fs_t * nx
+            sx = -fn * nx + fs * -ny
+            sy = -fn * ny + fs * nx
+            c = pw.cellc
+            c[p, 0] = ex * dx
+            c[p, 1] = ey * dy
+            c[p, 2] = 0.5 * (ex * dy + ey * dx)
+            c[p, 3] = laws.normal_stiffness(law, d.params, i, d.params, j, overlap) \
+                * nx * nx * dx * dx
+            c[p, 4] = 0.5 * h * (sx * (cell[ck.EXX] + cell[ck.EXX_BEFORE]) * dx
+                                 + sy * (cell[ck.EYY] + cell[ck.EYY_BEFORE]) * dy)
+
+
+@jit.part
+def _wall_shape(x, v, w, r, i, wp, unit, length, vel, spin, k):
+    """-> (state, shape): disc i against wall k: 0 apart, 2 behind it (an escape), 1 touching
+    with the contact's shape (overlap, nx, ny, vn, vt, px, py, qx, qy): p the wall's point
+    velocity at the contact q."""
+    s, height, qx, qy = geo.wall_point(x, i, wp, k, unit[k, 0], unit[k, 1], length[k])
+    none = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    if height > r[i] or s < -r[i] or s > length[k] + r[i]:
+        return 0, none
+    if height < 0.0 and s >= 0.0 and s <= length[k]:
+        return 2, none
+    ddx = qx - x[i, 0]
+    ddy = qy - x[i, 1]
+    dist = math.sqrt(ddx * ddx + ddy * ddy)
+    overlap = r[i] - dist
+    if overlap <= 0.0 or dist == 0.0:
+        return 0, none
+    nx = ddx / dist
+    ny = ddy / dist
+    px, py, vn, vt = geo.body_motion(vel[k, 0], vel[k, 1], spin[k], wp[k, 0], wp[k, 1], qx, qy,
+                                     v[i, 0], v[i, 1], w[i], r[i], nx, ny)
+    return 1, (overlap, nx, ny, vn, vt, px, py, qx, qy)
+
+
+@jit.part
+def _rim_shape(x, v, w, r, i, rol, k):
+    """-> (state, shape): disc i against roller k's rim (roller_kernel), as _wall_shape."""
+    d2, dx, dy = geo.rim_point(x, i, rol, k)
+    reach = rol[k, rk.R] + r[i]
+    if d2 >= reach * reach or d2 == 0.0:
+        return 0, (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    dist = math.sqrt(d2)
+    nx = -dx / dist  # from the disc's centre towards the roller's
+    ny = -dy / dist
+    qx = rol[k, rk.CX] - rol[k, rk.R] * nx  # the contact, on the rim
+    qy = rol[k, rk.CY] - rol[k, rk.R] * ny
+    px, py, vn, vt = geo.body_motion(rol[k, rk.VX], rol[k, rk.VY], rol[k, rk.SPIN],
+                                     rol[k, rk.CX], rol[k, rk.CY], qx, qy, v[i, 0], v[i, 1],
+                                     w[i], r[i], nx, ny)
+    return 1, (reach - dist, nx, ny, vn, vt, px, py, qx, qy)
+
+
+@jit.part
+def gather_pairs(lo, hi, d, pairs, pw, f, s):
+    """For discs lo..hi - 1: each disc's sums over its pairs in the list's order, first those
+    it is the second disc of (its jlist), then its own run (it is their first disc), from
+    gravity on, into f's forces (the force, the moment, the springs' part of them) and its
+    dashpot matrix into f.adp."""
+    r, mass, inv_m = d.r, d.mass, d.inv_m
+    pi, pj, pfn, pfs = pairs.pi, pairs.pj, pairs.pfn, pairs.pfs
+    touch, pnx, pny, fnt, fst, cn, cs = pw.touch, pw.nx, pw.ny, pw.fnt, pw.fst, pw.cn, pw.cs
+    jstart, jlist, istart = pw.jstart, pw.jlist, pw.istart
+    adp = f.adp
+    for i in range(lo, hi):
+        ax = mass[i] * s.gx
+        ay = mass[i] * s.gy
+        am = 0.0
+        bx = 0.0
+        by = 0.0
+        bm = 0.0
+        if s.implicit:
+            for q in range(6):
+                adp[i, q] = 0.0
+        for side in range(2):
+            first = side == 1
+            for t in range(istart[i] if first else jstart[i],
+                           istart[i + 1] if first else jstart[i + 1]):
+                p = t if first else jlist[t]
+                if touch[p] == 0:
+                    continue
+                o = pj[p] if first else pi[p]
+                nx = pnx[p]
+                ny = pny[p]
+                sx = -pfn[p] * nx + pfs[p] * -ny
+                sy = -pfn[p] * ny + pfs[p] * nx
+                ex = -fnt[p] * nx + fst[p] * -ny
+                ey = -fnt[p] * ny + fst[p] * nx
+                if first:
+                    bx += sx
+                    by += sy
+                    ax += ex
+                    ay += ey
+                else:
+                    bx -= sx
+                    by -= sy
+                    ax -= ex
+                    ay -= ey
+                bm += pfs[p] * r[i]
+                am += fst[p] * r[i]
+                if s.implicit:
+                    # each disc's share weighted by m_i / m* = 1 + m_i / m_j (step.advance)
+                    motion.add_pair_dashpots(adp, i, 1.0 + mass[i] * inv_m[o], cn[p], cs[p],
+                                             nx, ny, r[i], first)
+        f.fx[i] = ax
+        f.fy[i] = ay
+        f.mz[i] = am
+        f.sfx[i] = bx
+        f.sfy[i] = by
+        f.smz[i] = bm
+
+
+@jit.law_part  # takes the law
+def body_forces(lo, hi, law, d, old, walls, rollers, bw, f, s):
+    """For discs lo..hi - 1, after gather_pairs: each disc's contacts with the walls and then
+    the rollers (rollers None: none), body by body: the law on each, its springs (old: the
+    step's old ones) into bw's buffers, what the sums over contacts need into bw.out, and its
+    force, moment and dashpots added to the disc's, as one sweep over the bodies after the
+    pairs would add them. A disc behind a wall (an escape) stops its own sweep there
+    (state 2); the loop stops the step."""
+    x, v, w, r, mass, params = d.x, d.v, d.w, d.r, d.mass, d.params
+    nw = walls.point.shape[0]
+    nb = bw.state.shape[1]
+    h = s.h
+    for i in range(lo, hi):
+        ax, ay, am = f.fx[i], f.fy[i], f.mz[i]
+        bx, by, bm = f.sfx[i], f.sfy[i], f.smz[i]
+        near = 0
+        for k in range(nb):
+            if k < nw:
+                state, shape = _wall_shape(x, v, w, r, i, walls.point, walls.unit,
+                                           walls.length, walls.vel, walls.spin, k)
+                bparams = walls.params
+                row = k
+                mstar = mass[i]
+            else:
+                if rollers is None:
+                    break
+                rol = rollers.state
+                row = k - nw
+                state, shape = _rim_shape(x, v, w, r, i, rol, row)
+                bparams = rollers.params
+                big = rol[row, rk.MASS]
+                mstar = mass[i] if rol[row, rk.FREE_MOVE] == 0.0 else \
+                    mass[i] * big / (mass[i] + big)
+            bw.state[i, k] = state
+            if state == 0:
+                bw.bfs[i, k] = 0.0
+                bw.bfn[i, k] = 0.0
+                continue
+            near = 1
+            if state == 2:
+                break  # the loop stops the step
+            overlap, nx, ny, vn, vt, px, py, qx, qy = shape
+            fn, fs, fn_t, fs_t, c_n, c_s, loss = laws.contact(
+                law, params, i, bparams, row, overlap, vn, vt, mstar, old[i, k], h)
+            bw.bfs[i, k] = fs
+            bw.bfn[i, k] = fn
+            sx = -fn * nx + fs * -ny
+            sy = -fn * ny + fs * nx
+            ex = -fn_t * nx + fs_t * -ny
+            ey = -fn_t * ny + fs_t * nx
+            bx += sx
+            by += sy
+            bm += fs * r[i]
+            if s.implicit:
+                # a body is not integrated with the discs: its dashpots are the disc's alone
+                motion.add_dashpots(f.adp, i, 1.0, c_n, c_s, nx, ny, r[i])
+            ax += ex
+            ay += ey
+            am += fs_t * r[i]
+            _record(bw.out, i, k, (ex, ey, h * (ex * px + ey * py),
+                                   h * ((ex - sx) * px + (ey - sy) * py), loss,
+                                   overlap / r[i], c_n, c_s, nx, ny, qx, qy))
+        bw.near[i] = near
+        f.fx[i] = ax
+        f.fy[i] = ay
+        f.mz[i] = am
+        f.sfx[i] = bx
+        f.sfy[i] = by
+        f.smz[i] = bm
+
+
+@jit.part
+def _record(out, i, k, values):
+    """What a disc-body contact gave, for the sums over contacts (OUT_* columns): the force on
+    the disc, the body's work on the bed at its point's velocity and that work's dashpot part
+    (also the body's side of that dashpot's loss), the slip loss, the overlap ratio, the
+    dashpots, the normal and the contact point."""
+    for c in range(OUT_SIZE):
+        out[i, k, c] = values[c]
+
+
+@jit.part
+def contact_sums(d, pairs, pw, bw, walls, rollers, cell, report, sums):
+    """What sums over the step's contacts, serially: the slip loss and the largest overlap
+    ratio over the pairs in the list's order, then over the disc-body contacts body by body,
+    disc by disc, with each wall's force and work and each roller's force, moment and work;
+    in a periodic cell the contacts' part of its stress, stiffness and work into sums (5,).
+    The discs that touch a body are listed in bw.order. Returns (largest ratio, the number of
+    discs listed, the disc and body of the first escape or -1, -1)."""
+    energy = report.energy
+    max_ratio = 0.0
+    for p in range(pairs.pi.shape[0]):
+        if pw.touch[p] == 1:
+            energy[3] += pw.slip[p]
+            if pw.ratio[p] > max_ratio:
+                max_ratio = pw.ratio[p]
+            if cell is not None:
+                sums[0] -= pw.cellc[p, 0]
+                sums[1] -= pw.cellc[p, 1]
+                sums[2] -= pw.cellc[p, 2]
+                sums[3] += pw.cellc[p, 3]
+                sums[4] += pw.cellc[p, 4]
+    nnear = 0
+    for i in range(d.x.shape[0]):
+        if bw.near[i]:
+            bw.order[nnear] = i
+            nnear += 1
+    nw = walls.point.shape[0]
+    for k in range(nw):
+        for t in range(nnear):
+            i = bw.order[t]
+            if bw.state[i, k] == 2:
+                return max_ratio, nnear, i, k
+            if bw.state[i, k] != 1:
+                continue
+            o = bw.out[i, k]
+            max_ratio = _add_contact(o, energy, max_ratio)
+            ex = o[OUT_FX]
+            ey = o[OUT_FY]
+            bw.wf[k, 0] -= ex
+            bw.wf[k, 1] -= ey
+            report.wall_work[k] += o[OUT_WORK]
+            energy[2] += o[OUT_DASH]
+            if cell is not None:  # -(1/A) (q - x_i) (x) F on the disc
+                ddx = o[OUT_QX] - d.x[i, 0]
+                ddy = o[OUT_QY] - d.x[i, 1]
+                sums[0] -= ddx * ex
+                sums[1] -= ddy * ey
+                sums[2] -= 0.5 * (ddx * ey + ddy * ex)
+    if rollers is not None:
+        rol = rollers.state
+        for kr in range(rol.shape[0]):
+            for t in range(nnear):
+                i = bw.order[t]
+                if bw.state[i, nw + kr] != 1:
+                    continue
+                o = bw.out[i, nw + kr]
+                max_ratio = _add_contact(o, energy, max_ratio)
+                ex = o[OUT_FX]
+                ey = o[OUT_FY]
+                bw.rf[kr, 0] -= ex
+                bw.rf[kr, 1] -= ey
+                bw.rf[kr, 2] -= (o[OUT_QX] - rol[kr, rk.CX]) * ey \
+                    - (o[OUT_QY] - rol[kr, rk.CY]) * ex
+                rollers.out[kr, rk.OUT_WORK] += o[OUT_WORK]
+                energy[2] += o[OUT_DASH]
+    return max_ratio, nnear, -1, -1
+
+
+@jit.part
+def _add_contact(o, energy, max_ratio):
+    """A body contact's slip loss into the budget; -> the largest overlap ratio with its."""
+    energy[3] += o[OUT_SLIP]
+    return max(max_ratio, o[OUT_RATIO])

@@ -1,0 +1,420 @@
+"""The law of motion of the ball kernel (thesis 3.2, subroutine MOTION, eq. 3.4-3.5; SPEC 3):
+each disc's velocity update from its force, with the contact dashpots explicit (BALL's) or
+implicit (docs/stability.md), the velocity cap (5.8.3) and the energy budget's shares; then the
+walls' and rollers' motion.
+
+The per-disc parts take a range of discs lo..hi - 1 and write only those discs' rows, so the
+loop (step.py) runs them over chunks, on one thread or many, with the same results. What sums
+over discs (the budget, a wall's force) is summed by the loop in disc order.
+
+The implicit dashpots, as step.advance's docstring derives them: per disc a 3x3 solve
+(M (1 + alpha h/2) + h A / 2) dq = h (F - alpha M q(n-1/2)), A the disc's weighted dashpot
+matrix (xx, xy, yy, xw, yw, ww) on q = (vx, vy, w); then Jacobi sweeps towards dashpots centred
+on both discs' velocities, dq <- dq0 + P^-1 h/2 (D - C) dq.
+"""
+
+from __future__ import annotations
+
+import math
+
+from crushbed.engines.ball import jit
+from crushbed.engines.ball import roller_kernel as rk
+
+
+@jit.part
+def add_dashpots(a, i, wgt, c_n, c_s, nx, ny, lever):
+    """Add to disc i's dashpot matrix a[i] `wgt` times one contact's dashpots: c_n n n^T on
+    translation and c_s g g^T with g = (t, lever) on (v, w), t = (-ny, nx), lever = +R for the
+    disc the tangent belongs to and -R for the other one."""
+    tx = -ny
+    ty = nx
+    cn = wgt * c_n
+    cs = wgt * c_s
+    a[i, 0] += cn * nx * nx + cs * tx * tx
+    a[i, 1] += cn * nx * ny + cs * tx * ty
+    a[i, 2] += cn * ny * ny + cs * ty * ty
+    a[i, 3] += cs * tx * lever
+    a[i, 4] += cs * ty * lever
+    a[i, 5] += cs * lever * lever
+
+
+@jit.part
+def add_pair_dashpots(a, i, wgt, c_n, c_s, nx, ny, ri, first):
+    """add_dashpots for disc i of a disc-disc contact whose tangent t = (-ny, nx) is the first
+    disc's: lever +R_i if i is the first disc, -R_i if the second."""
+    xx = c_n * nx * nx + c_s * ny * ny
+    xy = (c_n - c_s) * nx * ny
+    yy = c_n * ny * ny + c_s * nx * nx
+    dsx = -c_s * ny
+    dsy = c_s * nx
+    a[i, 0] += wgt * xx
+    a[i, 1] += wgt * xy
+    a[i, 2] += wgt * yy
+    if first:
+        a[i, 3] += wgt * dsx * ri
+        a[i, 4] += wgt * dsy * ri
+    else:
+        a[i, 3] -= wgt * dsx * ri
+        a[i, 4] -= wgt * dsy * ri
+    a[i, 5] += wgt * c_s * ri * ri
+
+
+@jit.part
+def coefficients(s):
+    """-> (da, db, ga, hh) of eq. 3.4-3.5 at settings s: 1 - alpha h/2, 1 / (1 + alpha h/2),
+    1 + alpha h/2, h/2."""
+    return (1.0 - 0.5 * s.alpha * s.h, 1.0 / (1.0 + 0.5 * s.alpha * s.h),
+            1.0 + 0.5 * s.alpha * s.h, 0.5 * s.h)
+
+
+@jit.part
+def invert(a, i, m0, i0, hh, rotation, out):
+    """out[i] = the inverse of diag(m0, m0, i0) + hh A_i, A_i = a[i] disc i's dashpot matrix:
+    symmetric positive definite, inverted by its cofactors (the translation block alone
+    without rotation)."""
+    a00 = m0 + hh * a[i, 0]
+    a01 = hh * a[i, 1]
+    a11 = m0 + hh * a[i, 2]
+    if not rotation:
+        rdet = 1.0 / (a00 * a11 - a01 * a01)
+        out[i, 0] = a11 * rdet
+        out[i, 1] = -a01 * rdet
+        out[i, 2] = a00 * rdet
+        out[i, 3] = out[i, 4] = out[i, 5] = 0.0
+        return
+    a02 = hh * a[i, 3]
+    a12 = hh * a[i, 4]
+    a22 = i0 + hh * a[i, 5]
+    c00 = a11 * a22 - a12 * a12
+    c01 = a02 * a12 - a01 * a22
+    c02 = a01 * a12 - a02 * a11
+    rdet = 1.0 / (a00 * c00 + a01 * c01 + a02 * c02)
+    out[i, 0] = c00 * rdet
+    out[i, 1] = c01 * rdet
+    out[i, 2] = (a00 * a22 - a02 * a02) * rdet
+    out[i, 3] = c02 * rdet
+    out[i, 4] = (a01 * a02 - a00 * a12) * rdet
+    out[i, 5] = (a00 * a11 - a01 * a01) * rdet
+
+
+@jit.part
+def apply_inverse(inv, i, b0, b1, b2):
+    """inv[i] (xx, xy, yy, xw, yw, ww of a symmetric 3x3) times (b0, b1, b2)."""
+    return (inv[i, 0] * b0 + inv[i, 1] * b1 + inv[i, 3] * b2,
+            inv[i, 1] * b0 + inv[i, 2] * b1 + inv[i, 4] * b2,
+            inv[i, 3] * b0 + inv[i, 4] * b1 + inv[i, 5] * b2)
+
+
+@jit.part
+def solves(lo, hi, d, f, s):
+    """The implicit law of motion's per-disc solve for discs lo..hi - 1: dq[i] from the disc's
+    force and its dashpot matrix, the matrix's inverse kept in pinv[i]."""
+    da, db, ga, hh = coefficients(s)
+    h = s.h
+    for i in range(lo, hi):
+        if f.adp[i, 0] + f.adp[i, 2] == 0.0:
+            # no dashpot on this disc: eq. 3.4-3.5 as they stand
+            f.dq[i, 0] = (d.v[i, 0] * da + h * f.fx[i] * d.inv_m[i]) * db - d.v[i, 0]
+            f.dq[i, 1] = (d.v[i, 1] * da + h * f.fy[i] * d.inv_m[i]) * db - d.v[i, 1]
+            f.dq[i, 2] = ((d.w[i] * da + h * f.mz[i] / d.inertia[i]) * db - d.w[i]
+                          if s.rotation else 0.0)
+            continue
+        invert(f.adp, i, d.mass[i] * ga, d.inertia[i] * ga, hh, s.rotation, f.pinv)
+        f.dq[i, 0], f.dq[i, 1], f.dq[i, 2] = apply_inverse(
+            f.pinv, i, h * (f.fx[i] - s.alpha * d.mass[i] * d.v[i, 0]),
+            h * (f.fy[i] - s.alpha * d.mass[i] * d.v[i, 1]),
+            h * (f.mz[i] - s.alpha * d.inertia[i] * d.w[i]) if s.rotation else 0.0)
+
+
+@jit.part
+def sweep_pairs(lo, hi, pairs, pw, d, dq):
+    """One Jacobi sweep's corrections from the touching pairs lo..hi - 1, (D - C) dq per side:
+    u[q] = (normal on i, normal on j, shear on i, shear on j). Per dashpot c g g^T (vt = g . q,
+    g = (g_i, g_j)) the weights make D - C = c [[l g_i g_i^T, -g_i g_j^T], [-g_j g_i^T,
+    g_j g_j^T / l]], l = m_i / m_j; g_i = (-n, 0), g_j = (n, 0) for the normal dashpot and
+    g_i = (-t, -R_i), g_j = (t, -R_j) for the shear one."""
+    u = pw.u
+    r = d.r
+    for q in range(lo, hi):
+        if pw.touch[q] != 1:
+            continue
+        i = pairs.pi[q]
+        j = pairs.pj[q]
+        lam = d.mass[i] * d.inv_m[j]
+        lam_j = d.mass[j] * d.inv_m[i]  # 1 / l
+        nx = pw.nx[q]
+        ny = pw.ny[q]
+        gi = -(nx * dq[i, 0] + ny * dq[i, 1])
+        gj = nx * dq[j, 0] + ny * dq[j, 1]
+        u[q, 0] = pw.cn[q] * (lam * gi - gj)
+        u[q, 1] = pw.cn[q] * (gj * lam_j - gi)
+        if pw.cs[q] > 0.0:
+            tx = -ny
+            ty = nx
+            gi = -tx * dq[i, 0] - ty * dq[i, 1] - r[i] * dq[i, 2]
+            gj = tx * dq[j, 0] + ty * dq[j, 1] - r[j] * dq[j, 2]
+            u[q, 2] = pw.cs[q] * (lam * gi - gj)
+            u[q, 3] = pw.cs[q] * (gj * lam_j - gi)
+
+
+@jit.part
+def gather_sweep(lo, hi, pw, r, corr):
+    """Discs lo..hi - 1 each sum their share of a sweep's corrections, in the pairs' list
+    order (pair_list.pair_index)."""
+    u = pw.u
+    for i in range(lo, hi):
+        c0 = 0.0
+        c1 = 0.0
+        c2 = 0.0
+        for t in range(pw.jstart[i], pw.jstart[i + 1]):
+            q = pw.jlist[t]
+            if pw.touch[q] == 0:
+                continue
+            nx = pw.nx[q]
+            ny = pw.ny[q]
+            c0 += nx * u[q, 1]
+            c1 += ny * u[q, 1]
+            if pw.cs[q] > 0.0:
+                c0 += -ny * u[q, 3]
+                c1 += nx * u[q, 3]
+                c2 -= r[i] * u[q, 3]
+        for q in range(pw.istart[i], pw.istart[i + 1]):
+            if pw.touch[q] == 0:
+                continue
+            nx = pw.nx[q]
+            ny = pw.ny[q]
+            c0 -= nx * u[q, 0]
+            c1 -= ny * u[q, 0]
+            if pw.cs[q] > 0.0:
+                c0 -= -ny * u[q, 2]
+                c1 -= nx * u[q, 2]
+                c2 -= r[i] * u[q, 2]
+        corr[i, 0] = c0
+        corr[i, 1] = c1
+        corr[i, 2] = c2
+
+
+@jit.part
+def correct(lo, hi, sweep, f, hh):
+    """A Jacobi sweep's correction of discs lo..hi - 1: dq <- dq0 + P^-1 h/2 (D - C) dq; sweep 0
+    adds to dq, which still holds dq0."""
+    for i in range(lo, hi):
+        if f.adp[i, 0] + f.adp[i, 2] == 0.0:
+            continue  # no dashpot: nothing to correct
+        c0, c1, c2 = apply_inverse(f.pinv, i, hh * f.corr[i, 0], hh * f.corr[i, 1],
+                                   hh * f.corr[i, 2])
+        if sweep == 0:
+            f.dq[i, 0] += c0
+            f.dq[i, 1] += c1
+            f.dq[i, 2] += c2
+        else:
+            f.dq[i, 0] = f.dq0[i, 0] + c0
+            f.dq[i, 1] = f.dq0[i, 1] + c1
+            f.dq[i, 2] = f.dq0[i, 2] + c2
+
+
+@jit.part
+def cap_and_budget(old, new, m, inertia, spring, h, alpha, gx, gy, vcap):
+    """A disc's step after its velocity update new = (vx, vy, w) from old: the velocity cap
+    (5.8.3), and the step's shares of the energy budget. The cap is an impulse m (v_capped - v)
+    at the step's end; the disc moves at the capped velocity, so every force's work is at the
+    mid-step velocity between the old and the capped one. spring: the springs' force and
+    moment on the disc. Returns the capped (vx, vy), gravity's work, global damping's loss,
+    the dashpots' part (what the disc's kinetic energy change leaves after the springs,
+    gravity, damping and the cap) and the cap's cut."""
+    vxo, vyo, wo = old
+    vx, vy, wi = new
+    sfx, sfy, smz = spring
+    vxu = vx
+    vyu = vy
+    if vcap > 0.0:
+        vx = min(max(vx, -vcap), vcap)
+        vy = min(max(vy, -vcap), vcap)
+    mvx = 0.5 * (vxo + vx)
+    mvy = 0.5 * (vyo + vy)
+    mw = 0.5 * (wo + wi)
+    total = m * ((vx - vxo) * mvx + (vy - vyo) * mvy) + inertia * (wi - wo) * mw
+    grav = h * m * (gx * mvx + gy * mvy)
+    # global damping's force is -alpha m times the mean of the old and uncapped velocity
+    glob = h * alpha * (m * (0.5 * (vxo + vxu) * mvx + 0.5 * (vyo + vyu) * mvy)
+                        + inertia * mw * mw)
+    work = h * (sfx * mvx + sfy * mvy + smz * mw)
+    cap = m * ((vxu - vx) * mvx + (vyu - vy) * mvy)
+    return vx, vy, grav, glob, total + cap - work - grav + glob, cap
+
+
+@jit.part
+def moves(lo, hi, d, f, s):
+    """MOTION for discs lo..hi - 1, eq. 3.4-3.5 then the velocity cap (5.8.3): each disc's new
+    velocity and spin into vnew[i] (not yet applied), and its shares of the energy budget into
+    terms[i] (gravity, global damping, the dashpots' part, the cap)."""
+    da, db, ga, hh = coefficients(s)
+    h = s.h
+    v = d.v
+    dq = f.dq
+    for i in range(lo, hi):
+        if s.implicit:
+            if s.sweeps and f.adp[i, 0] + f.adp[i, 2] != 0.0:  # the last sweep's solve
+                c0, c1, c2 = apply_inverse(f.pinv, i, hh * f.corr[i, 0], hh * f.corr[i, 1],
+                                           hh * f.corr[i, 2])
+                if s.sweeps == 1:
+                    dq[i, 0] += c0
+                    dq[i, 1] += c1
+                    dq[i, 2] += c2
+                else:
+                    dq[i, 0] = f.dq0[i, 0] + c0
+                    dq[i, 1] = f.dq0[i, 1] + c1
+                    dq[i, 2] = f.dq0[i, 2] + c2
+            vx = v[i, 0] + dq[i, 0]
+            vy = v[i, 1] + dq[i, 1]
+            wi = d.w[i] + dq[i, 2] if s.rotation else 0.0
+        else:
+            vx = (v[i, 0] * da + h * f.fx[i] / d.mass[i]) * db
+            vy = (v[i, 1] * da + h * f.fy[i] / d.mass[i]) * db
+            wi = (d.w[i] * da + h * f.mz[i] / d.inertia[i]) * db if s.rotation else 0.0
+        vx, vy, grav, glob, dash, cap = cap_and_budget(
+            (v[i, 0], v[i, 1], d.w[i]), (vx, vy, wi), d.mass[i], d.inertia[i],
+            (f.sfx[i], f.sfy[i], f.smz[i]), h, s.alpha, s.gx, s.gy, s.vcap)
+        f.terms[i, 0] = grav
+        f.terms[i, 1] = glob
+        f.terms[i, 2] = dash
+        f.terms[i, 3] = cap
+        f.vnew[i, 0] = vx
+        f.vnew[i, 1] = vy
+        f.vnew[i, 2] = wi
+
+
+@jit.part
+def budget(f, n, energy):
+    """The budget's shares summed in disc order into energy; the discs that may move: all n,
+    or those before the first whose new velocity is not finite (which stops the step)."""
+    for i in range(n):
+        energy[0] += f.terms[i, 0]
+        energy[1] += f.terms[i, 1]
+        energy[2] -= f.terms[i, 2]
+        energy[4] += f.terms[i, 3]
+        if not (math.isfinite(f.vnew[i, 0]) and math.isfinite(f.vnew[i, 1])
+                and math.isfinite(f.vnew[i, 2])):
+            return i
+    return n
+
+
+@jit.part
+def commit(lo, hi, d, vnew, h):
+    """Discs lo..hi - 1 take their new velocity and spin, and move."""
+    for i in range(lo, hi):
+        d.v[i, 0] = vnew[i, 0]
+        d.v[i, 1] = vnew[i, 1]
+        d.w[i] = vnew[i, 2]
+        d.x[i, 0] += h * vnew[i, 0]
+        d.x[i, 1] += h * vnew[i, 1]
+
+
+@jit.part
+def _dashpot_force(o, dq, i, r):
+    """-A_c dq / 2 of a disc-body contact (what BodyWork.out holds of it) on disc i: minus the
+    force (cx, cy) the implicit part of its dashpots puts on the body, the contact's matrix as
+    add_dashpots builds it from zero."""
+    c_n = o[6]
+    c_s = o[7]
+    nx = o[8]
+    ny = o[9]
+    tx = -ny
+    ty = nx
+    a0 = 0.0 + (c_n * nx * nx + c_s * tx * tx)
+    a1 = 0.0 + (c_n * nx * ny + c_s * tx * ty)
+    a2 = 0.0 + (c_n * ny * ny + c_s * ty * ty)
+    a3 = 0.0 + c_s * tx * r[i]
+    a4 = 0.0 + c_s * ty * r[i]
+    return (0.5 * (a0 * dq[i, 0] + a1 * dq[i, 1] + a3 * dq[i, 2]),
+            0.5 * (a1 * dq[i, 0] + a2 * dq[i, 1] + a4 * dq[i, 2]))
+
+
+@jit.part
+def body_dashpots(bw, nnear, r, dq, walls, rollers, report, h):
+    """The implicit part of a disc-body dashpot, -A_c dq / 2 on the disc, is a force between
+    disc and body: the body gets the opposite (a wall's load cell and report; a roller's force,
+    moment and work at its rim), body by body, disc by disc (rollers None: none)."""
+    energy = report.energy
+    nw = walls.point.shape[0]
+    for k in range(nw):
+        for t in range(nnear):
+            i = bw.order[t]
+            if bw.state[i, k] != 1:
+                continue
+            cx, cy = _dashpot_force(bw.out[i, k], dq, i, r)
+            bw.wf[k, 0] += cx
+            bw.wf[k, 1] += cy
+            # on the disc -c: its work at the wall's velocity (translation; the wall's spin is
+            # left out of this small part)
+            report.wall_work[k] -= h * (cx * walls.vel[k, 0] + cy * walls.vel[k, 1])
+            energy[2] -= h * (cx * walls.vel[k, 0] + cy * walls.vel[k, 1])
+    if rollers is None:
+        return
+    rol = rollers.state
+    for kr in range(rol.shape[0]):
+        for t in range(nnear):
+            i = bw.order[t]
+            if bw.state[i, nw + kr] != 1:
+                continue
+            o = bw.out[i, nw + kr]
+            cx, cy = _dashpot_force(o, dq, i, r)
+            lx = o[10] - rol[kr, rk.CX]
+            ly = o[11] - rol[kr, rk.CY]
+            bw.rf[kr, 0] += cx
+            bw.rf[kr, 1] += cy
+            bw.rf[kr, 2] += lx * cy - ly * cx
+            om = rol[kr, rk.SPIN]
+            pw = cx * (rol[kr, rk.VX] - om * ly) + cy * (rol[kr, rk.VY] + om * lx)
+            rollers.out[kr, rk.OUT_WORK] -= h * pw
+            energy[2] -= h * pw
+
+
+@jit.part
+def move_walls(walls, wf, h):
+    """Every wall's motion over a step: a kinematic one at its velocity and spin; a platen
+    (mode 1) along its normal under the bed's force wf, its spring and its dashpot (central
+    differences; weightless and free of global damping, as in the pymunk engine)."""
+    wp = walls.point
+    wvel = walls.vel
+    for k in range(wp.shape[0]):
+        if walls.mode[k] == 1:
+            ux = math.cos(walls.angle[k])
+            uy = math.sin(walls.angle[k])
+            drive = walls.drive
+            fxk = wf[k, 0] + walls.spring[k] * (drive[k, 0] - wp[k, 0]) \
+                - walls.damp[k] * wvel[k, 0]
+            fyk = wf[k, 1] + walls.spring[k] * (drive[k, 1] - wp[k, 1]) \
+                - walls.damp[k] * wvel[k, 1]
+            vn = -wvel[k, 0] * uy + wvel[k, 1] * ux  # along the normal (-uy, ux)
+            vn = vn + h * (-fxk * uy + fyk * ux) / walls.mass[k]  # no global damping
+            vt = walls.drive_vel[k, 0] * ux + walls.drive_vel[k, 1] * uy  # the driver's
+            wvel[k, 0] = -vn * uy + vt * ux
+            wvel[k, 1] = vn * ux + vt * uy
+            drive[k, 0] += h * walls.drive_vel[k, 0]
+            drive[k, 1] += h * walls.drive_vel[k, 1]
+        wp[k, 0] += h * wvel[k, 0]
+        wp[k, 1] += h * wvel[k, 1]
+        walls.angle[k] += h * walls.spin[k]
+
+
+@jit.part
+def move_rollers(rollers, rf, gx, gy, h, last):
+    """A roller's free parts move under the bed's force and moment rf, gravity and their own
+    prescribed ones (central differences, as a disc; no damping); a kinematic part at its
+    velocity and spin. At the last step the bed's force and moment go to the report."""
+    rol = rollers.state
+    for k in range(rol.shape[0]):
+        if rol[k, rk.FREE_MOVE] != 0.0:
+            big = rol[k, rk.MASS]
+            rol[k, rk.VX] += h * (rf[k, 0] + rol[k, rk.FX] + big * gx) / big
+            rol[k, rk.VY] += h * (rf[k, 1] + rol[k, rk.FY] + big * gy) / big
+        if rol[k, rk.FREE_TURN] != 0.0:
+            rol[k, rk.SPIN] += h * (rf[k, 2] + rol[k, rk.TORQUE]) / rol[k, rk.INERTIA]
+        rol[k, rk.CX] += h * rol[k, rk.VX]
+        rol[k, rk.CY] += h * rol[k, rk.VY]
+        rol[k, rk.ANGLE] += h * rol[k, rk.SPIN]
+        if last:
+            rollers.out[k, rk.OUT_FX] = rf[k, 0]
+            rollers.out[k, rk.OUT_FY] = rf[k, 1]
+            rollers.out[k, rk.OUT_TORQUE] = rf[k, 2]

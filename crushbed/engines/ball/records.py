@@ -1,0 +1,159 @@
+"""The records the ball kernel's state travels in: named tuples of arrays, so that every part of
+the kernel takes a few of them instead of dozens of positional arrays.
+
+The engine (engine.py) owns the first six and hands them to step.advance; the kernel makes the
+last three itself, for the length of one call. Shapes: N discs, W walls, K rollers, B = W + K
+bodies, P pairs in the Verlet list, M the law's parameter columns (ContactLaw.columns).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+
+class Settings(NamedTuple):
+    """What a call holds fixed: the step h, global damping alpha (1/time), the velocity cap
+    (0: none), gravity, the overlap ratio that stops a run, the Verlet skin, whether discs
+    spin, whether the dashpots are implicit, and the implicit dashpots' Jacobi sweeps."""
+
+    h: float
+    alpha: float
+    vcap: float
+    gx: float
+    gy: float
+    overlap_limit: float
+    skin: float
+    rotation: bool
+    implicit: bool
+    sweeps: int
+
+
+class Discs(NamedTuple):
+    """x, v (N, 2); w, r, mass, inertia, inv_m = 1 / mass (N,); params (N, M) the law's."""
+
+    x: np.ndarray
+    v: np.ndarray
+    w: np.ndarray
+    r: np.ndarray
+    mass: np.ndarray
+    inertia: np.ndarray
+    inv_m: np.ndarray
+    params: np.ndarray
+
+
+class Walls(NamedTuple):
+    """point, vel (W, 2); angle, length, spin (W,); unit (W, 2) the kernel's scratch for each
+    wall's direction in a step; params (W, M). A platen (mode 1, model.Platen): its mass, the
+    spring and dashpot of its load cell, and its driver's point and velocity (W, 2)."""
+
+    point: np.ndarray
+    angle: np.ndarray
+    length: np.ndarray
+    vel: np.ndarray
+    spin: np.ndarray
+    unit: np.ndarray
+    params: np.ndarray
+    mode: np.ndarray
+    mass: np.ndarray
+    spring: np.ndarray
+    damp: np.ndarray
+    drive: np.ndarray
+    drive_vel: np.ndarray
+
+
+class Rollers(NamedTuple):
+    """state (K, roller_kernel.SIZE), out (K, roller_kernel.OUT), params (K, M)."""
+
+    state: np.ndarray
+    out: np.ndarray
+    params: np.ndarray
+
+
+class Springs(NamedTuple):
+    """The contacts' history: the Verlet list (pi, pj) (P,) sorted by i N + j with its springs
+    pfs, pfn (P,), and the disc-body springs bfs, bfn (N, B), walls then rollers."""
+
+    pi: np.ndarray
+    pj: np.ndarray
+    pfs: np.ndarray
+    pfn: np.ndarray
+    bfs: np.ndarray
+    bfn: np.ndarray
+
+
+class Report(NamedTuple):
+    """What a call reports: the positions and wall angles the stored forces were computed at
+    (N, 2), (W, 2), (W,); the bed's force on each wall in the last step (W, 2); the energy
+    budget's sums (5,) and each wall's work (W,); diag (7,) (step.py)."""
+
+    x_force: np.ndarray
+    wp_force: np.ndarray
+    wang_force: np.ndarray
+    wall_force: np.ndarray
+    energy: np.ndarray
+    wall_work: np.ndarray
+    diag: np.ndarray
+
+
+class PairWork(NamedTuple):
+    """Per pair, what its contact gave in the step, for the per-disc sums: touching (1) or
+    not, overlap ratio, slip loss, the total forces fn_t, fs_t, the dashpots c_n, c_s, the
+    normal; u (P or 0, 4) the Jacobi corrections; cellc (P or 0, 5) its parts of the periodic
+    cell's sums; and where each disc's pairs are (pair_list.pair_index)."""
+
+    touch: np.ndarray
+    ratio: np.ndarray
+    slip: np.ndarray
+    fnt: np.ndarray
+    fst: np.ndarray
+    cn: np.ndarray
+    cs: np.ndarray
+    nx: np.ndarray
+    ny: np.ndarray
+    u: np.ndarray
+    cellc: np.ndarray
+    jstart: np.ndarray
+    jlist: np.ndarray
+    istart: np.ndarray
+
+
+class DiscWork(NamedTuple):
+    """Per disc: the force and moment, their springs' part (for the energy budget), the
+    implicit dashpots' matrix, its inverse, the sweeps' correction and dq (and dq0), the new
+    velocity and spin, the budget's shares, the squared move since the list was built, and
+    where the discs were then (the caller's xref)."""
+
+    fx: np.ndarray
+    fy: np.ndarray
+    mz: np.ndarray
+    sfx: np.ndarray
+    sfy: np.ndarray
+    smz: np.ndarray
+    adp: np.ndarray
+    pinv: np.ndarray
+    corr: np.ndarray
+    dq: np.ndarray
+    dq0: np.ndarray
+    vnew: np.ndarray
+    terms: np.ndarray
+    far2: np.ndarray
+    xref: np.ndarray
+
+
+class BodyWork(NamedTuple):
+    """Per disc and body (walls then rollers): the contact's state (0 apart, 1 touching, 2 the
+    disc behind a wall: an escape), what it gave (step.OUT_* columns), and the springs' second
+    buffer (a step reads one and writes the other); per disc whether it touches any body, and
+    the list of those that do; per body the bed's force (walls (W, 2), rollers (K, 3) with the
+    moment)."""
+
+    state: np.ndarray
+    out: np.ndarray
+    near: np.ndarray
+    order: np.ndarray
+    bfs: np.ndarray
+    bfn: np.ndarray
+    wf: np.ndarray
+    rf: np.ndarray

@@ -1,0 +1,149 @@
+"""The contact laws, in one registry (`LAWS`, name -> `ContactLaw`), as the failure criteria are.
+
+A contact law says, for one contact between two bodies a and b at overlap d, what force its
+springs and dashpots carry and what they store (thesis ch. 3, SPEC 2: the BALL law is the first,
+`crushbed.physics.linear_law`). Everything outside the ball kernel that once assumed Hooke's
+spring asks the scene's law instead: the FRAC step rule (`step_stiffness`), the springs' energy
+from the geometry (`normal_energy`), the wall-force check (`normal_force`), the contact point
+(`contact_share`), the periodic cell's servo (`normal_stiffness`) and the rigid and LAMMPS
+engines' mappings (`restitution`, `lammps`).
+
+A law's parameters are columns of the materials (`columns`, Material fields): an engine hands
+its compiled code one table of them per kind of body (discs; walls and rollers), a row a body,
+and the law reads the two rows of a contact. The numpy functions here take such rows as arrays
+(`pa[..., c]` the column c of body a), so they are the law's reference, vectorised over
+contacts; `kernel` is the same law as scalar functions that numba compiles into an engine's loop
+(crushbed.engines.ball.law), and tests/test_contact_laws.py holds the two to each other.
+
+Adding a law is one file (the reference, the kernel functions and a `settings` type, as
+linear_law.py) and one `register`; the scene key `scene.contact_law` then accepts its name.
+"""
+
+from __future__ import annotations
+
+import difflib
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from crushbed.errors import SceneError
+from crushbed.model import Material
+
+Rows = np.ndarray  # (..., len(columns)): the parameter rows of one side of many contacts
+
+
+@dataclass(frozen=True)
+class ContactLaw:
+    """One contact law and all that crushbed needs of it.
+
+    Attributes:
+        name: its key in LAWS and its value of `scene.contact_law`.
+        description: the law in words, with its source (run.json and the docs).
+        columns: the Material fields its parameter tables hold, in order.
+        settings: a NamedTuple class of the law's scalars in compiled code (`make_settings`
+            gives the instance); numba tells the laws apart by this type, so each law has its
+            own.
+        make_settings: the settings of a scene, from its Damping.
+        kernel: the law as numba-compilable scalar functions (an object with `contact`,
+            `stored` and `normal_stiffness`; see linear_law.Kernel for their arguments).
+        force: the reference of kernel.contact on arrays (same arguments, rows for pa, pb).
+        normal_force, normal_energy, normal_stiffness: the normal spring's force, stored
+            energy and stiffness d(force)/dd at overlap d, (pa, pb, d, r_eff) -> array; r_eff
+            is the contact's effective radius (r_a r_b / (r_a + r_b), a wall's r_a).
+        contact_share: where the contact point is: the part of the overlap d on body a's side,
+            (pa, pb, d, r_eff) -> fraction in [0, 1].
+        step_stiffness: the stiffness the FRAC step rule takes for these materials (thesis
+            5.2: the stiffest body's), (materials) -> float.
+        restitution: the coefficient of restitution at `zeta` of critical damping.
+        lammps: LAMMPS's pair_style granular arguments for the contact of rows pa, pb at
+            damping zeta, (pa, pb, zeta) -> str; None where LAMMPS has no such law.
+    """
+
+    name: str
+    description: str
+    columns: tuple[str, ...]
+    settings: type
+    make_settings: Callable[[Any], Any]
+    kernel: Any
+    force: Callable[..., tuple]
+    normal_force: Callable[[Rows, Rows, np.ndarray, np.ndarray], np.ndarray]
+    normal_energy: Callable[[Rows, Rows, np.ndarray, np.ndarray], np.ndarray]
+    normal_stiffness: Callable[[Rows, Rows, np.ndarray, np.ndarray], np.ndarray]
+    contact_share: Callable[[Rows, Rows, np.ndarray, np.ndarray], np.ndarray]
+    step_stiffness: Callable[[Sequence[Material]], float]
+    restitution: Callable[[float], float]
+    lammps: Callable[[Rows, Rows, float], str] | None = None
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.name, str) and self.name.isidentifier()):
+            raise ValueError(f"contact law name must be an identifier, got {self.name!r}")
+        fields = {f for f in Material.__dataclass_fields__}
+        unknown = [c for c in self.columns if c not in fields]
+        if not self.columns or unknown:
+            raise ValueError(f"contact law {self.name!r}: columns must be Material fields, "
+                             f"got {unknown or list(self.columns)}")
+        for key in ("contact", "stored", "normal_stiffness"):
+            if not callable(getattr(self.kernel, key, None)):
+                raise ValueError(f"contact law {self.name!r}: kernel.{key} must be a function")
+
+    def rows(self, materials: Sequence[Material], index: np.ndarray) -> np.ndarray:
+        """The parameter table of bodies of materials `index` (one row a body), float64."""
+        table = np.array([[float(getattr(m, c)) for c in self.columns] for m in materials],
+                         dtype=float).reshape(len(materials), len(self.columns))
+        return np.ascontiguousarray(table[np.asarray(index, np.int64)])
+
+
+#: The registered laws; the first is the default. Add with `register`.
+LAWS: dict[str, ContactLaw] = {}
+
+
+def register(law: ContactLaw, *, replace: bool = False) -> ContactLaw:
+    """Add `law` to LAWS; from then on scenes accept its name. A name already registered is an
+    error unless `replace`. Returns `law`."""
+    if not isinstance(law, ContactLaw):
+        raise TypeError(f"register takes a ContactLaw, got {type(law).__name__}")
+    if law.name in LAWS and not replace:
+        raise ValueError(f"contact law {law.name!r} is already registered")
+    taken = [o.name for o in LAWS.values() if o.settings is law.settings and o.name != law.name]
+    if taken:
+        raise ValueError(f"contact law {law.name!r}: its settings type is {taken[0]!r}'s; "
+                         "each law needs its own (compiled code tells them apart by it)")
+    LAWS[law.name] = law
+    return law
+
+
+def unregister(name: str) -> ContactLaw:
+    """Remove a law from LAWS (e.g. one a test registered); returns it."""
+    return LAWS.pop(law_named(name).name)
+
+
+def law_named(name: str) -> ContactLaw:
+    """The registered law called `name`.
+
+    Raises:
+        SceneError: no law has that name (the message lists those that do).
+    """
+    try:
+        return LAWS[name]
+    except (KeyError, TypeError):
+        close = difflib.get_close_matches(str(name), list(LAWS), n=1, cutoff=0.5)
+        hint = f" (did you mean '{close[0]}'?)" if close else ""
+        raise SceneError(f"contact_law must be one of {', '.join(LAWS)}; got {name!r}"
+                         f"{hint}") from None
+
+
+def law_of(settings: Any) -> ContactLaw | None:
+    """The registered law whose settings type is `settings` (a class), or None."""
+    return next((law for law in LAWS.values() if law.settings is settings), None)
+
+
+def effective_radius(ra: np.ndarray, rb: np.ndarray | None) -> np.ndarray:
+    """r_a r_b / (r_a + r_b), or r_a against a flat wall (rb None)."""
+    ra = np.asarray(ra, float)
+    return ra if rb is None else ra * rb / (ra + rb)
+
+
+
+DEFAULT = "linear"  # linear_law.LINEAR (a literal: linear_law may be the one importing)
