@@ -69,35 +69,37 @@ def image(d, length, on):
     return d
 
 
-@njit(cache=True)
+@jit.part
+def _strained(cell, axis, h):
+    """-> (factor, centre, length, start) of one side over a step of its strain rate."""
+    f = 1.0 + cell[EXX + axis] * h
+    centre = cell[X0 + axis] + 0.5 * cell[LX + axis]
+    strained = cell[EXX + axis] != 0.0
+    length = cell[LX + axis] * f if strained else cell[LX + axis]
+    start = centre - 0.5 * length if strained else cell[X0 + axis]
+    return f, centre, length, start
+
+
+@jit.part
 def strain_and_wrap(x, cell, h):
     """Scale the cell's sides and every position about the cell's centre by one step of the
     strain rate, then bring each position back into the primary cell along its periodic
     sides (one pass over the discs)."""
-    f = np.empty(2)
-    centre = np.empty(2)
-    start = np.empty(2)
-    length = np.empty(2)
-    for axis in range(2):
-        f[axis] = 1.0 + cell[EXX + axis] * h
-        centre[axis] = cell[X0 + axis] + 0.5 * cell[LX + axis]
-        length[axis] = cell[LX + axis] * f[axis] if cell[EXX + axis] != 0.0 \
-            else cell[LX + axis]
-        start[axis] = centre[axis] - 0.5 * length[axis] if cell[EXX + axis] != 0.0 \
-            else cell[X0 + axis]
+    sides = (_strained(cell, 0, h), _strained(cell, 1, h))
     for i in range(x.shape[0]):
         for axis in range(2):
+            f, centre, length, start = sides[axis]
             v = x[i, axis]
             if cell[EXX + axis] != 0.0:
-                v = centre[axis] + (v - centre[axis]) * f[axis]
+                v = centre + (v - centre) * f
             if cell[PX + axis] != 0.0:
-                s = v - start[axis]
-                if s < 0.0 or s >= length[axis]:
-                    v = start[axis] + s - length[axis] * math.floor(s / length[axis])
+                s = v - start
+                if s < 0.0 or s >= length:
+                    v = start + s - length * math.floor(s / length)
             x[i, axis] = v
     for axis in range(2):
-        cell[LX + axis] = length[axis]
-        cell[X0 + axis] = start[axis]
+        cell[LX + axis] = sides[axis][2]
+        cell[X0 + axis] = sides[axis][3]
 
 
 @jit.part

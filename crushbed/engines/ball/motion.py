@@ -300,14 +300,19 @@ def budget(f, n, energy):
 
 
 @jit.part
-def commit(lo, hi, d, vnew, h):
-    """Discs lo..hi - 1 take their new velocity and spin, and move."""
+def commit(lo, hi, d, f, h):
+    """Discs lo..hi - 1 take their new velocity and spin, and move; far2[i] gets how far the
+    disc now is from where the Verlet list was built (the next step's staleness test)."""
+    x, v, w, vnew, xref = d.x, d.v, d.w, f.vnew, f.xref
     for i in range(lo, hi):
-        d.v[i, 0] = vnew[i, 0]
-        d.v[i, 1] = vnew[i, 1]
-        d.w[i] = vnew[i, 2]
-        d.x[i, 0] += h * vnew[i, 0]
-        d.x[i, 1] += h * vnew[i, 1]
+        v[i, 0] = vnew[i, 0]
+        v[i, 1] = vnew[i, 1]
+        w[i] = vnew[i, 2]
+        x[i, 0] += h * vnew[i, 0]
+        x[i, 1] += h * vnew[i, 1]
+        ddx = x[i, 0] - xref[i, 0]
+        ddy = x[i, 1] - xref[i, 1]
+        f.far2[i] = ddx * ddx + ddy * ddy
 
 
 @jit.part

@@ -183,7 +183,7 @@ def _escaped(springs, bw, disc, body):
             springs.bfn[j, k] = bw.bfn[j, k]
 
 
-@njit(cache=True)
+@jit.part
 def _cell_step(d, cell, sums, h):
     """The periodic cell's stress at this step (the contacts' part in sums, the kinetic part
     sum m v (x) v of the velocities relative to the mean field added), its work and stiffness;
@@ -236,10 +236,14 @@ def _step(law, s, d, walls, rollers, cell, contacts, pw, f, bw, report, sums, la
     for c in prange(_chunks(npair)):
         forces.pair_contacts(c * CHUNK, min(npair, (c + 1) * CHUNK), law, d, contacts, pw,
                              cell, s.h)
+    # (each disc's implicit solve with them: it needs only the disc's own sums; the solve of
+    # a step that then stops is not used)
     for c in prange(_chunks(n)):
         lo, hi = c * CHUNK, min(n, (c + 1) * CHUNK)
         forces.gather_pairs(lo, hi, d, contacts, pw, f, s)
         forces.body_forces(lo, hi, law, d, contacts.bfs, walls, rollers, bw, f, s)
+        if s.implicit:
+            motion.solves(lo, hi, d, f, s)
     max_ratio, nnear, esc_disc, esc_body = forces.contact_sums(
         d, contacts, pw, bw, walls, rollers, cell, report, sums)
     if esc_disc >= 0:
@@ -247,27 +251,26 @@ def _step(law, s, d, walls, rollers, cell, contacts, pw, f, bw, report, sums, la
     if max_ratio > s.overlap_limit:
         return OVERLAP, 0, max_ratio, max_ratio
     # --- law of motion (MOTION), eq. 3.4-3.5, then the velocity cap (5.8.3) ---
-    if s.implicit:
-        sweeps = s.sweeps
+    sweeps = s.sweeps if s.implicit else 0
+    if sweeps > 1:
+        pair_list.copy2(f.dq, f.dq0)
+    for sweep in range(sweeps):
+        for c in prange(_chunks(npair)):
+            motion.sweep_pairs(c * CHUNK, min(npair, (c + 1) * CHUNK), contacts, pw, d, f.dq)
+        if sweep == sweeps - 1:
+            break  # the last sweep's gather and solve are with motion.moves
         for c in prange(_chunks(n)):
-            motion.solves(c * CHUNK, min(n, (c + 1) * CHUNK), d, f, s)
-        if sweeps > 1:
-            pair_list.copy2(f.dq, f.dq0)
-        for sweep in range(sweeps):
-            for c in prange(_chunks(npair)):
-                motion.sweep_pairs(c * CHUNK, min(npair, (c + 1) * CHUNK), contacts, pw, d,
-                                   f.dq)
-            for c in prange(_chunks(n)):
-                motion.gather_sweep(c * CHUNK, min(n, (c + 1) * CHUNK), pw, d.r, f.corr)
-            if sweep == sweeps - 1:
-                break  # the last sweep's solve is in motion.moves
-            for c in prange(_chunks(n)):
-                motion.correct(c * CHUNK, min(n, (c + 1) * CHUNK), sweep, f, 0.5 * s.h)
+            lo, hi = c * CHUNK, min(n, (c + 1) * CHUNK)
+            motion.gather_sweep(lo, hi, pw, d.r, f.corr)
+            motion.correct(lo, hi, sweep, f, 0.5 * s.h)
     for c in prange(_chunks(n)):
-        motion.moves(c * CHUNK, min(n, (c + 1) * CHUNK), d, f, s)
+        lo, hi = c * CHUNK, min(n, (c + 1) * CHUNK)
+        if sweeps:
+            motion.gather_sweep(lo, hi, pw, d.r, f.corr)
+        motion.moves(lo, hi, d, f, s)
     moved = motion.budget(f, n, report.energy)
     for c in prange(_chunks(moved)):
-        motion.commit(c * CHUNK, min(moved, (c + 1) * CHUNK), d, f.vnew, s.h)
+        motion.commit(c * CHUNK, min(moved, (c + 1) * CHUNK), d, f, s.h)
     if moved < n:
         return NAN, moved, 0.0, max_ratio
     if s.implicit:
@@ -280,8 +283,6 @@ def _step(law, s, d, walls, rollers, cell, contacts, pw, f, bw, report, sums, la
     if cell is not None:
         code, value = _cell_step(d, cell, sums, s.h)
         return code, 0, value, max_ratio
-    for c in prange(_chunks(n)):  # each disc's move since the list's build, for the next step
-        _moved(c * CHUNK, min(n, (c + 1) * CHUNK), d.x, f.xref, f.far2)
     return OK, 0, 0.0, max_ratio
 
 
@@ -376,7 +377,7 @@ def kernels(law: ContactLaw) -> Kernels:
     made = _KERNELS.get(law.name)
     if made is None or made.law is not law:
         name = law.name
-        one = njit(cache=True)(_twin(_step, f"step_{name}"))
+        one = njit(cache=True, _nrt=False)(_twin(_step, f"step_{name}"))
         many = njit(cache=True, parallel=True)(_twin(_step, f"step_threads_{name}"))
         made = _KERNELS[name] = Kernels(
             law, njit(cache=True)(_twin(_advance, f"advance_{name}", _step_kernel=one)),
