@@ -183,12 +183,7 @@ def gather_pairs(lo, hi, d, pairs, pw, f, s):
                     # each disc's share weighted by m_i / m* = 1 + m_i / m_j (step.advance)
                     motion.add_pair_dashpots(adp, i, 1.0 + mass[i] * inv_m[o], cn[p], cs[p],
                                              nx, ny, r[i], first)
-        f.fx[i] = ax
-        f.fy[i] = ay
-        f.mz[i] = am
-        f.sfx[i] = bx
-        f.sfy[i] = by
-        f.smz[i] = bm
+        _set_sums(f, i, (ax, ay, am, bx, by, bm))
 
 
 @jit.law_part  # takes the law
@@ -204,8 +199,7 @@ def body_forces(lo, hi, law, d, old, walls, rollers, bw, f, s):
     nb = bw.state.shape[1]
     h = s.h
     for i in range(lo, hi):
-        ax, ay, am = f.fx[i], f.fy[i], f.mz[i]
-        bx, by, bm = f.sfx[i], f.sfy[i], f.smz[i]
+        ax, ay, am, bx, by, bm = f.fx[i], f.fy[i], f.mz[i], f.sfx[i], f.sfy[i], f.smz[i]
         near = 0
         for k in range(nb):
             if k < nw:
@@ -254,12 +248,13 @@ def body_forces(lo, hi, law, d, old, walls, rollers, bw, f, s):
                                    h * ((ex - sx) * px + (ey - sy) * py), loss,
                                    overlap / r[i], c_n, c_s, nx, ny, qx, qy))
         bw.near[i] = near
-        f.fx[i] = ax
-        f.fy[i] = ay
-        f.mz[i] = am
-        f.sfx[i] = bx
-        f.sfy[i] = by
-        f.smz[i] = bm
+        _set_sums(f, i, (ax, ay, am, bx, by, bm))
+
+
+@jit.part
+def _set_sums(f, i, sums):
+    """Disc i's force, moment and their springs' part (DiscWork's fx .. smz) from `sums`."""
+    f.fx[i], f.fy[i], f.mz[i], f.sfx[i], f.sfy[i], f.smz[i] = sums
 
 
 @jit.part
@@ -278,8 +273,8 @@ def contact_sums(d, pairs, pw, bw, walls, rollers, cell, report, sums):
     ratio over the pairs in the list's order, then over the disc-body contacts body by body,
     disc by disc, with each wall's force and work and each roller's force, moment and work;
     in a periodic cell the contacts' part of its stress, stiffness and work into sums (5,).
-    The discs that touch a body are listed in bw.order. Returns (largest ratio, the number of
-    discs listed, the disc and body of the first escape or -1, -1)."""
+    The touching contacts are listed in bw.hits, in that order. Returns (largest ratio, the
+    number listed, the disc and body of the first escape or -1, -1)."""
     energy = report.energy
     max_ratio = 0.0
     for p in range(pairs.pi.shape[0]):
@@ -299,49 +294,39 @@ def contact_sums(d, pairs, pw, bw, walls, rollers, cell, report, sums):
             bw.order[nnear] = i
             nnear += 1
     nw = walls.point.shape[0]
-    for k in range(nw):
+    nb = bw.state.shape[1]
+    nhits = 0
+    for k in range(nb):
         for t in range(nnear):
             i = bw.order[t]
             if bw.state[i, k] == 2:
-                return max_ratio, nnear, i, k
+                return max_ratio, nhits, i, k
             if bw.state[i, k] != 1:
                 continue
+            bw.hits[nhits] = i * nb + k
+            nhits += 1
             o = bw.out[i, k]
-            max_ratio = _add_contact(o, energy, max_ratio)
+            energy[3] += o[OUT_SLIP]
+            max_ratio = max(max_ratio, o[OUT_RATIO])
             ex = o[OUT_FX]
             ey = o[OUT_FY]
-            bw.wf[k, 0] -= ex
-            bw.wf[k, 1] -= ey
-            report.wall_work[k] += o[OUT_WORK]
             energy[2] += o[OUT_DASH]
-            if cell is not None:  # -(1/A) (q - x_i) (x) F on the disc
-                ddx = o[OUT_QX] - d.x[i, 0]
-                ddy = o[OUT_QY] - d.x[i, 1]
-                sums[0] -= ddx * ex
-                sums[1] -= ddy * ey
-                sums[2] -= 0.5 * (ddx * ey + ddy * ex)
-    if rollers is not None:
-        rol = rollers.state
-        for kr in range(rol.shape[0]):
-            for t in range(nnear):
-                i = bw.order[t]
-                if bw.state[i, nw + kr] != 1:
-                    continue
-                o = bw.out[i, nw + kr]
-                max_ratio = _add_contact(o, energy, max_ratio)
-                ex = o[OUT_FX]
-                ey = o[OUT_FY]
+            if k < nw:
+                bw.wf[k, 0] -= ex
+                bw.wf[k, 1] -= ey
+                report.wall_work[k] += o[OUT_WORK]
+                if cell is not None:  # -(1/A) (q - x_i) (x) F on the disc
+                    ddx = o[OUT_QX] - d.x[i, 0]
+                    ddy = o[OUT_QY] - d.x[i, 1]
+                    sums[0] -= ddx * ex
+                    sums[1] -= ddy * ey
+                    sums[2] -= 0.5 * (ddx * ey + ddy * ex)
+            elif rollers is not None:
+                rol = rollers.state
+                kr = k - nw
                 bw.rf[kr, 0] -= ex
                 bw.rf[kr, 1] -= ey
                 bw.rf[kr, 2] -= (o[OUT_QX] - rol[kr, rk.CX]) * ey \
                     - (o[OUT_QY] - rol[kr, rk.CY]) * ex
                 rollers.out[kr, rk.OUT_WORK] += o[OUT_WORK]
-                energy[2] += o[OUT_DASH]
-    return max_ratio, nnear, -1, -1
-
-
-@jit.part
-def _add_contact(o, energy, max_ratio):
-    """A body contact's slip loss into the budget; -> the largest overlap ratio with its."""
-    energy[3] += o[OUT_SLIP]
-    return max(max_ratio, o[OUT_RATIO])
+    return max_ratio, nhits, -1, -1

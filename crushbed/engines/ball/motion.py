@@ -336,34 +336,28 @@ def _dashpot_force(o, dq, i, r):
 
 
 @jit.part
-def body_dashpots(bw, nnear, r, dq, walls, rollers, report, h):
+def body_dashpots(bw, nhits, r, dq, walls, rollers, report, h):
     """The implicit part of a disc-body dashpot, -A_c dq / 2 on the disc, is a force between
     disc and body: the body gets the opposite (a wall's load cell and report; a roller's force,
-    moment and work at its rim), body by body, disc by disc (rollers None: none)."""
+    moment and work at its rim), body by body, disc by disc (bw.hits; rollers None: none)."""
     energy = report.energy
     nw = walls.point.shape[0]
-    for k in range(nw):
-        for t in range(nnear):
-            i = bw.order[t]
-            if bw.state[i, k] != 1:
-                continue
-            cx, cy = _dashpot_force(bw.out[i, k], dq, i, r)
+    nb = bw.state.shape[1]
+    for c in range(nhits):
+        i = bw.hits[c] // nb
+        k = bw.hits[c] % nb
+        o = bw.out[i, k]
+        cx, cy = _dashpot_force(o, dq, i, r)
+        if k < nw:
             bw.wf[k, 0] += cx
             bw.wf[k, 1] += cy
             # on the disc -c: its work at the wall's velocity (translation; the wall's spin is
             # left out of this small part)
             report.wall_work[k] -= h * (cx * walls.vel[k, 0] + cy * walls.vel[k, 1])
             energy[2] -= h * (cx * walls.vel[k, 0] + cy * walls.vel[k, 1])
-    if rollers is None:
-        return
-    rol = rollers.state
-    for kr in range(rol.shape[0]):
-        for t in range(nnear):
-            i = bw.order[t]
-            if bw.state[i, nw + kr] != 1:
-                continue
-            o = bw.out[i, nw + kr]
-            cx, cy = _dashpot_force(o, dq, i, r)
+        elif rollers is not None:
+            rol = rollers.state
+            kr = k - nw
             lx = o[10] - rol[kr, rk.CX]
             ly = o[11] - rol[kr, rk.CY]
             bw.rf[kr, 0] += cx

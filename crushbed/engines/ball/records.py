@@ -146,13 +146,14 @@ class BodyWork(NamedTuple):
     """Per disc and body (walls then rollers): the contact's state (0 apart, 1 touching, 2 the
     disc behind a wall: an escape), what it gave (step.OUT_* columns), and the springs' second
     buffer (a step reads one and writes the other); per disc whether it touches any body, and
-    the list of those that do; per body the bed's force (walls (W, 2), rollers (K, 3) with the
-    moment)."""
+    the list of those that do; the touching contacts in order (i B + k, body by body, disc by
+    disc); per body the bed's force (walls (W, 2), rollers (K, 3) with the moment)."""
 
     state: np.ndarray
     out: np.ndarray
     near: np.ndarray
     order: np.ndarray
+    hits: np.ndarray
     bfs: np.ndarray
     bfn: np.ndarray
     wf: np.ndarray

@@ -244,7 +244,7 @@ def _step(law, s, d, walls, rollers, cell, contacts, pw, f, bw, report, sums, la
         forces.body_forces(lo, hi, law, d, contacts.bfs, walls, rollers, bw, f, s)
         if s.implicit:
             motion.solves(lo, hi, d, f, s)
-    max_ratio, nnear, esc_disc, esc_body = forces.contact_sums(
+    max_ratio, nhits, esc_disc, esc_body = forces.contact_sums(
         d, contacts, pw, bw, walls, rollers, cell, report, sums)
     if esc_disc >= 0:
         return ESCAPE, esc_disc, float(esc_body), max_ratio
@@ -274,7 +274,7 @@ def _step(law, s, d, walls, rollers, cell, contacts, pw, f, bw, report, sums, la
     if moved < n:
         return NAN, moved, 0.0, max_ratio
     if s.implicit:
-        motion.body_dashpots(bw, nnear, d.r, f.dq, walls, rollers, report, s.h)
+        motion.body_dashpots(bw, nhits, d.r, f.dq, walls, rollers, report, s.h)
     motion.move_walls(walls, bw.wf, s.h)
     if rollers is not None:
         motion.move_rollers(rollers, bw.rf, s.gx, s.gy, s.h, last)
@@ -300,7 +300,8 @@ def _advance(steps, law, s, d, walls, rollers, cell, contacts, report, xref):
     sweeps = s.sweeps if s.implicit else 0
     f = _disc_work(n, s, xref)
     bw = BodyWork(np.zeros((n, nw + nr), np.int8), np.empty((n, nw + nr, forces.OUT_SIZE)),
-                  np.zeros(n, np.int8), np.zeros(n, np.int64), np.empty_like(contacts.bfs),
+                  np.zeros(n, np.int8), np.zeros(n, np.int64), np.empty(n * (nw + nr), np.int64),
+                  np.empty_like(contacts.bfs),
                   np.empty_like(contacts.bfn), np.zeros((nw, 2)), np.zeros((nr, 3)))
     caller = contacts
     pw = _pair_work(contacts, n, sweeps, cell)
@@ -327,7 +328,8 @@ def _advance(steps, law, s, d, walls, rollers, cell, contacts, report, xref):
             old_fs, old_fn = contacts.bfs, contacts.bfn
             contacts = Springs(contacts.pi, contacts.pj, contacts.pfs, contacts.pfn, bw.bfs,
                                bw.bfn)
-            bw = BodyWork(bw.state, bw.out, bw.near, bw.order, old_fs, old_fn, bw.wf, bw.rf)
+            bw = BodyWork(bw.state, bw.out, bw.near, bw.order, bw.hits, old_fs, old_fn, bw.wf,
+                          bw.rf)
         if code != OK:
             _keep_springs(contacts, caller)
             diag[0] = code
