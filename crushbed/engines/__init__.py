@@ -431,9 +431,10 @@ def make_engine(scene: Scene, name: str | None = None) -> Engine:
     return ENGINES[name].load()(resolve_loading(scene, name))
 
 
-#: What compiling the ball engine's kernels takes on a 2-core machine, once for every kind of
-#: scene (benchmarks/bench_compile.py: 14-15 s quiet, 20-30 s loaded), for the announcement.
-COMPILE_SECONDS = 20
+#: What compiling the ball engine's kernel for a kind of scene takes on a 2-core machine (the
+#: box, the periodic cell, rollers, threads and each contact law compile on their first use;
+#: benchmarks/bench_compile.py: 17-30 s), for the announcement.
+COMPILE_SECONDS = 25
 
 
 def warm_up(scene: Scene, name: str, announce: Callable[[], None] | None = None) -> None:

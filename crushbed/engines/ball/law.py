@@ -34,19 +34,19 @@ def _kernel(settings_type):
     return None if found is None else found.kernel
 
 
-@overload(contact)
+@overload(contact, jit_options={"_nrt": False})
 def _contact(law, pa, a, pb, b, d, vn, vt, mstar, fs_old, h):
     kernel = _kernel(law)
     return None if kernel is None else kernel.contact
 
 
-@overload(stored)
+@overload(stored, jit_options={"_nrt": False})
 def _stored(law, pa, a, pb, b, fn, fs, d, vt, h):
     kernel = _kernel(law)
     return None if kernel is None else kernel.stored
 
 
-@overload(normal_stiffness)
+@overload(normal_stiffness, jit_options={"_nrt": False})
 def _normal_stiffness(law, pa, a, pb, b, d):
     kernel = _kernel(law)
     return None if kernel is None else kernel.normal_stiffness
