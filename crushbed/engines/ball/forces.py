@@ -26,6 +26,21 @@ from crushbed.engines.ball import geometry as geo
 from crushbed.engines.ball import jit, motion
 from crushbed.engines.ball import law as laws
 from crushbed.engines.ball import roller_kernel as rk
+from crushbed.engines.ball.records import (
+    P_CN,
+    P_CS,
+    P_EX,
+    P_EY,
+    P_FS,
+    P_FST,
+    P_NX,
+    P_NY,
+    P_RATIO,
+    P_SLIP,
+    P_SX,
+    P_SY,
+    PAIR_OUT,
+)
 
 # what a disc-body contact gave in the step (BodyWork.out's columns): the force on the disc,
 # the body's work on the disc and that work's dashpot part, the slip loss, the overlap ratio,
@@ -55,7 +70,6 @@ def pair_contacts(lo, hi, law, d, pairs, pw, cell, h):
             continue
         dist = math.sqrt(d2)
         overlap = reach - dist
-        pw.ratio[p] = overlap / min(r[i], r[j])
         nx = dx / dist
         ny = dy / dist
         vn, vt = geo.pair_motion(d.v, d.w, r, i, j, cell, dx, dy, nx, ny)
@@ -65,21 +79,16 @@ def pair_contacts(lo, hi, law, d, pairs, pw, cell, h):
         pairs.pfs[p] = fs
         pairs.pfn[p] = fn
         pw.touch[p] = 1
-        pw.slip[p] = loss
-        pw.fnt[p] = fn_t
-        pw.fst[p] = fs_t
-        pw.cn[p] = c_n
-        pw.cs[p] = c_s
-        pw.nx[p] = nx
-        pw.ny[p] = ny
+        ex = -fn_t * nx + fs_t * -ny
+        ey = -fn_t * ny + fs_t * nx
+        sx = -fn * nx + fs * -ny
+        sy = -fn * ny + fs * nx
+        _set_row(pw.out, p, (ex, ey, sx, sy, fs_t, fs, c_n, c_s, nx, ny, loss,
+                             overlap / min(r[i], r[j])))
         if cell is not None:
             # sigma = (1/A) sum f_j (x) d, f_j = -(ex, ey) the force on j: compressive +;
             # the strain's part E d h of the relative motion, against the springs (at the
             # mean of the rates of the half steps before and after: ck.EXX_BEFORE)
-            ex = -fn_t * nx + fs_t * -ny
-            ey = -fn_t * ny + fs_t * nx
-            sx = -fn * nx + fs * -ny
-            sy = -fn * ny + fs * nx
             c = pw.cellc
             c[p, 0] = ex * dx
             c[p, 1] = ey * dy
@@ -139,8 +148,8 @@ def gather_pairs(lo, hi, d, pairs, pw, f, s):
     gravity on, into f's forces (the force, the moment, the springs' part of them) and its
     dashpot matrix into f.adp."""
     r, mass, inv_m = d.r, d.mass, d.inv_m
-    pi, pj, pfn, pfs = pairs.pi, pairs.pj, pairs.pfn, pairs.pfs
-    touch, pnx, pny, fnt, fst, cn, cs = pw.touch, pw.nx, pw.ny, pw.fnt, pw.fst, pw.cn, pw.cs
+    pi, pj = pairs.pi, pairs.pj
+    touch, out = pw.touch, pw.out
     jstart, jlist, istart = pw.jstart, pw.jlist, pw.istart
     adp = f.adp
     for i in range(lo, hi):
@@ -161,12 +170,7 @@ def gather_pairs(lo, hi, d, pairs, pw, f, s):
                 if touch[p] == 0:
                     continue
                 o = pj[p] if first else pi[p]
-                nx = pnx[p]
-                ny = pny[p]
-                sx = -pfn[p] * nx + pfs[p] * -ny
-                sy = -pfn[p] * ny + pfs[p] * nx
-                ex = -fnt[p] * nx + fst[p] * -ny
-                ey = -fnt[p] * ny + fst[p] * nx
+                ex, ey, sx, sy = out[p, P_EX], out[p, P_EY], out[p, P_SX], out[p, P_SY]
                 if first:
                     bx += sx
                     by += sy
@@ -177,12 +181,13 @@ def gather_pairs(lo, hi, d, pairs, pw, f, s):
                     by -= sy
                     ax -= ex
                     ay -= ey
-                bm += pfs[p] * r[i]
-                am += fst[p] * r[i]
+                bm += out[p, P_FS] * r[i]
+                am += out[p, P_FST] * r[i]
                 if s.implicit:
                     # each disc's share weighted by m_i / m* = 1 + m_i / m_j (step.advance)
-                    motion.add_pair_dashpots(adp, i, 1.0 + mass[i] * inv_m[o], cn[p], cs[p],
-                                             nx, ny, r[i], first)
+                    motion.add_pair_dashpots(adp, i, 1.0 + mass[i] * inv_m[o], out[p, P_CN],
+                                             out[p, P_CS], out[p, P_NX], out[p, P_NY], r[i],
+                                             first)
         _set_sums(f, i, (ax, ay, am, bx, by, bm))
 
 
@@ -252,6 +257,13 @@ def body_forces(lo, hi, law, d, old, walls, rollers, bw, f, s):
 
 
 @jit.part
+def _set_row(out, p, values):
+    """Row p of a pair's out (PAIR_OUT columns) from `values`."""
+    for c in range(PAIR_OUT):
+        out[p, c] = values[c]
+
+
+@jit.part
 def _set_sums(f, i, sums):
     """Disc i's force, moment and their springs' part (DiscWork's fx .. smz) from `sums`."""
     f.fx[i], f.fy[i], f.mz[i], f.sfx[i], f.sfy[i], f.smz[i] = sums
@@ -279,9 +291,9 @@ def contact_sums(d, pairs, pw, bw, walls, rollers, cell, report, sums):
     max_ratio = 0.0
     for p in range(pairs.pi.shape[0]):
         if pw.touch[p] == 1:
-            energy[3] += pw.slip[p]
-            if pw.ratio[p] > max_ratio:
-                max_ratio = pw.ratio[p]
+            energy[3] += pw.out[p, P_SLIP]
+            if pw.out[p, P_RATIO] > max_ratio:
+                max_ratio = pw.out[p, P_RATIO]
             if cell is not None:
                 sums[0] -= pw.cellc[p, 0]
                 sums[1] -= pw.cellc[p, 1]

@@ -19,6 +19,7 @@ import math
 
 from crushbed.engines.ball import jit
 from crushbed.engines.ball import roller_kernel as rk
+from crushbed.engines.ball.records import P_CN, P_CS, P_NX, P_NY
 
 
 @jit.part
@@ -142,19 +143,18 @@ def sweep_pairs(lo, hi, pairs, pw, d, dq):
         j = pairs.pj[q]
         lam = d.mass[i] * d.inv_m[j]
         lam_j = d.mass[j] * d.inv_m[i]  # 1 / l
-        nx = pw.nx[q]
-        ny = pw.ny[q]
+        cn, cs, nx, ny = pw.out[q, P_CN], pw.out[q, P_CS], pw.out[q, P_NX], pw.out[q, P_NY]
         gi = -(nx * dq[i, 0] + ny * dq[i, 1])
         gj = nx * dq[j, 0] + ny * dq[j, 1]
-        u[q, 0] = pw.cn[q] * (lam * gi - gj)
-        u[q, 1] = pw.cn[q] * (gj * lam_j - gi)
-        if pw.cs[q] > 0.0:
+        u[q, 0] = cn * (lam * gi - gj)
+        u[q, 1] = cn * (gj * lam_j - gi)
+        if cs > 0.0:
             tx = -ny
             ty = nx
             gi = -tx * dq[i, 0] - ty * dq[i, 1] - r[i] * dq[i, 2]
             gj = tx * dq[j, 0] + ty * dq[j, 1] - r[j] * dq[j, 2]
-            u[q, 2] = pw.cs[q] * (lam * gi - gj)
-            u[q, 3] = pw.cs[q] * (gj * lam_j - gi)
+            u[q, 2] = cs * (lam * gi - gj)
+            u[q, 3] = cs * (gj * lam_j - gi)
 
 
 @jit.part
@@ -170,22 +170,22 @@ def gather_sweep(lo, hi, pw, r, corr):
             q = pw.jlist[t]
             if pw.touch[q] == 0:
                 continue
-            nx = pw.nx[q]
-            ny = pw.ny[q]
+            nx = pw.out[q, P_NX]
+            ny = pw.out[q, P_NY]
             c0 += nx * u[q, 1]
             c1 += ny * u[q, 1]
-            if pw.cs[q] > 0.0:
+            if pw.out[q, P_CS] > 0.0:
                 c0 += -ny * u[q, 3]
                 c1 += nx * u[q, 3]
                 c2 -= r[i] * u[q, 3]
         for q in range(pw.istart[i], pw.istart[i + 1]):
             if pw.touch[q] == 0:
                 continue
-            nx = pw.nx[q]
-            ny = pw.ny[q]
+            nx = pw.out[q, P_NX]
+            ny = pw.out[q, P_NY]
             c0 -= nx * u[q, 0]
             c1 -= ny * u[q, 0]
-            if pw.cs[q] > 0.0:
+            if pw.out[q, P_CS] > 0.0:
                 c0 -= -ny * u[q, 2]
                 c1 -= nx * u[q, 2]
                 c2 -= r[i] * u[q, 2]

@@ -12,6 +12,12 @@ from typing import NamedTuple
 
 import numpy as np
 
+# what a disc-disc pair gave (PairWork.out's columns): the total force (ex, ey) and the springs'
+# force (sx, sy) on its first disc, the total and the spring's shear force, the dashpots, the
+# normal, the slip loss and the overlap ratio
+P_EX, P_EY, P_SX, P_SY, P_FST, P_FS, P_CN, P_CS, P_NX, P_NY, P_SLIP, P_RATIO = range(12)
+PAIR_OUT = 12
+
 
 class Settings(NamedTuple):
     """What a call holds fixed: the step h, global damping alpha (1/time), the velocity cap
@@ -99,19 +105,14 @@ class Report(NamedTuple):
 
 class PairWork(NamedTuple):
     """Per pair, what its contact gave in the step, for the per-disc sums: touching (1) or
-    not, overlap ratio, slip loss, the total forces fn_t, fs_t, the dashpots c_n, c_s, the
-    normal; u (P or 0, 4) the Jacobi corrections; cellc (P or 0, 5) its parts of the periodic
-    cell's sums; and where each disc's pairs are (pair_list.pair_index)."""
+    not; out (P, PAIR_OUT) a row a pair (the forces on its first disc, the dashpots, the
+    normal, the slip loss and the overlap ratio: one or two cache lines, which the per-disc
+    sums read in the order of each disc's pairs, not the list's); u (P or 0, 4) the Jacobi
+    corrections; cellc (P or 0, 5) its parts of the periodic cell's sums; and where each
+    disc's pairs are (pair_list.pair_index)."""
 
     touch: np.ndarray
-    ratio: np.ndarray
-    slip: np.ndarray
-    fnt: np.ndarray
-    fst: np.ndarray
-    cn: np.ndarray
-    cs: np.ndarray
-    nx: np.ndarray
-    ny: np.ndarray
+    out: np.ndarray
     u: np.ndarray
     cellc: np.ndarray
     jstart: np.ndarray

@@ -70,7 +70,7 @@ from numba import njit, prange
 
 from crushbed.engines.ball import cell_kernel as ck
 from crushbed.engines.ball import forces, jit, motion, pair_list, springs
-from crushbed.engines.ball.records import BodyWork, DiscWork, PairWork, Springs
+from crushbed.engines.ball.records import PAIR_OUT, BodyWork, DiscWork, PairWork, Springs
 from crushbed.physics.contact_laws import ContactLaw
 
 OK, NAN, ESCAPE, OVERLAP, CELL = 0, 1, 2, 3, 4
@@ -90,10 +90,9 @@ def _pair_work(pairs, n, sweeps, cell):
         cells = pairs.pi.shape[0]
     npair = pairs.pi.shape[0]
     jstart, jlist, istart = pair_list.pair_index(pairs.pi, pairs.pj, n)
-    return PairWork(np.zeros(npair, np.int8), np.empty(npair), np.empty(npair),
-                    np.empty(npair), np.empty(npair), np.empty(npair), np.empty(npair),
-                    np.empty(npair), np.empty(npair), np.empty((npair if sweeps else 0, 4)),
-                    np.empty((cells, 5)), jstart, jlist, istart)
+    return PairWork(np.zeros(npair, np.int8), np.empty((npair, PAIR_OUT)),
+                    np.empty((npair if sweeps else 0, 4)), np.empty((cells, 5)), jstart, jlist,
+                    istart)
 
 
 @njit(cache=True)
