@@ -12,14 +12,12 @@ for issue 24: a disc-wall test took 70 ns with it, 1.1 ns without). The arrays t
 their caller's, alive for the call. What allocates (the loop itself, the Verlet list's builds)
 keeps it.
 
-The parts are not cached on their own: they are compiled, and cached, inside the loops that
-use them (step.kernels). numba links a part's LLVM code into its caller and inlines it there
-only when the part was compiled in the same process; a part loaded from its own cache is
-object code, called (measured for issue 24: a dense bed of 30,000 discs stepped 2.4 times
-slower on one thread when the loop was compiled against cached parts). And a part that takes
-the contact law could not have a cache of its own anyway: it would list every law's settings
-type, and numba cannot read a cache index whose types it cannot import (a law a test or a
-script registered).
+A part that takes the contact law is compiled, and cached, inside each law's loop
+(step.kernels), not on its own: its own cache would list every law's settings type, and numba
+cannot read a cache index whose types it cannot import (a law a test or a script registered).
+The other parts are cached on their own. (Compiled afresh with each loop instead, LLVM inlines
+them into it, and the standard scene's loop ran 20-30 % slower: 0.28-0.32 s against
+0.23-0.24 s, issue 24.)
 """
 
 from __future__ import annotations
@@ -27,6 +25,6 @@ from __future__ import annotations
 from numba import njit
 
 #: a part of the kernel that allocates nothing
-part = njit(_nrt=False)
+part = njit(cache=True, _nrt=False)
 #: a part that takes the contact law
 law_part = njit(_nrt=False)
