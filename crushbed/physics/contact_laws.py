@@ -21,15 +21,14 @@ linear_law.py) and one `register`; the scene key `scene.contact_law` then accept
 
 from __future__ import annotations
 
-import difflib
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from crushbed.errors import SceneError
 from crushbed.model import Material
+from crushbed.physics.registry import look_up
 
 Rows = np.ndarray  # (..., len(columns)): the parameter rows of one side of many contacts
 
@@ -125,13 +124,7 @@ def law_named(name: str) -> ContactLaw:
     Raises:
         SceneError: no law has that name (the message lists those that do).
     """
-    try:
-        return LAWS[name]
-    except (KeyError, TypeError):
-        close = difflib.get_close_matches(str(name), list(LAWS), n=1, cutoff=0.5)
-        hint = f" (did you mean '{close[0]}'?)" if close else ""
-        raise SceneError(f"contact_law must be one of {', '.join(LAWS)}; got {name!r}"
-                         f"{hint}") from None
+    return look_up(LAWS, name, "contact_law")
 
 
 def law_of(settings: Any) -> ContactLaw | None:

@@ -29,15 +29,14 @@ name is handled the same way (`Scene.engine`, checked by `crushbed.engines.make_
 
 from __future__ import annotations
 
-import difflib
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
-from crushbed.errors import SceneError
 from crushbed.model import Breakage
 from crushbed.physics.contacts import Contacts
+from crushbed.physics.registry import look_up
 from crushbed.physics.stress import love_weber, plane_sweep
 
 #: (contacts, x (N, 2), radius (N,), settings) -> the criterion's value per disc, shape (N,).
@@ -120,13 +119,7 @@ def criterion(name: str) -> Criterion:
     Raises:
         SceneError: no criterion has that name (the message lists those that do).
     """
-    try:
-        return CRITERIA[name]
-    except (KeyError, TypeError):
-        close = difflib.get_close_matches(str(name), list(CRITERIA), n=1, cutoff=0.5)
-        hint = f" (did you mean '{close[0]}'?)" if close else ""
-        raise SceneError(f"criterion must be one of {', '.join(CRITERIA)}; got {name!r}"
-                         f"{hint}") from None
+    return look_up(CRITERIA, name, "criterion")
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,25 @@
+"""What the registries of crushbed share (the failure criteria, failure.CRITERIA; the contact
+laws, contact_laws.LAWS): looking a name up, with a one-line error that lists the names."""
+
+from __future__ import annotations
+
+import difflib
+from typing import Any
+
+from crushbed.errors import SceneError
+
+
+def look_up(registry: dict[str, Any], name: Any, key: str) -> Any:
+    """registry[name].
+
+    Raises:
+        SceneError: no entry has that name: "`key` must be one of ...; got ...", with the
+            closest name if one is close.
+    """
+    try:
+        return registry[name]
+    except (KeyError, TypeError):
+        close = difflib.get_close_matches(str(name), list(registry), n=1, cutoff=0.5)
+        hint = f" (did you mean '{close[0]}'?)" if close else ""
+        raise SceneError(f"{key} must be one of {', '.join(registry)}; got {name!r}"
+                         f"{hint}") from None
