@@ -1,4 +1,4 @@
-"""The ball engine's implicit contact dashpots (kernel.IMPLICIT; thesis ch. 3 eq. 3.4-3.5,
+"""The ball engine's implicit contact dashpots (engines/ball/step.py; thesis ch. 3 eq. 3.4-3.5,
 SPEC 2-3; docs/stability.md "Implicit contact dashpots"): stable at the thesis's step for discs
 whose contacts stick, the right restitution for single impacts, and no energy created.
 

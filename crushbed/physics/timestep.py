@@ -3,7 +3,7 @@
 Pure functions of a disc's mass and a stiffness, shared by both engines and the stability maps.
 
 The ball engine integrates the contact dashpots in one of two ways (engine option
-`implicit_dashpots`, kernel.EXPLICIT / kernel.IMPLICIT). BALL's explicit dashpots act on the
+`implicit_dashpots`; engines/ball/step.py). BALL's explicit dashpots act on the
 velocities of the half step before, and an explicit dashpot lowers the stable step of central
 differences: omega h < 2 (sqrt(1 + z^2) - z) for a mode of damping ratio z. The implicit ones act
 on each disc's mid-step velocity, as eq. 3.4-3.5 treat the global damping, with the disc's share

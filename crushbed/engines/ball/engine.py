@@ -66,7 +66,7 @@ OPTIONS = {
     "dashpot_sweeps": Option(1, "Jacobi sweeps of the implicit dashpots towards dashpots "
                                 "centred on both discs' velocities (0: each disc's own solve "
                                 "only)", 0, 20),
-    "threads": Option("auto", "threads of the kernel: above 1, step.advance_threads, which "
+    "threads": Option("auto", "threads of the kernel: above 1, the loop on numba's threads, which "
                               "gives the same results to the bit; \"auto\": from "
                               "20,000 discs on, whichever of 1 and all of the machine's "
                               "threads times faster (kernel_choice.py, docs/scaling.md)",

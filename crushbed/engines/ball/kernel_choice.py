@@ -1,6 +1,6 @@
 """threads = "auto": which of the ball engine's two kernels runs a stretch, chosen by timing them.
 
-The serial kernel (kernel.advance) and the threaded one (kernel.advance_threads) give the same
+The serial kernel (step.kernels(law).advance) and the threaded one (.advance_threads) give the same
 results to the bit (tests/test_threads.py), so which one runs a stretch changes only how long it
 takes. Whether the threads pay depends on the machine (its cores, their caches and memory), the
 bed's size and how many contacts it has, none of which a fixed rule knows: on the 2-core machine

@@ -3,7 +3,7 @@
 A roller is a circle of radius R about a centre c that moves at v and spins at omega. A disc i
 touches it when |x_i - c| < R + r_i: with n the unit vector from the disc's centre towards the
 roller and q = c - R n the contact point on the roller's rim, the contact takes the walls' law
-(kernel.contact_law: series stiffness, Coulomb friction, dashpots) on the relative velocity of
+(the scene's contact law, forces.body_forces) on the relative velocity of
 the rim's material point, v + omega x (q - c), against the disc. Its forces go to the roller as
 a wall's go to the wall; a roller's free parts (translation, rotation) then move under them.
 
