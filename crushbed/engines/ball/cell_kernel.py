@@ -49,7 +49,7 @@ def empty() -> np.ndarray:
     return np.zeros(SIZE)
 
 
-@jit.part
+@jit.helper
 def image(d, length, on):
     """The nearest image of a separation d along a periodic side of `length` (`on` false: d).
     Two centres in the primary cell are less than a side apart, so one shift at most does
@@ -69,7 +69,7 @@ def image(d, length, on):
     return d
 
 
-@jit.part
+@jit.helper
 def _strained(cell, axis, h):
     """-> (factor, centre, length, start) of one side over a step of its strain rate."""
     f = 1.0 + cell[EXX + axis] * h

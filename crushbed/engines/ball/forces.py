@@ -99,7 +99,7 @@ def pair_contacts(lo, hi, law, d, pairs, pw, cell, h):
                                  + sy * (cell[ck.EYY] + cell[ck.EYY_BEFORE]) * dy)
 
 
-@jit.part
+@jit.helper
 def _wall_shape(x, v, w, r, i, wp, unit, length, vel, spin, k):
     """-> (state, shape): disc i against wall k: 0 apart, 2 behind it (an escape), 1 touching
     with the contact's shape (overlap, nx, ny, vn, vt, px, py, qx, qy): p the wall's point
@@ -123,7 +123,7 @@ def _wall_shape(x, v, w, r, i, wp, unit, length, vel, spin, k):
     return 1, (overlap, nx, ny, vn, vt, px, py, qx, qy)
 
 
-@jit.part
+@jit.helper
 def _rim_shape(x, v, w, r, i, rol, k):
     """-> (state, shape): disc i against roller k's rim (roller_kernel), as _wall_shape."""
     d2, dx, dy = geo.rim_point(x, i, rol, k)
@@ -256,20 +256,20 @@ def body_forces(lo, hi, law, d, old, walls, rollers, bw, f, s):
         _set_sums(f, i, (ax, ay, am, bx, by, bm))
 
 
-@jit.part
+@jit.helper
 def _set_row(out, p, values):
     """Row p of a pair's out (PAIR_OUT columns) from `values`."""
     for c in range(PAIR_OUT):
         out[p, c] = values[c]
 
 
-@jit.part
+@jit.helper
 def _set_sums(f, i, sums):
     """Disc i's force, moment and their springs' part (DiscWork's fx .. smz) from `sums`."""
     f.fx[i], f.fy[i], f.mz[i], f.sfx[i], f.sfy[i], f.smz[i] = sums
 
 
-@jit.part
+@jit.helper
 def _record(out, i, k, values):
     """What a disc-body contact gave, for the sums over contacts (OUT_* columns): the force on
     the disc, the body's work on the bed at its point's velocity and that work's dashpot part

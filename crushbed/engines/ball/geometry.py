@@ -16,14 +16,12 @@ servo measure a contact through the same lines.
 
 from __future__ import annotations
 
-import math
-
 from crushbed.engines.ball import cell_kernel as ck
 from crushbed.engines.ball import jit
 from crushbed.engines.ball import roller_kernel as rk
 
 
-@jit.part
+@jit.helper
 def branch(x, i, j, cell):
     """-> (dx, dy): the branch vector from disc i's centre to disc j's (nearest image; cell
     None in a box)."""
@@ -35,7 +33,7 @@ def branch(x, i, j, cell):
     return dx, dy
 
 
-@jit.part
+@jit.helper
 def pair_motion(v, w, r, i, j, cell, dx, dy, nx, ny):
     """-> (vn, vt) of disc j against disc i along the normal (nx, ny), branch (dx, dy)."""
     rvx = v[j, 0] - v[i, 0]
@@ -48,7 +46,7 @@ def pair_motion(v, w, r, i, j, cell, dx, dy, nx, ny):
     return vn, vt
 
 
-@jit.part
+@jit.helper
 def wall_point(x, i, wp, k, ux, uy, length):
     """-> (s, height, qx, qy): disc i's centre along wall k (unit (ux, uy) from its point wp[k])
     and its signed distance along the inward normal (-uy, ux); q the wall's nearest point."""
@@ -60,7 +58,7 @@ def wall_point(x, i, wp, k, ux, uy, length):
     return s, height, wp[k, 0] + sc * ux, wp[k, 1] + sc * uy
 
 
-@jit.part
+@jit.helper
 def rim_point(x, i, rol, k):
     """-> (d2, dx, dy): disc i's centre from roller k's, and its square."""
     dx = x[i, 0] - rol[k, rk.CX]
@@ -68,7 +66,7 @@ def rim_point(x, i, rol, k):
     return dx * dx + dy * dy, dx, dy
 
 
-@jit.part
+@jit.helper
 def body_motion(bvx, bvy, spin, ox, oy, qx, qy, vx, vy, wi, ri, nx, ny):
     """-> (px, py, vn, vt): the velocity of a rigid body's material point at q (the body moving
     at (bvx, bvy) and spinning about (ox, oy)), and its vn, vt against a disc of velocity
@@ -78,12 +76,3 @@ def body_motion(bvx, bvy, spin, ox, oy, qx, qy, vx, vy, wi, ri, nx, ny):
     rvx = px - vx
     rvy = py - vy
     return px, py, rvx * nx + rvy * ny, rvx * -ny + rvy * nx - wi * ri
-
-
-@jit.part
-def unit_normal(dx, dy):
-    """-> (dist, nx, ny) of a separation (dist 0: no normal, nx = ny = 0)."""
-    dist = math.sqrt(dx * dx + dy * dy)
-    if dist == 0.0:
-        return 0.0, 0.0, 0.0
-    return dist, dx / dist, dy / dist

@@ -22,7 +22,7 @@ from crushbed.engines.ball import roller_kernel as rk
 from crushbed.engines.ball.records import P_CN, P_CS, P_NX, P_NY
 
 
-@jit.part
+@jit.helper
 def add_dashpots(a, i, wgt, c_n, c_s, nx, ny, lever):
     """Add to disc i's dashpot matrix a[i] `wgt` times one contact's dashpots: c_n n n^T on
     translation and c_s g g^T with g = (t, lever) on (v, w), t = (-ny, nx), lever = +R for the
@@ -39,7 +39,7 @@ def add_dashpots(a, i, wgt, c_n, c_s, nx, ny, lever):
     a[i, 5] += cs * lever * lever
 
 
-@jit.part
+@jit.helper
 def add_pair_dashpots(a, i, wgt, c_n, c_s, nx, ny, ri, first):
     """add_dashpots for disc i of a disc-disc contact whose tangent t = (-ny, nx) is the first
     disc's: lever +R_i if i is the first disc, -R_i if the second."""
@@ -60,7 +60,7 @@ def add_pair_dashpots(a, i, wgt, c_n, c_s, nx, ny, ri, first):
     a[i, 5] += wgt * c_s * ri * ri
 
 
-@jit.part
+@jit.helper
 def coefficients(s):
     """-> (da, db, ga, hh) of eq. 3.4-3.5 at settings s: 1 - alpha h/2, 1 / (1 + alpha h/2),
     1 + alpha h/2, h/2."""
@@ -68,7 +68,7 @@ def coefficients(s):
             1.0 + 0.5 * s.alpha * s.h, 0.5 * s.h)
 
 
-@jit.part
+@jit.helper
 def invert(a, i, m0, i0, hh, rotation, out):
     """out[i] = the inverse of diag(m0, m0, i0) + hh A_i, A_i = a[i] disc i's dashpot matrix:
     symmetric positive definite, inverted by its cofactors (the translation block alone
@@ -98,7 +98,7 @@ def invert(a, i, m0, i0, hh, rotation, out):
     out[i, 5] = (a00 * a11 - a01 * a01) * rdet
 
 
-@jit.part
+@jit.helper
 def apply_inverse(inv, i, b0, b1, b2):
     """inv[i] (xx, xy, yy, xw, yw, ww of a symmetric 3x3) times (b0, b1, b2)."""
     return (inv[i, 0] * b0 + inv[i, 1] * b1 + inv[i, 3] * b2,
@@ -213,7 +213,7 @@ def correct(lo, hi, sweep, f, hh):
             f.dq[i, 2] = f.dq0[i, 2] + c2
 
 
-@jit.part
+@jit.helper
 def cap_and_budget(old, new, m, inertia, spring, h, alpha, gx, gy, vcap):
     """A disc's step after its velocity update new = (vx, vy, w) from old: the velocity cap
     (5.8.3), and the step's shares of the energy budget. The cap is an impulse m (v_capped - v)
@@ -315,7 +315,7 @@ def commit(lo, hi, d, f, h):
         f.far2[i] = ddx * ddx + ddy * ddy
 
 
-@jit.part
+@jit.helper
 def _dashpot_force(o, dq, i, r):
     """-A_c dq / 2 of a disc-body contact (what BodyWork.out holds of it) on disc i: minus the
     force (cx, cy) the implicit part of its dashpots puts on the body, the contact's matrix as

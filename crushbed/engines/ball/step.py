@@ -77,7 +77,7 @@ OK, NAN, ESCAPE, OVERLAP, CELL = 0, 1, 2, 3, 4
 CHUNK = 1024  # pairs or discs a thread takes at a time
 
 
-@jit.part
+@jit.helper
 def _chunks(n):
     return (n + CHUNK - 1) // CHUNK
 
