@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from crushbed.model import Material
-from crushbed.physics.registry import look_up
+from crushbed.physics.registry import add, look_up
 
 Rows = np.ndarray  # (..., len(columns)): the parameter rows of one side of many contacts
 
@@ -101,16 +101,12 @@ LAWS: dict[str, ContactLaw] = {}
 def register(law: ContactLaw, *, replace: bool = False) -> ContactLaw:
     """Add `law` to LAWS; from then on scenes accept its name. A name already registered is an
     error unless `replace`. Returns `law`."""
-    if not isinstance(law, ContactLaw):
-        raise TypeError(f"register takes a ContactLaw, got {type(law).__name__}")
-    if law.name in LAWS and not replace:
-        raise ValueError(f"contact law {law.name!r} is already registered")
-    taken = [o.name for o in LAWS.values() if o.settings is law.settings and o.name != law.name]
-    if taken:
-        raise ValueError(f"contact law {law.name!r}: its settings type is {taken[0]!r}'s; "
-                         "each law needs its own (compiled code tells them apart by it)")
-    LAWS[law.name] = law
-    return law
+    if isinstance(law, ContactLaw):  # (add refuses anything else)
+        taken = [o.name for o in LAWS.values() if o.settings is law.settings and o.name != law.name]
+        if taken:
+            raise ValueError(f"contact law {law.name!r}: its settings type is {taken[0]!r}'s; "
+                             "each law needs its own (compiled code tells them apart by it)")
+    return add(LAWS, law, ContactLaw, "contact law", replace=replace)
 
 
 def unregister(name: str) -> ContactLaw:

@@ -36,7 +36,7 @@ import numpy as np
 
 from crushbed.model import Breakage
 from crushbed.physics.contacts import Contacts
-from crushbed.physics.registry import look_up
+from crushbed.physics.registry import add, look_up
 from crushbed.physics.stress import love_weber, plane_sweep
 
 #: (contacts, x (N, 2), radius (N,), settings) -> the criterion's value per disc, shape (N,).
@@ -100,12 +100,7 @@ CRITERIA: dict[str, Criterion] = {}
 def register(crit: Criterion, *, replace: bool = False) -> Criterion:
     """Add `crit` to CRITERIA; from then on scenes, the command line and `evaluate` accept its
     name. A name already registered is an error unless `replace`. Returns `crit`."""
-    if not isinstance(crit, Criterion):
-        raise TypeError(f"register takes a Criterion, got {type(crit).__name__}")
-    if crit.name in CRITERIA and not replace:
-        raise ValueError(f"criterion {crit.name!r} is already registered")
-    CRITERIA[crit.name] = crit
-    return crit
+    return add(CRITERIA, crit, Criterion, "criterion", replace=replace)
 
 
 def unregister(name: str) -> Criterion:

@@ -1,5 +1,6 @@
 """What the registries of crushbed share (the failure criteria, failure.CRITERIA; the contact
-laws, contact_laws.LAWS): looking a name up, with a one-line error that lists the names."""
+laws, contact_laws.LAWS): adding an entry, and looking a name up, with a one-line error that
+lists the names."""
 
 from __future__ import annotations
 
@@ -7,6 +8,18 @@ import difflib
 from typing import Any
 
 from crushbed.errors import SceneError
+
+
+def add(registry: dict[str, Any], entry: Any, kind: type, what: str, *,
+        replace: bool = False) -> Any:
+    """registry[entry.name] = entry, entry a `kind`; a name already registered is an error
+    unless `replace`. Returns `entry`."""
+    if not isinstance(entry, kind):
+        raise TypeError(f"register takes a {kind.__name__}, got {type(entry).__name__}")
+    if entry.name in registry and not replace:
+        raise ValueError(f"{what} {entry.name!r} is already registered")
+    registry[entry.name] = entry
+    return entry
 
 
 def look_up(registry: dict[str, Any], name: Any, key: str) -> Any:

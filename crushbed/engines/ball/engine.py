@@ -38,10 +38,9 @@ from crushbed.engines.ball.records import Discs, Report, Rollers, Settings, Spri
 from crushbed.errors import SceneError, SimulationError
 from crushbed.model import Scene, disc_masses
 from crushbed.physics import contacts as contacts_mod
-from crushbed.physics import energy as energy_mod
 from crushbed.physics import periodic as periodic_mod
 from crushbed.physics.breakage import surviving_order
-from crushbed.physics.contact_laws import law_named
+from crushbed.physics.contact_laws import effective_radius, law_named
 from crushbed.physics.state_arrays import MAX_SUBSTEPS, StateArrays, check_discs, whole
 from crushbed.physics.timestep import (
     after_breakage,
@@ -132,11 +131,6 @@ class BallEngine(Capabilities):
         self._wlen = np.array([wl.length for wl in walls], dtype=float).reshape(-1)
         self._wvel = np.array([wl.velocity for wl in walls], dtype=float).reshape(-1, 2)
         self._wspin = np.array([wl.spin for wl in walls], dtype=float).reshape(-1)
-        wm = [self._materials[wl.material] for wl in walls]
-        self._wkn = np.array([m.kn for m in wm], dtype=float).reshape(-1)
-        self._wks = np.array([m.ks for m in wm], dtype=float).reshape(-1)
-        self._wmu = np.array([m.friction for m in wm], dtype=float).reshape(-1)
-        self._wcoh = np.array([m.cohesion for m in wm], dtype=float).reshape(-1)
         self._wparams = self._law.rows(self._materials, [wl.material for wl in walls])
         self._wunit = np.zeros((len(walls), 2))  # the kernel's scratch: each wall's direction
         nw = len(walls)
@@ -313,11 +307,7 @@ class BallEngine(Capabilities):
         self._mat = material.copy()
         self._mass = disc_masses(mats, self._r, material)
         self._inertia = 0.5 * self._mass * self._r**2
-        self._kn = np.array([m.kn for m in mats], dtype=float)[material]
-        self._ks = np.array([m.ks for m in mats], dtype=float)[material]
-        self._mu = np.array([m.friction for m in mats], dtype=float)[material]
-        self._coh = np.array([m.cohesion for m in mats], dtype=float)[material]
-        self._params = self._law.rows(mats, material)
+        self._params = self._law.rows(mats, material)  # the contact law's, a row a disc
 
     def _warn_stuck_spin(self) -> None:
         """Say in run.json where friction makes a small disc's spin unstable at this step
@@ -710,16 +700,19 @@ class BallEngine(Capabilities):
         / 2 with d_{n+1} the overlap now: the steps' sum of k d_m (d_{m+1} - d_{m-1}) / 2
         telescopes to it. Its shear spring likewise holds Fs (Fs + k_s vt h) / (2 k_s), vt
         the sliding speed now. A contact the kernel has not evaluated yet (at the start, the
-        fragments' after a break) holds k d (d + vn h) / 2, d_{-1} taken back along the velocity
-        now. What is left is the error of a contact's first and last step, at most about
-        k (vn h)^2 / 8 each (tests/test_energy.py)."""
+        fragments' after a break) holds F(d) (d + vn h) / 2, F the contact law's normal force and
+        d_{-1} taken back along the velocity now. What is left is the error of a contact's first
+        and last step, at most about k (vn h)^2 / 8 each (tests/test_energy.py)."""
         h = self._dt / self._substeps
         total = step.kernels(self._law).stored(
             self._law_settings, self._discs_record(), self._springs_record(),
             self._walls_record(), self._rollers_record(), self._periodic_cell(), h)
         new = self._unevaluated
         if len(new):
-            kn = self._kn
+            def approach(pa, pb, d, vn, r_eff):  # F(d_0) d_{-1} / 2 with d_{-1} = d + vn h
+                return 0.5 * self._law.normal_force(pa, pb, d, r_eff) * (d + vn * h)
+
+            rows, r = self._params, self._r
             # in a periodic cell, the images of the discs near a side too (each pair once:
             # an image's own disc is the one the pair counts)
             xa, ra, own = periodic_mod.with_ghosts(self._x, self._r, self.cell(),
@@ -730,16 +723,17 @@ class BallEngine(Capabilities):
                                   return_index=True)[1]
                 i, j = i[pairs], j[pairs]
             d, vn = self._pair_approach(i, j, xa, own)
-            total += np.sum(0.5 * energy_mod.series(kn[own[i]], kn[own[j]]) * d
-                            * (d + vn * h))
+            total += np.sum(approach(rows[own[i]], rows[own[j]], d, vn,
+                                     effective_radius(r[own[i]], r[own[j]])))
             for k in range(len(self._wp)):
                 d, vn = self._wall_approach(k, new)
-                total += np.sum(np.where(d > 0, 0.5 * energy_mod.series(kn[new], self._wkn[k])
-                                         * d * (d + vn * h), 0.0))
+                total += np.sum(np.where(d > 0, approach(rows[new], self._wparams[k], d, vn,
+                                                         r[new]), 0.0))
             for k in range(len(self._rol)):
                 d, vn = self._roller_approach(k, new)
-                total += np.sum(np.where(d > 0, 0.5 * energy_mod.series(
-                    kn[new], self._rol[k, roller_kernel.KN]) * d * (d + vn * h), 0.0))
+                rim = effective_radius(r[new], self._rol[k, roller_kernel.R])
+                total += np.sum(np.where(d > 0, approach(rows[new], self._rparams[k], d, vn,
+                                                         rim), 0.0))
         return float(total)
 
     def _roller_approach(self, k: int, i: np.ndarray):

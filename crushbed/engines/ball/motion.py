@@ -310,9 +310,15 @@ def commit(lo, hi, d, f, h):
         w[i] = vnew[i, 2]
         x[i, 0] += h * vnew[i, 0]
         x[i, 1] += h * vnew[i, 1]
-        ddx = x[i, 0] - xref[i, 0]
-        ddy = x[i, 1] - xref[i, 1]
-        f.far2[i] = ddx * ddx + ddy * ddy
+        f.far2[i] = moved2(x, xref, i)
+
+
+@jit.helper
+def moved2(x, xref, i):
+    """The square of disc i's move since the Verlet list was built (xref)."""
+    ddx = x[i, 0] - xref[i, 0]
+    ddy = x[i, 1] - xref[i, 1]
+    return ddx * ddx + ddy * ddy
 
 
 @jit.helper

@@ -120,18 +120,10 @@ def _stale(d, xref, cell, far2, reach, skin):
     return far > 0.25 * skin * skin
 
 
-@jit.part
-def _moved(lo, hi, x, xref, far2):
-    for i in range(lo, hi):
-        ddx = x[i, 0] - xref[i, 0]
-        ddy = x[i, 1] - xref[i, 1]
-        far2[i] = ddx * ddx + ddy * ddy
-
-
 @njit(cache=True)
-def _rebuild(d, springs, cell, skin, xref):
+def _rebuild(d, contacts, cell, skin, xref):
     """The Verlet list built anew, the shear history of the pairs that stay carried over."""
-    pi, pj, pfs = springs.pi, springs.pj, springs.pfs
+    pi, pj, pfs = contacts.pi, contacts.pj, contacts.pfs
     if cell is not None:
         pi, pj, pfs = ck.build_pairs_cell(d.x, d.r, skin, cell, pi, pj, pfs, pi.shape[0])
         cell[ck.LXREF] = cell[ck.LX]
@@ -139,7 +131,7 @@ def _rebuild(d, springs, cell, skin, xref):
     else:
         pi, pj, pfs = pair_list.build_pairs(d.x, d.r, skin, pi, pj, pfs, pi.shape[0])
     pair_list.copy2(d.x, xref)
-    return Springs(pi, pj, pfs, np.zeros(pi.shape[0]), springs.bfs, springs.bfn)
+    return Springs(pi, pj, pfs, np.zeros(pi.shape[0]), contacts.bfs, contacts.bfn)
 
 
 @jit.part
@@ -310,8 +302,9 @@ def _advance(steps, law, s, d, walls, rollers, cell, contacts, report, xref):
         reach = max(reach, 2.0 * d.r[i] + s.skin)
     rebuilds = 0
     max_ratio = 0.0
-    if cell is None:
-        _moved(0, n, d.x, xref, f.far2)
+    if cell is None:  # the staleness test of the first step (motion.commit's for the others)
+        for i in range(n):
+            f.far2[i] = motion.moved2(d.x, xref, i)
     for step in range(steps):
         diag[6] = step
         if _stale(d, xref, cell, f.far2, reach, s.skin):
