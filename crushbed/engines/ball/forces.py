@@ -27,19 +27,25 @@ from crushbed.engines.ball import jit, motion
 from crushbed.engines.ball import law as laws
 from crushbed.engines.ball import roller_kernel as rk
 from crushbed.engines.ball.records import (
-    P_CN,
-    P_CS,
+    D_CN,
+    D_CS,
+    D_NX,
+    D_NY,
+    F_M,
+    F_X,
+    F_Y,
     P_EX,
     P_EY,
     P_FS,
     P_FST,
-    P_NX,
-    P_NY,
     P_RATIO,
     P_SLIP,
     P_SX,
     P_SY,
     PAIR_OUT,
+    S_M,
+    S_X,
+    S_Y,
 )
 
 # what a disc-body contact gave in the step (BodyWork.out's columns): the force on the disc,
@@ -51,12 +57,19 @@ OUT_SIZE = 12
 
 
 @jit.law_part  # takes the law
-def pair_contacts(lo, hi, law, d, pairs, pw, cell, h):
+def pair_contacts(lo, hi, law, d, pairs, pw, cell, s, f, energy, sums):
     """FORD for the pairs lo..hi - 1: the law on each pair's overlap, its springs stored in
-    pfn, pfs (0 when not touching: a contact that ended drops its shear history), the rest
-    kept in pw for the per-disc sums."""
-    x = d.x
-    r = d.r
+    pfn, pfs (0 when not touching: a contact that ended drops its shear history), its dashpots
+    and normal in pw.dash for the implicit dashpots' sweeps. Then, on numba's threads (f
+    None), the rest kept in pw's rows for the per-disc sums (gather_pairs) and contact_sums;
+    on one thread, each pair's force added to its two discs' sums in f as it is found (after
+    start_sums), its slip loss to energy and its parts of the periodic cell's sums to sums. A
+    disc's pairs come in the list's order, which is the order gather_pairs adds them in (its
+    pairs as the second disc, i < it, then its own run), so both give the same bits, and one
+    thread saves a pass over the rows (issue 24). Returns the largest overlap ratio (one
+    thread; 0 on threads)."""
+    x, r, mass = d.x, d.r, d.mass
+    max_ratio = 0.0
     for p in range(lo, hi):
         i = pairs.pi[p]
         j = pairs.pj[p]
@@ -74,8 +87,8 @@ def pair_contacts(lo, hi, law, d, pairs, pw, cell, h):
         ny = dy / dist
         vn, vt = geo.pair_motion(d.v, d.w, r, i, j, cell, dx, dy, nx, ny)
         fn, fs, fn_t, fs_t, c_n, c_s, loss = laws.contact(
-            law, d.params, i, d.params, j, overlap, vn, vt,
-            d.mass[i] * d.mass[j] / (d.mass[i] + d.mass[j]), pairs.pfs[p], h)
+            law, d.params, i, d.params, j, overlap, vn, vt, mass[i] * mass[j] / (mass[i] + mass[j]),
+            pairs.pfs[p], s.h)
         pairs.pfs[p] = fs
         pairs.pfn[p] = fn
         pw.touch[p] = 1
@@ -83,20 +96,91 @@ def pair_contacts(lo, hi, law, d, pairs, pw, cell, h):
         ey = -fn_t * ny + fs_t * nx
         sx = -fn * nx + fs * -ny
         sy = -fn * ny + fs * nx
-        _set_row(pw.out, p, (ex, ey, sx, sy, fs_t, fs, c_n, c_s, nx, ny, loss,
-                             overlap / min(r[i], r[j])))
+        ratio = overlap / min(r[i], r[j])
+        if pw.dash.shape[0]:
+            pw.dash[p, D_CN] = c_n
+            pw.dash[p, D_CS] = c_s
+            pw.dash[p, D_NX] = nx
+            pw.dash[p, D_NY] = ny
+        if f is None:
+            _set_row(pw.out, p, (ex, ey, sx, sy, fs_t, fs, loss, ratio))
+        else:
+            _add_pair(f.force, i, True, ex, ey, sx, sy, fs_t, fs, r[i])
+            _add_pair(f.force, j, False, ex, ey, sx, sy, fs_t, fs, r[j])
+            if s.implicit:
+                # each disc's share weighted by m_i / m* = 1 + m_i / m_j (step.py)
+                motion.add_pair_dashpots(f.adp, i, 1.0 + mass[i] * d.inv_m[j], c_n, c_s, nx,
+                                         ny, r[i], True)
+                motion.add_pair_dashpots(f.adp, j, 1.0 + mass[j] * d.inv_m[i], c_n, c_s, nx,
+                                         ny, r[j], False)
+            energy[3] += loss
+            max_ratio = max(max_ratio, ratio)
         if cell is not None:
             # sigma = (1/A) sum f_j (x) d, f_j = -(ex, ey) the force on j: compressive +;
             # the strain's part E d h of the relative motion, against the springs (at the
             # mean of the rates of the half steps before and after: ck.EXX_BEFORE)
-            c = pw.cellc
-            c[p, 0] = ex * dx
-            c[p, 1] = ey * dy
-            c[p, 2] = 0.5 * (ex * dy + ey * dx)
-            c[p, 3] = laws.normal_stiffness(law, d.params, i, d.params, j, overlap) \
-                * nx * nx * dx * dx
-            c[p, 4] = 0.5 * h * (sx * (cell[ck.EXX] + cell[ck.EXX_BEFORE]) * dx
-                                 + sy * (cell[ck.EYY] + cell[ck.EYY_BEFORE]) * dy)
+            terms = (ex * dx, ey * dy, 0.5 * (ex * dy + ey * dx),
+                     laws.normal_stiffness(law, d.params, i, d.params, j, overlap)
+                     * nx * nx * dx * dx,
+                     0.5 * s.h * (sx * (cell[ck.EXX] + cell[ck.EXX_BEFORE]) * dx
+                                  + sy * (cell[ck.EYY] + cell[ck.EYY_BEFORE]) * dy))
+            if f is None:
+                for q in range(5):
+                    pw.cellc[p, q] = terms[q]
+            else:
+                _add_cell(sums, terms)
+    return max_ratio
+
+
+@jit.part
+def start_sums(lo, hi, d, f, s):
+    """The sums of discs lo..hi - 1 before their contacts (one thread's pair_contacts adds to
+    them)."""
+    for i in range(lo, hi):
+        _start_sums(f.force, f.adp, i, d.mass[i], s.gx, s.gy)
+
+
+@jit.helper
+def _start_sums(force, adp, i, m, gx, gy):
+    """Disc i's sums before its contacts (DiscWork.force, .adp): gravity's force, no moment,
+    no dashpot."""
+    force[i, F_X] = m * gx
+    force[i, F_Y] = m * gy
+    force[i, F_M] = 0.0
+    force[i, S_X] = 0.0
+    force[i, S_Y] = 0.0
+    force[i, S_M] = 0.0
+    if adp.shape[0]:
+        for q in range(6):
+            adp[i, q] = 0.0
+
+
+@jit.helper
+def _add_pair(force, i, first, ex, ey, sx, sy, fs_t, fs, ri):
+    """A pair's force (ex, ey on its first disc, sx, sy the springs' part) and moments on disc
+    i, its first disc or its second."""
+    if first:
+        force[i, S_X] += sx
+        force[i, S_Y] += sy
+        force[i, F_X] += ex
+        force[i, F_Y] += ey
+    else:
+        force[i, S_X] -= sx
+        force[i, S_Y] -= sy
+        force[i, F_X] -= ex
+        force[i, F_Y] -= ey
+    force[i, S_M] += fs * ri
+    force[i, F_M] += fs_t * ri
+
+
+@jit.helper
+def _add_cell(sums, terms):
+    """A pair's parts of the cell's sums (_cell_terms) into sums (contact_sums's order)."""
+    sums[0] -= terms[0]
+    sums[1] -= terms[1]
+    sums[2] -= terms[2]
+    sums[3] += terms[3]
+    sums[4] += terms[4]
 
 
 @jit.helper
@@ -143,25 +227,17 @@ def _rim_shape(x, v, w, r, i, rol, k):
 
 @jit.part
 def gather_pairs(lo, hi, d, pairs, pw, f, s):
-    """For discs lo..hi - 1: each disc's sums over its pairs in the list's order, first those
-    it is the second disc of (its jlist), then its own run (it is their first disc), from
-    gravity on, into f's forces (the force, the moment, the springs' part of them) and its
-    dashpot matrix into f.adp."""
+    """For discs lo..hi - 1 (the threaded kernel): each disc's sums over its pairs in the
+    list's order, first those it is the second disc of (its jlist), then its own run (it is
+    their first disc), from gravity on, into f's forces (the force, the moment, the springs'
+    part of them) and its dashpot matrix into f.adp."""
     r, mass, inv_m = d.r, d.mass, d.inv_m
     pi, pj = pairs.pi, pairs.pj
-    touch, out = pw.touch, pw.out
+    touch, out, dash = pw.touch, pw.out, pw.dash
     jstart, jlist, istart = pw.jstart, pw.jlist, pw.istart
-    adp = f.adp
+    force = f.force
     for i in range(lo, hi):
-        ax = mass[i] * s.gx
-        ay = mass[i] * s.gy
-        am = 0.0
-        bx = 0.0
-        by = 0.0
-        bm = 0.0
-        if s.implicit:
-            for q in range(6):
-                adp[i, q] = 0.0
+        _start_sums(force, f.adp, i, mass[i], s.gx, s.gy)
         for side in range(2):
             first = side == 1
             for t in range(istart[i] if first else jstart[i],
@@ -170,25 +246,13 @@ def gather_pairs(lo, hi, d, pairs, pw, f, s):
                 if touch[p] == 0:
                     continue
                 o = pj[p] if first else pi[p]
-                ex, ey, sx, sy = out[p, P_EX], out[p, P_EY], out[p, P_SX], out[p, P_SY]
-                if first:
-                    bx += sx
-                    by += sy
-                    ax += ex
-                    ay += ey
-                else:
-                    bx -= sx
-                    by -= sy
-                    ax -= ex
-                    ay -= ey
-                bm += out[p, P_FS] * r[i]
-                am += out[p, P_FST] * r[i]
+                _add_pair(force, i, first, out[p, P_EX], out[p, P_EY], out[p, P_SX], out[p, P_SY],
+                          out[p, P_FST], out[p, P_FS], r[i])
                 if s.implicit:
-                    # each disc's share weighted by m_i / m* = 1 + m_i / m_j (step.advance)
-                    motion.add_pair_dashpots(adp, i, 1.0 + mass[i] * inv_m[o], out[p, P_CN],
-                                             out[p, P_CS], out[p, P_NX], out[p, P_NY], r[i],
+                    # each disc's share weighted by m_i / m* = 1 + m_i / m_j (step.py)
+                    motion.add_pair_dashpots(f.adp, i, 1.0 + mass[i] * inv_m[o], dash[p, D_CN],
+                                             dash[p, D_CS], dash[p, D_NX], dash[p, D_NY], r[i],
                                              first)
-        _set_sums(f, i, (ax, ay, am, bx, by, bm))
 
 
 @jit.law_part  # takes the law
@@ -204,7 +268,8 @@ def body_forces(lo, hi, law, d, old, walls, rollers, bw, f, s):
     nb = bw.state.shape[1]
     h = s.h
     for i in range(lo, hi):
-        ax, ay, am, bx, by, bm = f.fx[i], f.fy[i], f.mz[i], f.sfx[i], f.sfy[i], f.smz[i]
+        ax, ay, am, bx, by, bm = f.force[i, F_X], f.force[i, F_Y], f.force[i, F_M], \
+            f.force[i, S_X], f.force[i, S_Y], f.force[i, S_M]
         near = 0
         for k in range(nb):
             if k < nw:
@@ -253,7 +318,7 @@ def body_forces(lo, hi, law, d, old, walls, rollers, bw, f, s):
                                    h * ((ex - sx) * px + (ey - sy) * py), loss,
                                    overlap / r[i], c_n, c_s, nx, ny, qx, qy))
         bw.near[i] = near
-        _set_sums(f, i, (ax, ay, am, bx, by, bm))
+        _set_sums(f.force, i, (ax, ay, am, bx, by, bm))
 
 
 @jit.helper
@@ -264,9 +329,10 @@ def _set_row(out, p, values):
 
 
 @jit.helper
-def _set_sums(f, i, sums):
+def _set_sums(force, i, sums):
     """Disc i's force, moment and their springs' part (DiscWork's fx .. smz) from `sums`."""
-    f.fx[i], f.fy[i], f.mz[i], f.sfx[i], f.sfy[i], f.smz[i] = sums
+    for c in range(6):
+        force[i, c] = sums[c]
 
 
 @jit.helper
@@ -280,26 +346,24 @@ def _record(out, i, k, values):
 
 
 @jit.part
-def contact_sums(d, pairs, pw, bw, walls, rollers, cell, report, sums):
+def contact_sums(d, pw, bw, walls, rollers, cell, report, sums):
     """What sums over the step's contacts, serially: the slip loss and the largest overlap
-    ratio over the pairs in the list's order, then over the disc-body contacts body by body,
-    disc by disc, with each wall's force and work and each roller's force, moment and work;
-    in a periodic cell the contacts' part of its stress, stiffness and work into sums (5,).
+    ratio over the pairs in the list's order (from their rows in pw.out, the threaded
+    kernel's: one thread's kernel sums them in pair_contacts and has none), then over the
+    disc-body contacts body by body, disc by disc, with each wall's force and work and each
+    roller's force, moment and work; in a periodic cell the contacts' part of its stress,
+    stiffness and work into sums (5,).
     The touching contacts are listed in bw.hits, in that order. Returns (largest ratio, the
     number listed, the disc and body of the first escape or -1, -1)."""
     energy = report.energy
     max_ratio = 0.0
-    for p in range(pairs.pi.shape[0]):
+    for p in range(pw.out.shape[0]):
         if pw.touch[p] == 1:
             energy[3] += pw.out[p, P_SLIP]
             if pw.out[p, P_RATIO] > max_ratio:
                 max_ratio = pw.out[p, P_RATIO]
             if cell is not None:
-                sums[0] -= pw.cellc[p, 0]
-                sums[1] -= pw.cellc[p, 1]
-                sums[2] -= pw.cellc[p, 2]
-                sums[3] += pw.cellc[p, 3]
-                sums[4] += pw.cellc[p, 4]
+                _add_cell(sums, pw.cellc[p])
     nnear = 0
     for i in range(d.x.shape[0]):
         if bw.near[i]:

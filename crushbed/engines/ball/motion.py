@@ -19,7 +19,7 @@ import math
 
 from crushbed.engines.ball import jit
 from crushbed.engines.ball import roller_kernel as rk
-from crushbed.engines.ball.records import P_CN, P_CS, P_NX, P_NY
+from crushbed.engines.ball.records import D_CN, D_CS, D_NX, D_NY, F_M, F_X, F_Y, S_M, S_X, S_Y
 
 
 @jit.helper
@@ -115,83 +115,102 @@ def solves(lo, hi, d, f, s):
     for i in range(lo, hi):
         if f.adp[i, 0] + f.adp[i, 2] == 0.0:
             # no dashpot on this disc: eq. 3.4-3.5 as they stand
-            f.dq[i, 0] = (d.v[i, 0] * da + h * f.fx[i] * d.inv_m[i]) * db - d.v[i, 0]
-            f.dq[i, 1] = (d.v[i, 1] * da + h * f.fy[i] * d.inv_m[i]) * db - d.v[i, 1]
-            f.dq[i, 2] = ((d.w[i] * da + h * f.mz[i] / d.inertia[i]) * db - d.w[i]
+            f.dq[i, 0] = (d.v[i, 0] * da + h * f.force[i, F_X] * d.inv_m[i]) * db - d.v[i, 0]
+            f.dq[i, 1] = (d.v[i, 1] * da + h * f.force[i, F_Y] * d.inv_m[i]) * db - d.v[i, 1]
+            f.dq[i, 2] = ((d.w[i] * da + h * f.force[i, F_M] / d.inertia[i]) * db - d.w[i]
                           if s.rotation else 0.0)
             continue
         invert(f.adp, i, d.mass[i] * ga, d.inertia[i] * ga, hh, s.rotation, f.pinv)
         f.dq[i, 0], f.dq[i, 1], f.dq[i, 2] = apply_inverse(
-            f.pinv, i, h * (f.fx[i] - s.alpha * d.mass[i] * d.v[i, 0]),
-            h * (f.fy[i] - s.alpha * d.mass[i] * d.v[i, 1]),
-            h * (f.mz[i] - s.alpha * d.inertia[i] * d.w[i]) if s.rotation else 0.0)
+            f.pinv, i, h * (f.force[i, F_X] - s.alpha * d.mass[i] * d.v[i, 0]),
+            h * (f.force[i, F_Y] - s.alpha * d.mass[i] * d.v[i, 1]),
+            h * (f.force[i, F_M] - s.alpha * d.inertia[i] * d.w[i]) if s.rotation else 0.0)
+
+
+@jit.helper
+def _sweep_terms(dash, q, i, j, mass, inv_m, r, dq):
+    """Pair q's Jacobi corrections, (D - C) dq per side: (normal on i, normal on j, shear on
+    i, shear on j). Per dashpot c g g^T (vt = g . q, g = (g_i, g_j)) the weights make D - C =
+    c [[l g_i g_i^T, -g_i g_j^T], [-g_j g_i^T, g_j g_j^T / l]], l = m_i / m_j; g_i = (-n, 0),
+    g_j = (n, 0) for the normal dashpot and g_i = (-t, -R_i), g_j = (t, -R_j) for the shear
+    one."""
+    lam = mass[i] * inv_m[j]
+    lam_j = mass[j] * inv_m[i]  # 1 / l
+    cn, cs, nx, ny = dash[q, D_CN], dash[q, D_CS], dash[q, D_NX], dash[q, D_NY]
+    gi = -(nx * dq[i, 0] + ny * dq[i, 1])
+    gj = nx * dq[j, 0] + ny * dq[j, 1]
+    u0 = cn * (lam * gi - gj)
+    u1 = cn * (gj * lam_j - gi)
+    u2 = 0.0
+    u3 = 0.0
+    if cs > 0.0:
+        tx = -ny
+        ty = nx
+        gi = -tx * dq[i, 0] - ty * dq[i, 1] - r[i] * dq[i, 2]
+        gj = tx * dq[j, 0] + ty * dq[j, 1] - r[j] * dq[j, 2]
+        u2 = cs * (lam * gi - gj)
+        u3 = cs * (gj * lam_j - gi)
+    return u0, u1, u2, u3
+
+
+@jit.helper
+def _add_sweep(corr, i, first, u_n, u_s, dash, q, ri):
+    """Disc i's share of pair q's corrections (u_n, u_s: its normal and shear ones), as the
+    first disc of the pair or the second."""
+    nx = dash[q, D_NX]
+    ny = dash[q, D_NY]
+    if first:
+        corr[i, 0] -= nx * u_n
+        corr[i, 1] -= ny * u_n
+        if dash[q, D_CS] > 0.0:
+            corr[i, 0] -= -ny * u_s
+            corr[i, 1] -= nx * u_s
+            corr[i, 2] -= ri * u_s
+    else:
+        corr[i, 0] += nx * u_n
+        corr[i, 1] += ny * u_n
+        if dash[q, D_CS] > 0.0:
+            corr[i, 0] += -ny * u_s
+            corr[i, 1] += nx * u_s
+            corr[i, 2] -= ri * u_s
 
 
 @jit.part
-def sweep_pairs(lo, hi, pairs, pw, d, dq):
-    """One Jacobi sweep's corrections from the touching pairs lo..hi - 1, (D - C) dq per side:
-    u[q] = (normal on i, normal on j, shear on i, shear on j). Per dashpot c g g^T (vt = g . q,
-    g = (g_i, g_j)) the weights make D - C = c [[l g_i g_i^T, -g_i g_j^T], [-g_j g_i^T,
-    g_j g_j^T / l]], l = m_i / m_j; g_i = (-n, 0), g_j = (n, 0) for the normal dashpot and
-    g_i = (-t, -R_i), g_j = (t, -R_j) for the shear one."""
-    u = pw.u
-    r = d.r
+def sweep_pairs(lo, hi, pairs, pw, d, dq, corr):
+    """One Jacobi sweep's corrections from the touching pairs lo..hi - 1 (_sweep_terms): on
+    numba's threads (corr None) into u, for gather_sweep; on one thread added to the two
+    discs' corr as they are found (from zero: the call is over every pair), in the list's
+    order, the gather's (forces.pair_contacts)."""
+    if corr is not None:
+        for i in range(corr.shape[0]):
+            corr[i, 0] = corr[i, 1] = corr[i, 2] = 0.0
     for q in range(lo, hi):
         if pw.touch[q] != 1:
             continue
         i = pairs.pi[q]
         j = pairs.pj[q]
-        lam = d.mass[i] * d.inv_m[j]
-        lam_j = d.mass[j] * d.inv_m[i]  # 1 / l
-        cn, cs, nx, ny = pw.out[q, P_CN], pw.out[q, P_CS], pw.out[q, P_NX], pw.out[q, P_NY]
-        gi = -(nx * dq[i, 0] + ny * dq[i, 1])
-        gj = nx * dq[j, 0] + ny * dq[j, 1]
-        u[q, 0] = cn * (lam * gi - gj)
-        u[q, 1] = cn * (gj * lam_j - gi)
-        if cs > 0.0:
-            tx = -ny
-            ty = nx
-            gi = -tx * dq[i, 0] - ty * dq[i, 1] - r[i] * dq[i, 2]
-            gj = tx * dq[j, 0] + ty * dq[j, 1] - r[j] * dq[j, 2]
-            u[q, 2] = cs * (lam * gi - gj)
-            u[q, 3] = cs * (gj * lam_j - gi)
+        u0, u1, u2, u3 = _sweep_terms(pw.dash, q, i, j, d.mass, d.inv_m, d.r, dq)
+        if corr is None:
+            pw.u[q, 0], pw.u[q, 1], pw.u[q, 2], pw.u[q, 3] = u0, u1, u2, u3
+        else:
+            _add_sweep(corr, i, True, u0, u2, pw.dash, q, d.r[i])
+            _add_sweep(corr, j, False, u1, u3, pw.dash, q, d.r[j])
 
 
 @jit.part
 def gather_sweep(lo, hi, pw, r, corr):
     """Discs lo..hi - 1 each sum their share of a sweep's corrections, in the pairs' list
-    order (pair_list.pair_index)."""
+    order (pair_list.pair_index; the threaded kernel)."""
     u = pw.u
     for i in range(lo, hi):
-        c0 = 0.0
-        c1 = 0.0
-        c2 = 0.0
+        corr[i, 0] = corr[i, 1] = corr[i, 2] = 0.0
         for t in range(pw.jstart[i], pw.jstart[i + 1]):
             q = pw.jlist[t]
-            if pw.touch[q] == 0:
-                continue
-            nx = pw.out[q, P_NX]
-            ny = pw.out[q, P_NY]
-            c0 += nx * u[q, 1]
-            c1 += ny * u[q, 1]
-            if pw.out[q, P_CS] > 0.0:
-                c0 += -ny * u[q, 3]
-                c1 += nx * u[q, 3]
-                c2 -= r[i] * u[q, 3]
+            if pw.touch[q] != 0:
+                _add_sweep(corr, i, False, u[q, 1], u[q, 3], pw.dash, q, r[i])
         for q in range(pw.istart[i], pw.istart[i + 1]):
-            if pw.touch[q] == 0:
-                continue
-            nx = pw.out[q, P_NX]
-            ny = pw.out[q, P_NY]
-            c0 -= nx * u[q, 0]
-            c1 -= ny * u[q, 0]
-            if pw.out[q, P_CS] > 0.0:
-                c0 -= -ny * u[q, 2]
-                c1 -= nx * u[q, 2]
-                c2 -= r[i] * u[q, 2]
-        corr[i, 0] = c0
-        corr[i, 1] = c1
-        corr[i, 2] = c2
+            if pw.touch[q] != 0:
+                _add_sweep(corr, i, True, u[q, 0], u[q, 2], pw.dash, q, r[i])
 
 
 @jit.part
@@ -244,14 +263,19 @@ def cap_and_budget(old, new, m, inertia, spring, h, alpha, gx, gy, vcap):
 
 
 @jit.part
-def moves(lo, hi, d, f, s):
-    """MOTION for discs lo..hi - 1, eq. 3.4-3.5 then the velocity cap (5.8.3): each disc's new
-    velocity and spin into vnew[i] (not yet applied), and its shares of the energy budget into
-    terms[i] (gravity, global damping, the dashpots' part, the cap)."""
+def moves(lo, hi, d, f, s, energy):
+    """MOTION for discs lo..hi - 1, eq. 3.4-3.5 then the velocity cap (5.8.3), with the last
+    Jacobi sweep's correction (f.corr) applied to dq. The threaded kernel (energy None) puts
+    each disc's new velocity and spin in vnew[i] and its shares of the energy budget in
+    terms[i] (gravity, global damping, the dashpots' part, the cap), for budget and commit;
+    one thread's kernel adds the shares to energy and moves the disc (commit) as it goes,
+    and returns the discs that moved: all, or those before the first whose new velocity is
+    not finite, as the threaded kernel leaves them."""
     da, db, ga, hh = coefficients(s)
     h = s.h
     v = d.v
     dq = f.dq
+    force = f.force
     for i in range(lo, hi):
         if s.implicit:
             if s.sweeps and f.adp[i, 0] + f.adp[i, 2] != 0.0:  # the last sweep's solve
@@ -269,48 +293,66 @@ def moves(lo, hi, d, f, s):
             vy = v[i, 1] + dq[i, 1]
             wi = d.w[i] + dq[i, 2] if s.rotation else 0.0
         else:
-            vx = (v[i, 0] * da + h * f.fx[i] / d.mass[i]) * db
-            vy = (v[i, 1] * da + h * f.fy[i] / d.mass[i]) * db
-            wi = (d.w[i] * da + h * f.mz[i] / d.inertia[i]) * db if s.rotation else 0.0
+            vx = (v[i, 0] * da + h * force[i, F_X] / d.mass[i]) * db
+            vy = (v[i, 1] * da + h * force[i, F_Y] / d.mass[i]) * db
+            wi = (d.w[i] * da + h * force[i, F_M] / d.inertia[i]) * db if s.rotation else 0.0
         vx, vy, grav, glob, dash, cap = cap_and_budget(
             (v[i, 0], v[i, 1], d.w[i]), (vx, vy, wi), d.mass[i], d.inertia[i],
-            (f.sfx[i], f.sfy[i], f.smz[i]), h, s.alpha, s.gx, s.gy, s.vcap)
-        f.terms[i, 0] = grav
-        f.terms[i, 1] = glob
-        f.terms[i, 2] = dash
-        f.terms[i, 3] = cap
-        f.vnew[i, 0] = vx
-        f.vnew[i, 1] = vy
-        f.vnew[i, 2] = wi
+            (force[i, S_X], force[i, S_Y], force[i, S_M]), h, s.alpha, s.gx, s.gy, s.vcap)
+        if energy is None:
+            f.vnew[i, 0], f.vnew[i, 1], f.vnew[i, 2] = vx, vy, wi
+            f.terms[i, 0], f.terms[i, 1], f.terms[i, 2], f.terms[i, 3] = grav, glob, dash, cap
+        else:
+            _add_budget(energy, (grav, glob, dash, cap))
+            if not _finite((vx, vy, wi)):
+                return i
+            _commit(d.x, v, d.w, f.far2, f.xref, i, vx, vy, wi, h)
+    return hi
+
+
+@jit.helper
+def _add_budget(energy, terms):
+    """A disc's shares of the energy budget (moves) into the step's sums."""
+    energy[0] += terms[0]
+    energy[1] += terms[1]
+    energy[2] -= terms[2]
+    energy[4] += terms[3]
+
+
+@jit.helper
+def _finite(new):
+    return math.isfinite(new[0]) and math.isfinite(new[1]) and math.isfinite(new[2])
 
 
 @jit.part
 def budget(f, n, energy):
-    """The budget's shares summed in disc order into energy; the discs that may move: all n,
-    or those before the first whose new velocity is not finite (which stops the step)."""
+    """The budget's shares summed in disc order into energy (the threaded kernel); the discs
+    that may move: all n, or those before the first whose new velocity is not finite (which
+    stops the step)."""
     for i in range(n):
-        energy[0] += f.terms[i, 0]
-        energy[1] += f.terms[i, 1]
-        energy[2] -= f.terms[i, 2]
-        energy[4] += f.terms[i, 3]
-        if not (math.isfinite(f.vnew[i, 0]) and math.isfinite(f.vnew[i, 1])
-                and math.isfinite(f.vnew[i, 2])):
+        _add_budget(energy, f.terms[i])
+        if not _finite(f.vnew[i]):
             return i
     return n
 
 
 @jit.part
 def commit(lo, hi, d, f, h):
-    """Discs lo..hi - 1 take their new velocity and spin, and move; far2[i] gets how far the
-    disc now is from where the Verlet list was built (the next step's staleness test)."""
-    x, v, w, vnew, xref = d.x, d.v, d.w, f.vnew, f.xref
+    """Discs lo..hi - 1 take their new velocity and spin, and move (the threaded kernel)."""
     for i in range(lo, hi):
-        v[i, 0] = vnew[i, 0]
-        v[i, 1] = vnew[i, 1]
-        w[i] = vnew[i, 2]
-        x[i, 0] += h * vnew[i, 0]
-        x[i, 1] += h * vnew[i, 1]
-        f.far2[i] = moved2(x, xref, i)
+        _commit(d.x, d.v, d.w, f.far2, f.xref, i, f.vnew[i, 0], f.vnew[i, 1], f.vnew[i, 2], h)
+
+
+@jit.helper
+def _commit(x, v, w, far2, xref, i, vx, vy, wi, h):
+    """Disc i takes its new velocity and spin, and moves; far2[i] gets how far it now is from
+    where the Verlet list was built (the next step's staleness test)."""
+    v[i, 0] = vx
+    v[i, 1] = vy
+    w[i] = wi
+    x[i, 0] += h * vx
+    x[i, 1] += h * vy
+    far2[i] = moved2(x, xref, i)
 
 
 @jit.helper

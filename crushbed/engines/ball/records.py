@@ -13,10 +13,12 @@ from typing import NamedTuple
 import numpy as np
 
 # what a disc-disc pair gave (PairWork.out's columns): the total force (ex, ey) and the springs'
-# force (sx, sy) on its first disc, the total and the spring's shear force, the dashpots, the
-# normal, the slip loss and the overlap ratio
-P_EX, P_EY, P_SX, P_SY, P_FST, P_FS, P_CN, P_CS, P_NX, P_NY, P_SLIP, P_RATIO = range(12)
-PAIR_OUT = 12
+# force (sx, sy) on its first disc, the total and the spring's shear force, the slip loss and
+# the overlap ratio
+P_EX, P_EY, P_SX, P_SY, P_FST, P_FS, P_SLIP, P_RATIO = range(8)
+PAIR_OUT = 8
+# its dashpots and normal (PairWork.dash's columns), what the implicit dashpots' sweeps read
+D_CN, D_CS, D_NX, D_NY = range(4)
 
 
 class Settings(NamedTuple):
@@ -104,15 +106,18 @@ class Report(NamedTuple):
 
 
 class PairWork(NamedTuple):
-    """Per pair, what its contact gave in the step, for the per-disc sums: touching (1) or
-    not; out (P, PAIR_OUT) a row a pair (the forces on its first disc, the dashpots, the
-    normal, the slip loss and the overlap ratio: one or two cache lines, which the per-disc
-    sums read in the order of each disc's pairs, not the list's); u (P or 0, 4) the Jacobi
-    corrections; cellc (P or 0, 5) its parts of the periodic cell's sums; and where each
-    disc's pairs are (pair_list.pair_index)."""
+    """Per pair, what its contact gave in the step: touching (1) or not; out (P or 0,
+    PAIR_OUT) a row a pair for the threaded kernel's per-disc sums (the forces on its first
+    disc, the slip loss and the overlap ratio: one cache line, which the sums read in the
+    order of each disc's pairs, not the list's; the one-thread kernel adds them to its discs
+    as it goes, and has none); dash (P or 0, 4) its dashpots and normal, for the implicit
+    dashpots' sweeps; u (P or 0, 4) the threaded sweeps' corrections; cellc (P or 0, 5) its
+    parts of the periodic cell's sums (threaded); and where each disc's pairs are
+    (pair_list.pair_index; threaded)."""
 
     touch: np.ndarray
     out: np.ndarray
+    dash: np.ndarray
     u: np.ndarray
     cellc: np.ndarray
     jstart: np.ndarray
@@ -120,18 +125,19 @@ class PairWork(NamedTuple):
     istart: np.ndarray
 
 
+# a disc's sums over its contacts (DiscWork.force's columns): the force and moment on it, and
+# their springs' part (for the energy budget); one row a disc, so that adding a contact to a
+# disc touches one cache line
+F_X, F_Y, F_M, S_X, S_Y, S_M = range(6)
+
+
 class DiscWork(NamedTuple):
-    """Per disc: the force and moment, their springs' part (for the energy budget), the
+    """Per disc: the force and moment and their springs' part (N, 6: F_X .. S_M), the
     implicit dashpots' matrix, its inverse, the sweeps' correction and dq (and dq0), the new
     velocity and spin, the budget's shares, the squared move since the list was built, and
     where the discs were then (the caller's xref)."""
 
-    fx: np.ndarray
-    fy: np.ndarray
-    mz: np.ndarray
-    sfx: np.ndarray
-    sfy: np.ndarray
-    smz: np.ndarray
+    force: np.ndarray
     adp: np.ndarray
     pinv: np.ndarray
     corr: np.ndarray

@@ -83,27 +83,33 @@ def _chunks(n):
 
 
 @njit(cache=True)
-def _pair_work(pairs, n, sweeps, cell):
-    """The per-pair scratch of a Verlet list (records.PairWork)."""
-    cells = 0
-    if cell is not None:
-        cells = pairs.pi.shape[0]
+def _pair_work(pairs, n, s, cell, threaded):
+    """The per-pair scratch of a Verlet list (records.PairWork): one thread's kernel needs
+    only touch and, with sweeps, dash."""
     npair = pairs.pi.shape[0]
-    jstart, jlist, istart = pair_list.pair_index(pairs.pi, pairs.pj, n)
-    return PairWork(np.zeros(npair, np.int8), np.empty((npair, PAIR_OUT)),
-                    np.empty((npair if sweeps else 0, 4)), np.empty((cells, 5)), jstart, jlist,
-                    istart)
+    sweeps = s.sweeps if s.implicit else 0
+    dashes = npair if sweeps or (threaded and s.implicit) else 0
+    rows = npair if threaded else 0
+    cells = rows if cell is not None else 0
+    if threaded:
+        jstart, jlist, istart = pair_list.pair_index(pairs.pi, pairs.pj, n)
+    else:
+        jstart = jlist = istart = np.zeros(0, np.int64)
+    return PairWork(np.zeros(npair, np.int8), np.empty((rows, PAIR_OUT)),
+                    np.empty((dashes, 4)), np.empty((rows if sweeps else 0, 4)),
+                    np.empty((cells, 5)), jstart, jlist, istart)
 
 
 @njit(cache=True)
-def _disc_work(n, s, xref):
-    """The per-disc scratch of a call (records.DiscWork); xref the caller's."""
+def _disc_work(n, s, xref, threaded):
+    """The per-disc scratch of a call (records.DiscWork); xref the caller's. One thread's
+    kernel moves each disc as it computes its velocity (motion.moves): no vnew, terms."""
     m = n if s.implicit else 0
     sweeps = s.sweeps if s.implicit else 0
-    return DiscWork(np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n),
-                    np.zeros(n), np.zeros((m, 6)), np.zeros((m, 6)),
+    k = n if threaded else 0
+    return DiscWork(np.zeros((n, 6)), np.zeros((m, 6)), np.zeros((m, 6)),
                     np.zeros((n if sweeps else 0, 3)), np.zeros((m, 3)),
-                    np.zeros((n if sweeps > 1 else 0, 3)), np.zeros((n, 3)), np.zeros((n, 4)),
+                    np.zeros((n if sweeps > 1 else 0, 3)), np.zeros((k, 3)), np.zeros((k, 4)),
                     np.zeros(n), xref)
 
 
@@ -224,19 +230,27 @@ def _step(law, s, d, walls, rollers, cell, contacts, pw, f, bw, report, sums, la
     npair = contacts.pi.shape[0]
     _start_step(d, walls, bw, sums, report, last)
     # --- force-displacement (FORD): each pair, then each disc's sum and its bodies ---
-    for c in prange(_chunks(npair)):
-        forces.pair_contacts(c * CHUNK, min(npair, (c + 1) * CHUNK), law, d, contacts, pw,
-                             cell, s.h)
+    max_ratio = 0.0
+    if THREADED:
+        for c in prange(_chunks(npair)):
+            forces.pair_contacts(c * CHUNK, min(npair, (c + 1) * CHUNK), law, d, contacts, pw,
+                                 cell, s, None, None, None)
+    else:
+        forces.start_sums(0, n, d, f, s)
+        max_ratio = forces.pair_contacts(0, npair, law, d, contacts, pw, cell, s, f,
+                                         report.energy, sums)
     # (each disc's implicit solve with them: it needs only the disc's own sums; the solve of
     # a step that then stops is not used)
     for c in prange(_chunks(n)):
         lo, hi = c * CHUNK, min(n, (c + 1) * CHUNK)
-        forces.gather_pairs(lo, hi, d, contacts, pw, f, s)
+        if THREADED:
+            forces.gather_pairs(lo, hi, d, contacts, pw, f, s)
         forces.body_forces(lo, hi, law, d, contacts.bfs, walls, rollers, bw, f, s)
         if s.implicit:
             motion.solves(lo, hi, d, f, s)
-    max_ratio, nhits, esc_disc, esc_body = forces.contact_sums(
-        d, contacts, pw, bw, walls, rollers, cell, report, sums)
+    ratio, nhits, esc_disc, esc_body = forces.contact_sums(d, pw, bw, walls, rollers, cell,
+                                                           report, sums)
+    max_ratio = max(max_ratio, ratio)
     if esc_disc >= 0:
         return ESCAPE, esc_disc, float(esc_body), max_ratio
     if max_ratio > s.overlap_limit:
@@ -246,22 +260,31 @@ def _step(law, s, d, walls, rollers, cell, contacts, pw, f, bw, report, sums, la
     if sweeps > 1:
         pair_list.copy2(f.dq, f.dq0)
     for sweep in range(sweeps):
+        if not THREADED:
+            motion.sweep_pairs(0, npair, contacts, pw, d, f.dq, f.corr)
+            if sweep < sweeps - 1:
+                motion.correct(0, n, sweep, f, 0.5 * s.h)
+            continue
         for c in prange(_chunks(npair)):
-            motion.sweep_pairs(c * CHUNK, min(npair, (c + 1) * CHUNK), contacts, pw, d, f.dq)
+            motion.sweep_pairs(c * CHUNK, min(npair, (c + 1) * CHUNK), contacts, pw, d, f.dq,
+                               None)
         if sweep == sweeps - 1:
             break  # the last sweep's gather and solve are with motion.moves
         for c in prange(_chunks(n)):
             lo, hi = c * CHUNK, min(n, (c + 1) * CHUNK)
             motion.gather_sweep(lo, hi, pw, d.r, f.corr)
             motion.correct(lo, hi, sweep, f, 0.5 * s.h)
-    for c in prange(_chunks(n)):
-        lo, hi = c * CHUNK, min(n, (c + 1) * CHUNK)
-        if sweeps:
-            motion.gather_sweep(lo, hi, pw, d.r, f.corr)
-        motion.moves(lo, hi, d, f, s)
-    moved = motion.budget(f, n, report.energy)
-    for c in prange(_chunks(moved)):
-        motion.commit(c * CHUNK, min(moved, (c + 1) * CHUNK), d, f, s.h)
+    if THREADED:
+        for c in prange(_chunks(n)):
+            lo, hi = c * CHUNK, min(n, (c + 1) * CHUNK)
+            if sweeps:
+                motion.gather_sweep(lo, hi, pw, d.r, f.corr)
+            motion.moves(lo, hi, d, f, s, None)
+        moved = motion.budget(f, n, report.energy)
+        for c in prange(_chunks(moved)):
+            motion.commit(c * CHUNK, min(moved, (c + 1) * CHUNK), d, f, s.h)
+    else:
+        moved = motion.moves(0, n, d, f, s, report.energy)
     if moved < n:
         return NAN, moved, 0.0, max_ratio
     if s.implicit:
@@ -288,14 +311,13 @@ def _advance(steps, law, s, d, walls, rollers, cell, contacts, report, xref):
     if rollers is not None:
         nr = rollers.state.shape[0]
     diag = report.diag
-    sweeps = s.sweeps if s.implicit else 0
-    f = _disc_work(n, s, xref)
+    f = _disc_work(n, s, xref, THREADED)
     bw = BodyWork(np.zeros((n, nw + nr), np.int8), np.empty((n, nw + nr, forces.OUT_SIZE)),
                   np.zeros(n, np.int8), np.zeros(n, np.int64), np.empty(n * (nw + nr), np.int64),
                   np.empty_like(contacts.bfs),
                   np.empty_like(contacts.bfn), np.zeros((nw, 2)), np.zeros((nr, 3)))
     caller = contacts
-    pw = _pair_work(contacts, n, sweeps, cell)
+    pw = _pair_work(contacts, n, s, cell, THREADED)
     sums = np.zeros(5)
     reach = s.skin
     for i in range(n):
@@ -309,7 +331,7 @@ def _advance(steps, law, s, d, walls, rollers, cell, contacts, report, xref):
         diag[6] = step
         if _stale(d, xref, cell, f.far2, reach, s.skin):
             contacts = _rebuild(d, contacts, cell, s.skin, xref)
-            pw = _pair_work(contacts, n, sweeps, cell)
+            pw = _pair_work(contacts, n, s, cell, THREADED)
             rebuilds += 1
         code, which, value, max_ratio = _step_kernel(law, s, d, walls, rollers, cell, contacts,
                                                      pw, f, bw, report, sums,
@@ -333,8 +355,10 @@ def _advance(steps, law, s, d, walls, rollers, cell, contacts, report, xref):
     return contacts.pi, contacts.pj, contacts.pfs, contacts.pfn
 
 
-#: the step each law's loop calls: kernels() binds its own, serial or threaded, in its twin
+#: the step each law's loop calls, and whether it is the threaded one: kernels() binds both
+#: in each twin (numba compiles a global as a constant, and prunes the other branch)
 _step_kernel = None
+THREADED = False
 
 
 def _twin(fn, name, **bound):
@@ -372,9 +396,11 @@ def kernels(law: ContactLaw) -> Kernels:
     if made is None or made.law is not law:
         name = law.name
         one = njit(cache=True, _nrt=False)(_twin(_step, f"step_{name}"))
-        many = njit(cache=True, parallel=True)(_twin(_step, f"step_threads_{name}"))
+        many = njit(cache=True, parallel=True)(_twin(_step, f"step_threads_{name}",
+                                                     THREADED=True))
         made = _KERNELS[name] = Kernels(
             law, njit(cache=True)(_twin(_advance, f"advance_{name}", _step_kernel=one)),
-            njit(cache=True)(_twin(_advance, f"advance_threads_{name}", _step_kernel=many)),
+            njit(cache=True)(_twin(_advance, f"advance_threads_{name}", _step_kernel=many,
+                                   THREADED=True)),
             njit(cache=True, _nrt=False)(_twin(springs.stored, f"stored_{name}")))
     return made
