@@ -70,6 +70,9 @@ def pair_contacts(lo, hi, law, d, pairs, pw, cell, s, f, energy, sums):
     thread; 0 on threads)."""
     x, r, mass = d.x, d.r, d.mass
     max_ratio = 0.0
+    slip = 0.0  # energy[3] as it grows (a local: a sum in memory waits on its last store)
+    if energy is not None:
+        slip = energy[3]
     for p in range(lo, hi):
         i = pairs.pi[p]
         j = pairs.pj[p]
@@ -113,7 +116,7 @@ def pair_contacts(lo, hi, law, d, pairs, pw, cell, s, f, energy, sums):
                                          ny, r[i], True)
                 motion.add_pair_dashpots(f.adp, j, 1.0 + mass[j] * d.inv_m[i], c_n, c_s, nx,
                                          ny, r[j], False)
-            energy[3] += loss
+            slip += loss
             max_ratio = max(max_ratio, ratio)
         if cell is not None:
             # sigma = (1/A) sum f_j (x) d, f_j = -(ex, ey) the force on j: compressive +;
@@ -129,6 +132,8 @@ def pair_contacts(lo, hi, law, d, pairs, pw, cell, s, f, energy, sums):
                     pw.cellc[p, q] = terms[q]
             else:
                 _add_cell(sums, terms)
+    if energy is not None:
+        energy[3] = slip
     return max_ratio
 
 
@@ -256,14 +261,16 @@ def gather_pairs(lo, hi, d, pairs, pw, f, s):
 
 
 @jit.law_part  # takes the law
-def body_forces(lo, hi, law, d, old, walls, rollers, bw, f, s):
+def body_forces(lo, hi, law, d, springs, walls, rollers, bw, f, s):
     """For discs lo..hi - 1, after gather_pairs: each disc's contacts with the walls and then
-    the rollers (rollers None: none), body by body: the law on each, its springs (old: the
-    step's old ones) into bw's buffers, what the sums over contacts need into bw.out, and its
+    the rollers (rollers None: none), body by body: the law on each, its springs (springs:
+    the step's old shear springs, and the buffers of its new shear and normal ones) into the
+    buffers, what the sums over contacts need into bw.out, and its
     force, moment and dashpots added to the disc's, as one sweep over the bodies after the
     pairs would add them. A disc behind a wall (an escape) stops its own sweep there
     (state 2); the loop stops the step."""
     x, v, w, r, mass, params = d.x, d.v, d.w, d.r, d.mass, d.params
+    old, new_fs, new_fn = springs
     nw = walls.point.shape[0]
     nb = bw.state.shape[1]
     h = s.h
@@ -290,8 +297,8 @@ def body_forces(lo, hi, law, d, old, walls, rollers, bw, f, s):
                     mass[i] * big / (mass[i] + big)
             bw.state[i, k] = state
             if state == 0:
-                bw.bfs[i, k] = 0.0
-                bw.bfn[i, k] = 0.0
+                new_fs[i, k] = 0.0
+                new_fn[i, k] = 0.0
                 continue
             near = 1
             if state == 2:
@@ -299,8 +306,8 @@ def body_forces(lo, hi, law, d, old, walls, rollers, bw, f, s):
             overlap, nx, ny, vn, vt, px, py, qx, qy = shape
             fn, fs, fn_t, fs_t, c_n, c_s, loss = laws.contact(
                 law, params, i, bparams, row, overlap, vn, vt, mstar, old[i, k], h)
-            bw.bfs[i, k] = fs
-            bw.bfn[i, k] = fn
+            new_fs[i, k] = fs
+            new_fn[i, k] = fn
             sx = -fn * nx + fs * -ny
             sy = -fn * ny + fs * nx
             ex = -fn_t * nx + fs_t * -ny

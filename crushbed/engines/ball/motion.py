@@ -276,6 +276,9 @@ def moves(lo, hi, d, f, s, energy):
     v = d.v
     dq = f.dq
     force = f.force
+    sums = (0.0, 0.0, 0.0, 0.0)  # energy's as they grow (a local: _add_budget)
+    if energy is not None:
+        sums = _budget_sums(energy)
     for i in range(lo, hi):
         if s.implicit:
             if s.sweeps and f.adp[i, 0] + f.adp[i, 2] != 0.0:  # the last sweep's solve
@@ -303,20 +306,33 @@ def moves(lo, hi, d, f, s, energy):
             f.vnew[i, 0], f.vnew[i, 1], f.vnew[i, 2] = vx, vy, wi
             f.terms[i, 0], f.terms[i, 1], f.terms[i, 2], f.terms[i, 3] = grav, glob, dash, cap
         else:
-            _add_budget(energy, (grav, glob, dash, cap))
+            sums = _add_budget(sums, (grav, glob, dash, cap))
             if not _finite((vx, vy, wi)):
+                _store_budget(energy, sums)
                 return i
             _commit(d.x, v, d.w, f.far2, f.xref, i, vx, vy, wi, h)
+    if energy is not None:
+        _store_budget(energy, sums)
     return hi
 
 
 @jit.helper
-def _add_budget(energy, terms):
-    """A disc's shares of the energy budget (moves) into the step's sums."""
-    energy[0] += terms[0]
-    energy[1] += terms[1]
-    energy[2] -= terms[2]
-    energy[4] += terms[3]
+def _budget_sums(energy):
+    """The energy budget's sums a disc's shares go to (gravity's work, global damping's loss,
+    the dashpots' loss, the cap's cut), taken out of `energy` into a tuple: a sum kept in an
+    array waits on its last store at each disc."""
+    return energy[0], energy[1], energy[2], energy[4]
+
+
+@jit.helper
+def _add_budget(sums, terms):
+    """A disc's shares of the energy budget (moves) added to the sums (_budget_sums)."""
+    return sums[0] + terms[0], sums[1] + terms[1], sums[2] - terms[2], sums[3] + terms[3]
+
+
+@jit.helper
+def _store_budget(energy, sums):
+    energy[0], energy[1], energy[2], energy[4] = sums
 
 
 @jit.helper
@@ -329,10 +345,13 @@ def budget(f, n, energy):
     """The budget's shares summed in disc order into energy (the threaded kernel); the discs
     that may move: all n, or those before the first whose new velocity is not finite (which
     stops the step)."""
+    sums = _budget_sums(energy)
     for i in range(n):
-        _add_budget(energy, f.terms[i])
+        sums = _add_budget(sums, (f.terms[i, 0], f.terms[i, 1], f.terms[i, 2], f.terms[i, 3]))
         if not _finite(f.vnew[i]):
+            _store_budget(energy, sums)
             return i
+    _store_budget(energy, sums)
     return n
 
 

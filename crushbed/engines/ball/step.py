@@ -159,25 +159,37 @@ def _start_step(d, walls, bw, sums, report, last):
         pair_list.copy1(walls.angle, report.wang_force)
 
 
-@jit.part
-def _keep_springs(now, caller):
-    """The disc-body springs back in the caller's arrays (when the step's last write went to
-    the kernel's buffer)."""
-    if now.bfs is not caller.bfs:
-        pair_list.copy2(now.bfs, caller.bfs)
-        pair_list.copy2(now.bfn, caller.bfn)
+@jit.helper
+def _buffers(contacts, bw, flip):
+    """-> (old fs, new fs, new fn): the disc-body springs a step reads and the buffer it
+    writes: the caller's (contacts) and the kernel's (bw) in turn, `flip` when the step's old
+    ones are in the kernel's. (A buffer swap by new records instead costs a step of the
+    standard scene about 1.8 us of numba's reference counts, a third of it.)"""
+    if flip:
+        return bw.bfs, contacts.bfs, contacts.bfn
+    return contacts.bfs, bw.bfs, bw.bfn
 
 
 @jit.part
-def _escaped(springs, bw, disc, body):
+def _keep_springs(contacts, bw, flip):
+    """The disc-body springs back in the caller's arrays (when they are in the kernel's)."""
+    if flip:
+        pair_list.copy2(bw.bfs, contacts.bfs)
+        pair_list.copy2(bw.bfn, contacts.bfn)
+
+
+@jit.part
+def _escaped(contacts, bw, flip, disc, body):
     """The springs as a sweep over the bodies that stopped at disc `disc`'s contact with body
-    `body` leaves them: those of the contacts before it (body by body, disc by disc) new, the
-    rest as they were."""
-    n = springs.bfs.shape[0]
+    `body` leaves them, in the step's old buffer: those of the contacts before it (body by
+    body, disc by disc) new, the rest as they were."""
+    old_fs, new_fs, new_fn = _buffers(contacts, bw, flip)
+    old_fn = bw.bfn if flip else contacts.bfn
+    n = old_fs.shape[0]
     for k in range(body + 1):
         for j in range(n if k < body else disc):
-            springs.bfs[j, k] = bw.bfs[j, k]
-            springs.bfn[j, k] = bw.bfn[j, k]
+            old_fs[j, k] = new_fs[j, k]
+            old_fn[j, k] = new_fn[j, k]
 
 
 @jit.part
@@ -220,9 +232,10 @@ def _finish(d, report, rebuilds, max_ratio):
     report.diag[5] = ke
 
 
-def _step(law, s, d, walls, rollers, cell, contacts, pw, f, bw, report, sums, last):
+def _step(law, s, d, walls, rollers, cell, contacts, pw, f, bw, report, sums, last, flip):
     """One step: FORD over every contact, then MOTION over every disc, the bodies' motion and
-    the cell's strain; the disc-body springs written into bw's buffers. Returns (code, disc
+    the cell's strain; the disc-body springs read from one buffer and written to the other
+    (_buffers). Returns (code, disc
     or body, value, the largest overlap ratio): OK, or the stop (the module's docstring). The
     prange loops here run on numba's threads in the threaded kernel; every record they read
     is an argument (numba's threads rebuild a record in their own code from its definition)."""
@@ -245,7 +258,8 @@ def _step(law, s, d, walls, rollers, cell, contacts, pw, f, bw, report, sums, la
         lo, hi = c * CHUNK, min(n, (c + 1) * CHUNK)
         if THREADED:
             forces.gather_pairs(lo, hi, d, contacts, pw, f, s)
-        forces.body_forces(lo, hi, law, d, contacts.bfs, walls, rollers, bw, f, s)
+        forces.body_forces(lo, hi, law, d, _buffers(contacts, bw, flip), walls, rollers, bw,
+                           f, s)
         if s.implicit:
             motion.solves(lo, hi, d, f, s)
     ratio, nhits, esc_disc, esc_body = forces.contact_sums(d, pw, bw, walls, rollers, cell,
@@ -316,7 +330,7 @@ def _advance(steps, law, s, d, walls, rollers, cell, contacts, report, xref):
                   np.zeros(n, np.int8), np.zeros(n, np.int64), np.empty(n * (nw + nr), np.int64),
                   np.empty_like(contacts.bfs),
                   np.empty_like(contacts.bfn), np.zeros((nw, 2)), np.zeros((nr, 3)))
-    caller = contacts
+    flip = False  # whether the disc-body springs are in bw's buffer (_buffers)
     pw = _pair_work(contacts, n, s, cell, THREADED)
     sums = np.zeros(5)
     reach = s.skin
@@ -335,22 +349,18 @@ def _advance(steps, law, s, d, walls, rollers, cell, contacts, report, xref):
             rebuilds += 1
         code, which, value, max_ratio = _step_kernel(law, s, d, walls, rollers, cell, contacts,
                                                      pw, f, bw, report, sums,
-                                                     step == steps - 1)
+                                                     step == steps - 1, flip)
         if code == ESCAPE:
-            _escaped(contacts, bw, which, int(value))
-        else:  # the step's new disc-body springs are the next step's old ones: swap buffers
-            old_fs, old_fn = contacts.bfs, contacts.bfn
-            contacts = Springs(contacts.pi, contacts.pj, contacts.pfs, contacts.pfn, bw.bfs,
-                               bw.bfn)
-            bw = BodyWork(bw.state, bw.out, bw.near, bw.order, bw.hits, old_fs, old_fn, bw.wf,
-                          bw.rf)
+            _escaped(contacts, bw, flip, which, int(value))
+        else:  # the step's new disc-body springs are the next step's old ones
+            flip = not flip
         if code != OK:
-            _keep_springs(contacts, caller)
+            _keep_springs(contacts, bw, flip)
             diag[0] = code
             diag[1] = which
             diag[2] = value
             return contacts.pi, contacts.pj, contacts.pfs, contacts.pfn
-    _keep_springs(contacts, caller)
+    _keep_springs(contacts, bw, flip)
     _finish(d, report, rebuilds, max_ratio)
     return contacts.pi, contacts.pj, contacts.pfs, contacts.pfn
 
