@@ -262,12 +262,11 @@ def gather_pairs(lo, hi, d, pairs, pw, f, s):
 
 @jit.law_part  # takes the law
 def body_forces(lo, hi, law, d, springs, walls, rollers, bw, f, s):
-    """For discs lo..hi - 1, after gather_pairs: each disc's contacts with the walls and then
+    """For discs lo..hi - 1, after their pairs: each disc's contacts with the walls and then
     the rollers (rollers None: none), body by body: the law on each, its springs (springs:
     the step's old shear springs, and the buffers of its new shear and normal ones) into the
-    buffers, what the sums over contacts need into bw.out, and its
-    force, moment and dashpots added to the disc's, as one sweep over the bodies after the
-    pairs would add them. A disc behind a wall (an escape) stops its own sweep there
+    buffers, what the sums over contacts need into bw.out, and its force, moment and dashpots
+    added to the disc's, as one sweep over the bodies after the pairs would add them. A disc behind a wall (an escape) stops its own sweep there
     (state 2); the loop stops the step."""
     x, v, w, r, mass, params = d.x, d.v, d.w, d.r, d.mass, d.params
     old, new_fs, new_fn = springs
@@ -337,9 +336,9 @@ def _set_row(out, p, values):
 
 @jit.helper
 def _set_sums(force, i, sums):
-    """Disc i's force, moment and their springs' part (DiscWork's fx .. smz) from `sums`."""
-    for c in range(6):
-        force[i, c] = sums[c]
+    """Disc i's force, moment and their springs' part (DiscWork.force) from `sums`."""
+    force[i, F_X], force[i, F_Y], force[i, F_M], force[i, S_X], force[i, S_Y], force[i, S_M] \
+        = sums
 
 
 @jit.helper
