@@ -32,16 +32,16 @@ import tempfile
 import time
 from pathlib import Path
 
-from crushbed.build.generate import place_discs, scaled_box, scaled_region, scaled_standard_sizes
-from crushbed.build.scene import load_scene
 from crushbed.engines import make_engine
 from crushbed.model import Bed, Breakage, LoadStep, Scene
+from crushbed.scenes.generate import place_discs, scaled_box, scaled_region, scaled_standard_sizes
+from crushbed.scenes.scene import load_scene
 from crushbed.sim.simulation import Simulation
 
 ROOT = Path(__file__).resolve().parents[1]
 FIRST_RUN = """
 import time; t = time.perf_counter()
-from crushbed.build.scene import load_scene
+from crushbed.scenes.scene import load_scene
 from crushbed.sim.simulation import Simulation
 Simulation(load_scene("standard")).run(23000)
 print(time.perf_counter() - t)
@@ -70,7 +70,7 @@ def scaled_sim(n_discs: int, seed: int = 0) -> Simulation:
     """A scaled standard bed whose top wall moves down at 2 units/s."""
     std = load_scene("standard")
     x0, x1, y0, y1 = scaled_box(n_discs)
-    from crushbed.build.generate import box_walls
+    from crushbed.scenes.generate import box_walls
 
     x, r = place_discs(scaled_standard_sizes(n_discs), scaled_region(n_discs), seed)
     scene = Scene(

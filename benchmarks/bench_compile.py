@@ -30,7 +30,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 CHILD = """
 import json, sys, time
 t0 = time.perf_counter()
-from crushbed.build.scene import load_scene
+from crushbed.scenes.scene import load_scene
 from crushbed.engines import warm_up
 scene = load_scene(sys.argv[1], json.loads(sys.argv[2]))
 t1 = time.perf_counter()

@@ -1,4 +1,4 @@
-"""Cost of dense beds (build.dense.pack_discs, `crushbed bed --dense`): prints its figures,
+"""Cost of dense beds (scenes.dense.pack_discs, `crushbed bed --dense`): prints its figures,
 asserts nothing (machines here are noisy).
 
     python benchmarks/bench_dense_bed.py            # 1,000 / 10,000 / 100,000 / 1,000,000 discs
@@ -36,8 +36,8 @@ ROOT = Path(__file__).resolve().parents[1]
 ONE = """
 import json, math, resource, sys, time
 import numpy as np
-from crushbed.build import dense
-from crushbed.build.generate import STANDARD_SIZES, scaled_box
+from crushbed.scenes import dense
+from crushbed.scenes.generate import STANDARD_SIZES, scaled_box
 from crushbed.errors import SceneError
 n, repeats = int(sys.argv[1]), int(sys.argv[3])
 fractions = [float(f) for f in sys.argv[2].split(",")]
@@ -85,10 +85,10 @@ def standard_scene_cycles(fraction: float, seed: int, dense: bool) -> tuple[int,
     scene, its bed loose (AUTO) or packed to `fraction`; -1: not within 23,000 cycles."""
     import tempfile
 
-    from crushbed.build.dense import dense_region, pack_discs
-    from crushbed.build.generate import STANDARD_SIZES
-    from crushbed.build.scene import load_scene, write_bed_csv
     from crushbed.model import Bed
+    from crushbed.scenes.dense import dense_region, pack_discs
+    from crushbed.scenes.generate import STANDARD_SIZES
+    from crushbed.scenes.scene import load_scene, write_bed_csv
     from crushbed.sim.simulation import Simulation
 
     with tempfile.TemporaryDirectory() as tmp:
@@ -126,7 +126,7 @@ def main() -> None:
     fractions = [float(f) for f in args.fractions.split(",")]
     measure(100, [0.5], 1)  # compile into numba's cache, if it is not there yet
 
-    print("dense beds: scaled standard sizes in the scaled box's width (build.dense.pack_discs)")
+    print("dense beds: scaled standard sizes in the scaled box's width (scenes.dense.pack_discs)")
     print(f"  {'discs':>9} {'fraction':>8} {'seconds (median, min-max)':>27} {'iterations':>10} "
           f"{'starts':>6} {'reached':>8} {'overlap':>7} {'contacts':>8} {'peak MB':>8} "
           f"{'wall travel saved':>18}")

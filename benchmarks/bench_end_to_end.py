@@ -23,7 +23,7 @@ process on the same bed".
    Medians of the rounds, and the ratios crushbed / LAMMPS (c): the median of each round's
    ratio and the ratio of the medians.
 
-2. The LAMMPS input, written from crushbed's own scene: crushbed.build.scene.load_scene(
+2. The LAMMPS input, written from crushbed's own scene: crushbed.scenes.scene.load_scene(
    'standard', {'breakage.enabled': False}) (seed 0): its 100 discs' positions and radii, the
    material's density (mass pi R^2 rho set per disc, one atom type per disc size), the box's
    four walls, the top wall moving down at the velocity of the scene's load step from cycle 0;
@@ -158,11 +158,11 @@ def write_lammps_input(folder: str) -> dict:
     returns what they were made of."""
     from types import SimpleNamespace
 
-    from crushbed.build.scene import load_scene
     from crushbed.engines import make_engine
     from crushbed.engines.lammps import LammpsEngine
     from crushbed.model import disc_masses
     from crushbed.physics.linear_law import restitution
+    from crushbed.scenes.scene import load_scene
 
     scene = load_scene("standard", {"breakage.enabled": False})
     dt = make_engine(scene, "ball").dt
@@ -361,7 +361,7 @@ CHILD_PHASES = [
     ("startup", "python start-up, launch to the first line (interpreter, site)", 0),
     ("import cli", "import crushbed.cli, crushbed.cli.run (the console script, its subcommand)",
      0),
-    ("import run modules", "import the run's modules (build.scene, sim.simulation, "
+    ("import run modules", "import the run's modules (scenes.scene, sim.simulation, "
                            "sim.writers)", 0),
     ("import numba", "import numba", 0),
     ("import ball", "import the ball engine (crushbed.engines.ball)", 0),
@@ -431,7 +431,7 @@ def child_breakdown(out: str, launched: float) -> None:
     import crushbed.cli.run as cli_run
     T["import cli"] = p() - t
     t = p()
-    import crushbed.build.scene  # noqa: F401
+    import crushbed.scenes.scene  # noqa: F401
     import crushbed.sim.simulation as simulation
     import crushbed.sim.writers as writers
     T["import run modules"] = p() - t

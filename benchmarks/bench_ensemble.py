@@ -16,7 +16,7 @@ import statistics
 import time
 
 from crushbed.analysis import ensemble
-from crushbed.build.scene import load_scene
+from crushbed.scenes.scene import load_scene
 from crushbed.sim.simulation import Simulation
 
 

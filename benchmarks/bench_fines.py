@@ -46,9 +46,9 @@ def process_time(mode: str, seed: int, tmp: Path) -> float:
 
 def in_process(mode: str, seed: int) -> dict:
     """One run in this process, its time split (see the module docstring, 2)."""
-    from crushbed.build.scene import load_scene
     from crushbed.engines import warm_up
     from crushbed.physics import breakage
+    from crushbed.scenes.scene import load_scene
     from crushbed.sim.simulation import Simulation
 
     scene = load_scene("standard", {"scene.seed": seed, "breakage.fines": mode})

@@ -31,7 +31,7 @@ ROOT = HERE.parent
 
 SCENE_CHILD = """
 import json, sys, time
-from crushbed.build.scene import load_scene
+from crushbed.scenes.scene import load_scene
 from crushbed.sim.simulation import Simulation
 import crushbed.engines.ball.engine as be
 spent = [0.0]

@@ -19,8 +19,8 @@ import time
 
 import numpy as np
 
-from crushbed.build.scene import load_scene
 from crushbed.model import Breakage
+from crushbed.scenes.scene import load_scene
 from crushbed.sim.simulation import Simulation
 
 

@@ -48,8 +48,8 @@ from pathlib import Path
 
 import numpy as np
 
-from crushbed.build.scene import load_scene
 from crushbed.physics import failure, stress
+from crushbed.scenes.scene import load_scene
 from crushbed.sim.simulation import Simulation
 from crushbed.sim.updaters import Breakage
 

@@ -7,7 +7,7 @@ height shrinking at the rate the wall starts at), ball engine, one thread, side 
     python benchmarks/bench_periodic.py --full     # and 100,000
 
 The beds are bench_scale's (the standard sizes scaled to N, packed to 0.80 by
-build.dense.pack_discs inside the box, radii grown 0.01 %, so that they press on each other;
+scenes.dense.pack_discs inside the box, radii grown 0.01 %, so that they press on each other;
 packed against walls, no disc overlaps another across the cell's sides). No breakage. Each
 figure is the median of 5 stretches of about 0.5 s, taken in turn (box, cell, cell, box, ...)
 after a warm-up stretch of each; the cell's extra work (the nearest image of each pair, the

@@ -17,7 +17,7 @@ import argparse
 import statistics
 import time
 
-from crushbed.build.scene import load_scene
+from crushbed.scenes.scene import load_scene
 from crushbed.sim.simulation import Simulation
 
 

@@ -31,9 +31,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from bench_ball import compress, scaled_sim  # noqa: E402
 
-from crushbed.build.scene import load_scene  # noqa: E402
 from crushbed.engines import make_engine  # noqa: E402
 from crushbed.engines.pymunk import _StepGuard  # noqa: E402
+from crushbed.scenes.scene import load_scene  # noqa: E402
 from crushbed.sim.simulation import Simulation  # noqa: E402
 
 STANDARD = {

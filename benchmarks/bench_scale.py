@@ -6,8 +6,8 @@ table; writes docs/figures/scaling.png (log-log) and docs/scaling.csv.
     python benchmarks/bench_scale.py --full     # and 1,000,000
     python benchmarks/bench_scale.py --quick    # 1,000 and 10,000 (a smoke run)
 
-The beds: the standard sizes scaled to N discs (build.dense.scaled_sizes), packed at random
-to a packing fraction of 0.80 by build.dense.pack_discs in a box as wide as the scaled
+The beds: the standard sizes scaled to N discs (scenes.dense.scaled_sizes), packed at random
+to a packing fraction of 0.80 by scenes.dense.pack_discs in a box as wide as the scaled
 standard box, whose walls are the packing's region, then every radius grown by GROW (0.01 %),
 so that neighbours press on each other: a dense bed in contact from the first cycle, without
 wall travel. One packing per size, shared by every engine through a file.
@@ -42,7 +42,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 FRACTION = 0.80
-#: build.dense leaves neighbours a hair apart (no overlap); grown by this factor they press on
+#: scenes.dense leaves neighbours a hair apart (no overlap); grown by this factor they press on
 #: each other, about 4 contacts a disc from the first cycle, as in a bed under load
 GROW = 1.0001
 SPEED = 0.5  # the standard scene's wall speed, length units per time
@@ -58,9 +58,9 @@ CONFIGS = [  # (label, engine, ball threads, MPI ranks)
 def scene_of(bed_file: Path, engine: str, threads: int | str):
     """The standard scene's materials, step and damping on the packed bed of `bed_file`, its box
     the packing's region, the top wall moving in at SPEED, no breakage."""
-    from crushbed.build.generate import box_walls
-    from crushbed.build.scene import load_scene
     from crushbed.model import Bed, Breakage, LoadStep, Scene
+    from crushbed.scenes.generate import box_walls
+    from crushbed.scenes.scene import load_scene
 
     std = load_scene("standard")
     z = np.load(bed_file)
@@ -112,8 +112,8 @@ def worker(engine_name: str, threads: int, bed_file: Path) -> None:
 
 def pack(n: int, folder: Path, seed: int = 0) -> tuple[Path, float]:
     """The dense bed of n scaled standard discs, in a file; and the seconds it took."""
-    from crushbed.build.dense import dense_region, pack_discs, scaled_sizes
-    from crushbed.build.generate import STANDARD_SIZES, scaled_box
+    from crushbed.scenes.dense import dense_region, pack_discs, scaled_sizes
+    from crushbed.scenes.generate import STANDARD_SIZES, scaled_box
 
     sizes = scaled_sizes(STANDARD_SIZES, n)
     x0, x1, y0, _ = scaled_box(n)

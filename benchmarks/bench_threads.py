@@ -8,7 +8,7 @@ with the engine option `threads = "auto"` (the default) beside them.
     python benchmarks/bench_threads.py --quick    # 2,000 and 20,000 (a smoke run)
 
 The dense beds are bench_scale's (the standard sizes scaled to N, packed to 0.80 by
-build.dense.pack_discs, radii grown 0.01 % so neighbours press); the loose beds are the same
+scenes.dense.pack_discs, radii grown 0.01 % so neighbours press); the loose beds are the same
 discs placed at random at a packing fraction of 0.30. The top wall moves in at the standard
 speed, no breakage. Each figure is the median of 5 stretches of about 0.5 s on each thread
 count, taken in turn (1, 2, 2, 1, ...), after a warm-up stretch on each; then threads = "auto"
@@ -32,8 +32,8 @@ from bench_scale import GROW, SPEED, scene_of  # noqa: E402
 
 def bed_file(n: int, fraction: float, folder: Path) -> Path:
     """N scaled standard discs packed (dense) or placed at random (loose) at `fraction`."""
-    from crushbed.build.dense import dense_region, pack_discs, scaled_sizes
-    from crushbed.build.generate import STANDARD_SIZES, scaled_box
+    from crushbed.scenes.dense import dense_region, pack_discs, scaled_sizes
+    from crushbed.scenes.generate import STANDARD_SIZES, scaled_box
 
     sizes = scaled_sizes(STANDARD_SIZES, n)
     x0, x1, y0, _ = scaled_box(n)

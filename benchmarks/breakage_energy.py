@@ -24,10 +24,10 @@ from pathlib import Path
 
 import numpy as np
 
-from crushbed.build.scene import load_scene
 from crushbed.errors import SimulationError
 from crushbed.physics.breakage import largest_overlap
 from crushbed.physics.energy import normal_energy, spring_energy
+from crushbed.scenes.scene import load_scene
 from crushbed.sim.simulation import Simulation
 from crushbed.sim.updaters import Breakage
 

@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from crushbed.build.scene import load_scene
+from crushbed.scenes.scene import load_scene
 from crushbed.sim.simulation import Simulation
 
 CYCLES = (20000, 22000, 23000)

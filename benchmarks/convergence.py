@@ -37,8 +37,8 @@ import time
 
 import numpy as np
 
-from crushbed.build.scene import load_scene
 from crushbed.errors import SimulationError
+from crushbed.scenes.scene import load_scene
 from crushbed.sim.simulation import Simulation
 
 FRACS = (0.4, 0.2, 0.1, 0.05)

@@ -15,7 +15,7 @@ import argparse
 
 import numpy as np
 
-from crushbed.build.scene import load_scene
+from crushbed.scenes.scene import load_scene
 from crushbed.sim.simulation import Simulation
 
 SINKS = [("energy_elastic", "elastic"), ("energy_kinetic", "kinetic"),

@@ -52,8 +52,8 @@ from pathlib import Path
 import numpy as np
 
 from crushbed.analysis.compare import at_the_same_times, whole_stretches
-from crushbed.build.scene import load_scene
 from crushbed.errors import SimulationError
+from crushbed.scenes.scene import load_scene
 from crushbed.sim.simulation import Simulation
 
 K0 = 1.5e9  # the standard scene's kn = ks

@@ -7,7 +7,7 @@ consistent set (the thesis uses none); the standard scene is in length units whe
 This is the one place defaults and allowed values live. A setting's default is its dataclass
 field's default, and its range or choices are in the field's metadata (`setting`); the classes
 check them on construction (`check_settings`), and the scene file schema
-(`crushbed.build.scene`) reads the same fields for its defaults, ranges and choices, so a scene
+(`crushbed.scenes.scene`) reads the same fields for its defaults, ranges and choices, so a scene
 file's error names the key with the same rule.
 """
 

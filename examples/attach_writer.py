@@ -9,7 +9,7 @@ import sys
 
 import numpy as np
 
-from crushbed.build.scene import load_scene
+from crushbed.scenes.scene import load_scene
 from crushbed.sim.operations import Writer
 from crushbed.sim.simulation import Simulation
 

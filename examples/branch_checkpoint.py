@@ -8,7 +8,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from crushbed.build.scene import load_scene
+from crushbed.scenes.scene import load_scene
 from crushbed.sim.simulation import Simulation
 
 branch, end = (400, 1000) if "--smoke" in sys.argv else (12000, 23000)

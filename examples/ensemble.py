@@ -8,7 +8,7 @@
 import sys
 
 from crushbed.analysis.ensemble import fmt_stats, geo_stats, run_many
-from crushbed.build.scene import load_scene
+from crushbed.scenes.scene import load_scene
 from crushbed.sim.simulation import Simulation
 
 SMOKE = "--smoke" in sys.argv

@@ -7,7 +7,7 @@ discs breaking by the maximum shear stress criterion (thesis 4.2, eq. 4.6).
 
 import sys
 
-from crushbed.build.builder import SceneBuilder
+from crushbed.scenes.builder import SceneBuilder
 from crushbed.sim.simulation import Simulation
 
 scene = (

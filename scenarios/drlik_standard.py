@@ -41,8 +41,8 @@ THESIS = {
 def run(seed: int = 0, cycles: int | None = None, out: Path | None = None,
         overrides: dict | None = None, quiet: bool = False):
     """Run the standard scene; returns the finished Simulation."""
-    from crushbed.build.scene import load_scene
     from crushbed.errors import SimulationError
+    from crushbed.scenes.scene import load_scene
     from crushbed.sim.simulation import Simulation
 
     scene = load_scene(SCENE, {"scene.seed": seed, **(overrides or {})})

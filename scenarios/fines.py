@@ -37,9 +37,9 @@ COLOURS = {"tracked": "tab:blue", "explicit": "tab:orange"}
 
 def run_one(task: tuple[int, str, int, dict]) -> dict:
     """One packing (seed) with one fines mode: its history, final radii and cost."""
-    from crushbed.build.scene import load_scene
     from crushbed.engines import warm_up
     from crushbed.errors import SimulationError
+    from crushbed.scenes.scene import load_scene
     from crushbed.sim.simulation import Simulation
 
     seed, mode, cycles, overrides = task

@@ -39,7 +39,7 @@ STRETCH = 500  # the cell runs in stretches of this many cycles until it carries
 def run_pair(args: tuple) -> dict:
     """The box and the cell runs of one seed: their curves, breaks and final radii."""
     seed, smoke = args
-    from crushbed.build.scene import load_scene
+    from crushbed.scenes.scene import load_scene
     from crushbed.sim.simulation import Simulation
 
     out = {"seed": seed}

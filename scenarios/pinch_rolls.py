@@ -53,7 +53,7 @@ def overrides(gap: float, roll_friction: float, seed: int, cycles: int) -> dict:
 def run_one(args: tuple) -> dict:
     """One feed through the rolls: what came out, what broke, the rolls' load."""
     seed, gap, mu, cycles = args
-    from crushbed.build.scene import load_scene
+    from crushbed.scenes.scene import load_scene
     from crushbed.sim.simulation import Simulation
 
     sim = Simulation(load_scene("pinch_rolls", overrides(gap, mu, seed, cycles)))
@@ -167,8 +167,8 @@ def animate(out: Path, cycles: int, every: int) -> Path:
     from matplotlib.patches import Rectangle
 
     from crushbed import plot
-    from crushbed.build.scene import load_scene
     from crushbed.plot.animation import movie_writer
+    from crushbed.scenes.scene import load_scene
     from crushbed.sim.simulation import Simulation
 
     scene = load_scene("pinch_rolls", {"scene.cycles": cycles})

@@ -1,4 +1,4 @@
-"""Shared fixtures: small scenes built in code (with crushbed.build.builder.SceneBuilder), and
+"""Shared fixtures: small scenes built in code (with crushbed.scenes.builder.SceneBuilder), and
 the engine parameter.
 
 Every physics test that the engines share takes the `engine` fixture, so it runs on each
@@ -14,9 +14,9 @@ import functools
 import numpy as np
 import pytest
 
-from crushbed.build.builder import SceneBuilder
 from crushbed.engines import core_engines
 from crushbed.model import Scene, Wall
+from crushbed.scenes.builder import SceneBuilder
 
 
 @pytest.fixture(params=list(core_engines()))

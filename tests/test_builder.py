@@ -1,4 +1,4 @@
-"""The public scene builder (crushbed.build.builder): a scene built in code is the scene the
+"""The public scene builder (crushbed.scenes.builder): a scene built in code is the scene the
 equivalent file builds, field by field, and runs the same; bad input is a one-line SceneError
 naming the problem, found by the same checks as a scene file's."""
 
@@ -11,16 +11,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from crushbed.build.builder import SceneBuilder
-from crushbed.build.generate import STANDARD_REGION, STANDARD_SIZES, place_discs
-from crushbed.build.microscenes import (
-    S3,
-    SEED_TOP,
-    THREE_DISCS_TOP,
-    three_discs_scene,
-    watermelon_seed_scene,
-)
-from crushbed.build.scene import load_scene, parse_scene, write_bed_csv
 from crushbed.engines import make_engine
 from crushbed.errors import SceneError
 from crushbed.model import (
@@ -34,6 +24,16 @@ from crushbed.model import (
     Strength,
     Timestep,
 )
+from crushbed.scenes.builder import SceneBuilder
+from crushbed.scenes.generate import STANDARD_REGION, STANDARD_SIZES, place_discs
+from crushbed.scenes.microscenes import (
+    S3,
+    SEED_TOP,
+    THREE_DISCS_TOP,
+    three_discs_scene,
+    watermelon_seed_scene,
+)
+from crushbed.scenes.scene import load_scene, parse_scene, write_bed_csv
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -361,10 +361,10 @@ def test_random_bed_follows_the_seed():
 
 def test_example_in_the_module_docstring_builds():
     """The docstring's example is a working scene (not run: it is the full standard run)."""
-    import crushbed.build.builder as builder
+    import crushbed.scenes.builder as builder
 
     doc = builder.__doc__
-    code = doc[doc.index("    from crushbed.build.builder"):doc.index("    Simulation(scene")]
+    code = doc[doc.index("    from crushbed.scenes.builder"):doc.index("    Simulation(scene")]
     ns: dict = {}
     exec(compile("\n".join(line[4:] for line in code.splitlines()), "docstring", "exec"), ns)
     scene = ns["scene"]

@@ -25,8 +25,8 @@ import numpy as np
 import pytest
 from conftest import floor, make_scene
 
-from crushbed.build.scene import load_scene
 from crushbed.errors import SceneError
+from crushbed.scenes.scene import load_scene
 from crushbed.sim import checkpoint as ckpt
 from crushbed.sim.simulation import Simulation
 

@@ -109,7 +109,7 @@ def test_metrics_by_hand():
 
 @pytest.fixture(scope="module")
 def smoke():
-    from crushbed.build.scene import load_scene
+    from crushbed.scenes.scene import load_scene
     from crushbed.sim.simulation import Simulation
 
     dt = Simulation(load_scene("standard")).engine.dt

@@ -13,13 +13,13 @@ import numpy as np
 import pytest
 from numba import njit
 
-from crushbed.build.scene import load_scene
 from crushbed.cli import main
 from crushbed.engines import make_engine
 from crushbed.engines.ball import law as kernel_law
 from crushbed.errors import SceneError
 from crushbed.model import Bed, disc_masses
 from crushbed.physics import contact_laws, linear_law
+from crushbed.scenes.scene import load_scene
 
 KN = 1.0e9
 

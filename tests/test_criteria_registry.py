@@ -10,13 +10,13 @@ import textwrap
 import numpy as np
 import pytest
 
-from crushbed.build import scene as scene_mod
-from crushbed.build.scene import load_scene
 from crushbed.cli.run import parser as run_parser
 from crushbed.errors import SceneError
 from crushbed.model import Breakage
 from crushbed.physics import failure
 from crushbed.physics.contacts import Contacts
+from crushbed.scenes import scene as scene_mod
+from crushbed.scenes.scene import load_scene
 from crushbed.sim.simulation import Simulation
 
 SCENE = """\

@@ -17,12 +17,12 @@ import pytest
 from conftest import floor, make_scene, material, run_until_apart
 
 from crushbed.analysis import stability as st
-from crushbed.build.builder import SceneBuilder
 from crushbed.engines import make_engine
 from crushbed.errors import SimulationError
 from crushbed.model import disc_masses
 from crushbed.physics.energy import kinetic_energy
 from crushbed.physics.timestep import frac_step, stuck_spin_step
+from crushbed.scenes.builder import SceneBuilder
 
 
 @pytest.mark.parametrize("n", [4, 6])
@@ -97,7 +97,7 @@ def test_no_substeps_warning_at_frac_0_2_for_either_friction():
     """The standard scene at FRAC 0.2 is below the implicit dashpots' stuck-contact limit
     (FRAC 0.289) at friction 0.05 and 1.0; FRAC 0.4 at friction 1.0 is not, and says how many
     sub-steps bring it under; BALL's explicit dashpots still warn at FRAC 0.2."""
-    from crushbed.build.scene import load_scene
+    from crushbed.scenes.scene import load_scene
 
     high = {"materials.disc.friction": 1.0, "materials.wall.friction": 1.0}
     assert make_engine(load_scene("standard")).warnings == []

@@ -8,9 +8,9 @@ from PIL import Image
 
 from crushbed import plot
 from crushbed.analysis import demo
-from crushbed.build.scene import load_scene
 from crushbed.cli import demo as demo_cli
 from crushbed.plot import animation
+from crushbed.scenes.scene import load_scene
 from crushbed.sim.writers import Snapshot
 
 # A run that breaks discs early: at strength 1e4 two discs break at the check of cycle 2000.

@@ -1,4 +1,4 @@
-"""Dense beds (build.dense, `crushbed bed --dense`): the fraction asked for, exactly the discs
+"""Dense beds (scenes.dense, `crushbed bed --dense`): the fraction asked for, exactly the discs
 asked for, no overlap, a packed contact network, a bed the ball engine runs and that loads the
 wall at once, the same bed for the same seed, and one-line errors for fractions the discs do
 not reach."""
@@ -12,13 +12,13 @@ import time
 import numpy as np
 import pytest
 
-from crushbed.build.dense import dense_region, pack_discs, scaled_sizes
-from crushbed.build.generate import STANDARD_SIZES, scaled_box
-from crushbed.build.scene import load_scene, write_bed_csv
 from crushbed.cli import main
 from crushbed.engines import make_engine
 from crushbed.errors import SceneError
 from crushbed.model import Bed
+from crushbed.scenes.dense import dense_region, pack_discs, scaled_sizes
+from crushbed.scenes.generate import STANDARD_SIZES, scaled_box
+from crushbed.scenes.scene import load_scene, write_bed_csv
 from crushbed.sim.simulation import Simulation
 
 
@@ -37,7 +37,7 @@ def scaled_standard(n):
 
 def gaps(x, r, reach):
     """Pairs (i, j, gap) of discs closer than `reach` (sort and sweep along x: independent of
-    the cell grid of build.dense)."""
+    the cell grid of scenes.dense)."""
     order = np.argsort(x[:, 0] - r)
     left = x[order, 0] - r[order]
     out = []
@@ -144,8 +144,8 @@ def test_the_ball_engine_runs_it_and_the_wall_loads_at_once(tmp_path):
 def standard_scene_with(p, region, **changes):
     import dataclasses
 
-    from crushbed.build.generate import box_walls
-    from crushbed.build.scene import material_index
+    from crushbed.scenes.generate import box_walls
+    from crushbed.scenes.scene import material_index
 
     std = load_scene("standard")
     wall = material_index("wall", [m.name for m in std.materials])
@@ -221,7 +221,7 @@ def test_the_printed_command_ends_the_packed_bed_where_the_scene_ends_its_own(tm
     ends at (the standard: the wall at 275 - 0.5 * 23,000 dt = 180.85), not the scene's 23,000
     cycles, which would drive it 94 into the packed bed (650 breaks so, against 8 in the
     standard run). Run to there it breaks as few discs as the standard run does."""
-    from crushbed.build.checks import cycle_length
+    from crushbed.scenes.checks import cycle_length
 
     bed = tmp_path / "dense.csv"
     assert main(["bed", "--dense", "0.78", "--out", str(bed)]) == 0

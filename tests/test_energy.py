@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from conftest import floor, make_scene, material
 
-from crushbed.build.scene import load_scene
+from crushbed.scenes.scene import load_scene
 from crushbed.sim.simulation import Simulation
 
 

@@ -7,10 +7,10 @@ import dataclasses
 
 import pytest
 
-from crushbed.build import scene as scene_mod
-from crushbed.build.scene import load_scene
 from crushbed.engines import ENGINES, make_engine, needed_features, refusal
 from crushbed.errors import SceneError
+from crushbed.scenes import scene as scene_mod
+from crushbed.scenes.scene import load_scene
 
 
 def test_every_list_of_engines_is_the_registry(capsys):

@@ -26,7 +26,7 @@ SEEDS = [3, 1, 2, 5]
 def short_run(seed: int) -> tuple[float, float]:
     """A 300-cycle standard-scene run: the top-wall force and the mean height of the discs at
     the end (the height depends on the packing, so each seed gives a different number)."""
-    from crushbed.build.scene import load_scene
+    from crushbed.scenes.scene import load_scene
     from crushbed.sim.simulation import Simulation
 
     sim = Simulation(load_scene("standard", {"scene.seed": seed, "scene.cycles": 300})).run()

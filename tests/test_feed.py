@@ -20,10 +20,10 @@ import math
 import numpy as np
 import pytest
 
-from crushbed.build.generate import box_walls
-from crushbed.build.scene import load_scene
 from crushbed.errors import SceneError
 from crushbed.model import Bed, Breakage, Damping, Inlet, Material, Outlet, Roller, Scene
+from crushbed.scenes.generate import box_walls
+from crushbed.scenes.scene import load_scene
 from crushbed.sim.simulation import Simulation
 
 G = 2.0

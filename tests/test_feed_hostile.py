@@ -11,7 +11,7 @@ import time
 import pytest
 from test_hostile_inputs import one_line_error, run_args
 
-from crushbed.build.scene import load_scene
+from crushbed.scenes.scene import load_scene
 from crushbed.sim.simulation import Simulation
 
 
@@ -86,7 +86,7 @@ def test_the_cli_says_a_feed_cannot_keep_up(tmp_path):
 
 
 def test_an_outlet_over_the_inlet_is_warned():
-    from crushbed.build.checks import scene_warnings
+    from crushbed.scenes.checks import scene_warnings
 
     scene = load_scene("pinch_rolls", {"outlet.0.region": [-320.0, 320.0, 200.0, 520.0]})
     assert scene_warnings(scene) == [

@@ -37,7 +37,6 @@ import numpy as np
 import pytest
 from conftest import floor, make_scene, material
 
-from crushbed.build.scene import load_scene
 from crushbed.cli import main
 from crushbed.errors import SceneError, SimulationError
 from crushbed.model import Breakage, Strength, disc_masses
@@ -54,6 +53,7 @@ from crushbed.physics.breakage import (
     relax_fragments,
 )
 from crushbed.physics.walls import segment_offsets
+from crushbed.scenes.scene import load_scene
 from crushbed.sim.simulation import Simulation
 
 MIN_D = 6.0  # the standard scene's size cut-off

@@ -13,10 +13,10 @@ import numpy as np
 import pytest
 
 import crushbed
-from crushbed.build.checks import scene_warnings
-from crushbed.build.scene import load_scene, packaged_scenes, parse_scene, scene_data
 from crushbed.cli import main
 from crushbed.engines import resolve_loading
+from crushbed.scenes.checks import scene_warnings
+from crushbed.scenes.scene import load_scene, packaged_scenes, parse_scene, scene_data
 from crushbed.sim.history import read_csv
 from crushbed.sim.simulation import Simulation
 

@@ -5,7 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from crushbed.build.generate import (
+from crushbed.errors import SceneError
+from crushbed.physics.contacts import overlapping_pairs
+from crushbed.scenes.generate import (
     STANDARD_REGION,
     STANDARD_SIZES,
     box_walls,
@@ -14,8 +16,6 @@ from crushbed.build.generate import (
     scaled_region,
     scaled_standard_sizes,
 )
-from crushbed.errors import SceneError
-from crushbed.physics.contacts import overlapping_pairs
 
 
 def sweep_overlaps(x, r, tol=1e-9):

@@ -13,8 +13,8 @@ from pathlib import Path
 
 import pytest
 
-from crushbed.build.scene import load_scene
 from crushbed.cli import main
+from crushbed.scenes.scene import load_scene
 from crushbed.sim.simulation import Simulation
 
 STANDARD = (Path(__file__).resolve().parents[1] / "crushbed" / "data" / "standard.toml").read_text()

@@ -14,8 +14,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from crushbed.build.scene import load_scene
 from crushbed.errors import SceneError
+from crushbed.scenes.scene import load_scene
 from crushbed.sim.simulation import Simulation
 
 CLI = [sys.executable, "-m", "crushbed.cli", "run", "standard", "--quiet", "--no-figures"]
@@ -163,8 +163,8 @@ def test_pymunk_stops_at_the_exact_step_on_a_slanted_or_turning_wall(spin):
 
     from conftest import make_scene, material
 
-    from crushbed.build.builder import SceneBuilder
     from crushbed.errors import SimulationError
+    from crushbed.scenes.builder import SceneBuilder
 
     ramp = functools.partial(SceneBuilder.wall, name="ramp", point=(-100.0, -57.735),
                              angle=30.0, length=300.0, material=0, spin=spin or None)

@@ -26,9 +26,9 @@ except ImportError as exc:  # not installed, or installed without what it needs
     pytest.skip(f"the LAMMPS extra is not installed ({exc}): pip install 'crushbed[lammps]'",
                 allow_module_level=True)
 
-from crushbed.build.scene import load_scene  # noqa: E402
 from crushbed.engines import make_engine  # noqa: E402
 from crushbed.errors import SceneError  # noqa: E402
+from crushbed.scenes.scene import load_scene  # noqa: E402
 from crushbed.sim.simulation import Simulation  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -267,7 +267,7 @@ def test_two_ranks_give_the_run_of_one():
         pytest.skip("no mpirun (the mpich wheel of the LAMMPS extra ships one)")
     code = (
         "import sys, numpy as np\n"
-        "from crushbed.build.scene import load_scene\n"
+        "from crushbed.scenes.scene import load_scene\n"
         "from crushbed.engines import make_engine\n"
         "e = make_engine(load_scene('standard', {'breakage.enabled': False}), 'lammps')\n"
         "e.step(3000)\n"

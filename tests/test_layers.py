@@ -16,7 +16,7 @@ LAYERS = [
     {"errors", "model", "cache", ""},
     {"physics"},
     {"engines"},
-    {"build"},
+    {"scenes", "build"},  # build: the deprecated name of scenes (crushbed/build/__init__.py)
     {"plot"},
     {"sim"},
     {"analysis"},
@@ -107,3 +107,22 @@ def test_the_reader_sees_a_violation(tmp_path):
     f.write_text("def f():\n    from crushbed.sim.simulation import Simulation\n")
     (ln, imp), = imports(f, "crushbed.physics.bad")
     assert layer_of(imp) > layer_of("crushbed.physics.bad") and ln == 2
+
+
+def test_the_old_name_of_scenes_still_imports_with_a_warning():
+    """crushbed.build (renamed crushbed.scenes in issue 24) gives the same modules, and says
+    so, in a fresh interpreter (this one may have imported it already)."""
+    import subprocess
+    import sys
+
+    code = ("import warnings; warnings.simplefilter('error')\n"
+            "try:\n    import crushbed.build.scene\nexcept DeprecationWarning as e:\n"
+            "    print('warned:', e)\n"
+            "warnings.simplefilter('ignore')\n"
+            "import crushbed.build.scene as old, crushbed.scenes.scene as new\n"
+            "from crushbed.build.dense import pack_discs\n"
+            "print(old is new, pack_discs.__module__)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.splitlines()
+    assert out[0] == "warned: crushbed.build is now crushbed.scenes; import from crushbed.scenes"
+    assert out[1] == "True crushbed.scenes.dense"

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from crushbed.build.scene import load_scene
+from crushbed.scenes.scene import load_scene
 from crushbed.sim.operations import Writer
 from crushbed.sim.simulation import Simulation
 from crushbed.sim.triggers import Cycles
@@ -153,8 +153,8 @@ def test_spin_a_bed_starts_with_is_energy_the_energy_check_counts():
     energy check must count the spin it started with (m r^2 w^2 / 4), not only translation."""
     import numpy as np
 
-    from crushbed.build.generate import box_walls
     from crushbed.model import Bed, Breakage, Damping, Material, Scene
+    from crushbed.scenes.generate import box_walls
 
     mat = Material("disc", kn=1.5e9, ks=1.5e9, friction=0.9, cohesion=0.0, density=2000.0)
     bed = Bed(np.array([[50.0, 10.0]]), np.array([10.0]), 0, w=np.array([2.0]))

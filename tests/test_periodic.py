@@ -23,10 +23,10 @@ import math
 import numpy as np
 import pytest
 
-from crushbed.build.scene import load_scene
 from crushbed.engines import make_engine
 from crushbed.errors import SceneError, SimulationError
 from crushbed.model import Bed, Breakage, Cell, Damping, Material, Scene, Wall
+from crushbed.scenes.scene import load_scene
 from crushbed.sim.simulation import Simulation
 
 KN = 1.5e9

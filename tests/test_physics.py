@@ -192,7 +192,7 @@ def test_disc_under_a_loaded_platen(engine):
 
 def test_dt_of_the_standard_bed(engine):
     """rho = 2000, r_min = 10, k = 1.5e9, FRAC = 0.2 give the thesis's 8.187e-3 (SPEC 3)."""
-    from crushbed.build.scene import load_scene
+    from crushbed.scenes.scene import load_scene
 
     eng = make_engine(load_scene("standard"), engine)
     assert eng.dt == pytest.approx(8.187e-3, abs=5e-7)
@@ -209,9 +209,9 @@ def test_settled_bed_is_in_force_and_moment_balance(engine):
     FRAC = 0.2 at the edge of the explicit scheme's stable range once contact damping is on; at
     0.2 this bed keeps ringing (kinetic energy ~1e2 after 40,000 cycles, measured) instead of
     settling."""
-    from crushbed.build.generate import box_walls, place_discs
     from crushbed.model import LoadStep, Platen
     from crushbed.physics.timestep import frac_step
+    from crushbed.scenes.generate import box_walls, place_discs
     from crushbed.sim.simulation import Simulation
 
     x, r = place_discs([(3.0, 7), (2.0, 16)], (1, 29, 1, 29), seed=4)

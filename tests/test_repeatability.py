@@ -14,7 +14,7 @@ import sys
 
 import numpy as np
 
-from crushbed.build.scene import load_scene
+from crushbed.scenes.scene import load_scene
 from crushbed.sim.simulation import Simulation
 
 FILES = ("history.csv", "events.csv", "bed_final.csv")

@@ -280,7 +280,7 @@ def test_a_restart_whose_history_is_gone_goes_on_from_the_row_it_carries(tmp_pat
 def test_run_json_is_rewritten_in_place_when_the_disk_is_full(tmp_path, monkeypatch):
     """Issue 23 row 14: a full disk ended the run with one line, but run.json still said
     "running" (its atomic update needs room for a second copy). It is rewritten in place."""
-    from crushbed.build.scene import load_scene
+    from crushbed.scenes.scene import load_scene
     from crushbed.sim import checkpoint as ckpt
     from crushbed.sim.simulation import Simulation
 

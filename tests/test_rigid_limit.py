@@ -31,9 +31,9 @@ import numpy as np
 import pytest
 from conftest import make_scene, material
 
-from crushbed.build.generate import box_walls
 from crushbed.engines import make_engine
 from crushbed.model import LoadStep, Platen
+from crushbed.scenes.generate import box_walls
 
 N, R, KN1 = 3, 1.0, 1e6
 C1 = 2.0 * (N + 1) / KN1  # the column's compliance at kn x1

@@ -28,11 +28,11 @@ import math
 import numpy as np
 import pytest
 
-from crushbed.build.generate import box_walls
-from crushbed.build.scene import load_scene
 from crushbed.engines import make_engine
 from crushbed.errors import SceneError
 from crushbed.model import Bed, Breakage, Cell, Damping, Material, Roller, Scene
+from crushbed.scenes.generate import box_walls
+from crushbed.scenes.scene import load_scene
 from crushbed.sim.simulation import Simulation
 
 KN = 1.5e9
@@ -285,7 +285,7 @@ def test_the_pieces_of_a_disc_pressed_on_a_roll_go_no_deeper_into_it(fines):
     a fragment or a fine overlaps the roll by no more (of its own radius) than its parent did
     (the relaxation's limit; the parent here touches nothing else). A disc pressed 10 % of
     its radius into a roll, whose strength it exceeds at once."""
-    from crushbed.build.builder import SceneBuilder
+    from crushbed.scenes.builder import SceneBuilder
 
     R, r, depth = 100.0, 10.0, 0.10
     scene = (SceneBuilder("pressed")

@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 from conftest import floor, make_scene, material
 
-from crushbed.build.scene import load_scene
 from crushbed.engines import make_engine
 from crushbed.errors import SceneError, SimulationError
 from crushbed.model import Breakage, Strength, Timestep
+from crushbed.scenes.scene import load_scene
 from crushbed.sim.history import read_csv
 from crushbed.sim.simulation import Simulation
 

@@ -8,10 +8,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from crushbed.build.generate import STANDARD_REGION, STANDARD_SIZES, place_discs
-from crushbed.build.scene import load_scene, parse_scene, read_bed_csv, write_bed_csv
 from crushbed.errors import SceneError
 from crushbed.model import Bed
+from crushbed.scenes.generate import STANDARD_REGION, STANDARD_SIZES, place_discs
+from crushbed.scenes.scene import load_scene, parse_scene, read_bed_csv, write_bed_csv
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -12,8 +12,6 @@ from pathlib import Path
 import pytest
 
 from crushbed import model
-from crushbed.build import scene as scene_mod
-from crushbed.build.scene import load_scene
 from crushbed.errors import SceneError
 from crushbed.model import (
     NON_NEGATIVE,
@@ -29,6 +27,8 @@ from crushbed.model import (
     Timestep,
     Wall,
 )
+from crushbed.scenes import scene as scene_mod
+from crushbed.scenes.scene import load_scene
 
 DOC = Path(__file__).resolve().parents[1] / "docs" / "scene-format.md"
 

@@ -11,9 +11,9 @@ import pytest
 from conftest import make_scene, material
 
 from crushbed.analysis import stability as st
-from crushbed.build.generate import box_walls
 from crushbed.cli import stability as stability_cli
 from crushbed.errors import SceneError, SimulationError
+from crushbed.scenes.generate import box_walls
 from crushbed.sim.simulation import Simulation
 
 SPEC = st.BedSpec()

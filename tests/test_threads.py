@@ -20,9 +20,9 @@ import numpy as np
 import pytest
 from test_stability import _fired_disc
 
-from crushbed.build.scene import load_scene
 from crushbed.engines import KERNEL_THREADS_CAP
 from crushbed.errors import SceneError, SimulationError
+from crushbed.scenes.scene import load_scene
 from crushbed.sim.simulation import Simulation
 
 pytestmark = pytest.mark.skipif(

@@ -9,10 +9,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from crushbed.build.scene import load_scene
 from crushbed.errors import SimulationError
 from crushbed.physics.contacts import Contacts
 from crushbed.physics.stress import love_weber, plane_sweep
+from crushbed.scenes.scene import load_scene
 from crushbed.sim.operations import Check
 from crushbed.sim.simulation import Simulation
 from crushbed.sim.triggers import At

@@ -39,9 +39,9 @@ from pathlib import Path
 
 import numpy as np
 
-from crushbed.build.scene import load_scene
 from crushbed.engines import ENGINES
 from crushbed.errors import SimulationError
+from crushbed.scenes.scene import load_scene
 from crushbed.sim.simulation import Simulation
 from crushbed.sim.triggers import Cycles
 from crushbed.sim.writers import Snapshots

@@ -17,7 +17,7 @@ backend) the animation is also shown in a window, unless --no-window is given.
 
 From Python:
 
-    from crushbed.build.scene import load_scene
+    from crushbed.scenes.scene import load_scene
     from crushbed.analysis.demo import make_demo
     info = make_demo(load_scene("standard", {"scene.cycles": 400}), "demo.gif", frames=10)
 """
@@ -284,7 +284,7 @@ def demo_scene(scene: str | Path = "standard", seed: int = 0, cycles: int | None
     """The scene `crushbed demo` animates: `scene` ('standard' or a .toml file) with its bed
     seed, cycles and engine replaced where given, and `friction` for every material. The
     scene's platen.mode "auto" gives pymunk the spring platen, as in the studies."""
-    from crushbed.build.scene import load_scene
+    from crushbed.scenes.scene import load_scene
 
     overrides: dict = {"scene.seed": seed}
     if cycles is not None:

@@ -16,8 +16,8 @@ For each engine, a grid over
 Each cell runs one small bed (`BedSpec`: 20 large and 30 small discs) through the ordinary run
 loop (`crushbed.sim.simulation.Simulation`), so the detectors are the ones every run uses
 (crushbed.sim.checks and the engines' own checks). The scenes are built with
-`crushbed.build.builder.SceneBuilder`: the bed is placed at random (`bed_from_sizes`, i.e.
-`crushbed.build.generate.place_discs`) in a box (`box`) and consolidated
+`crushbed.scenes.builder.SceneBuilder`: the bed is placed at random (`bed_from_sizes`, i.e.
+`crushbed.scenes.generate.place_discs`) in a box (`box`) and consolidated
 once per mass ratio on the ball engine at half the FRAC rule (`consolidated_bed`: the top wall
 driven in until a loaded load path spans the bed, then backed off until it carries nothing), so
 that every cell of both engines starts from the same jammed bed at rest. In the cell the top
@@ -60,11 +60,11 @@ from pathlib import Path
 
 import numpy as np
 
-from crushbed.build.builder import SceneBuilder
 from crushbed.engines import ENGINES
 from crushbed.errors import SceneError, SimulationError
 from crushbed.model import LoadStep, Scene, disc_masses
 from crushbed.physics.timestep import critical_step, frac_step, stuck_spin_step
+from crushbed.scenes.builder import SceneBuilder
 from crushbed.sim.checks import KINDS
 from crushbed.sim.operations import Writer
 from crushbed.sim.triggers import Cycles
@@ -901,7 +901,7 @@ def jammed_standard(friction: float = 1.0, seed: int = 0, cycles: int = 19500,
     """The standard scene without breakage at `friction` (discs and walls), run `cycles` at
     FRAC 0.2 (jammed from about 18.4K), with scene `overrides` (e.g. {"bed.sizes":
     [[10.0, 170]]}, a bed of one size): (scene, the engine's state) for `stuck_bed_growth`."""
-    from crushbed.build.scene import load_scene
+    from crushbed.scenes.scene import load_scene
     from crushbed.sim.simulation import Simulation
 
     scene = load_scene("standard", {"breakage.enabled": False, "scene.seed": seed,

@@ -43,7 +43,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _main(argv: Sequence[str] | None) -> int:
-    from crushbed.build.scene import load_scene, write_bed_csv
+    from crushbed.scenes.scene import load_scene, write_bed_csv
 
     args = parser().parse_args(argv)
     if args.dense is not None:
@@ -60,10 +60,10 @@ def _main(argv: Sequence[str] | None) -> int:
 def _dense(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from crushbed.build.dense import pack_box
-    from crushbed.build.scene import load_scene_config, material_index, write_bed_csv
     from crushbed.errors import SceneError
     from crushbed.model import Bed
+    from crushbed.scenes.dense import pack_box
+    from crushbed.scenes.scene import load_scene_config, material_index, write_bed_csv
 
     cfg = load_scene_config(args.scene, {"scene.seed": args.seed})
     box, bed = cfg["box"], cfg["bed"]
@@ -105,8 +105,8 @@ def _cycles(cfg: dict, packing, material: int) -> tuple[int | None, str]:
     speed."""
     import numpy as np
 
-    from crushbed.build.checks import cycle_length
     from crushbed.model import Material, Timestep, disc_masses
+    from crushbed.scenes.checks import cycle_length
 
     sc, box, sizes = cfg["scene"], cfg["box"], cfg["bed"]["sizes"]
     steps = [s for s in cfg["loading"] if s["wall"] == "top"]

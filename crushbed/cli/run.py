@@ -67,7 +67,7 @@ def _main(argv: Sequence[str] | None) -> int:
 
 def build_scene(args: argparse.Namespace):
     """The scene a `crushbed run` command line asks for."""
-    from crushbed.build.scene import load_scene
+    from crushbed.scenes.scene import load_scene
 
     overrides = common.parse_overrides(args.set)
     if args.seed is not None:

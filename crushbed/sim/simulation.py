@@ -17,8 +17,6 @@ from pathlib import Path
 
 import numpy as np
 
-from crushbed.build.checks import scene_warnings
-from crushbed.build.scene import scene_data
 from crushbed.engines import (
     PORTABLE,
     ROLLER_PORTABLE,
@@ -29,6 +27,8 @@ from crushbed.engines import (
 )
 from crushbed.errors import Interrupted, SceneError, SimulationError
 from crushbed.model import Scene
+from crushbed.scenes.checks import scene_warnings
+from crushbed.scenes.scene import scene_data
 from crushbed.sim import checkpoint as ckpt
 from crushbed.sim import run_folder
 from crushbed.sim.checks import EnergyCheck, EscapeCheck, WallForceCheck
@@ -349,7 +349,7 @@ class Simulation:
             "n_broken": self.records.n_broken,
             "warnings": [*self.scene_warnings, *self.run_warnings()],
             # the whole scene, as a scene file's keys: parse_scene(run.json's "scene") runs it
-            # again (crushbed.build.scene.scene_data); the bed's counts by radius beside it
+            # again (crushbed.scenes.scene.scene_data); the bed's counts by radius beside it
             "scene": scene_data(self.scene),
             "bed": scene_summary(self.scene)["bed"],
             **({"loading_choice": self.loading_choice} if self.loading_choice else {}),

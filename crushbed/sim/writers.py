@@ -277,7 +277,7 @@ class FinalBed(Writer):
 def write_bed(path: str | Path, state: State, materials: list[str]) -> Path:
     """The bed of `state` as CSV: x,y,r, material (name), vx,vy,w when moving, then generation
     (0 = original disc), disc_id and strength."""
-    from crushbed.build.scene import write_bed_csv
+    from crushbed.scenes.scene import write_bed_csv
 
     d, rec = state.discs, state.records
     path = Path(path)

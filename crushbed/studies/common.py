@@ -25,10 +25,10 @@ from pathlib import Path
 
 import numpy as np
 
-from crushbed.build.scene import load_scene
 from crushbed.engines import ENGINES
 from crushbed.errors import SimulationError
 from crushbed.model import Scene
+from crushbed.scenes.scene import load_scene
 from crushbed.sim.operations import Writer
 from crushbed.sim.simulation import Simulation
 from crushbed.sim.triggers import Cycles

@@ -80,7 +80,7 @@ PERIODIC_CYCLES = 31_000
 def periodic_figure(out: Path, smoke: bool = False) -> Path:
     """Fig. 7.1 from a run of the packaged periodic scene (seed 0)."""
     from crushbed import plot
-    from crushbed.build.scene import load_scene
+    from crushbed.scenes.scene import load_scene
     from crushbed.sim.simulation import Simulation
 
     cycles = 600 if smoke else PERIODIC_CYCLES

@@ -13,7 +13,7 @@ Two of the thesis's illustrations, built as scenes that both engines run and tha
   rigid-body model it is compared with.
 
 The scenes themselves (`three_discs_scene`, `watermelon_seed_scene` and their constants MU_CRIT,
-SEED, THREE_DISCS_TOP, SEED_TOP) are built in crushbed.build.microscenes with the public scene
+SEED, THREE_DISCS_TOP, SEED_TOP) are built in crushbed.scenes.microscenes with the public scene
 builder; they are imported from there and re-exported here.
 
 `figure_5_7` and `figure_5_16` run these scenes (or take runs already made) and draw the
@@ -36,7 +36,11 @@ import numpy as np
 from matplotlib.collections import EllipseCollection, LineCollection
 
 from crushbed import plot
-from crushbed.build.microscenes import (
+from crushbed.engines import Engine, make_engine
+from crushbed.model import Scene
+from crushbed.physics.contacts import Contacts
+from crushbed.plot import MAX_WIDTH, MIN_WIDTH, network_segments
+from crushbed.scenes.microscenes import (
     MU_CRIT,
     S3,
     SEED,
@@ -45,10 +49,6 @@ from crushbed.build.microscenes import (
     three_discs_scene,
     watermelon_seed_scene,
 )
-from crushbed.engines import Engine, make_engine
-from crushbed.model import Scene
-from crushbed.physics.contacts import Contacts
-from crushbed.plot import MAX_WIDTH, MIN_WIDTH, network_segments
 
 __all__ = [
     "MU_CRIT",

@@ -266,8 +266,8 @@ def body_forces(lo, hi, law, d, springs, walls, rollers, bw, f, s):
     the rollers (rollers None: none), body by body: the law on each, its springs (springs:
     the step's old shear springs, and the buffers of its new shear and normal ones) into the
     buffers, what the sums over contacts need into bw.out, and its force, moment and dashpots
-    added to the disc's, as one sweep over the bodies after the pairs would add them. A disc behind a wall (an escape) stops its own sweep there
-    (state 2); the loop stops the step."""
+    added to the disc's, as one sweep over the bodies after the pairs would add them. A disc
+    behind a wall (an escape) stops its own sweep there (state 2); the loop stops the step."""
     x, v, w, r, mass, params = d.x, d.v, d.w, d.r, d.mass, d.params
     old, new_fs, new_fn = springs
     nw = walls.point.shape[0]

@@ -1,6 +1,6 @@
 """Scenes in code: a fluent builder of `model.Scene`, checked as scene files are (SPEC 1, 8).
 
-A scene file (build.scene.load_scene) is one way to say what to simulate; `SceneBuilder` is the
+A scene file (scenes.scene.load_scene) is one way to say what to simulate; `SceneBuilder` is the
 other, for a script. Each method sets one part of the scene and returns the builder; `build()`
 checks the whole and returns the `Scene`. Each table of a scene file has its method, taking
 its keys as keyword arguments (docs/scene-format.md): [materials.<name>] `material`, [box]
@@ -10,8 +10,8 @@ its keys as keyword arguments (docs/scene-format.md): [materials.<name>] `materi
 The standard scene of the thesis (Appendix C), with the shear criterion and a spring platen
 instead:
 
-    from crushbed.build.builder import SceneBuilder
-    from crushbed.build.generate import STANDARD_REGION, STANDARD_SIZES
+    from crushbed.scenes.builder import SceneBuilder
+    from crushbed.scenes.generate import STANDARD_REGION, STANDARD_SIZES
     from crushbed.sim.simulation import Simulation
 
     scene = (
@@ -37,11 +37,11 @@ Rules:
   * Materials are referred to by name (or by index, in the order added); discs and walls
     given no material take the first one. Walls are named; a loading step names its wall.
   * The keys of [[roller]], [[inlet]], [[outlet]] and [cell] are checked by the scene
-    loader's own schema (build.scene.check_table): the same types, ranges and choices, and the
+    loader's own schema (scenes.scene.check_table): the same types, ranges and choices, and the
     same one-line error naming the key ("scene 'rolls': roller 'left': key 'radius': must be
     positive, got -1.0").
   * `build()` checks what a scene file's build checks, with the same functions
-    (build.scene.material_index; build.checks.check_bed_in_walls, check_overlaps,
+    (scenes.scene.material_index; scenes.checks.check_bed_in_walls, check_overlaps,
     check_overlaps_across, check_scales; the model's checks of rollers, feeds and cells):
     every material name exists, every disc lies inside the walls (inside each box, in front
     of its nearest wall, overlapping no wall), the discs of an explicit bed (arrays, CSV or
@@ -66,10 +66,6 @@ from typing import Any
 
 import numpy as np
 
-from crushbed.build import checks
-from crushbed.build.dense import pack_box
-from crushbed.build.generate import box_walls, place_discs
-from crushbed.build.scene import check_table, material_index, read_bed_csv
 from crushbed.errors import SceneError
 from crushbed.model import (
     Bed,
@@ -89,6 +85,10 @@ from crushbed.model import (
 )
 from crushbed.physics import failure
 from crushbed.physics.contact_laws import law_named
+from crushbed.scenes import checks
+from crushbed.scenes.dense import pack_box
+from crushbed.scenes.generate import box_walls, place_discs
+from crushbed.scenes.scene import check_table, material_index, read_bed_csv
 
 __all__ = ["SceneBuilder"]
 
@@ -165,7 +165,7 @@ class SceneBuilder:
     def _table(self, table: str, what: str, skip: Sequence[str] = (),
                **given: Any) -> dict[str, Any]:
         """The keys of a scene file's `table` checked by the scene loader's schema
-        (build.scene.check_table): the same types, ranges, choices and defaults as a file's."""
+        (scenes.scene.check_table): the same types, ranges, choices and defaults as a file's."""
         return check_table(table, _given(**given), f"scene {self.name!r}: {what}", skip=skip)
 
     def _vec2(self, value: Any, what: str) -> tuple[float, float]:
@@ -260,7 +260,7 @@ class SceneBuilder:
     def box(self, x0: float, x1: float, y0: float, y1: float, *,
             material: MaterialRef = None) -> SceneBuilder:
         """Add the four walls of the box [x0, x1] x [y0, y1] as the standard scene's
-        (build.generate.box_walls): "bottom", "right", "top" and "left", each with the bed on
+        (scenes.generate.box_walls): "bottom", "right", "top" and "left", each with the bed on
         its left."""
         try:
             walls = box_walls(x0, x1, y0, y1, 0)
@@ -363,8 +363,8 @@ class SceneBuilder:
                        material: MaterialRef = None,
                        max_attempts: int | None = None) -> SceneBuilder:
         """The bed placed at random without overlap in `region` (x_min, x_max, y_min, y_max),
-        largest discs first (BALL's AUTO, build.generate.place_discs), from the scene's seed:
-        `sizes` are (radius, count) pairs, e.g. build.generate.STANDARD_SIZES."""
+        largest discs first (BALL's AUTO, scenes.generate.place_discs), from the scene's seed:
+        `sizes` are (radius, count) pairs, e.g. scenes.generate.STANDARD_SIZES."""
         seed = self._settings.get("seed", _default(Scene, "seed"))
         try:
             x, r = place_discs(sizes, region, seed, **_given(max_attempts=max_attempts))
@@ -377,7 +377,7 @@ class SceneBuilder:
     def dense(self, fraction: float, sizes: Sequence[tuple[float, int]], *,
               discs: int | None = None, material: MaterialRef = None) -> SceneBuilder:
         """The bed packed dense, as `crushbed bed --dense FRACTION [--discs N]` packs it
-        (build.dense.pack_box; docs/dense-beds.md): the discs of `sizes` ((radius, count)
+        (scenes.dense.pack_box; docs/dense-beds.md): the discs of `sizes` ((radius, count)
         pairs; or `discs` of them in those proportions, the box widened with the square root
         of their area) packed at random, from the scene's seed, into the box added by `box()`,
         whose floor and sides stay and whose top wall comes down to where the discs cover
@@ -400,7 +400,7 @@ class SceneBuilder:
         return self
 
     def bed_from_csv(self, path: str | Path, *, material: MaterialRef = None) -> SceneBuilder:
-        """The bed read from a CSV (build.scene.read_bed_csv: header x,y,r; optional columns
+        """The bed read from a CSV (scenes.scene.read_bed_csv: header x,y,r; optional columns
         material (a name), vx, vy, w). `material` is the discs' whose row names none. The file
         is read by `build()`, when all the materials are known."""
         return self._set_bed("bed_from_csv", Path(path), material)
@@ -560,7 +560,7 @@ class SceneBuilder:
             check_geometry: check that every disc lies inside the walls and that the discs
                 of an explicit bed do not overlap (by more than 1 % of the smaller radius).
                 False skips both, for a scene that starts pressed on purpose.
-            check_scales: check masses, the step and speeds (build.checks.check_scales).
+            check_scales: check masses, the step and speeds (scenes.checks.check_scales).
                 False skips it, for a test of what the engines' own detectors catch (a disc
                 fired faster than the step can resolve).
 

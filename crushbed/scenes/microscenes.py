@@ -1,5 +1,5 @@
 """The micro-scenes' scenes: a few discs whose behaviour is known in closed form (thesis 5.3,
-5.7), built with `crushbed.build.builder.SceneBuilder`.
+5.7), built with `crushbed.scenes.builder.SceneBuilder`.
 
 * `three_discs_scene` (thesis 5.3, Fig. 5.7): two discs on the floor, a third in the notch on
   top, a spring platen resting on it; it stands under load only with friction above MU_CRIT.
@@ -18,8 +18,8 @@ from __future__ import annotations
 import math
 from types import MappingProxyType
 
-from crushbed.build.builder import SceneBuilder
 from crushbed.model import Scene
+from crushbed.scenes.builder import SceneBuilder
 
 __all__ = [
     "MU_CRIT",

@@ -1,6 +1,6 @@
 """Checks of a built scene that no single key can express: where the discs are against the
 walls, whether discs overlap, and whether the scene's scales make a run that means anything
-(SPEC 1, 3.2). `build.scene` and `build.builder` run the same functions, so a scene file and a
+(SPEC 1, 3.2). `scenes.scene` and `scenes.builder` run the same functions, so a scene file and a
 script get the same errors. Each problem is a `SceneError` naming the disc, the wall or the key;
 `scene_warnings` lists what is doubtful but may be meant (an open box).
 """

@@ -30,13 +30,6 @@ from typing import Any
 
 import numpy as np
 
-from crushbed.build.checks import (
-    check_bed_in_walls,
-    check_overlaps,
-    check_overlaps_across,
-    check_scales,
-)
-from crushbed.build.generate import box_walls, place_discs
 from crushbed.engines import ENGINES
 from crushbed.errors import SceneError
 from crushbed.model import (
@@ -58,6 +51,13 @@ from crushbed.model import (
 )
 from crushbed.physics.contact_laws import LAWS
 from crushbed.physics.failure import CRITERIA
+from crushbed.scenes.checks import (
+    check_bed_in_walls,
+    check_overlaps,
+    check_overlaps_across,
+    check_scales,
+)
+from crushbed.scenes.generate import box_walls, place_discs
 
 _EXPECTED = {
     "int": "an integer",

@@ -41,7 +41,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from crushbed.build.generate import (
+from crushbed.errors import SceneError
+from crushbed.scenes.generate import (
     BYTES_PER_DISC,
     HEXAGONAL_PACKING,
     _check_region,
@@ -49,7 +50,6 @@ from crushbed.build.generate import (
     _memory,
     scaled_sizes,  # the general form of generate.scaled_standard_sizes; in __all__ here too
 )
-from crushbed.errors import SceneError
 
 __all__ = ["OVERLAP_TOL", "DensePacking", "dense_region", "pack_box", "pack_discs",
            "scaled_sizes"]
