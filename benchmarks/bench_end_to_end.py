@@ -161,7 +161,7 @@ def write_lammps_input(folder: str) -> dict:
     from crushbed.engines import make_engine
     from crushbed.engines.lammps import LammpsEngine
     from crushbed.model import disc_masses
-    from crushbed.physics.linear_law import restitution
+    from crushbed.physics.contact_laws import law_named
     from crushbed.scenes.scene import load_scene
 
     scene = load_scene("standard", {"breakage.enabled": False})
@@ -170,16 +170,17 @@ def write_lammps_input(folder: str) -> dict:
     if len(scene.materials) != 2 or len(set(bed.material.tolist())) != 1:
         raise SystemExit("bench_end_to_end: the standard scene is expected to have one disc "
                          "material and one wall material")
-    # the arguments crushbed's LAMMPS engine gives LAMMPS (LammpsEngine._law needs only these)
+    # the arguments crushbed's LAMMPS engine gives LAMMPS (LammpsEngine._pair_coeff needs only
+    # these)
     eng = SimpleNamespace(_materials=scene.materials, _zeta=scene.damping.contact,
-                          _e=restitution(scene.damping.contact))
+                          _law=law_named(scene.contact_law))
     disc_mat = int(bed.material[0])
     walls = {w.name: w for w in scene.walls}
     wall_mats = {w.material for w in scene.walls}
     if set(walls) != {"bottom", "right", "top", "left"} or len(wall_mats) != 1:
         raise SystemExit("bench_end_to_end: expected the box's four walls of one material")
-    pair_law = LammpsEngine._law(eng, disc_mat, disc_mat)
-    wall_law = LammpsEngine._law(eng, disc_mat, wall_mats.pop())
+    pair_law = LammpsEngine._pair_coeff(eng, disc_mat, disc_mat)
+    wall_law = LammpsEngine._pair_coeff(eng, disc_mat, wall_mats.pop())
     steps = [s for s in scene.loading if s.wall == "top"]
     if len(steps) != 1 or steps[0].cycle != 0 or any(
             float(v) != 0.0 for w in scene.walls for v in w.velocity) or steps[0].spin:

@@ -29,7 +29,19 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 
-SCENE_CHILD = """
+OLD_NAMES = """
+import importlib, os, sys
+import crushbed
+# a checkout from before crushbed/build/ became crushbed/scenes/ (issue 24; test the folder:
+# an editable install of another checkout would lend its crushbed.scenes)
+if not os.path.isdir(os.path.join(os.path.dirname(crushbed.__file__), "scenes")):
+    import crushbed.build
+    sys.modules["crushbed.scenes"] = crushbed.build
+    for m in ("scene", "generate", "dense", "builder", "checks"):
+        sys.modules["crushbed.scenes." + m] = importlib.import_module("crushbed.build." + m)
+"""
+
+SCENE_CHILD = OLD_NAMES + """
 import json, sys, time
 from crushbed.scenes.scene import load_scene
 from crushbed.sim.simulation import Simulation
@@ -50,7 +62,7 @@ sim.run()
 print(json.dumps({"loop": spent[0]}))
 """
 
-BED_CHILD = """
+BED_CHILD = OLD_NAMES + """
 import json, statistics, sys, time
 from pathlib import Path
 sys.path.insert(0, sys.argv[3])
