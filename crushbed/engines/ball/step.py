@@ -6,7 +6,11 @@ the same bits (tests/test_threads.py).
 Each part of a step runs over chunks of pairs or discs whose items write only their own rows
 (forces.py, motion.py): on one thread the chunks run in turn, on many at once, and what sums
 over contacts or discs is then added serially in a fixed order (forces.contact_sums,
-motion.budget). The box, the periodic cell and the rollers are data the loop reads, and
+motion.budget). Where a part has two forms, the global THREADED picks one: on threads each
+pair's results are kept in a row and each disc gathers its own; on one thread each pair's
+force is added to its two discs as it is found and each disc moves as its velocity is found,
+in the same order, so both give the same bits without one thread paying for the rows
+(forces.pair_contacts). The box, the periodic cell and the rollers are data the loop reads, and
 `cell` and `rollers` are None in a scene without them: numba then compiles that scene's loop
 without their lines (it prunes a branch on an argument that is None), so a box compiles only
 what it runs, and the cell's and the rollers' loops on their first use.
