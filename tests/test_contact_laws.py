@@ -25,11 +25,12 @@ KN = 1.0e9
 
 
 @njit(cache=True)
-def _contact(law, pa, pb, d, vn, vt, mstar, fs_old, h):
+def _contact(law, pa, pb, d, reff, vn, vt, mstar, fs_old, fn_old, h):
     n = d.shape[0]
     out = np.empty((7, n))
     for q in range(n):
-        res = kernel_law.contact(law, pa, q, pb, q, d[q], vn[q], vt[q], mstar[q], fs_old[q], h)
+        res = kernel_law.contact(law, pa, q, pb, q, d[q], reff[q], vn[q], vt[q], mstar[q],
+                                 fs_old[q], fn_old[q], h)
         for c in range(7):
             out[c, q] = res[c]
     return out
@@ -45,8 +46,9 @@ def test_the_compiled_linear_law_is_its_numpy_reference_to_the_bit():
     d, vn, vt = rng.uniform(0, 1e-2, n), rng.normal(0, 1, n), rng.normal(0, 1, n)
     mstar, fs_old = rng.uniform(1e3, 1e6, n), rng.normal(0, 1e7, n)
     law = linear_law.LINEAR.make_settings(dataclasses.make_dataclass("D", ["contact"])(0.3))
-    got = _contact(law, pa, pb, d, vn, vt, mstar, fs_old, 8e-3)
-    want = linear_law.force(pa, pb, d, vn, vt, mstar, fs_old, 8e-3, 0.3)
+    reff, fn_old = rng.uniform(1.0, 10.0, n), rng.uniform(0, 1e7, n)
+    got = _contact(law, pa, pb, d, reff, vn, vt, mstar, fs_old, fn_old, 8e-3)
+    want = linear_law.force(law, pa, pb, d, reff, vn, vt, mstar, fs_old, fn_old, 8e-3)
     assert np.any(want[5] == 0.0) and np.any(want[6] > 0), "slipping and sticking both tried"
     for c, name in enumerate(("fn", "fs", "fn_t", "fs_t", "c_n", "c_s", "slip")):
         np.testing.assert_array_equal(got[c], want[c], err_msg=name)
@@ -64,17 +66,17 @@ class Toy(NamedTuple):
 
 class ToyKernel:
     @staticmethod
-    def contact(law, pa, a, pb, b, d, vn, vt, mstar, fs_old, h):
+    def contact(law, pa, a, pb, b, d, reff, vn, vt, mstar, fs_old, fn_old, h):
         k = STIFF * pa[a, 0] * pb[b, 0] / (pa[a, 0] + pb[b, 0])
         fn = k * d
         return fn, 0.0, fn, 0.0, 0.0, 0.0, 0.0
 
     @staticmethod
-    def stored(law, pa, a, pb, b, fn, fs, d, vt, h):
+    def stored(law, pa, a, pb, b, fn, fs, d, reff, vt, h):
         return 0.5 * fn * d
 
     @staticmethod
-    def normal_stiffness(law, pa, a, pb, b, d):
+    def normal_stiffness(law, pa, a, pb, b, d, reff):
         return STIFF * pa[a, 0] * pb[b, 0] / (pa[a, 0] + pb[b, 0])
 
 
@@ -82,7 +84,7 @@ def _series(pa, pb):
     return STIFF * linear_law.series(np.asarray(pa)[..., 0], np.asarray(pb)[..., 0])
 
 
-def _toy_force(pa, pb, d, vn, vt, mstar, fs_old, h, zeta):
+def _toy_force(law, pa, pb, d, reff, vn, vt, mstar, fs_old, fn_old, h):
     fn = _series(pa, pb) * d
     zero = np.zeros_like(fn)
     return fn, zero, fn, zero, zero, zero, zero

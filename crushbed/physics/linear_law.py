@@ -46,12 +46,14 @@ class Kernel:
     of the contact's two bodies (a the disc, b the disc, wall or roller it touches)."""
 
     @staticmethod
-    def contact(law, pa, a, pb, b, d, vn, vt, mstar, fs_old, h):
+    def contact(law, pa, a, pb, b, d, reff, vn, vt, mstar, fs_old, fn_old, h):
         """-> (fn, fs, fn_total, fs_total, c_n, c_s, slip_loss): the springs' forces (stored,
         and what the contact records report), those plus the dashpots on the relative
         velocities vn, vt (what moves the bodies, before the implicit correction), the two
         dashpot coefficients (c_s = 0 while the contact slips) and what slip lost in the step.
-        """
+        reff is the contact's effective radius (geometry.effective_radius), fs_old and fn_old
+        its springs at the step before (0 for a new contact); this law needs neither reff nor
+        fn_old."""
         k_n = pa[a, KN] * pb[b, KN] / (pa[a, KN] + pb[b, KN])
         k_s = pa[a, KS] * pb[b, KS] / (pa[a, KS] + pb[b, KS])
         fn = k_n * d
@@ -69,14 +71,14 @@ class Kernel:
         return fn, fs, fn - c_n * vn, fs + c_s * vt, c_n, c_s, loss
 
     @staticmethod
-    def stored(law, pa, a, pb, b, fn, fs, d, vt, h):
+    def stored(law, pa, a, pb, b, fn, fs, d, reff, vt, h):
         """The energy in the springs of a contact of forces fn, fs at overlap d and shear
         velocity vt now (the shear spring's share as its steps telescope)."""
         k_s = pa[a, KS] * pb[b, KS] / (pa[a, KS] + pb[b, KS])
         return 0.5 * fn * d + fs * (fs + k_s * vt * h) / (2.0 * k_s)
 
     @staticmethod
-    def normal_stiffness(law, pa, a, pb, b, d):
+    def normal_stiffness(law, pa, a, pb, b, d, reff):
         """d fn / d d: the series stiffness."""
         return pa[a, KN] * pb[b, KN] / (pa[a, KN] + pb[b, KN])
 
@@ -86,8 +88,9 @@ def series(ka, kb):
     return ka * kb / (ka + kb)
 
 
-def force(pa, pb, d, vn, vt, mstar, fs_old, h, zeta):
+def force(law, pa, pb, d, reff, vn, vt, mstar, fs_old, fn_old, h):
     """Kernel.contact on arrays: pa, pb (..., 4) rows, the rest arrays of the contacts."""
+    zeta = law.zeta
     pa, pb = np.asarray(pa, float), np.asarray(pb, float)
     k_n, k_s = series(pa[..., KN], pb[..., KN]), series(pa[..., KS], pb[..., KS])
     fn = k_n * d

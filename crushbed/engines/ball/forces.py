@@ -90,8 +90,8 @@ def pair_contacts(lo, hi, law, d, pairs, pw, cell, s, f, energy, sums):
         ny = dy / dist
         vn, vt = geo.pair_motion(d.v, d.w, r, i, j, cell, dx, dy, nx, ny)
         fn, fs, fn_t, fs_t, c_n, c_s, loss = laws.contact(
-            law, d.params, i, d.params, j, overlap, vn, vt, mass[i] * mass[j] / (mass[i] + mass[j]),
-            pairs.pfs[p], s.h)
+            law, d.params, i, d.params, j, overlap, geo.effective_radius(r[i], r[j]), vn, vt,
+            mass[i] * mass[j] / (mass[i] + mass[j]), pairs.pfs[p], pairs.pfn[p], s.h)
         pairs.pfs[p] = fs
         pairs.pfn[p] = fn
         pw.touch[p] = 1
@@ -123,7 +123,8 @@ def pair_contacts(lo, hi, law, d, pairs, pw, cell, s, f, energy, sums):
             # the strain's part E d h of the relative motion, against the springs (at the
             # mean of the rates of the half steps before and after: ck.EXX_BEFORE)
             terms = (ex * dx, ey * dy, 0.5 * (ex * dy + ey * dx),
-                     laws.normal_stiffness(law, d.params, i, d.params, j, overlap)
+                     laws.normal_stiffness(law, d.params, i, d.params, j, overlap,
+                                           geo.effective_radius(r[i], r[j]))
                      * nx * nx * dx * dx,
                      0.5 * s.h * (sx * (cell[ck.EXX] + cell[ck.EXX_BEFORE]) * dx
                                   + sy * (cell[ck.EYY] + cell[ck.EYY_BEFORE]) * dy))
@@ -264,12 +265,12 @@ def gather_pairs(lo, hi, d, pairs, pw, f, s):
 def body_forces(lo, hi, law, d, springs, walls, rollers, bw, f, s):
     """For discs lo..hi - 1, after their pairs: each disc's contacts with the walls and then
     the rollers (rollers None: none), body by body: the law on each, its springs (springs:
-    the step's old shear springs, and the buffers of its new shear and normal ones) into the
+    the step's old shear and normal springs, and the buffers of its new ones) into the
     buffers, what the sums over contacts need into bw.out, and its force, moment and dashpots
     added to the disc's, as one sweep over the bodies after the pairs would add them. A disc
     behind a wall (an escape) stops its own sweep there (state 2); the loop stops the step."""
     x, v, w, r, mass, params = d.x, d.v, d.w, d.r, d.mass, d.params
-    old, new_fs, new_fn = springs
+    old, old_fn, new_fs, new_fn = springs
     nw = walls.point.shape[0]
     nb = bw.state.shape[1]
     h = s.h
@@ -284,6 +285,7 @@ def body_forces(lo, hi, law, d, springs, walls, rollers, bw, f, s):
                 bparams = walls.params
                 row = k
                 mstar = mass[i]
+                reff = r[i]
             else:
                 if rollers is None:
                     break
@@ -291,6 +293,7 @@ def body_forces(lo, hi, law, d, springs, walls, rollers, bw, f, s):
                 row = k - nw
                 state, shape = _rim_shape(x, v, w, r, i, rol, row)
                 bparams = rollers.params
+                reff = geo.effective_radius(r[i], rol[row, rk.R])
                 big = rol[row, rk.MASS]
                 mstar = mass[i] if rol[row, rk.FREE_MOVE] == 0.0 else \
                     mass[i] * big / (mass[i] + big)
@@ -304,7 +307,8 @@ def body_forces(lo, hi, law, d, springs, walls, rollers, bw, f, s):
                 break  # the loop stops the step
             overlap, nx, ny, vn, vt, px, py, qx, qy = shape
             fn, fs, fn_t, fs_t, c_n, c_s, loss = laws.contact(
-                law, params, i, bparams, row, overlap, vn, vt, mstar, old[i, k], h)
+                law, params, i, bparams, row, overlap, reff, vn, vt, mstar, old[i, k],
+                old_fn[i, k], h)
             new_fs[i, k] = fs
             new_fn[i, k] = fn
             sx = -fn * nx + fs * -ny

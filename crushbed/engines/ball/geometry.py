@@ -34,6 +34,13 @@ def branch(x, i, j, cell):
 
 
 @jit.helper
+def effective_radius(ra, rb):
+    """r_a r_b / (r_a + r_b): the radius of the contact of two discs (or a disc and a roller's
+    rim) a contact law's Hertz-type formulas take; a flat wall's is the disc's own."""
+    return ra * rb / (ra + rb)
+
+
+@jit.helper
 def pair_motion(v, w, r, i, j, cell, dx, dy, nx, ny):
     """-> (vn, vt) of disc j against disc i along the normal (nx, ny), branch (dx, dy)."""
     rvx = v[j, 0] - v[i, 0]

@@ -42,15 +42,22 @@ def sorted_with_history(pi, pj, m, n, old_i, old_j, old_fs, old_n):
     for k in range(m):
         out_i[k] = pi[srt[k]]
         out_j[k] = pj[srt[k]]
-    out_fs = np.zeros(m)
+    return out_i, out_j, carried(out_i, out_j, n, old_i, old_j, old_fs, old_n)
+
+
+@njit(cache=True)
+def carried(pi, pj, n, old_i, old_j, old_v, old_n):
+    """Per pair of the sorted list (pi, pj), its value in the old sorted list's old_v (its
+    first old_n pairs), 0 for a pair that is new: a merge of the two lists."""
+    out = np.zeros(pi.shape[0])
     a = 0
-    for b in range(m):
-        kb = out_i[b] * n + out_j[b]
+    for b in range(pi.shape[0]):
+        kb = pi[b] * n + pj[b]
         while a < old_n and old_i[a] * n + old_j[a] < kb:
             a += 1
         if a < old_n and old_i[a] * n + old_j[a] == kb:
-            out_fs[b] = old_fs[a]
-    return out_i, out_j, out_fs
+            out[b] = old_v[a]
+    return out
 
 
 @njit(cache=True)

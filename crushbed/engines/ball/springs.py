@@ -33,7 +33,8 @@ def stored(law, d, springs, walls, rollers, cell, h):
         if dist == 0.0:
             continue
         vn, vt = geo.pair_motion(d.v, d.w, r, i, j, cell, dx, dy, dx / dist, dy / dist)
-        total += laws.stored(law, d.params, i, d.params, j, fn, fs, r[i] + r[j] - dist, vt, h)
+        total += laws.stored(law, d.params, i, d.params, j, fn, fs, r[i] + r[j] - dist,
+                             geo.effective_radius(r[i], r[j]), vt, h)
     nw = walls.point.shape[0]
     for k in range(nw):
         ux = math.cos(walls.angle[k])
@@ -53,8 +54,8 @@ def stored(law, d, springs, walls, rollers, cell, h):
                 walls.vel[k, 0], walls.vel[k, 1], walls.spin[k], walls.point[k, 0],
                 walls.point[k, 1], qx, qy, d.v[i, 0], d.v[i, 1], d.w[i], r[i], ddx / dist,
                 ddy / dist)
-            total += laws.stored(law, d.params, i, walls.params, k, fn, fs, r[i] - dist, vt,
-                                 h)
+            total += laws.stored(law, d.params, i, walls.params, k, fn, fs, r[i] - dist, r[i],
+                                 vt, h)
     if rollers is None:
         return total
     rol = rollers.state
@@ -77,5 +78,5 @@ def stored(law, d, springs, walls, rollers, cell, h):
                                           rol[kr, rk.CX], rol[kr, rk.CY], qx, qy, d.v[i, 0],
                                           d.v[i, 1], d.w[i], r[i], nx, ny)
             total += laws.stored(law, d.params, i, rollers.params, kr, fn, fs,
-                                 rad + r[i] - dist, vt, h)
+                                 rad + r[i] - dist, geo.effective_radius(r[i], rad), vt, h)
     return total

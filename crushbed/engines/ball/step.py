@@ -132,7 +132,8 @@ def _stale(d, xref, cell, far2, reach, skin):
 
 @njit(cache=True)
 def _rebuild(d, contacts, cell, skin, xref):
-    """The Verlet list built anew, the shear history of the pairs that stay carried over."""
+    """The Verlet list built anew, the springs of the pairs that stay carried over (the normal
+    one too: a law may read it, contact_laws.ContactLaw.kernel)."""
     pi, pj, pfs = contacts.pi, contacts.pj, contacts.pfs
     if cell is not None:
         pi, pj, pfs = ck.build_pairs_cell(d.x, d.r, skin, cell, pi, pj, pfs, pi.shape[0])
@@ -141,7 +142,9 @@ def _rebuild(d, contacts, cell, skin, xref):
     else:
         pi, pj, pfs = pair_list.build_pairs(d.x, d.r, skin, pi, pj, pfs, pi.shape[0])
     pair_list.copy2(d.x, xref)
-    return Springs(pi, pj, pfs, np.zeros(pi.shape[0]), contacts.bfs, contacts.bfn)
+    pfn = pair_list.carried(pi, pj, d.x.shape[0], contacts.pi, contacts.pj, contacts.pfn,
+                            contacts.pi.shape[0])
+    return Springs(pi, pj, pfs, pfn, contacts.bfs, contacts.bfn)
 
 
 @jit.part
@@ -165,13 +168,13 @@ def _start_step(d, walls, bw, sums, report, last):
 
 @jit.helper
 def _buffers(contacts, bw, flip):
-    """-> (old fs, new fs, new fn): the disc-body springs a step reads and the buffer it
+    """-> (old fs, old fn, new fs, new fn): the disc-body springs a step reads and the buffer it
     writes: the caller's (contacts) and the kernel's (bw) in turn, `flip` when the step's old
     ones are in the kernel's. (A buffer swap by new records instead costs a step of the
     standard scene about 1.8 us of numba's reference counts, a third of it.)"""
     if flip:
-        return bw.bfs, contacts.bfs, contacts.bfn
-    return contacts.bfs, bw.bfs, bw.bfn
+        return bw.bfs, bw.bfn, contacts.bfs, contacts.bfn
+    return contacts.bfs, contacts.bfn, bw.bfs, bw.bfn
 
 
 @jit.part
@@ -187,8 +190,7 @@ def _escaped(contacts, bw, flip, disc, body):
     """The springs as a sweep over the bodies that stopped at disc `disc`'s contact with body
     `body` leaves them, in the step's old buffer: those of the contacts before it (body by
     body, disc by disc) new, the rest as they were."""
-    old_fs, new_fs, new_fn = _buffers(contacts, bw, flip)
-    old_fn = bw.bfn if flip else contacts.bfn
+    old_fs, old_fn, new_fs, new_fn = _buffers(contacts, bw, flip)
     n = old_fs.shape[0]
     for k in range(body + 1):
         for j in range(n if k < body else disc):
