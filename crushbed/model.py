@@ -158,6 +158,9 @@ class Material:
         friction: Coulomb coefficient; a pair uses the smaller of its two (SPEC 2).
         cohesion: shear strength at zero normal force, force.
         density: areal density, mass/length^2 (unused for walls).
+        young: Young's modulus E, force/length^2, of the hertz_mindlin contact law
+            (crushbed.physics.hertz_law; 0: not given, which that law refuses).
+        poisson: Poisson's ratio nu of the hertz_mindlin law.
     """
 
     name: str
@@ -166,6 +169,9 @@ class Material:
     friction: float = setting(range=NON_NEGATIVE_FINITE)
     cohesion: float = setting(0.0, range=NON_NEGATIVE_FINITE)
     density: float = setting(2000.0, range=POSITIVE_FINITE)
+    young: float = setting(0.0, range=NON_NEGATIVE_FINITE)
+    poisson: float = setting(0.25, range=Range(-1.0, 0.5, low_open=True, high_open=True,
+                                               finite=True))
 
     def __post_init__(self) -> None:
         check_name(self.name, "material")

@@ -100,7 +100,7 @@ TOY = contact_laws.ContactLaw(
     normal_energy=lambda pa, pb, d, r: 0.5 * _series(pa, pb) * d * d,
     normal_stiffness=lambda pa, pb, d, r: _series(pa, pb) * np.ones_like(d),
     contact_share=lambda pa, pb, d, r: linear_law.contact_share(pa, pb, d, r),
-    step_stiffness=lambda materials: STIFF * max(m.kn for m in materials),
+    step_stiffness=lambda materials, r: STIFF * max(m.kn for m in materials),
     restitution=lambda zeta: 1.0,
 )
 

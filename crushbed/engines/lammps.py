@@ -77,7 +77,7 @@ from crushbed.errors import SceneError, SimulationError
 from crushbed.model import Scene, disc_masses
 from crushbed.physics import contacts as contacts_mod
 from crushbed.physics.breakage import surviving_order
-from crushbed.physics.contact_laws import law_named
+from crushbed.physics.contact_laws import effective_radius, law_named
 from crushbed.physics.state_arrays import MAX_SUBSTEPS, StateArrays, check_discs, whole
 from crushbed.physics.timestep import (
     after_breakage,
@@ -270,8 +270,9 @@ class LammpsEngine(Capabilities):
         self._substeps = opts["substeps"]
         self._law = law_named(scene.contact_law)
         if self._law.lammps is None:
-            raise SceneError(f"scene.contact_law = {self._law.name!r}: LAMMPS has no such law "
-                             "(the law gives no pair_style granular mapping); run it on ball")
+            raise SceneError(f"scene.contact_law = {self._law.name!r}: the LAMMPS engine has "
+                             "no mapping of this law to pair_style granular (ContactLaw.lammps);"
+                             " run it on ball")
         self._e = self._law.restitution(self._zeta)
         bed = scene.bed
         walls = scene.walls
@@ -284,7 +285,7 @@ class LammpsEngine(Capabilities):
         ts = scene.timestep
         self._frac = ts.frac
         self._policy = ts.after_breakage
-        self._k_max = self._stiffest(bed.material)
+        self._k_max = self._stiffest(bed.material, bed.r)
         self._dt = float(ts.dt) if ts.dt is not None else frac_step(float(mass.min()),
                                                                      self._k_max, ts.frac)
         self._dt_pinned = ts.dt is not None
@@ -308,9 +309,13 @@ class LammpsEngine(Capabilities):
         self._mark_energy()
 
     # ----------------------------------------------------------------- building
-    def _stiffest(self, material) -> float:
-        mats = [self._materials[i] for i in set(np.asarray(material, np.int64).tolist())]
-        return float(max(max(m.kn, m.ks) for m in mats))
+    def _stiffest(self, material, r) -> float:
+        """The step rule's stiffness: the contact law's, of the discs' materials and the
+        lightest disc's radius."""
+        material = np.asarray(material, np.int64)
+        mats = [self._materials[i] for i in set(material.tolist())]
+        light = int(np.argmin(disc_masses(self._materials, r, material)))
+        return float(self._law.step_stiffness(mats, float(np.asarray(r)[light])))
 
     def stable_step(self, m_min: float | None = None) -> float:
         """The stable limit of one step for the smallest disc on one spring, with LAMMPS's
@@ -687,10 +692,11 @@ class LammpsEngine(Capabilities):
         ny = -sgn * p[:, 5] / p[:, 0]
         # LAMMPS's tangential force is on atom I of its row; on a it is sgn times that
         fs = sgn * (p[:, 2] * -ny + p[:, 3] * nx)
-        # the normal spring k_n d, as the ball engine reports it (pair/local's `force` is
-        # LAMMPS's whole normal force, the dashpot's part included)
-        kn = np.array([m.kn for m in self._materials])[self._mat]
-        fn = kn[a] * kn[b] / (kn[a] + kn[b]) * (d["r"][a] + d["r"][b] - p[:, 0])
+        # the normal spring, as the ball engine reports it (pair/local's `force` is LAMMPS's
+        # whole normal force, the dashpot's part included)
+        rows = self._law.rows(self._materials, self._mat)
+        fn = self._law.normal_force(rows[a], rows[b], d["r"][a] + d["r"][b] - p[:, 0],
+                                    effective_radius(d["r"][a], d["r"][b]))
         order = np.lexsort((b, a))
         return a[order], b[order], fn[order], fs[order]
 
@@ -712,10 +718,9 @@ class LammpsEngine(Capabilities):
             off = q - d["x"][on]
             dist = np.hypot(off[:, 0], off[:, 1])
             n = off / np.where(dist > 0, dist, 1.0)[:, None]
-            mw = self._materials[int(self._wmat[k])]
-            kn = np.array([mm.kn for mm in self._materials])[m]
-            kn = kn * mw.kn / (kn + mw.kn)
-            fn = kn * (d["r"][on] - dist)  # the spring, as the pairs report it
+            pa, pb = self._law.rows(self._materials, [m, int(self._wmat[k])])
+            # the spring, as the pairs report it
+            fn = self._law.normal_force(pa, pb, d["r"][on] - dist, d["r"][on])
             fs = fxy[:, 1] * n[:, 0] - fxy[:, 0] * n[:, 1]  # along t = (-n_y, n_x)
             rows.append((on, np.full(len(on), k), fn, fs, q))
         if rows:
@@ -792,7 +797,7 @@ class LammpsEngine(Capabilities):
         fragments (sub-steps or a shorter cycle); the walls' variables are re-anchored to the
         new step."""
         m_min = float(self._mass().min())
-        self._k_max = max(self._k_max, self._stiffest(self._mat))
+        self._k_max = max(self._k_max, self._stiffest(self._mat, self._r))
         h_need = frac_step(m_min, self._k_max, self._frac)
         old = self._dt / self._substeps
         walls = [self._wall_now(k) for k in range(len(self.wall_names))]  # at the old step
@@ -843,17 +848,24 @@ class LammpsEngine(Capabilities):
                 "wall_work": self._wall_work.copy(), "gravity_work": self._gravity_work}
 
     def _spring_energy(self) -> float:
-        i, j, fn, fs = self._now("lists")
-        (wd, wk, wfn, wfs, _), _ = self._now("walls")
-        mats = self._materials
-        kn = np.array([m.kn for m in mats])[self._mat]
-        ks = np.array([m.ks for m in mats])[self._mat]
-        wkn = np.array([mats[int(k)].kn for k in self._wmat])
-        wks = np.array([mats[int(k)].ks for k in self._wmat])
-        total = np.sum(fn**2 / (2.0 * (kn[i] * kn[j] / (kn[i] + kn[j]))))
-        total += np.sum(fs**2 / (2.0 * (ks[i] * ks[j] / (ks[i] + ks[j]))))
-        total += np.sum(wfn**2 / (2.0 * (kn[wd] * wkn[wk] / (kn[wd] + wkn[wk]))))
-        total += np.sum(wfs**2 / (2.0 * (ks[wd] * wks[wk] / (ks[wd] + wks[wk]))))
+        """The contact law's energy of the springs at the overlaps now: the normal spring's,
+        and the shear force's fs^2 / (2 k_s) at the law's shear stiffness (none where the law
+        gives none: then its share is the budget's residual)."""
+        i, j, _, fs = self._now("lists")
+        (wd, wk, _, wfs, q), _ = self._now("walls")
+        d = self._now("discs")
+        law, x, r = self._law, d["x"], d["r"]
+        rows = law.rows(self._materials, self._mat)
+        wrows = law.rows(self._materials, self._wmat)
+        pair_d = r[i] + r[j] - np.hypot(*(x[j] - x[i]).T)
+        wall_d = r[wd] - np.hypot(*(q - x[wd]).T)
+        total = 0.0
+        for pa, pb, overlap, r_eff, shear in (
+                (rows[i], rows[j], pair_d, effective_radius(r[i], r[j]), fs),
+                (rows[wd], wrows[wk], wall_d, r[wd], wfs)):
+            total += np.sum(law.normal_energy(pa, pb, overlap, r_eff))
+            if law.shear_stiffness is not None and len(overlap):
+                total += np.sum(shear**2 / (2.0 * law.shear_stiffness(pa, pb, overlap, r_eff)))
         return float(total)
 
     # ----------------------------------------------------------------- checkpoints
@@ -898,7 +910,7 @@ class LammpsEngine(Capabilities):
         state = self.check_state(state, self.scene)
         self._dt = float(state["timestep"][0])
         self._substeps = max(int(state["timestep"][1]), self._substeps)
-        self._k_max = self._stiffest(state["mat"])
+        self._k_max = self._stiffest(state["mat"], state["r"])
         self._extent = self._box(state["x"], state["r"], self.scene.walls)
         self._build(state)
         nw = len(self.wall_names)
@@ -919,7 +931,7 @@ class LammpsEngine(Capabilities):
         """Start from another engine's state, with fresh contacts; the arrays are checked
         first (engines.check_portable): the walls must be the scene's."""
         s = check_portable(state, self.scene)
-        self._k_max = self._stiffest(s["mat"])
+        self._k_max = self._stiffest(s["mat"], s["r"])
         self._extent = self._box(s["x"], s["r"], self.scene.walls)
         self._build({"x": s["x"], "r": s["r"], "v": s["v"], "w": s["w"], "mat": s["mat"],
                      "wall_position": s["wall_p0"], "wall_angle": s["wall_angle"],

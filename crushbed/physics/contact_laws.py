@@ -54,10 +54,20 @@ class ContactLaw:
         contact_share: where the contact point is: the part of the overlap d on body a's side,
             (pa, pb, d, r_eff) -> fraction in [0, 1].
         step_stiffness: the stiffness the FRAC step rule takes for these materials (thesis
-            5.2: the stiffest body's), (materials) -> float.
+            5.2: the stiffest body's) and the lightest disc's radius r, (materials, r) ->
+            float.
         restitution: the coefficient of restitution at `zeta` of critical damping.
         lammps: LAMMPS's pair_style granular arguments for the contact of rows pa, pb at
             damping zeta, (pa, pb, zeta) -> str; None where LAMMPS has no such law.
+        shear_stiffness: the shear spring's stiffness at overlap d, (pa, pb, d, r_eff) ->
+            array, for an engine that knows a contact's shear force but not its spring's
+            energy (LAMMPS: fs^2 / (2 k_s)); None: such an engine leaves it to the residual.
+        approach_energy: the normal spring's energy of a contact the kernel has not yet
+            evaluated (at the start, a fragment's after a break), at overlap d now and
+            d_before a step back along its approach, (pa, pb, d, d_before, r_eff) -> array, in
+            the form of the kernel's `stored`; None: normal_energy at d.
+        check: what a scene's materials lack for this law, (materials) -> a one-line problem
+            or None (the scene checks and the engines raise it as a SceneError); None: none.
     """
 
     name: str
@@ -71,9 +81,16 @@ class ContactLaw:
     normal_energy: Callable[[Rows, Rows, np.ndarray, np.ndarray], np.ndarray]
     normal_stiffness: Callable[[Rows, Rows, np.ndarray, np.ndarray], np.ndarray]
     contact_share: Callable[[Rows, Rows, np.ndarray, np.ndarray], np.ndarray]
-    step_stiffness: Callable[[Sequence[Material]], float]
+    step_stiffness: Callable[[Sequence[Material], float], float]
     restitution: Callable[[float], float]
     lammps: Callable[[Rows, Rows, float], str] | None = None
+    shear_stiffness: Callable[[Rows, Rows, np.ndarray, np.ndarray], np.ndarray] | None = None
+    approach_energy: Callable[..., np.ndarray] | None = None
+    check: Callable[[Sequence[Material]], str | None] | None = None
+
+    def problem(self, materials: Sequence[Material]) -> str | None:
+        """What the scene's materials lack for this law (its `check`), or None."""
+        return None if self.check is None else self.check(materials)
 
     def __post_init__(self) -> None:
         if not (isinstance(self.name, str) and self.name.isidentifier()):
@@ -94,7 +111,7 @@ class ContactLaw:
         return np.ascontiguousarray(table[np.asarray(index, np.int64)])
 
 
-#: The registered laws; the first is the default. Add with `register`.
+#: The registered laws (DEFAULT names the default). Add with `register`.
 LAWS: dict[str, ContactLaw] = {}
 
 
@@ -136,3 +153,7 @@ def effective_radius(ra: np.ndarray, rb: np.ndarray | None) -> np.ndarray:
 
 
 DEFAULT = "linear"  # linear_law.LINEAR (a literal: linear_law may be the one importing)
+
+# the packaged laws register themselves (here, at the end, so that whichever module is
+# imported first finds `register`)
+from crushbed.physics import hertz_law, linear_law  # noqa: E402, F401

@@ -118,6 +118,17 @@ def normal_stiffness(pa, pb, d, r_eff):
     return series(np.asarray(pa)[..., KN], np.asarray(pb)[..., KN]) * np.ones_like(d, float)
 
 
+def shear_stiffness(pa, pb, d, r_eff):
+    return series(np.asarray(pa)[..., KS], np.asarray(pb)[..., KS]) * np.ones_like(d, float)
+
+
+def approach_energy(pa, pb, d, d_before, r_eff):
+    """The normal spring's energy of a contact the kernel has not evaluated, at overlap d now
+    and d_before a step back along its approach: k d d_before / 2, what the steps' work
+    telescopes to (crushbed.engines.ball.engine, BallEngine._springs)."""
+    return 0.5 * normal_force(pa, pb, d, r_eff) * d_before
+
+
 def contact_share(pa, pb, d, r_eff):
     """Springs in series carry one force, so each body's part of the overlap is the other's
     stiffness share: body a's part is k_nb / (k_na + k_nb)."""
@@ -125,8 +136,9 @@ def contact_share(pa, pb, d, r_eff):
     return kb / (ka + kb) * np.ones_like(d, float)
 
 
-def step_stiffness(materials: Sequence[Material]) -> float:
-    """The FRAC rule's k (thesis 5.2): the largest normal or shear stiffness of any body."""
+def step_stiffness(materials: Sequence[Material], r: float) -> float:
+    """The FRAC rule's k (thesis 5.2): the largest normal or shear stiffness of any body (the
+    lightest disc's radius r does not enter)."""
     return float(max(max(m.kn, m.ks) for m in materials))
 
 
@@ -166,4 +178,6 @@ LINEAR = contact_laws.register(contact_laws.ContactLaw(
     step_stiffness=step_stiffness,
     restitution=restitution,
     lammps=lammps,
+    shear_stiffness=shear_stiffness,
+    approach_energy=approach_energy,
 ))

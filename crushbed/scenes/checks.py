@@ -233,14 +233,18 @@ def check_overlaps_across(bed: Bed, cell: Cell, tol: float = _DEFAULT_DISC_TOL) 
 
 
 def cycle_length(materials: Sequence[Material], mass: np.ndarray, material: np.ndarray,
-                 timestep: Timestep, law: str = DEFAULT) -> tuple[float, str]:
-    """The cycle length dt a bed of discs of `mass` (and `material` indices) starts at, and
-    what sets it: timestep.dt when pinned, else the FRAC rule of the lightest disc and the
-    largest body stiffness (thesis 5.2, SPEC 3; the engines' rule, physics.timestep)."""
+                 timestep: Timestep, law: str = DEFAULT,
+                 r: np.ndarray | None = None) -> tuple[float, str]:
+    """The cycle length dt a bed of discs of `mass` (and `material` indices, radii r) starts
+    at, and what sets it: timestep.dt when pinned, else the FRAC rule of the lightest disc and
+    the largest body stiffness (thesis 5.2, SPEC 3; the engines' rule, physics.timestep)."""
     if timestep.dt is not None:
         return float(timestep.dt), f"timestep.dt = {timestep.dt:g}"
-    k = law_named(law).step_stiffness(materials)
-    light = materials[int(material[int(np.argmin(mass))])]
+    lightest = int(np.argmin(mass))
+    r_light = float(np.sqrt(mass[lightest] / (np.pi * materials[int(material[lightest])].density))
+                    if r is None else r[lightest])
+    k = law_named(law).step_stiffness(materials, r_light)
+    light = materials[int(material[lightest])]
     with np.errstate(all="ignore"):
         dt = frac_step(float(mass.min()), k, timestep.frac)
     stiff = next((f"materials.{m.name}.{key}" for m in materials for key in ("kn", "ks")
@@ -274,8 +278,12 @@ def check_scales(scene: Scene) -> None:
         raise SceneError(
             f"disc {i} (r={bed.r[i]:g}): its mass pi r^2 density = {mass[i]:g} is not a "
             f"positive finite number (materials.{m.name}.density = {m.density:g})")
+    problem = law_named(scene.contact_law).problem(mats)
+    if problem:
+        raise SceneError(problem)
     r_min = float(bed.r.min())
-    dt, source = cycle_length(mats, mass, bed.material, scene.timestep, scene.contact_law)
+    dt, source = cycle_length(mats, mass, bed.material, scene.timestep, scene.contact_law,
+                              bed.r)
     if not (math.isfinite(dt) and dt > 0):
         raise SceneError(f"the step dt = {dt:g} is not a positive finite number ({source})")
 

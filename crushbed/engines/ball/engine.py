@@ -119,6 +119,9 @@ class BallEngine(Capabilities):
                 f"{numba.config.NUMBA_NUM_THREADS} threads numba has here (NUMBA_NUM_THREADS)")
         self._implicit = bool(opts["implicit_dashpots"])
         self._law = law_named(scene.contact_law)
+        problem = self._law.problem(scene.materials)
+        if problem:
+            raise SceneError(problem)
         self._law_settings = self._law.make_settings(scene.damping)
         self._sweeps = opts["dashpot_sweeps"]
         self._check_step = opts["check_step"]
@@ -323,7 +326,8 @@ class BallEngine(Capabilities):
 
     def _k_max(self) -> float:
         """The step rule's stiffness: the law's, of the materials the discs are made of."""
-        return self._law.step_stiffness([self._materials[m] for m in np.unique(self._mat)])
+        return self._law.step_stiffness([self._materials[m] for m in np.unique(self._mat)],
+                                        float(self._r[int(np.argmin(self._mass))]))
 
     # ----------------------------------------------------------------- protocol
     @property
@@ -709,8 +713,10 @@ class BallEngine(Capabilities):
             self._walls_record(), self._rollers_record(), self._periodic_cell(), h)
         new = self._unevaluated
         if len(new):
-            def approach(pa, pb, d, vn, r_eff):  # F(d_0) d_{-1} / 2 with d_{-1} = d + vn h
-                return 0.5 * self._law.normal_force(pa, pb, d, r_eff) * (d + vn * h)
+            def approach(pa, pb, d, vn, r_eff):  # d_{-1} = d + vn h
+                if self._law.approach_energy is None:
+                    return self._law.normal_energy(pa, pb, d, r_eff)
+                return self._law.approach_energy(pa, pb, d, d + vn * h, r_eff)
 
             rows, r = self._params, self._r
             # in a periodic cell, the images of the discs near a side too (each pair once:
