@@ -42,8 +42,13 @@ CONFIGS = {
 }
 
 
+#: the contact law's keys (--law, --young), added to every configuration
+LAW: dict = {}
+
+
 def run(config: dict, seed: int) -> dict:
-    scene = load_scene("standard", {"breakage.enabled": False, "scene.seed": seed, **config})
+    scene = load_scene("standard", {"breakage.enabled": False, "scene.seed": seed, **LAW,
+                                    **config})
     sim = Simulation(scene)
     t = time.perf_counter()
     sim.run()
@@ -62,16 +67,25 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=5, help="packings 0..N-1 (5)")
     ap.add_argument("--out", type=Path, default=Path("docs/compare"))
+    ap.add_argument("--law", default="linear", help="the contact law (scene.contact_law)")
+    ap.add_argument("--young", type=float, default=2.2e8,
+                    help="Young's modulus of discs and walls for --law hertz_mindlin (2.2e8: "
+                         "the FRAC step of the linear law's standard scene, 8.2e-3)")
     args = ap.parse_args()
     seeds = list(range(args.seeds))
+    if args.law != "linear":
+        LAW.update({"scene.contact_law": args.law, "materials.disc.young": args.young,
+                    "materials.wall.young": args.young})
+    stem = "lammps" if args.law == "linear" else f"lammps_{args.law}"
     # compile the kernels first, so no timing pays for it
     for cfg in (CONFIGS["ball"], CONFIGS["lammps"]):
-        sim = Simulation(load_scene("standard", {"breakage.enabled": False, **cfg}))
+        sim = Simulation(load_scene("standard", {"breakage.enabled": False, **LAW, **cfg}))
         sim.run(10)
     runs = {name: [run(cfg, s) for s in seeds] for name, cfg in CONFIGS.items()}
 
     ref = np.array([r["at"] for r in runs["ball"]])
-    print(f"Standard bed, no breakage, seeds {seeds[0]}-{seeds[-1]}: top-wall force at "
+    print(f"Standard bed, contact law {args.law}, no breakage, seeds {seeds[0]}-{seeds[-1]}: "
+          "top-wall force at "
           f"{', '.join(f'{c // 1000}K' for c in CYCLES)} cycles (mean over seeds, and the "
           "range over seeds of each packing's ratio to ball's), the cycle from which the force "
           "stays above 1e8, and the run time (median, s)\n")
@@ -97,15 +111,15 @@ def main() -> None:
                          "jammed_from": r["jam"], "seconds": r["seconds"]})
 
     args.out.mkdir(parents=True, exist_ok=True)
-    with open(args.out / "lammps.csv", "w", newline="") as f:
+    with open(args.out / f"{stem}.csv", "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(rows[0]))
         w.writeheader()
         w.writerows(rows)
-    chart(runs, seeds, args.out / "lammps.png")
-    print(f"\nwrote {args.out / 'lammps.png'} and {args.out / 'lammps.csv'}")
+    chart(runs, seeds, args.out / f"{stem}.png", args.law)
+    print(f"\nwrote {args.out / f'{stem}.png'} and {args.out / f'{stem}.csv'}")
 
 
-def chart(runs: dict, seeds: list[int], path: Path) -> None:
+def chart(runs: dict, seeds: list[int], path: Path, law: str = "linear") -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -128,7 +142,7 @@ def chart(runs: dict, seeds: list[int], path: Path) -> None:
     a.set_ylim(1e6, 3e10)
     a.set_xlabel("cycle (thousands)")
     a.set_ylabel("top-wall force")
-    a.set_title("Standard bed, no breakage: top-wall force")
+    a.set_title(f"Standard bed, no breakage, contact law {law}: top-wall force")
     a.legend(fontsize=8, loc="upper left")
     ref = np.array([r["at"] for r in runs["ball"]])
     width = 0.8 / (len(runs) - 1)

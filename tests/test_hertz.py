@@ -232,3 +232,25 @@ def test_the_rigid_engine_says_it_cannot_run_it(scene_file):
     with pytest.raises(SceneError, match="rigid bodies have no contact springs") as e:
         make_engine(scene, "pymunk")
     assert "hertz_mindlin" in str(e.value) and "\n" not in str(e.value)
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(importlib.util.find_spec("lammps") is None,
+                    reason="the lammps extra is not installed")
+def test_cross_check_against_lammps_on_the_standard_bed():
+    """Smoke size of `benchmarks/compare_lammps.py --law hertz_mindlin`: one packing of the
+    standard bed without breakage (E = 2.2e8: the linear law's FRAC step), its top-wall force
+    at 20K, 22K and 23K cycles on LAMMPS at 2 sub-steps (where its explicit dashpots converge;
+    docs/engines.md) against ball's, within the linear law's band for the same check
+    (tests/test_lammps.py, CROSS_CHECK[2]): the five-seed means agree to 2 % (docs/contact-
+    laws.md), the packings to 0.92-1.02."""
+    def forces(engine, substeps):
+        scene = load_scene("standard", {
+            "breakage.enabled": False, "scene.engine": engine, "scene.contact_law": "hertz_mindlin",
+            "materials.disc.young": 2.2e8, "materials.wall.young": 2.2e8,
+            f"engine.{engine}.substeps": substeps})
+        h = Simulation(scene).run().history()
+        return np.array([h["top_force"][h["cycle"] == c][0] for c in (20000, 22000, 23000)])
+
+    ratio = forces("lammps", 2) / forces("ball", 1)
+    assert np.all((ratio > 0.9) & (ratio < 1.15)), ratio
