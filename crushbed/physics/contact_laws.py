@@ -21,11 +21,13 @@ linear_law.py) and one `register`; the scene key `scene.contact_law` then accept
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numba.extending import register_jitable
 
 from crushbed.model import Material
 from crushbed.physics.registry import add, look_up
@@ -143,6 +145,18 @@ def law_named(name: str) -> ContactLaw:
 def law_of(settings: Any) -> ContactLaw | None:
     """The registered law whose settings type is `settings` (a class), or None."""
     return next((law for law in LAWS.values() if law.settings is settings), None)
+
+
+@register_jitable
+def coulomb(trial, fn, pa, a, pb, b, mu, coh):
+    """A shear spring's trial force held to the Coulomb limit min(mu_a, mu_b) fn + min(c_a,
+    c_b) (SPEC 2; columns mu, coh of the rows a of pa and b of pb), for a law's kernel (numba
+    compiles it into the law's contact): -> (fs, slipping, |trial| - |fs|)."""
+    fmax = min(pa[a, mu], pb[b, mu]) * fn + min(pa[a, coh], pb[b, coh])
+    if abs(trial) > fmax:
+        fs = math.copysign(fmax, trial)
+        return fs, True, abs(trial) - abs(fs)
+    return trial, False, 0.0
 
 
 def effective_radius(ra: np.ndarray, rb: np.ndarray | None) -> np.ndarray:

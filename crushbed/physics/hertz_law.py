@@ -111,16 +111,9 @@ class Kernel:
             kept = fs_old * rad / rad0 if rad < rad0 else fs_old
             loss = fs_old * fs_old / (2.0 * 8.0 * g_star * rad0) - kept * kept / (2.0 * k_t)
             fs_old = kept
-        trial = fs_old + k_t * vt * h
-        fs = trial
-        fmax = min(pa[a, MU], pb[b, MU]) * fn + min(pa[a, COH], pb[b, COH])
-        slip = False
-        if abs(fs) > fmax:
-            fs = math.copysign(fmax, fs)
-            slip = True
+        fs, slip, over = contact_laws.coulomb(fs_old + k_t * vt * h, fn, pa, a, pb, b, MU, COH)
         c_n = law.beta * math.sqrt(mstar * fn / d)
         c_s = 0.0 if slip else law.beta * math.sqrt(mstar * k_t)
-        over = abs(trial) - abs(fs)
         if over > 0.0:
             loss += abs(fs) * over / k_t
         return fn, fs, fn - c_n * vn, fs + c_s * vt, c_n, c_s, loss

@@ -57,16 +57,9 @@ class Kernel:
         k_n = pa[a, KN] * pb[b, KN] / (pa[a, KN] + pb[b, KN])
         k_s = pa[a, KS] * pb[b, KS] / (pa[a, KS] + pb[b, KS])
         fn = k_n * d
-        trial = fs_old + k_s * vt * h
-        fs = trial
-        fmax = min(pa[a, MU], pb[b, MU]) * fn + min(pa[a, COH], pb[b, COH])
-        slip = False
-        if abs(fs) > fmax:
-            fs = math.copysign(fmax, fs)
-            slip = True
+        fs, slip, over = contact_laws.coulomb(fs_old + k_s * vt * h, fn, pa, a, pb, b, MU, COH)
         c_n = 2.0 * law.zeta * math.sqrt(mstar * k_n)
         c_s = 0.0 if slip else 2.0 * law.zeta * math.sqrt(mstar * k_s)
-        over = abs(trial) - abs(fs)
         loss = abs(fs) * over / k_s if over > 0.0 and k_s > 0.0 else 0.0
         return fn, fs, fn - c_n * vn, fs + c_s * vt, c_n, c_s, loss
 
