@@ -428,11 +428,17 @@ class Damping:
         critical damping of that contact, c = 2 * contact * sqrt(m* k), m* the pair's reduced
         mass (the disc's mass against a wall). 0.5 standard. The shear dashpot is off while the
         contact slips (Cundall & Strack 1979).
+    local: Cundall's local (non-viscous) damping (Cundall 1987; PFC's default, 0.7 there): each
+        component of a disc's unbalanced force and moment is reduced by local times its
+        magnitude against the disc's velocity, a damping of accelerating motion only, which
+        leaves a steady motion alone (global damping drags every moving disc). 0 (the
+        thesis's): none. On the ball engine only.
     The card's last two fields (0 and 1) are not defined in the thesis and are not used.
     """
 
     global_: float = setting(0.5, range=NON_NEGATIVE)
     contact: float = setting(0.5, range=Range(0.0, 1.0, high_open=True))
+    local: float = setting(0.0, range=Range(0.0, 1.0, high_open=True))
 
     def __post_init__(self) -> None:
         check_settings(self, "damping ")

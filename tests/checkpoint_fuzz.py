@@ -123,8 +123,9 @@ class Cases:
                 self.add(f"tostr:{key}{tag}", self.with_array(key, a.astype(str)), names=names,
                          engine=eng)
                 # the platen's driver may be absent: the spring then starts relaxed; so may the
-                # parents (a checkpoint from before they were kept: none known)
-                optional = key in ("engine/driver", "sim/parent")
+                # parents (a checkpoint from before they were kept: none known) and local
+                # damping's loss (one from before there was local damping: 0)
+                optional = key in ("engine/driver", "sim/parent", "engine/energy_local")
                 self.add(f"missing:{key}{tag}", self.with_array(key, None),
                          names=[] if optional else names, engine=eng,
                          expect="ok" if optional else "error")

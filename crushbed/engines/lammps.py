@@ -13,7 +13,9 @@ Mapping of the scene onto LAMMPS (every value is written to run.json, `settings`
   type per material. Disc order is atom-ID order: IDs are never renumbered (delete_atoms
   compress no) and fragments get new, larger IDs, so the survivors keep their order and the
   fragments come after them (engines.__init__).
-- contacts: pair_style granular, `hooke kn e damping coeff_restitution tangential
+- contacts: pair_style granular with the scene's contact law's arguments (ContactLaw.lammps;
+  `hertz_mindlin`: `hertz/material ... tangential mindlin_rescale/force ...`, physics.
+  hertz_law.lammps). The linear law: `hooke kn e damping coeff_restitution tangential
   linear_history ks xt mu` per pair of materials, with BALL's series stiffnesses k_i k_j /
   (k_i + k_j) and the smaller friction. coeff_restitution with e = exp(-pi z / sqrt(1 - z^2))
   gives LAMMPS's normal dashpot 2 z sqrt(m* k_n), exactly BALL's at the scene's contact damping
@@ -274,6 +276,10 @@ class LammpsEngine(Capabilities):
                              "no mapping of this law to pair_style granular (ContactLaw.lammps);"
                              " run it on ball")
         self._e = self._law.restitution(self._zeta)
+        if scene.damping.local > 0.0:
+            raise SceneError(f"damping.local = {scene.damping.local:g}: the LAMMPS engine does "
+                             "not map local damping yet (LAMMPS's fix damping/cundall is its "
+                             "counterpart); run it on ball")
         bed = scene.bed
         walls = scene.walls
         self.wall_names = [w.name for w in walls]

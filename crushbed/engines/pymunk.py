@@ -147,6 +147,10 @@ class PymunkEngine(Capabilities):
                              f"rigid bodies have no contact springs, so it cannot run "
                              f"{RIGID_REFUSES[self._law.name]}; run it on ball")
         self._e = self._law.restitution(scene.damping.contact)
+        if scene.damping.local > 0.0:
+            raise SceneError(f"damping.local = {scene.damping.local:g}: the pymunk engine has no "
+                             "local damping (Cundall's acts on each disc's unbalanced force, "
+                             "which a rigid solver does not form); run it on ball")
         self._alpha = scene.damping.global_
         self._vcap = float(scene.velocity_cap or 0.0)
 

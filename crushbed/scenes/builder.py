@@ -474,12 +474,12 @@ class SceneBuilder:
             frac=frac, dt=dt, after_breakage=after_breakage))
         return self
 
-    def damping(self, *, global_: float | None = None,
-                contact: float | None = None) -> SceneBuilder:
-        """Damping (model.Damping): mass-proportional `global_` (1/time) and contact dashpots
-        at `contact` of critical."""
-        self._parts["damping"] = self._make(Damping, "damping", **_given(global_=global_,
-                                                                          contact=contact))
+    def damping(self, *, global_: float | None = None, contact: float | None = None,
+                local: float | None = None) -> SceneBuilder:
+        """Damping (model.Damping): mass-proportional `global_` (1/time), contact dashpots at
+        `contact` of critical, Cundall's `local` damping."""
+        self._parts["damping"] = self._make(Damping, "damping", **_given(
+            global_=global_, contact=contact, local=local))
         return self
 
     def velocity_cap(self, cap: float) -> SceneBuilder:

@@ -808,7 +808,7 @@ def _build(cfg: dict, base_dir: Path, ctx: _Ctx, default_name: str) -> Scene:
 
     ts, dm, br, mo = cfg["timestep"], cfg["damping"], cfg["breakage"], cfg["motion"]
     timestep = _wrap(ctx, "[timestep]", Timestep, ts["frac"], ts["dt"], ts["after_breakage"])
-    damping = _wrap(ctx, "[damping]", Damping, dm["global"], dm["contact"])
+    damping = _wrap(ctx, "[damping]", Damping, dm["global"], dm["contact"], dm["local"])
     strength = _wrap(ctx, "[breakage.strength]", Strength, **br["strength"])
     platen = _wrap(ctx, "[platen]", Platen, **cfg["platen"])
     cell = _wrap(ctx, "[cell]", Cell, **cfg["cell"]) if cfg["cell"] is not None else None

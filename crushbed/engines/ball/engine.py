@@ -171,7 +171,9 @@ class BallEngine(Capabilities):
         self._wall_force = np.zeros((nw, 2))
         # the energy budget's sums since the run began (step.advance: gravity's work,
         # global damping, dashpots, slip, velocity cap) and each wall's work
-        self._energy = np.zeros(5)
+        # the budget's sums (step.py): gravity, global damping, dashpots, slip, cap, local
+        # damping (checkpoints keep the first five as "energy", the last as "energy_local")
+        self._energy = np.zeros(6)
         self._wall_work = np.zeros(nw)
         # discs whose contacts the kernel has not evaluated yet (all at the start, the
         # fragments after a break): energy() takes their springs from the geometry
@@ -382,7 +384,7 @@ class BallEngine(Capabilities):
         return Settings(float(h), float(self._alpha), float(self._vcap),
                         float(self._gravity[0]), float(self._gravity[1]),
                         float(self._overlap_limit), float(self._skin), bool(self._rotation),
-                        self._implicit, int(self._sweeps))
+                        self._implicit, int(self._sweeps), float(self.scene.damping.local))
 
     def _discs_record(self) -> Discs:
         return Discs(self._x, self._v, self._w, self._r, self._mass, self._inertia,
@@ -547,7 +549,8 @@ class BallEngine(Capabilities):
         state = {name.lstrip("_"): getattr(self, name).copy() for name in self._STATE}
         state.update({f"portable/{k}": v for k, v in self.portable_state().items()})
         state["timestep"] = np.array([self._dt, self._substeps], dtype=float)
-        state["energy"] = self._energy.copy()
+        state["energy"] = self._energy[:5].copy()
+        state["energy_local"] = self._energy[5:].copy()
         state["wall_work"] = self._wall_work.copy()
         if self.scene.cell is not None:
             state["cell"] = self._cell.copy()
@@ -598,6 +601,8 @@ class BallEngine(Capabilities):
         if a.has("energy") or a.has("wall_work"):  # the energy budget (older checkpoints
             # have neither: it starts from 0), both or a one-line error
             out["energy"] = a.get("energy", "f", (5,))
+            if a.has("energy_local"):  # (older checkpoints have no local damping)
+                out["energy_local"] = a.get("energy_local", "f", (1,))
             out["wall_work"] = a.get("wall_work", "f", ("W",))
         if a.has("cell") or (scene is not None and scene.cell is not None):
             c = out["cell"] = a.get("cell", "f", (cell_kernel.SIZE,))
@@ -658,7 +663,8 @@ class BallEngine(Capabilities):
         # it asks for more (a branch at higher friction: docs/stability.md)
         self._substeps = max(int(state["timestep"][1]), self._substeps)
         self._unevaluated = np.zeros(0, np.int64)  # the checkpoint's springs are stored
-        self._energy = state.get("energy", np.zeros(5)).copy()
+        self._energy = np.concatenate([state.get("energy", np.zeros(5)),
+                                       state.get("energy_local", np.zeros(1))])
         self._wall_work = state.get("wall_work", np.zeros(len(self._wp))).copy()
         if "cell" in state:
             # the cell where the run left it, its servo set as the continuing scene says (its
@@ -686,10 +692,12 @@ class BallEngine(Capabilities):
         springs' as the kernel's central-difference steps count their work (`_springs`)."""
         kin = 0.5 * float(np.sum(self._mass * np.sum(self._v**2, axis=1))
                           + np.sum(self._inertia * self._w**2))
-        g, glob, dash, slip, cap = (float(v) for v in self._energy)
+        g, glob, dash, slip, cap, local = (float(v) for v in self._energy)
         out = {"kinetic": kin, "elastic": self._springs(), "wall_work": self._wall_work.copy(),
                "gravity_work": g, "global_damping": glob, "contact_damping": dash,
                "slip": slip, "velocity_cap": cap}
+        if self.scene.damping.local > 0.0 or local != 0.0:
+            out["local_damping"] = local
         if self.scene.cell is not None:
             out["cell_work"] = float(self._cell[cell_kernel.WORK])
         if self.scene.rollers:

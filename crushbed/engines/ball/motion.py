@@ -232,18 +232,42 @@ def correct(lo, hi, sweep, f, hh):
             f.dq[i, 2] = f.dq0[i, 2] + c2
 
 
+@jit.part
+def local_damping(lo, hi, d, f, s):
+    """Cundall's local (non-viscous) damping (Cundall 1987; PFC's default) on discs lo..hi - 1:
+    each component of a disc's force and moment, its contacts' and gravity's, reduced by
+    s.local times its magnitude against the disc's velocity or spin of the half step before,
+    F_c - local |F_c| sign(v_c); what it took kept in f.local for the energy budget. A disc
+    at rest or under no force is not touched."""
+    force, v, w = f.force, d.v, d.w
+    for i in range(lo, hi):
+        fx = -s.local * abs(force[i, F_X]) * _sign(v[i, 0])
+        fy = -s.local * abs(force[i, F_Y]) * _sign(v[i, 1])
+        fm = -s.local * abs(force[i, F_M]) * _sign(w[i]) if s.rotation else 0.0
+        force[i, F_X] += fx
+        force[i, F_Y] += fy
+        force[i, F_M] += fm
+        f.local[i, 0], f.local[i, 1], f.local[i, 2] = fx, fy, fm
+
+
 @jit.helper
-def cap_and_budget(old, new, m, inertia, spring, h, alpha, gx, gy, vcap):
+def _sign(x):
+    return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0)
+
+
+@jit.helper
+def cap_and_budget(old, new, m, inertia, spring, local, h, alpha, gx, gy, vcap):
     """A disc's step after its velocity update new = (vx, vy, w) from old: the velocity cap
     (5.8.3), and the step's shares of the energy budget. The cap is an impulse m (v_capped - v)
     at the step's end; the disc moves at the capped velocity, so every force's work is at the
     mid-step velocity between the old and the capped one. spring: the springs' force and
-    moment on the disc. Returns the capped (vx, vy), gravity's work, global damping's loss,
-    the dashpots' part (what the disc's kinetic energy change leaves after the springs,
-    gravity, damping and the cap) and the cap's cut."""
+    moment on the disc; local: local damping's. Returns the capped (vx, vy), gravity's work,
+    global damping's loss, the dashpots' part (what the disc's kinetic energy change leaves
+    after the springs, gravity, damping and the cap), the cap's cut and local damping's loss."""
     vxo, vyo, wo = old
     vx, vy, wi = new
     sfx, sfy, smz = spring
+    lfx, lfy, lmz = local
     vxu = vx
     vyu = vy
     if vcap > 0.0:
@@ -259,7 +283,12 @@ def cap_and_budget(old, new, m, inertia, spring, h, alpha, gx, gy, vcap):
                         + inertia * mw * mw)
     work = h * (sfx * mvx + sfy * mvy + smz * mw)
     cap = m * ((vxu - vx) * mvx + (vyu - vy) * mvy)
-    return vx, vy, grav, glob, total + cap - work - grav + glob, cap
+    dash = total + cap - work - grav + glob
+    lost = 0.0
+    if lfx != 0.0 or lfy != 0.0 or lmz != 0.0:
+        lost = -h * (lfx * mvx + lfy * mvy + lmz * mw)
+        dash += lost
+    return vx, vy, grav, glob, dash, cap, lost
 
 
 @jit.part
@@ -267,16 +296,16 @@ def moves(lo, hi, d, f, s, energy):
     """MOTION for discs lo..hi - 1, eq. 3.4-3.5 then the velocity cap (5.8.3), with the last
     Jacobi sweep's correction (f.corr) applied to dq. The threaded kernel (energy None) puts
     each disc's new velocity and spin in vnew[i] and its shares of the energy budget in
-    terms[i] (gravity, global damping, the dashpots' part, the cap), for budget and commit;
-    one thread's kernel adds the shares to energy and moves the disc (commit) as it goes,
-    and returns the discs that moved: all, or those before the first whose new velocity is
-    not finite, as the threaded kernel leaves them."""
+    terms[i] (gravity, global damping, the dashpots' part, the cap, local damping), for
+    budget and commit; one thread's kernel adds the shares to energy and moves the disc
+    (commit) as it goes, and returns the discs that moved: all, or those before the first
+    whose new velocity is not finite, as the threaded kernel leaves them."""
     da, db, ga, hh = coefficients(s)
     h = s.h
     v = d.v
     dq = f.dq
     force = f.force
-    sums = (0.0, 0.0, 0.0, 0.0)  # energy's as they grow (a local: _add_budget)
+    sums = (0.0, 0.0, 0.0, 0.0, 0.0)  # energy's as they grow (a local: _add_budget)
     if energy is not None:
         sums = _budget_sums(energy)
     for i in range(lo, hi):
@@ -299,14 +328,19 @@ def moves(lo, hi, d, f, s, energy):
             vx = (v[i, 0] * da + h * force[i, F_X] / d.mass[i]) * db
             vy = (v[i, 1] * da + h * force[i, F_Y] / d.mass[i]) * db
             wi = (d.w[i] * da + h * force[i, F_M] / d.inertia[i]) * db if s.rotation else 0.0
-        vx, vy, grav, glob, dash, cap = cap_and_budget(
+        local = (0.0, 0.0, 0.0)
+        if f.local.shape[0]:
+            local = (f.local[i, 0], f.local[i, 1], f.local[i, 2])
+        vx, vy, grav, glob, dash, cap, lost = cap_and_budget(
             (v[i, 0], v[i, 1], d.w[i]), (vx, vy, wi), d.mass[i], d.inertia[i],
-            (force[i, S_X], force[i, S_Y], force[i, S_M]), h, s.alpha, s.gx, s.gy, s.vcap)
+            (force[i, S_X], force[i, S_Y], force[i, S_M]), local, h, s.alpha, s.gx, s.gy,
+            s.vcap)
         if energy is None:
             f.vnew[i, 0], f.vnew[i, 1], f.vnew[i, 2] = vx, vy, wi
-            f.terms[i, 0], f.terms[i, 1], f.terms[i, 2], f.terms[i, 3] = grav, glob, dash, cap
+            f.terms[i, 0], f.terms[i, 1], f.terms[i, 2], f.terms[i, 3], f.terms[i, 4] = \
+                grav, glob, dash, cap, lost
         else:
-            sums = _add_budget(sums, (grav, glob, dash, cap))
+            sums = _add_budget(sums, (grav, glob, dash, cap, lost))
             if not _finite((vx, vy, wi)):
                 _store_budget(energy, sums)
                 return i
@@ -319,20 +353,21 @@ def moves(lo, hi, d, f, s, energy):
 @jit.helper
 def _budget_sums(energy):
     """The energy budget's sums a disc's shares go to (gravity's work, global damping's loss,
-    the dashpots' loss, the cap's cut), taken out of `energy` into a tuple: a sum kept in an
-    array waits on its last store at each disc."""
-    return energy[0], energy[1], energy[2], energy[4]
+    the dashpots' loss, the cap's cut, local damping's loss), taken out of `energy` into a
+    tuple: a sum kept in an array waits on its last store at each disc."""
+    return energy[0], energy[1], energy[2], energy[4], energy[5]
 
 
 @jit.helper
 def _add_budget(sums, terms):
     """A disc's shares of the energy budget (moves) added to the sums (_budget_sums)."""
-    return sums[0] + terms[0], sums[1] + terms[1], sums[2] - terms[2], sums[3] + terms[3]
+    return (sums[0] + terms[0], sums[1] + terms[1], sums[2] - terms[2], sums[3] + terms[3],
+            sums[4] + terms[4])
 
 
 @jit.helper
 def _store_budget(energy, sums):
-    energy[0], energy[1], energy[2], energy[4] = sums
+    energy[0], energy[1], energy[2], energy[4], energy[5] = sums
 
 
 @jit.helper
@@ -347,7 +382,8 @@ def budget(f, n, energy):
     stops the step)."""
     sums = _budget_sums(energy)
     for i in range(n):
-        sums = _add_budget(sums, (f.terms[i, 0], f.terms[i, 1], f.terms[i, 2], f.terms[i, 3]))
+        sums = _add_budget(sums, (f.terms[i, 0], f.terms[i, 1], f.terms[i, 2], f.terms[i, 3],
+                                  f.terms[i, 4]))
         if not _finite(f.vnew[i]):
             _store_budget(energy, sums)
             return i

@@ -24,7 +24,8 @@ D_CN, D_CS, D_NX, D_NY = range(4)
 class Settings(NamedTuple):
     """What a call holds fixed: the step h, global damping alpha (1/time), the velocity cap
     (0: none), gravity, the overlap ratio that stops a run, the Verlet skin, whether discs
-    spin, whether the dashpots are implicit, and the implicit dashpots' Jacobi sweeps."""
+    spin, whether the dashpots are implicit, the implicit dashpots' Jacobi sweeps, and local
+    damping's coefficient (0: none; motion.local_damping)."""
 
     h: float
     alpha: float
@@ -36,6 +37,7 @@ class Settings(NamedTuple):
     rotation: bool
     implicit: bool
     sweeps: int
+    local: float
 
 
 class Discs(NamedTuple):
@@ -94,7 +96,7 @@ class Springs(NamedTuple):
 class Report(NamedTuple):
     """What a call reports: the positions and wall angles the stored forces were computed at
     (N, 2), (W, 2), (W,); the bed's force on each wall in the last step (W, 2); the energy
-    budget's sums (5,) and each wall's work (W,); diag (7,) (step.py)."""
+    budget's sums (6,) and each wall's work (W,); diag (7,) (step.py)."""
 
     x_force: np.ndarray
     wp_force: np.ndarray
@@ -132,12 +134,14 @@ F_X, F_Y, F_M, S_X, S_Y, S_M = range(6)
 
 
 class DiscWork(NamedTuple):
-    """Per disc: the force and moment and their springs' part (N, 6: F_X .. S_M), the
-    implicit dashpots' matrix, its inverse, the sweeps' correction and dq (and dq0), the new
-    velocity and spin, the budget's shares, the squared move since the list was built, and
-    where the discs were then (the caller's xref)."""
+    """Per disc: the force and moment and their springs' part (N, 6: F_X .. S_M), local
+    damping's force and moment in them (N or 0, 3), the implicit dashpots' matrix, its
+    inverse, the sweeps' correction and dq (and dq0), the new velocity and spin, the budget's
+    shares, the squared move since the list was built, and where the discs were then (the
+    caller's xref)."""
 
     force: np.ndarray
+    local: np.ndarray
     adp: np.ndarray
     pinv: np.ndarray
     corr: np.ndarray

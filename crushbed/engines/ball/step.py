@@ -52,15 +52,15 @@ Walls with mode 0 move at their velocity (kinematic); mode 1 is a platen on a lo
 
 The energy budget (crushbed.sim.history.ENERGY_UNITS) is summed into report.energy =
 [gravity's work, global damping's loss, the contact dashpots' loss, slip's loss, the velocity
-cap's cut] and report.wall_work (W,), the work each wall does on the bed. Each disc's kinetic
-energy changes over a step by exactly h F.q_mid, F the force the update applied (the cap's
-impulse included) and q_mid the mean of its velocity before and after (central differences;
-the disc moves at the capped velocity, so q_mid is taken with it). F is split into the
-springs' forces, gravity, global damping (-alpha M times the mean of the old and the uncapped
-velocity), the cap and the dashpots (the rest: the explicit part and, with implicit dashpots,
-the solve's), each giving its share of h F.q_mid. A body contact's forces work at the body's
-point velocity; slip loses what the law says. springs.stored states the springs' energy that
-this work telescopes to.
+cap's cut, local damping's loss] and report.wall_work (W,), the work each wall does on the
+bed. Each disc's kinetic energy changes over a step by exactly h F.q_mid, F the force the
+update applied (the cap's impulse included) and q_mid the mean of its velocity before and
+after (central differences; the disc moves at the capped velocity, so q_mid is taken with
+it). F is split into the springs' forces, gravity, global damping (-alpha M times the mean of
+the old and the uncapped velocity), local damping, the cap and the dashpots (the rest: the
+explicit part and, with implicit dashpots, the solve's), each giving its share of h F.q_mid.
+A body contact's forces work at the body's point velocity; slip loses what the law says.
+springs.stored states the springs' energy that this work telescopes to.
 """
 
 from __future__ import annotations
@@ -111,9 +111,10 @@ def _disc_work(n, s, xref, threaded):
     m = n if s.implicit else 0
     sweeps = s.sweeps if s.implicit else 0
     k = n if threaded else 0
-    return DiscWork(np.zeros((n, 6)), np.zeros((m, 6)), np.zeros((m, 6)),
+    return DiscWork(np.zeros((n, 6)), np.zeros((n if s.local > 0.0 else 0, 3)),
+                    np.zeros((m, 6)), np.zeros((m, 6)),
                     np.zeros((n if sweeps else 0, 3)), np.zeros((m, 3)),
-                    np.zeros((n if sweeps > 1 else 0, 3)), np.zeros((k, 3)), np.zeros((k, 4)),
+                    np.zeros((n if sweeps > 1 else 0, 3)), np.zeros((k, 3)), np.zeros((k, 5)),
                     np.zeros(n), xref)
 
 
@@ -266,6 +267,8 @@ def _step(law, s, d, walls, rollers, cell, contacts, pw, f, bw, report, sums, la
             forces.gather_pairs(lo, hi, d, contacts, pw, f, s)
         forces.body_forces(lo, hi, law, d, _buffers(contacts, bw, flip), walls, rollers, bw,
                            f, s)
+        if s.local > 0.0:
+            motion.local_damping(lo, hi, d, f, s)
         if s.implicit:
             motion.solves(lo, hi, d, f, s)
     ratio, nhits, esc_disc, esc_body = forces.contact_sums(d, pw, bw, walls, rollers, cell,
