@@ -432,7 +432,7 @@ class Damping:
         component of a disc's unbalanced force and moment is reduced by local times its
         magnitude against the disc's velocity, a damping of accelerating motion only, which
         leaves a steady motion alone (global damping drags every moving disc). 0 (the
-        thesis's): none. On the ball engine only.
+        thesis's): none. On the ball and LAMMPS engines.
     The card's last two fields (0 and 1) are not defined in the thesis and are not used.
     """
 

@@ -35,8 +35,14 @@ def _bouncing(local: float, v0_share: float = 0.3):
     return dataclasses.replace(scene, damping=Damping(0.0, 0.0, local)), omega, v0
 
 
+ENGINES = ["ball", pytest.param("lammps", marks=pytest.mark.skipif(
+    importlib.util.find_spec("lammps") is None, reason="the lammps extra is not installed"))]
+
+
+@pytest.mark.parametrize("engine", ENGINES)
 @pytest.mark.parametrize("local", [0.1, 0.3])
-def test_an_oscillation_keeps_one_minus_over_one_plus_of_its_energy_each_half_cycle(local):
+def test_an_oscillation_keeps_one_minus_over_one_plus_of_its_energy_each_half_cycle(local,
+                                                                                   engine):
     """m x'' = F, F = -k x (x from the rest position, gravity included), with local damping's
     -alpha |F| sign(v): towards the rest the spring drives the disc and the damping holds it
     back, (1 - alpha) k x; away from it both hold it back, (1 + alpha) k x. From an amplitude
@@ -44,7 +50,7 @@ def test_an_oscillation_keeps_one_minus_over_one_plus_of_its_energy_each_half_cy
     (1 + alpha) k A'^2 / 2 of it: each half cycle keeps (1 - alpha) / (1 + alpha) of the
     energy, whatever the amplitude (and the speed at the rest, its square root of it)."""
     scene, omega, v0 = _bouncing(local)
-    engine = make_engine(scene, "ball")
+    engine = make_engine(scene, engine)
     steps = int(4 * math.pi / omega / engine.dt)  # two periods: four half cycles
     vy = np.empty(steps)
     for n in range(steps):
@@ -78,13 +84,10 @@ def test_its_loss_closes_the_budget_and_a_steady_motion_keeps_its_speed():
     assert engine.discs()["v"][0, 0] == 3.0
 
 
-@pytest.mark.parametrize("engine", [
-    "pymunk", pytest.param("lammps", marks=pytest.mark.skipif(
-        importlib.util.find_spec("lammps") is None, reason="the lammps extra is not installed"))])
-def test_the_engines_without_it_refuse_it_by_name(engine):
+def test_the_rigid_engine_refuses_it_by_name():
     scene = _bouncing(0.3)[0]
     with pytest.raises(SceneError, match="damping.local = 0.3") as e:
-        make_engine(scene, engine)
+        make_engine(scene, "pymunk")
     assert "\n" not in str(e.value) and "run it on ball" in str(e.value)
 
 

@@ -133,18 +133,25 @@ def _load_library(lmp) -> None:
 
 
 @njit(cache=True)
-def _motion(v, f, m, r, tq, w, fext, h, alpha, cap, gx, gy, kick):
+def _motion(v, f, m, r, tq, w, fext, h, alpha, cap, gx, gy, local, kick):
     """BALL's law of motion (eq. 3.4-3.5, the cap of 5.8.3, gravity) on LAMMPS's arrays: after
     the contact and wall forces f, torques tq of a step, each disc's force is set (fext, which
     fix external adds to f) and its torque replaced so that LAMMPS's next leapfrog velocity is
     BALL's [v (1 - alpha h/2) + h F / m] / (1 + alpha h/2), clamped to +-cap; `kick` is the
-    time over which LAMMPS will apply it (h, or h/2 for the half-kick after a run's setup)."""
+    time over which LAMMPS will apply it (h, or h/2 for the half-kick after a run's setup).
+    Local damping (damping.local, as the ball kernel's motion.local_damping) first takes
+    local |F_c| off each component of F and of the torque against the disc's motion."""
     da = 1.0 - 0.5 * alpha * h
     db = 1.0 / (1.0 + 0.5 * alpha * h)
     for i in range(v.shape[0]):
         mi = m[i]
         fx = f[i, 0] + mi * gx
         fy = f[i, 1] + mi * gy
+        tz = tq[i, 2]
+        if local > 0.0:
+            fx -= local * abs(fx) * _sign(v[i, 0])
+            fy -= local * abs(fy) * _sign(v[i, 1])
+            tz -= local * abs(tz) * _sign(w[i, 2])
         tx = (v[i, 0] * da + h * fx / mi) * db
         ty = (v[i, 1] * da + h * fy / mi) * db
         if cap > 0.0:
@@ -154,8 +161,13 @@ def _motion(v, f, m, r, tq, w, fext, h, alpha, cap, gx, gy, kick):
         fext[i, 1] = mi * (ty - v[i, 1]) / kick - f[i, 1]
         fext[i, 2] = 0.0
         inertia = 0.5 * mi * r[i] * r[i]
-        tw = (w[i, 2] * da + h * tq[i, 2] / inertia) * db
+        tw = (w[i, 2] * da + h * tz / inertia) * db
         tq[i, 2] = inertia * (tw - w[i, 2]) / kick
+
+
+@njit(cache=True)
+def _sign(x):
+    return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0)
 
 
 @njit(cache=True)
@@ -188,6 +200,7 @@ class _CallbackMotion:
         self.xa.argtypes = [ctypes.c_void_p, ctypes.c_char_p]
         self.h = 0.0
         self.alpha = 0.0
+        self.local_damping = 0.0
         self.cap = 0.0
         self.gx = self.gy = 0.0
         self.setup = True
@@ -235,7 +248,7 @@ class _CallbackMotion:
         self.setup = False
         if nlocal:
             _motion(v, f, m, r, tq, w, fe, self.h, self.alpha, self.cap, self.gx, self.gy,
-                    kick)
+                    self.local_damping, kick)
 
     def untick(self, nlocal: int, sign: float = 1.0) -> None:
         """Take LAMMPS's half-kick off the velocities (sign -1: put it back)."""
@@ -276,10 +289,6 @@ class LammpsEngine(Capabilities):
                              "no mapping of this law to pair_style granular (ContactLaw.lammps);"
                              " run it on ball")
         self._e = self._law.restitution(self._zeta)
-        if scene.damping.local > 0.0:
-            raise SceneError(f"damping.local = {scene.damping.local:g}: the LAMMPS engine does "
-                             "not map local damping yet (LAMMPS's fix damping/cundall is its "
-                             "counterpart); run it on ball")
         bed = scene.bed
         walls = scene.walls
         self.wall_names = [w.name for w in walls]
@@ -526,6 +535,7 @@ class LammpsEngine(Capabilities):
         cb = self._cb
         cb.h = self._dt / self._substeps
         cb.alpha = self._alpha
+        cb.local_damping = float(self.scene.damping.local)
         cb.cap = self._vcap
         cb.gx, cb.gy = float(self._gravity[0]), float(self._gravity[1])
 
