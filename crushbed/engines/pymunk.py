@@ -145,12 +145,12 @@ class PymunkEngine(Capabilities):
         if self._law.name in RIGID_REFUSES:
             raise SceneError(f"scene.contact_law = {self._law.name!r}: the pymunk engine's "
                              f"rigid bodies have no contact springs, so it cannot run "
-                             f"{RIGID_REFUSES[self._law.name]}; run it on ball")
+                             f"{RIGID_REFUSES[self._law.name]}; run it on ball or lammps")
         self._e = self._law.restitution(scene.damping.contact)
         if scene.damping.local > 0.0:
             raise SceneError(f"damping.local = {scene.damping.local:g}: the pymunk engine has no "
                              "local damping (Cundall's acts on each disc's unbalanced force, "
-                             "which a rigid solver does not form); run it on ball")
+                             "which a rigid solver does not form); run it on ball or lammps")
         self._alpha = scene.damping.global_
         self._vcap = float(scene.velocity_cap or 0.0)
 
