@@ -229,8 +229,10 @@ def test_a_material_without_young_s_modulus_is_a_one_line_error(scene_file):
 
 def test_the_rigid_engine_says_it_cannot_run_it(scene_file):
     scene = load_scene(scene_file)
-    with pytest.raises(SceneError, match="rigid bodies have no contact springs") as e:
+    with pytest.raises(SceneError, match="cannot run the hertz_mindlin contact law") as e:
         make_engine(scene, "pymunk")
+    assert "rigid bodies have no contact springs" in str(e.value)
+    assert "use the ball or lammps engine" in str(e.value)
     assert "hertz_mindlin" in str(e.value) and "\n" not in str(e.value)
 
 

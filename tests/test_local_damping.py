@@ -86,9 +86,9 @@ def test_its_loss_closes_the_budget_and_a_steady_motion_keeps_its_speed():
 
 def test_the_rigid_engine_refuses_it_by_name():
     scene = _bouncing(0.3)[0]
-    with pytest.raises(SceneError, match="damping.local = 0.3") as e:
+    with pytest.raises(SceneError, match=r"cannot run local damping \(damping.local > 0\)") as e:
         make_engine(scene, "pymunk")
-    assert "\n" not in str(e.value) and "run it on ball" in str(e.value)
+    assert "\n" not in str(e.value) and "use the ball or lammps engine" in str(e.value)
 
 
 def test_the_standard_scene_on_local_damping_instead_of_global():

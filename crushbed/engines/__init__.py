@@ -310,6 +310,8 @@ FEATURES = {
     "periodic_cell": "a periodic cell ([cell])",
     "rollers": "rollers ([[roller]])",
     "feed": "inlets or outlets ([[inlet]], [[outlet]])",
+    "hertz_mindlin": "the hertz_mindlin contact law (scene.contact_law)",
+    "local_damping": "local damping (damping.local > 0)",
 }
 
 #: The engines, by name: the one place they are listed.
@@ -322,6 +324,12 @@ ENGINES: dict[str, EngineEntry] = {
                           frozenset({"spring_platen", "gravity", "rollers", "feed"}),
                           "Chipmunk2D rigid bodies, contact impulses read as forces",
                           {"cohesion": "Chipmunk's friction is pure Coulomb",
+                           "hertz_mindlin": "rigid bodies have no contact springs: Hertz's "
+                                            "normal spring and Mindlin's shear spring, whose "
+                                            "stiffness grows with the overlap, have nothing to "
+                                            "act on",
+                           "local_damping": "Cundall's damping acts on each disc's unbalanced "
+                                            "force, which a rigid solver does not form",
                            "periodic_cell": "Chipmunk's space has no periodic boundary; image "
                                             "bodies would be separate bodies in its solver, "
                                             "so a contact through a side would not move the "
@@ -332,7 +340,8 @@ ENGINES: dict[str, EngineEntry] = {
                                    "solver's forces, so the wall is a platen on a spring (a "
                                    "load cell) whose force the material can carry "
                                    "(docs/loading-modes.md)")),
-    "lammps": EngineEntry("crushbed.engines.lammps", "LammpsEngine", frozenset({"gravity"}),
+    "lammps": EngineEntry("crushbed.engines.lammps", "LammpsEngine",
+                          frozenset({"gravity", "hertz_mindlin", "local_damping"}),
                           "LAMMPS's granular package (the BALL law as near as it allows), "
                           "also under mpirun for beds beyond one machine",
                           {"cohesion": "LAMMPS's linear_history friction has no cohesion term",
@@ -400,6 +409,10 @@ def needed_features(scene: Scene) -> set[str]:
         need.add("rollers")
     if scene.inlets or scene.outlets:
         need.add("feed")
+    if scene.contact_law == "hertz_mindlin":
+        need.add("hertz_mindlin")
+    if scene.damping.local > 0:
+        need.add("local_damping")
     return need
 
 

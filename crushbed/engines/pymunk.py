@@ -100,11 +100,6 @@ _DISC_FIELDS = _BF.POSITION | _BF.VELOCITY | _BF.ANGULAR_VELOCITY
 _DISC_LAYOUT = pb.get_body_layout(_DISC_FIELDS)
 _DP, _DV, _DW = (_DISC_LAYOUT[f][0] for f in (_BF.POSITION, _BF.VELOCITY, _BF.ANGULAR_VELOCITY))
 
-#: the contact laws a rigid engine refuses, and what of them it cannot run (issue 25 item 4)
-RIGID_REFUSES = {"hertz_mindlin": "Hertz's normal spring nor Mindlin's shear spring (their "
-                                  "stiffness grows with the overlap a rigid contact does not "
-                                  "have)"}
-
 
 def _platen_velocity(body, gravity, damping, dt) -> None:
     pymunk.Body.update_velocity(body, (0.0, 0.0), 1.0, dt)
@@ -139,18 +134,10 @@ class PymunkEngine(Capabilities):
         if self._bias == 1.0:
             raise SceneError("engine option engine.pymunk.collision_bias must be < 1 (1 never "
                              "corrects an overlap); got 1.0")
-        # a rigid engine takes from the contact law only its restitution: a law whose force
-        # grows other than linearly with the overlap is not what a rigid contact stands for
+        # a rigid engine takes from the contact law only its restitution (the laws and the
+        # damping it cannot run are refused by name: engines.FEATURES)
         self._law = law_named(scene.contact_law)
-        if self._law.name in RIGID_REFUSES:
-            raise SceneError(f"scene.contact_law = {self._law.name!r}: the pymunk engine's "
-                             f"rigid bodies have no contact springs, so it cannot run "
-                             f"{RIGID_REFUSES[self._law.name]}; run it on ball or lammps")
         self._e = self._law.restitution(scene.damping.contact)
-        if scene.damping.local > 0.0:
-            raise SceneError(f"damping.local = {scene.damping.local:g}: the pymunk engine has no "
-                             "local damping (Cundall's acts on each disc's unbalanced force, "
-                             "which a rigid solver does not form); run it on ball or lammps")
         self._alpha = scene.damping.global_
         self._vcap = float(scene.velocity_cap or 0.0)
 
