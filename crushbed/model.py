@@ -161,6 +161,9 @@ class Material:
         young: Young's modulus E, force/length^2, of the hertz_mindlin contact law
             (crushbed.physics.hertz_law; 0: not given, which that law refuses).
         poisson: Poisson's ratio nu of the hertz_mindlin law.
+        rolling_friction: the rolling friction mu_r (dimensionless): a contact's rolling
+            torque is held to mu_r R* F_n, R* its effective radius; a contact uses the smaller
+            of its two bodies' (Scene.rolling_model; 0, the thesis's: none).
     """
 
     name: str
@@ -172,6 +175,7 @@ class Material:
     young: float = setting(0.0, range=NON_NEGATIVE_FINITE)
     poisson: float = setting(0.25, range=Range(-1.0, 0.5, low_open=True, high_open=True,
                                                finite=True))
+    rolling_friction: float = setting(0.0, range=NON_NEGATIVE_FINITE)
 
     def __post_init__(self) -> None:
         check_name(self.name, "material")
@@ -445,6 +449,8 @@ class Damping:
 
 
 PLATEN_MODES = ("auto", "kinematic", "spring")
+#: Scene.rolling_model's values (crushbed.engines.ball.rolling)
+ROLLING_MODELS = ("epsd2", "cdt")
 
 
 @dataclass(frozen=True)
@@ -725,6 +731,10 @@ class Scene:
         engine_options: engine-specific settings.
         contact_law: the contact law's name (crushbed.physics.contact_laws.LAWS; "linear":
             BALL's, SPEC 2).
+        rolling_model: the rolling resistance of the contacts whose materials have a rolling
+            friction (Material.rolling_friction; crushbed.engines.ball.rolling): "epsd2", a
+            rolling spring held to mu_r R* F_n, or "cdt", a constant torque mu_r R* F_n
+            against the relative rolling (Ai et al. 2011).
         top_wall: name of the wall whose force is reported as top_force.
         platen: how the loading wall is driven (kinematic or through a spring).
         cell: the periodic cell (None: none; walls and a cell's periodic side must not meet).
@@ -752,6 +762,7 @@ class Scene:
     engine: str = "ball"
     engine_options: dict = field(default_factory=dict)
     contact_law: str = "linear"
+    rolling_model: str = setting("epsd2", choices=ROLLING_MODELS)
     top_wall: str = "top"
     platen: Platen = Platen()
     cell: Cell | None = None

@@ -124,8 +124,11 @@ class Cases:
                          engine=eng)
                 # the platen's driver may be absent: the spring then starts relaxed; so may the
                 # parents (a checkpoint from before they were kept: none known) and local
-                # damping's loss (one from before there was local damping: 0)
-                optional = key in ("engine/driver", "sim/parent", "engine/energy_local")
+                # damping's loss (one from before there was local damping: 0), and the rolling
+                # torques and their loss (one from before rolling resistance: none)
+                optional = key in ("engine/driver", "sim/parent", "engine/energy_local",
+                                   "engine/energy_rolling", "engine/pmr", "engine/wmr",
+                                   "engine/rmr")
                 self.add(f"missing:{key}{tag}", self.with_array(key, None),
                          names=[] if optional else names, engine=eng,
                          expect="ok" if optional else "error")

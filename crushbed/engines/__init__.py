@@ -312,6 +312,7 @@ FEATURES = {
     "feed": "inlets or outlets ([[inlet]], [[outlet]])",
     "hertz_mindlin": "the hertz_mindlin contact law (scene.contact_law)",
     "local_damping": "local damping (damping.local > 0)",
+    "rolling_resistance": "rolling resistance (a material with rolling_friction > 0)",
 }
 
 #: The engines, by name: the one place they are listed.
@@ -330,6 +331,10 @@ ENGINES: dict[str, EngineEntry] = {
                                             "act on",
                            "local_damping": "Cundall's damping acts on each disc's unbalanced "
                                             "force, which a rigid solver does not form",
+                           "rolling_resistance": "not built: a torque of at most mu_r R* F_n "
+                                                 "from each arbiter's normal impulse, applied "
+                                                 "between Chipmunk's steps, would act a step "
+                                                 "late, outside its contact solver",
                            "periodic_cell": "Chipmunk's space has no periodic boundary; image "
                                             "bodies would be separate bodies in its solver, "
                                             "so a contact through a side would not move the "
@@ -354,7 +359,10 @@ ENGINES: dict[str, EngineEntry] = {
                            "rollers": "not built: LAMMPS's wall/gran/region cylinders would "
                                       "need their force and torque read back each stretch",
                            "feed": "not built on LAMMPS (create_atoms and delete_atoms "
-                                   "between stretches)"},
+                                   "between stretches)",
+                           "rolling_resistance": "not mapped yet (pair_style granular's "
+                                                 "rolling sds would be EPSD2's spring at "
+                                                 "k_roll = 2.25 k_n mu_r^2)"},
                           loading=("kinematic", "the thesis's wall, moved at its velocity: the "
                                    "contacts' stiffness makes the force"),
                           extra="lammps", requires="lammps"),
@@ -413,6 +421,8 @@ def needed_features(scene: Scene) -> set[str]:
         need.add("hertz_mindlin")
     if scene.damping.local > 0:
         need.add("local_damping")
+    if any(m.rolling_friction > 0 for m in scene.materials):
+        need.add("rolling_resistance")
     return need
 
 

@@ -106,10 +106,18 @@ class ContactLaw:
             if not callable(getattr(self.kernel, key, None)):
                 raise ValueError(f"contact law {self.name!r}: kernel.{key} must be a function")
 
+    @property
+    def rolling_column(self) -> int:
+        """The column of `rows` that holds the rolling friction (after the law's own: rolling
+        resistance is a part any law carries, crushbed.engines.ball.rolling)."""
+        return len(self.columns)
+
     def rows(self, materials: Sequence[Material], index: np.ndarray) -> np.ndarray:
-        """The parameter table of bodies of materials `index` (one row a body), float64."""
-        table = np.array([[float(getattr(m, c)) for c in self.columns] for m in materials],
-                         dtype=float).reshape(len(materials), len(self.columns))
+        """The parameter table of bodies of materials `index` (one row a body), float64: the
+        law's columns, then the rolling friction (rolling_column)."""
+        names = (*self.columns, "rolling_friction")
+        table = np.array([[float(getattr(m, c)) for c in names] for m in materials],
+                         dtype=float).reshape(len(materials), len(names))
         return np.ascontiguousarray(table[np.asarray(index, np.int64)])
 
 

@@ -189,7 +189,8 @@ _SCHEMA = _Table(
     {
         "scene": _Table(_from_model(
             Scene, "name", "seed", "cycles", "sample_interval", "checkpoint_interval", "top_wall",
-            "engine", "contact_law", "open", name={"default": None},  # None: the file's stem
+            "engine", "contact_law", "rolling_model", "open",
+            name={"default": None},  # None: the file's stem
             engine={"choices": ENGINES}, contact_law={"choices": LAWS})),
         "materials": _Map(_Table(_from_model(Material, skip=("name",))), required=True),
         "box": _Table(
@@ -836,6 +837,7 @@ def _build(cfg: dict, base_dir: Path, ctx: _Ctx, default_name: str) -> Scene:
         engine=sc["engine"],
         engine_options=dict(cfg["engine"]),
         contact_law=sc["contact_law"],
+        rolling_model=sc["rolling_model"],
         top_wall=sc["top_wall"],
         platen=platen,
         cell=cell,
@@ -915,7 +917,8 @@ def scene_data(scene: Scene, bed: bool = True) -> dict:
                   "sample_interval": scene.sample_interval,
                   "checkpoint_interval": scene.checkpoint_interval,
                   "top_wall": scene.top_wall, "engine": scene.engine,
-                  "contact_law": scene.contact_law, "open": scene.open},
+                  "contact_law": scene.contact_law, "rolling_model": scene.rolling_model,
+                  "open": scene.open},
         "materials": {m.name: {k: v for k, v in table(m).items() if k != "name"}
                       for m in scene.materials},
         "wall": [table(w, material=names[w.material]) for w in scene.walls],

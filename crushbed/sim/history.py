@@ -83,6 +83,7 @@ ENERGY_UNITS = {
     "loss_slip": "force*length (friction force times slip, summed)",
     "loss_velocity_cap": "force*length (taken off by the velocity cap, summed)",
     "loss_local_damping": "force*length (taken by local damping, damping.local, summed)",
+    "loss_rolling": "force*length (taken by rolling resistance, rolling_friction, summed)",
     "energy_breakage": "force*length (added to the springs by breaks: fragments' less parents')",
     "energy_fines": "force*length (added to the motion by breaks: fragments' less parents')",
     "energy_residual": "force*length (what the budget leaves unaccounted, from the first row)",
@@ -101,7 +102,7 @@ EXPLICIT_FINES_UNITS = {
 #: The engine's energy() key of each loss column.
 LOSSES = {"loss_global_damping": "global_damping", "loss_contact_damping": "contact_damping",
           "loss_slip": "slip", "loss_velocity_cap": "velocity_cap",
-          "loss_local_damping": "local_damping"}
+          "loss_local_damping": "local_damping", "loss_rolling": "rolling"}
 #: The losses that are numerical devices, not physics, and the share of the work put into the
 #: bed above which a run says that its answer leans on them (issue 22).
 NUMERICAL_LOSSES = {"loss_velocity_cap": "the velocity cap (thesis 5.8.3)",

@@ -32,7 +32,7 @@ from crushbed.engines import (
     check_portable,
     engine_options,
 )
-from crushbed.engines.ball import cell_kernel, kernel_choice, roller_kernel, step
+from crushbed.engines.ball import cell_kernel, kernel_choice, roller_kernel, rolling, step
 from crushbed.engines.ball.kernel_choice import KernelChoice
 from crushbed.engines.ball.records import Discs, Report, Rollers, Settings, Springs, Walls
 from crushbed.errors import SceneError, SimulationError
@@ -156,24 +156,30 @@ class BallEngine(Capabilities):
         self._pj = np.zeros(0, np.int64)
         self._pfs = np.zeros(0)
         self._pfn = np.zeros(0)
+        self._pmr = np.zeros(0)
         self._wfs = np.zeros((self.n, nw))
         self._wfn = np.zeros((self.n, nw))
+        self._wmr = np.zeros((self.n, nw))
         self._xref = np.full_like(self._x, np.inf)  # forces a list build on the first step
         self._cell = self._make_cell(scene.cell)
         self._rol, self._rol_out = self._make_rollers(scene)
         self._rparams = self._law.rows(self._materials, [ro.material for ro in scene.rollers])
         self._rfs = np.zeros((self.n, len(scene.rollers)))
         self._rfn = np.zeros((self.n, len(scene.rollers)))
+        self._rmr = np.zeros((self.n, len(scene.rollers)))
+        # rolling resistance (rolling.py): where a material has a rolling friction
+        self._rolling = rolling.MODELS[scene.rolling_model] if any(
+            m.rolling_friction > 0 for m in scene.materials) else rolling.NONE
         self._cell_loading = False  # the cell's path under way (set_cell_loading)
         self._x_force = self._x.copy()
         self._wp_force = self._wp.copy()
         self._wang_force = self._wang.copy()
         self._wall_force = np.zeros((nw, 2))
-        # the energy budget's sums since the run began (step.advance: gravity's work,
-        # global damping, dashpots, slip, velocity cap) and each wall's work
-        # the budget's sums (step.py): gravity, global damping, dashpots, slip, cap, local
-        # damping (checkpoints keep the first five as "energy", the last as "energy_local")
-        self._energy = np.zeros(6)
+        # the energy budget's sums since the run began (step.py): gravity's work, global
+        # damping, dashpots, slip, velocity cap, local damping, rolling resistance (checkpoints
+        # keep the first five as "energy", the others as "energy_local", "energy_rolling"),
+        # and each wall's work
+        self._energy = np.zeros(7)
         self._wall_work = np.zeros(nw)
         # discs whose contacts the kernel has not evaluated yet (all at the start, the
         # fragments after a break): energy() takes their springs from the geometry
@@ -363,7 +369,7 @@ class BallEngine(Capabilities):
                         self._energy, self._wall_work, np.zeros(7))
         contacts = self._springs_record()
         n, started = self.n, time.perf_counter()
-        self._pi, self._pj, self._pfs, self._pfn = advance(
+        self._pi, self._pj, self._pfs, self._pfn, self._pmr = advance(
             cycles * self._substeps, self._law_settings, self._settings_record(h),
             self._discs_record(), self._walls_record(), self._rollers_record(),
             self._periodic_cell(), contacts, report, self._xref)
@@ -384,7 +390,8 @@ class BallEngine(Capabilities):
         return Settings(float(h), float(self._alpha), float(self._vcap),
                         float(self._gravity[0]), float(self._gravity[1]),
                         float(self._overlap_limit), float(self._skin), bool(self._rotation),
-                        self._implicit, int(self._sweeps), float(self.scene.damping.local))
+                        self._implicit, int(self._sweeps), float(self.scene.damping.local),
+                        int(self._rolling), int(self._law.rolling_column))
 
     def _discs_record(self) -> Discs:
         return Discs(self._x, self._v, self._w, self._r, self._mass, self._inertia,
@@ -409,10 +416,12 @@ class BallEngine(Capabilities):
         """The contacts' springs; the disc-body ones as one (N, walls + rollers) table, which
         is the walls' own array when there are no rollers."""
         if len(self._rol) == 0:
-            return Springs(self._pi, self._pj, self._pfs, self._pfn, self._wfs, self._wfn)
+            return Springs(self._pi, self._pj, self._pfs, self._pfn, self._wfs, self._wfn,
+                           self._pmr, self._wmr)
         return Springs(self._pi, self._pj, self._pfs, self._pfn,
                        np.concatenate([self._wfs, self._rfs], axis=1),
-                       np.concatenate([self._wfn, self._rfn], axis=1))
+                       np.concatenate([self._wfn, self._rfn], axis=1), self._pmr,
+                       np.concatenate([self._wmr, self._rmr], axis=1))
 
     def _keep_body_springs(self, contacts: Springs) -> None:
         """The disc-body springs the kernel left in `contacts` back into the walls' and the
@@ -421,6 +430,7 @@ class BallEngine(Capabilities):
             nw = len(self._wp)
             self._wfs, self._rfs = contacts.bfs[:, :nw].copy(), contacts.bfs[:, nw:].copy()
             self._wfn, self._rfn = contacts.bfn[:, :nw].copy(), contacts.bfn[:, nw:].copy()
+            self._wmr, self._rmr = contacts.bmr[:, :nw].copy(), contacts.bmr[:, nw:].copy()
 
     def threads(self) -> int:
         """The kernel's threads for the next stretch (engine option threads; "auto": the
@@ -516,13 +526,16 @@ class BallEngine(Capabilities):
         self._pj = new_index[self._pj[ok]]
         self._pfs = self._pfs[ok]
         self._pfn = self._pfn[ok]
+        self._pmr = self._pmr[ok]
         nf = len(r)
         pad = np.zeros((nf, self._wfs.shape[1]))
         self._wfs = np.concatenate([self._wfs[keep], pad])
         self._wfn = np.concatenate([self._wfn[keep], pad])
+        self._wmr = np.concatenate([self._wmr[keep], pad])
         pad = np.zeros((nf, self._rfs.shape[1]))
         self._rfs = np.concatenate([self._rfs[keep], pad])
         self._rfn = np.concatenate([self._rfn[keep], pad])
+        self._rmr = np.concatenate([self._rmr[keep], pad])
         self._xref = np.full_like(self._x, np.inf)
         self._x_force = np.concatenate([self._x_force[keep], x])
         self._unevaluated = np.arange(len(keep), self.n)
@@ -550,13 +563,19 @@ class BallEngine(Capabilities):
         state.update({f"portable/{k}": v for k, v in self.portable_state().items()})
         state["timestep"] = np.array([self._dt, self._substeps], dtype=float)
         state["energy"] = self._energy[:5].copy()
-        state["energy_local"] = self._energy[5:].copy()
+        state["energy_local"] = self._energy[5:6].copy()
+        if self._rolling:  # (as the rolling torques: a scene without keeps no such arrays)
+            state["energy_rolling"] = self._energy[6:].copy()
+            for key in ("pmr", "wmr"):
+                state[key] = getattr(self, f"_{key}").copy()
         state["wall_work"] = self._wall_work.copy()
         if self.scene.cell is not None:
             state["cell"] = self._cell.copy()
         if self.scene.rollers:
             for key in ("rol", "rol_out", "rfs", "rfn"):
                 state[key] = getattr(self, f"_{key}").copy()
+            if self._rolling:
+                state["rmr"] = self._rmr.copy()
         return state
 
     @staticmethod
@@ -603,7 +622,14 @@ class BallEngine(Capabilities):
             out["energy"] = a.get("energy", "f", (5,))
             if a.has("energy_local"):  # (older checkpoints have no local damping)
                 out["energy_local"] = a.get("energy_local", "f", (1,))
+            if a.has("energy_rolling"):  # (nor rolling resistance)
+                out["energy_rolling"] = a.get("energy_rolling", "f", (1,))
             out["wall_work"] = a.get("wall_work", "f", ("W",))
+        # the rolling torques (a checkpoint of a run without rolling resistance has none)
+        if a.has("pmr"):
+            out["pmr"] = a.get("pmr", "f", ("P",))
+        if a.has("wmr"):
+            out["wmr"] = a.get("wmr", "f", ("N", "W"))
         if a.has("cell") or (scene is not None and scene.cell is not None):
             c = out["cell"] = a.get("cell", "f", (cell_kernel.SIZE,))
             for k in (cell_kernel.LX, cell_kernel.LY, cell_kernel.LXREF, cell_kernel.LYREF):
@@ -631,6 +657,8 @@ class BallEngine(Capabilities):
             out["rol_out"] = a.get("rol_out", "f", ("K", roller_kernel.OUT))
             for key in ("rfs", "rfn"):
                 out[key] = a.get(key, "f", ("N", "K"))
+            if a.has("rmr"):
+                out["rmr"] = a.get("rmr", "f", ("N", "K"))
             rol, rk = out["rol"], roller_kernel
             if scene is not None and len(rol) != len(scene.rollers):
                 a.fail("rol", f"{len(rol)} rollers, where the scene that continues the run has "
@@ -664,7 +692,10 @@ class BallEngine(Capabilities):
         self._substeps = max(int(state["timestep"][1]), self._substeps)
         self._unevaluated = np.zeros(0, np.int64)  # the checkpoint's springs are stored
         self._energy = np.concatenate([state.get("energy", np.zeros(5)),
-                                       state.get("energy_local", np.zeros(1))])
+                                       state.get("energy_local", np.zeros(1)),
+                                       state.get("energy_rolling", np.zeros(1))])
+        self._pmr = state["pmr"].copy() if "pmr" in state else np.zeros(len(self._pi))
+        self._wmr = state["wmr"].copy() if "wmr" in state else np.zeros_like(self._wfs)
         self._wall_work = state.get("wall_work", np.zeros(len(self._wp))).copy()
         if "cell" in state:
             # the cell where the run left it, its servo set as the continuing scene says (its
@@ -685,6 +716,7 @@ class BallEngine(Capabilities):
         else:  # no rollers: their contact arrays follow the checkpoint's discs
             self._rfs = np.zeros((self.n, len(self._rol)))
             self._rfn = np.zeros((self.n, len(self._rol)))
+        self._rmr = state["rmr"].copy() if "rmr" in state else np.zeros_like(self._rfs)
         self._warn_stuck_spin()
 
     def energy(self) -> dict:
@@ -692,12 +724,14 @@ class BallEngine(Capabilities):
         springs' as the kernel's central-difference steps count their work (`_springs`)."""
         kin = 0.5 * float(np.sum(self._mass * np.sum(self._v**2, axis=1))
                           + np.sum(self._inertia * self._w**2))
-        g, glob, dash, slip, cap, local = (float(v) for v in self._energy)
+        g, glob, dash, slip, cap, local, rolled = (float(v) for v in self._energy)
         out = {"kinetic": kin, "elastic": self._springs(), "wall_work": self._wall_work.copy(),
                "gravity_work": g, "global_damping": glob, "contact_damping": dash,
                "slip": slip, "velocity_cap": cap}
         if self.scene.damping.local > 0.0 or local != 0.0:
             out["local_damping"] = local
+        if self._rolling or rolled != 0.0:
+            out["rolling"] = rolled
         if self.scene.cell is not None:
             out["cell_work"] = float(self._cell[cell_kernel.WORK])
         if self.scene.rollers:
@@ -718,7 +752,8 @@ class BallEngine(Capabilities):
         h = self._dt / self._substeps
         total = step.kernels(self._law).stored(
             self._law_settings, self._discs_record(), self._springs_record(),
-            self._walls_record(), self._rollers_record(), self._periodic_cell(), h)
+            self._walls_record(), self._rollers_record(), self._periodic_cell(), h,
+            int(self._rolling), int(self._law.rolling_column))
         new = self._unevaluated
         if len(new):
             def approach(pa, pb, d, vn, r_eff):  # d_{-1} = d + vn h
@@ -828,15 +863,18 @@ class BallEngine(Capabilities):
         self._pj = np.zeros(0, np.int64)
         self._pfs = np.zeros(0)
         self._pfn = np.zeros(0)
+        self._pmr = np.zeros(0)
         self._unevaluated = np.arange(self.n)
         self._wfs = np.zeros((self.n, len(self._wp)))
         self._wfn = np.zeros((self.n, len(self._wp)))
+        self._wmr = np.zeros((self.n, len(self._wp)))
         if "roller_x" in state:
             self._rol = self._roller_motion(
                 self._make_rollers(self.scene)[0], state["roller_x"], state["roller_angle"],
                 state["roller_velocity"], state["roller_spin"])
         self._rfs = np.zeros((self.n, len(self._rol)))
         self._rfn = np.zeros((self.n, len(self._rol)))
+        self._rmr = np.zeros((self.n, len(self._rol)))
         self._xref = np.full_like(self._x, np.inf)
         self._x_force = self._x.copy()
         self._wp_force = self._wp.copy()

@@ -23,7 +23,7 @@ import math
 
 from crushbed.engines.ball import cell_kernel as ck
 from crushbed.engines.ball import geometry as geo
-from crushbed.engines.ball import jit, motion
+from crushbed.engines.ball import jit, motion, rolling
 from crushbed.engines.ball import law as laws
 from crushbed.engines.ball import roller_kernel as rk
 from crushbed.engines.ball.records import (
@@ -39,6 +39,8 @@ from crushbed.engines.ball.records import (
     P_FS,
     P_FST,
     P_RATIO,
+    P_RLOSS,
+    P_RM,
     P_SLIP,
     P_SX,
     P_SY,
@@ -50,10 +52,12 @@ from crushbed.engines.ball.records import (
 
 # what a disc-body contact gave in the step (BodyWork.out's columns): the force on the disc,
 # the body's work on the disc and that work's dashpot part, the slip loss, the overlap ratio,
-# the dashpots, the normal and the contact point
+# the dashpots, the normal and the contact point, the rolling torque on the disc and the
+# rolling resistance's loss
 OUT_FX, OUT_FY, OUT_WORK, OUT_DASH, OUT_SLIP, OUT_RATIO = 0, 1, 2, 3, 4, 5
 OUT_CN, OUT_CS, OUT_NX, OUT_NY, OUT_QX, OUT_QY = 6, 7, 8, 9, 10, 11
-OUT_SIZE = 12
+OUT_RM, OUT_RLOSS = 12, 13
+OUT_SIZE = 14
 
 
 @jit.law_part  # takes the law
@@ -66,13 +70,16 @@ def pair_contacts(lo, hi, law, d, pairs, pw, cell, s, f, energy, sums):
     start_sums), its slip loss to energy and its parts of the periodic cell's sums to sums. A
     disc's pairs come in the list's order, which is the order gather_pairs adds them in (its
     pairs as the second disc, i < it, then its own run), so both give the same bits, and one
-    thread saves a pass over the rows (issue 24). Returns the largest overlap ratio (one
-    thread; 0 on threads)."""
+    thread saves a pass over the rows (issue 24). With rolling resistance (s.rolling), each
+    pair's rolling torque (rolling.py) too, kept in pmr, its loss in energy[6]. Returns the
+    largest overlap ratio (one thread; 0 on threads)."""
     x, r, mass = d.x, d.r, d.mass
     max_ratio = 0.0
     slip = 0.0  # energy[3] as it grows (a local: a sum in memory waits on its last store)
+    rolled = 0.0  # energy[6] likewise
     if energy is not None:
         slip = energy[3]
+        rolled = energy[6]
     for p in range(lo, hi):
         i = pairs.pi[p]
         j = pairs.pj[p]
@@ -82,6 +89,8 @@ def pair_contacts(lo, hi, law, d, pairs, pw, cell, s, f, energy, sums):
         if d2 >= reach * reach or d2 == 0.0:
             pairs.pfs[p] = 0.0
             pairs.pfn[p] = 0.0
+            if s.rolling:
+                pairs.pmr[p] = 0.0
             pw.touch[p] = 0
             continue
         dist = math.sqrt(d2)
@@ -89,12 +98,21 @@ def pair_contacts(lo, hi, law, d, pairs, pw, cell, s, f, energy, sums):
         nx = dx / dist
         ny = dy / dist
         vn, vt = geo.pair_motion(d.v, d.w, r, i, j, cell, dx, dy, nx, ny)
+        reff = geo.effective_radius(r[i], r[j])
         fn, fs, fn_t, fs_t, c_n, c_s, loss = laws.contact(
-            law, d.params, i, d.params, j, overlap, geo.effective_radius(r[i], r[j]), vn, vt,
+            law, d.params, i, d.params, j, overlap, reff, vn, vt,
             mass[i] * mass[j] / (mass[i] + mass[j]), pairs.pfs[p], pairs.pfn[p], s.h)
         pairs.pfs[p] = fs
         pairs.pfn[p] = fn
         pw.touch[p] = 1
+        m_r = 0.0
+        loss_r = 0.0
+        if s.rolling:
+            m_r, loss_r = rolling.torque(
+                s.rolling, s.roll_col, d.params, i, d.params, j, fn,
+                laws.normal_stiffness(law, d.params, i, d.params, j, overlap, reff), reff,
+                d.w[i] - d.w[j], pairs.pmr[p], s.h)
+            pairs.pmr[p] = m_r
         ex = -fn_t * nx + fs_t * -ny
         ey = -fn_t * ny + fs_t * nx
         sx = -fn * nx + fs * -ny
@@ -107,9 +125,16 @@ def pair_contacts(lo, hi, law, d, pairs, pw, cell, s, f, energy, sums):
             pw.dash[p, D_NY] = ny
         if f is None:
             _set_row(pw.out, p, (ex, ey, sx, sy, fs_t, fs, loss, ratio))
+            if s.rolling:
+                pw.out[p, P_RM] = m_r
+                pw.out[p, P_RLOSS] = loss_r
         else:
             _add_pair(f.force, i, True, ex, ey, sx, sy, fs_t, fs, r[i])
             _add_pair(f.force, j, False, ex, ey, sx, sy, fs_t, fs, r[j])
+            if s.rolling:
+                _add_rolling(f.force, f.roll, i, m_r, s.rolling)
+                _add_rolling(f.force, f.roll, j, -m_r, s.rolling)
+                rolled += loss_r
             if s.implicit:
                 # each disc's share weighted by m_i / m* = 1 + m_i / m_j (step.py)
                 motion.add_pair_dashpots(f.adp, i, 1.0 + mass[i] * d.inv_m[j], c_n, c_s, nx,
@@ -123,8 +148,7 @@ def pair_contacts(lo, hi, law, d, pairs, pw, cell, s, f, energy, sums):
             # the strain's part E d h of the relative motion, against the springs (at the
             # mean of the rates of the half steps before and after: ck.EXX_BEFORE)
             terms = (ex * dx, ey * dy, 0.5 * (ex * dy + ey * dx),
-                     laws.normal_stiffness(law, d.params, i, d.params, j, overlap,
-                                           geo.effective_radius(r[i], r[j]))
+                     laws.normal_stiffness(law, d.params, i, d.params, j, overlap, reff)
                      * nx * nx * dx * dx,
                      0.5 * s.h * (sx * (cell[ck.EXX] + cell[ck.EXX_BEFORE]) * dx
                                   + sy * (cell[ck.EYY] + cell[ck.EYY_BEFORE]) * dy))
@@ -135,6 +159,7 @@ def pair_contacts(lo, hi, law, d, pairs, pw, cell, s, f, energy, sums):
                 _add_cell(sums, terms)
     if energy is not None:
         energy[3] = slip
+        energy[6] = rolled
     return max_ratio
 
 
@@ -143,13 +168,13 @@ def start_sums(lo, hi, d, f, s):
     """The sums of discs lo..hi - 1 before their contacts (one thread's pair_contacts adds to
     them)."""
     for i in range(lo, hi):
-        _start_sums(f.force, f.adp, i, d.mass[i], s.gx, s.gy)
+        _start_sums(f.force, f.adp, f.roll, i, d.mass[i], s.gx, s.gy)
 
 
 @jit.helper
-def _start_sums(force, adp, i, m, gx, gy):
-    """Disc i's sums before its contacts (DiscWork.force, .adp): gravity's force, no moment,
-    no dashpot."""
+def _start_sums(force, adp, roll, i, m, gx, gy):
+    """Disc i's sums before its contacts (DiscWork.force, .adp, .roll): gravity's force, no
+    moment, no dashpot, no CDT torque."""
     force[i, F_X] = m * gx
     force[i, F_Y] = m * gy
     force[i, F_M] = 0.0
@@ -159,6 +184,8 @@ def _start_sums(force, adp, i, m, gx, gy):
     if adp.shape[0]:
         for q in range(6):
             adp[i, q] = 0.0
+    if roll.shape[0]:
+        roll[i] = 0.0
 
 
 @jit.helper
@@ -177,6 +204,17 @@ def _add_pair(force, i, first, ex, ey, sx, sy, fs_t, fs, ri):
         force[i, F_Y] -= ey
     force[i, S_M] += fs * ri
     force[i, F_M] += fs_t * ri
+
+
+@jit.helper
+def _add_rolling(force, roll, i, m, model):
+    """A rolling torque m on disc i: an EPSD2 spring's is a spring's (in the springs' part of
+    its moment, S_M), a CDT torque's is kept apart in roll (its work is all lost)."""
+    force[i, F_M] += m
+    if model == rolling.EPSD2:
+        force[i, S_M] += m
+    else:
+        roll[i] += m
 
 
 @jit.helper
@@ -243,7 +281,7 @@ def gather_pairs(lo, hi, d, pairs, pw, f, s):
     jstart, jlist, istart = pw.jstart, pw.jlist, pw.istart
     force = f.force
     for i in range(lo, hi):
-        _start_sums(force, f.adp, i, mass[i], s.gx, s.gy)
+        _start_sums(force, f.adp, f.roll, i, mass[i], s.gx, s.gy)
         for side in range(2):
             first = side == 1
             for t in range(istart[i] if first else jstart[i],
@@ -254,6 +292,9 @@ def gather_pairs(lo, hi, d, pairs, pw, f, s):
                 o = pj[p] if first else pi[p]
                 _add_pair(force, i, first, out[p, P_EX], out[p, P_EY], out[p, P_SX], out[p, P_SY],
                           out[p, P_FST], out[p, P_FS], r[i])
+                if s.rolling:
+                    _add_rolling(force, f.roll, i, out[p, P_RM] if first else -out[p, P_RM],
+                                 s.rolling)
                 if s.implicit:
                     # each disc's share weighted by m_i / m* = 1 + m_i / m_j (step.py)
                     motion.add_pair_dashpots(f.adp, i, 1.0 + mass[i] * inv_m[o], dash[p, D_CN],
@@ -268,9 +309,11 @@ def body_forces(lo, hi, law, d, springs, walls, rollers, bw, f, s):
     the step's old shear and normal springs, and the buffers of its new ones) into the
     buffers, what the sums over contacts need into bw.out, and its force, moment and dashpots
     added to the disc's, as one sweep over the bodies after the pairs would add them. A disc
-    behind a wall (an escape) stops its own sweep there (state 2); the loop stops the step."""
+    behind a wall (an escape) stops its own sweep there (state 2); the loop stops the step.
+    With rolling resistance, each contact's rolling torque against the disc's spin relative
+    to the body's, in the buffers too; the body's work includes the torque's."""
     x, v, w, r, mass, params = d.x, d.v, d.w, d.r, d.mass, d.params
-    old, old_fn, new_fs, new_fn = springs
+    old, old_fn, new_fs, new_fn, old_mr, new_mr = springs
     nw = walls.point.shape[0]
     nb = bw.state.shape[1]
     h = s.h
@@ -286,6 +329,7 @@ def body_forces(lo, hi, law, d, springs, walls, rollers, bw, f, s):
                 row = k
                 mstar = mass[i]
                 reff = r[i]
+                spin = walls.spin[k]
             else:
                 if rollers is None:
                     break
@@ -297,10 +341,13 @@ def body_forces(lo, hi, law, d, springs, walls, rollers, bw, f, s):
                 big = rol[row, rk.MASS]
                 mstar = mass[i] if rol[row, rk.FREE_MOVE] == 0.0 else \
                     mass[i] * big / (mass[i] + big)
+                spin = rol[row, rk.SPIN]
             bw.state[i, k] = state
             if state == 0:
                 new_fs[i, k] = 0.0
                 new_fn[i, k] = 0.0
+                if s.rolling:
+                    new_mr[i, k] = 0.0
                 continue
             near = 1
             if state == 2:
@@ -311,6 +358,21 @@ def body_forces(lo, hi, law, d, springs, walls, rollers, bw, f, s):
                 old_fn[i, k], h)
             new_fs[i, k] = fs
             new_fn[i, k] = fn
+            m_r = 0.0
+            loss_r = 0.0
+            if s.rolling:
+                m_r, loss_r = rolling.torque(
+                    s.rolling, s.roll_col, params, i, bparams, row, fn,
+                    laws.normal_stiffness(law, params, i, bparams, row, overlap, reff), reff,
+                    w[i] - spin, old_mr[i, k], h)
+                new_mr[i, k] = m_r
+                if s.rolling == rolling.CDT:
+                    loss_r = h * m_r * spin  # the body's side (moves takes the disc's)
+                am += m_r
+                if s.rolling == rolling.EPSD2:
+                    bm += m_r
+                else:
+                    f.roll[i] += m_r
             sx = -fn * nx + fs * -ny
             sy = -fn * ny + fs * nx
             ex = -fn_t * nx + fs_t * -ny
@@ -324,9 +386,9 @@ def body_forces(lo, hi, law, d, springs, walls, rollers, bw, f, s):
             ax += ex
             ay += ey
             am += fs_t * r[i]
-            _record(bw.out, i, k, (ex, ey, h * (ex * px + ey * py),
+            _record(bw.out, i, k, (ex, ey, h * (ex * px + ey * py + m_r * spin),
                                    h * ((ex - sx) * px + (ey - sy) * py), loss,
-                                   overlap / r[i], c_n, c_s, nx, ny, qx, qy))
+                                   overlap / r[i], c_n, c_s, nx, ny, qx, qy, m_r, loss_r))
         bw.near[i] = near
         _set_sums(f.force, i, (ax, ay, am, bx, by, bm))
 
@@ -350,7 +412,8 @@ def _record(out, i, k, values):
     """What a disc-body contact gave, for the sums over contacts (OUT_* columns): the force on
     the disc, the body's work on the bed at its point's velocity and that work's dashpot part
     (also the body's side of that dashpot's loss), the slip loss, the overlap ratio, the
-    dashpots, the normal and the contact point."""
+    dashpots, the normal, the contact point, the rolling torque on the disc and the rolling
+    resistance's loss."""
     for c in range(OUT_SIZE):
         out[i, k, c] = values[c]
 
@@ -367,9 +430,12 @@ def contact_sums(d, pw, bw, walls, rollers, cell, report, sums):
     number listed, the disc and body of the first escape or -1, -1)."""
     energy = report.energy
     max_ratio = 0.0
+    rolls = pw.out.shape[1] > P_RM
     for p in range(pw.out.shape[0]):
         if pw.touch[p] == 1:
             energy[3] += pw.out[p, P_SLIP]
+            if rolls:
+                energy[6] += pw.out[p, P_RLOSS]
             if pw.out[p, P_RATIO] > max_ratio:
                 max_ratio = pw.out[p, P_RATIO]
             if cell is not None:
@@ -393,6 +459,7 @@ def contact_sums(d, pw, bw, walls, rollers, cell, report, sums):
             nhits += 1
             o = bw.out[i, k]
             energy[3] += o[OUT_SLIP]
+            energy[6] += o[OUT_RLOSS]
             max_ratio = max(max_ratio, o[OUT_RATIO])
             ex = o[OUT_FX]
             ey = o[OUT_FY]
@@ -413,6 +480,6 @@ def contact_sums(d, pw, bw, walls, rollers, cell, report, sums):
                 bw.rf[kr, 0] -= ex
                 bw.rf[kr, 1] -= ey
                 bw.rf[kr, 2] -= (o[OUT_QX] - rol[kr, rk.CX]) * ey \
-                    - (o[OUT_QY] - rol[kr, rk.CY]) * ex
+                    - (o[OUT_QY] - rol[kr, rk.CY]) * ex + o[OUT_RM]
                 rollers.out[kr, rk.OUT_WORK] += o[OUT_WORK]
     return max_ratio, nhits, -1, -1

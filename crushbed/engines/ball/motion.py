@@ -256,14 +256,16 @@ def _sign(x):
 
 
 @jit.helper
-def cap_and_budget(old, new, m, inertia, spring, local, h, alpha, gx, gy, vcap):
+def cap_and_budget(old, new, m, inertia, spring, local, roll, h, alpha, gx, gy, vcap):
     """A disc's step after its velocity update new = (vx, vy, w) from old: the velocity cap
     (5.8.3), and the step's shares of the energy budget. The cap is an impulse m (v_capped - v)
     at the step's end; the disc moves at the capped velocity, so every force's work is at the
     mid-step velocity between the old and the capped one. spring: the springs' force and
-    moment on the disc; local: local damping's. Returns the capped (vx, vy), gravity's work,
-    global damping's loss, the dashpots' part (what the disc's kinetic energy change leaves
-    after the springs, gravity, damping and the cap), the cap's cut and local damping's loss."""
+    moment on the disc; local: local damping's; roll: the CDT rolling torques' moment
+    (rolling.py). Returns the capped (vx, vy), gravity's work, global damping's loss, the
+    dashpots' part (what the disc's kinetic energy change leaves after the springs, gravity,
+    damping, the cap and the rolling torques), the cap's cut, local damping's loss and the
+    CDT torques' (minus their work on the disc)."""
     vxo, vyo, wo = old
     vx, vy, wi = new
     sfx, sfy, smz = spring
@@ -288,7 +290,11 @@ def cap_and_budget(old, new, m, inertia, spring, local, h, alpha, gx, gy, vcap):
     if lfx != 0.0 or lfy != 0.0 or lmz != 0.0:
         lost = -h * (lfx * mvx + lfy * mvy + lmz * mw)
         dash += lost
-    return vx, vy, grav, glob, dash, cap, lost
+    rolled = 0.0
+    if roll != 0.0:
+        rolled = -h * roll * mw
+        dash += rolled
+    return vx, vy, grav, glob, dash, cap, lost, rolled
 
 
 @jit.part
@@ -296,7 +302,8 @@ def moves(lo, hi, d, f, s, energy):
     """MOTION for discs lo..hi - 1, eq. 3.4-3.5 then the velocity cap (5.8.3), with the last
     Jacobi sweep's correction (f.corr) applied to dq. The threaded kernel (energy None) puts
     each disc's new velocity and spin in vnew[i] and its shares of the energy budget in
-    terms[i] (gravity, global damping, the dashpots' part, the cap, local damping), for
+    terms[i] (gravity, global damping, the dashpots' part, the cap, local damping, the CDT
+    rolling torques), for
     budget and commit; one thread's kernel adds the shares to energy and moves the disc
     (commit) as it goes, and returns the discs that moved: all, or those before the first
     whose new velocity is not finite, as the threaded kernel leaves them."""
@@ -305,7 +312,7 @@ def moves(lo, hi, d, f, s, energy):
     v = d.v
     dq = f.dq
     force = f.force
-    sums = (0.0, 0.0, 0.0, 0.0, 0.0)  # energy's as they grow (a local: _add_budget)
+    sums = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)  # energy's as they grow (a local: _add_budget)
     if energy is not None:
         sums = _budget_sums(energy)
     for i in range(lo, hi):
@@ -331,16 +338,17 @@ def moves(lo, hi, d, f, s, energy):
         local = (0.0, 0.0, 0.0)
         if f.local.shape[0]:
             local = (f.local[i, 0], f.local[i, 1], f.local[i, 2])
-        vx, vy, grav, glob, dash, cap, lost = cap_and_budget(
+        roll = f.roll[i] if f.roll.shape[0] else 0.0
+        vx, vy, grav, glob, dash, cap, lost, rolled = cap_and_budget(
             (v[i, 0], v[i, 1], d.w[i]), (vx, vy, wi), d.mass[i], d.inertia[i],
-            (force[i, S_X], force[i, S_Y], force[i, S_M]), local, h, s.alpha, s.gx, s.gy,
-            s.vcap)
+            (force[i, S_X], force[i, S_Y], force[i, S_M]), local, roll, h, s.alpha, s.gx,
+            s.gy, s.vcap)
         if energy is None:
             f.vnew[i, 0], f.vnew[i, 1], f.vnew[i, 2] = vx, vy, wi
-            f.terms[i, 0], f.terms[i, 1], f.terms[i, 2], f.terms[i, 3], f.terms[i, 4] = \
-                grav, glob, dash, cap, lost
+            f.terms[i, 0], f.terms[i, 1], f.terms[i, 2], f.terms[i, 3], f.terms[i, 4], \
+                f.terms[i, 5] = grav, glob, dash, cap, lost, rolled
         else:
-            sums = _add_budget(sums, (grav, glob, dash, cap, lost))
+            sums = _add_budget(sums, (grav, glob, dash, cap, lost, rolled))
             if not _finite((vx, vy, wi)):
                 _store_budget(energy, sums)
                 return i
@@ -353,21 +361,21 @@ def moves(lo, hi, d, f, s, energy):
 @jit.helper
 def _budget_sums(energy):
     """The energy budget's sums a disc's shares go to (gravity's work, global damping's loss,
-    the dashpots' loss, the cap's cut, local damping's loss), taken out of `energy` into a
-    tuple: a sum kept in an array waits on its last store at each disc."""
-    return energy[0], energy[1], energy[2], energy[4], energy[5]
+    the dashpots' loss, the cap's cut, local damping's loss, rolling resistance's), taken out
+    of `energy` into a tuple: a sum kept in an array waits on its last store at each disc."""
+    return energy[0], energy[1], energy[2], energy[4], energy[5], energy[6]
 
 
 @jit.helper
 def _add_budget(sums, terms):
     """A disc's shares of the energy budget (moves) added to the sums (_budget_sums)."""
     return (sums[0] + terms[0], sums[1] + terms[1], sums[2] - terms[2], sums[3] + terms[3],
-            sums[4] + terms[4])
+            sums[4] + terms[4], sums[5] + terms[5])
 
 
 @jit.helper
 def _store_budget(energy, sums):
-    energy[0], energy[1], energy[2], energy[4], energy[5] = sums
+    energy[0], energy[1], energy[2], energy[4], energy[5], energy[6] = sums
 
 
 @jit.helper
@@ -383,7 +391,7 @@ def budget(f, n, energy):
     sums = _budget_sums(energy)
     for i in range(n):
         sums = _add_budget(sums, (f.terms[i, 0], f.terms[i, 1], f.terms[i, 2], f.terms[i, 3],
-                                  f.terms[i, 4]))
+                                  f.terms[i, 4], f.terms[i, 5]))
         if not _finite(f.vnew[i]):
             _store_budget(energy, sums)
             return i

@@ -17,6 +17,9 @@ import numpy as np
 # the overlap ratio
 P_EX, P_EY, P_SX, P_SY, P_FST, P_FS, P_SLIP, P_RATIO = range(8)
 PAIR_OUT = 8
+# and with rolling resistance (rolling.py) the rolling torque on its first disc and its loss
+P_RM, P_RLOSS = 8, 9
+PAIR_OUT_ROLLING = 10
 # its dashpots and normal (PairWork.dash's columns), what the implicit dashpots' sweeps read
 D_CN, D_CS, D_NX, D_NY = range(4)
 
@@ -24,8 +27,10 @@ D_CN, D_CS, D_NX, D_NY = range(4)
 class Settings(NamedTuple):
     """What a call holds fixed: the step h, global damping alpha (1/time), the velocity cap
     (0: none), gravity, the overlap ratio that stops a run, the Verlet skin, whether discs
-    spin, whether the dashpots are implicit, the implicit dashpots' Jacobi sweeps, and local
-    damping's coefficient (0: none; motion.local_damping)."""
+    spin, whether the dashpots are implicit, the implicit dashpots' Jacobi sweeps, local
+    damping's coefficient (0: none; motion.local_damping), and the rolling resistance's model
+    (rolling.NONE, EPSD2, CDT) with the column of the parameter tables that holds the
+    rolling friction."""
 
     h: float
     alpha: float
@@ -38,6 +43,8 @@ class Settings(NamedTuple):
     implicit: bool
     sweeps: int
     local: float
+    rolling: int
+    roll_col: int
 
 
 class Discs(NamedTuple):
@@ -83,7 +90,8 @@ class Rollers(NamedTuple):
 
 class Springs(NamedTuple):
     """The contacts' history: the Verlet list (pi, pj) (P,) sorted by i N + j with its springs
-    pfs, pfn (P,), and the disc-body springs bfs, bfn (N, B), walls then rollers."""
+    pfs, pfn (P,) and rolling torques pmr (P,), and the disc-body springs bfs, bfn and
+    rolling torques bmr (N, B), walls then rollers."""
 
     pi: np.ndarray
     pj: np.ndarray
@@ -91,12 +99,14 @@ class Springs(NamedTuple):
     pfn: np.ndarray
     bfs: np.ndarray
     bfn: np.ndarray
+    pmr: np.ndarray
+    bmr: np.ndarray
 
 
 class Report(NamedTuple):
     """What a call reports: the positions and wall angles the stored forces were computed at
     (N, 2), (W, 2), (W,); the bed's force on each wall in the last step (W, 2); the energy
-    budget's sums (6,) and each wall's work (W,); diag (7,) (step.py)."""
+    budget's sums (7,) and each wall's work (W,); diag (7,) (step.py)."""
 
     x_force: np.ndarray
     wp_force: np.ndarray
@@ -112,10 +122,10 @@ class PairWork(NamedTuple):
     PAIR_OUT) a row a pair for the threaded kernel's per-disc sums (the forces on its first
     disc, the slip loss and the overlap ratio: one cache line, which the sums read in the
     order of each disc's pairs, not the list's; the one-thread kernel adds them to its discs
-    as it goes, and has none); dash (P or 0, 4) its dashpots and normal, for the implicit
-    dashpots' sweeps; u (P or 0, 4) the threaded sweeps' corrections; cellc (P or 0, 5) its
-    parts of the periodic cell's sums (threaded); and where each disc's pairs are
-    (pair_list.pair_index; threaded)."""
+    as it goes, and has none; PAIR_OUT_ROLLING columns with rolling resistance); dash (P or
+    0, 4) its dashpots and normal, for the implicit dashpots' sweeps; u (P or 0, 4) the
+    threaded sweeps' corrections; cellc (P or 0, 5) its parts of the periodic cell's sums
+    (threaded); and where each disc's pairs are (pair_list.pair_index; threaded)."""
 
     touch: np.ndarray
     out: np.ndarray
@@ -135,13 +145,15 @@ F_X, F_Y, F_M, S_X, S_Y, S_M = range(6)
 
 class DiscWork(NamedTuple):
     """Per disc: the force and moment and their springs' part (N, 6: F_X .. S_M), local
-    damping's force and moment in them (N or 0, 3), the implicit dashpots' matrix, its
-    inverse, the sweeps' correction and dq (and dq0), the new velocity and spin, the budget's
-    shares, the squared move since the list was built, and where the discs were then (the
-    caller's xref)."""
+    damping's force and moment in them (N or 0, 3), the CDT rolling torques' moment in them
+    (N or 0: a torque that is no spring's, whose work the budget counts as lost), the
+    implicit dashpots' matrix, its inverse, the sweeps' correction and dq (and dq0), the new
+    velocity and spin, the budget's shares, the squared move since the list was built, and
+    where the discs were then (the caller's xref)."""
 
     force: np.ndarray
     local: np.ndarray
+    roll: np.ndarray
     adp: np.ndarray
     pinv: np.ndarray
     corr: np.ndarray
@@ -155,10 +167,11 @@ class DiscWork(NamedTuple):
 
 class BodyWork(NamedTuple):
     """Per disc and body (walls then rollers): the contact's state (0 apart, 1 touching, 2 the
-    disc behind a wall: an escape), what it gave (step.OUT_* columns), and the springs' second
-    buffer (a step reads one and writes the other); per disc whether it touches any body, and
-    the list of those that do; the touching contacts in order (i B + k, body by body, disc by
-    disc); per body the bed's force (walls (W, 2), rollers (K, 3) with the moment)."""
+    disc behind a wall: an escape), what it gave (step.OUT_* columns), and the second buffer
+    of the springs and rolling torques (a step reads one and writes the other); per disc
+    whether it touches any body, and the list of those that do; the touching contacts in order
+    (i B + k, body by body, disc by disc); per body the bed's force (walls (W, 2), rollers
+    (K, 3) with the moment)."""
 
     state: np.ndarray
     out: np.ndarray
@@ -167,5 +180,6 @@ class BodyWork(NamedTuple):
     hits: np.ndarray
     bfs: np.ndarray
     bfn: np.ndarray
+    bmr: np.ndarray
     wf: np.ndarray
     rf: np.ndarray

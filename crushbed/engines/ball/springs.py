@@ -8,16 +8,18 @@ from __future__ import annotations
 import math
 
 from crushbed.engines.ball import geometry as geo
+from crushbed.engines.ball import jit, rolling
 from crushbed.engines.ball import law as laws
 from crushbed.engines.ball import roller_kernel as rk
 
 
-def stored(law, d, springs, walls, rollers, cell, h):
+def stored(law, d, springs, walls, rollers, cell, h, model, col):
     """The energy in the springs of the contacts the last step evaluated, as its steps' work
     telescopes: the law's stored energy of each contact's springs (pfn, pfs; bfn, bfs) at its
     overlap and sliding speed now (through the nearest images, with the cell's mean field, in a
-    periodic cell; cell, rollers None: none). Pairs in the list's order, then body by body,
-    disc by disc."""
+    periodic cell; cell, rollers None: none), and an EPSD2 rolling spring's (pmr, bmr; model,
+    col: Settings.rolling, roll_col) at its relative spin now. Pairs in the list's order, then
+    body by body, disc by disc."""
     total = 0.0
     x = d.x
     r = d.r
@@ -33,8 +35,12 @@ def stored(law, d, springs, walls, rollers, cell, h):
         if dist == 0.0:
             continue
         vn, vt = geo.pair_motion(d.v, d.w, r, i, j, cell, dx, dy, dx / dist, dy / dist)
-        total += laws.stored(law, d.params, i, d.params, j, fn, fs, r[i] + r[j] - dist,
-                             geo.effective_radius(r[i], r[j]), vt, h)
+        reff = geo.effective_radius(r[i], r[j])
+        total += laws.stored(law, d.params, i, d.params, j, fn, fs, r[i] + r[j] - dist, reff,
+                             vt, h)
+        if model == rolling.EPSD2:
+            total += _rolling(law, model, col, d.params, i, d.params, j, springs.pmr[p],
+                              r[i] + r[j] - dist, reff, d.w[i] - d.w[j], h)
     nw = walls.point.shape[0]
     for k in range(nw):
         ux = math.cos(walls.angle[k])
@@ -56,6 +62,10 @@ def stored(law, d, springs, walls, rollers, cell, h):
                 ddy / dist)
             total += laws.stored(law, d.params, i, walls.params, k, fn, fs, r[i] - dist, r[i],
                                  vt, h)
+            if model == rolling.EPSD2:
+                total += _rolling(law, model, col, d.params, i, walls.params, k,
+                                  springs.bmr[i, k], r[i] - dist, r[i], d.w[i] - walls.spin[k],
+                                  h)
     if rollers is None:
         return total
     rol = rollers.state
@@ -77,6 +87,20 @@ def stored(law, d, springs, walls, rollers, cell, h):
             _, _, _, vt = geo.body_motion(rol[kr, rk.VX], rol[kr, rk.VY], rol[kr, rk.SPIN],
                                           rol[kr, rk.CX], rol[kr, rk.CY], qx, qy, d.v[i, 0],
                                           d.v[i, 1], d.w[i], r[i], nx, ny)
+            reff = geo.effective_radius(r[i], rad)
             total += laws.stored(law, d.params, i, rollers.params, kr, fn, fs,
-                                 rad + r[i] - dist, geo.effective_radius(r[i], rad), vt, h)
+                                 rad + r[i] - dist, reff, vt, h)
+            if model == rolling.EPSD2:
+                total += _rolling(law, model, col, d.params, i, rollers.params, kr,
+                                  springs.bmr[i, nw + kr], rad + r[i] - dist, reff,
+                                  d.w[i] - rol[kr, rk.SPIN], h)
     return total
+
+
+@jit.law_part  # takes the law
+def _rolling(law, model, col, pa, a, pb, b, m, overlap, reff, w_rel, h):
+    """An EPSD2 rolling spring's energy (rolling.stored) at the law's normal stiffness."""
+    if m == 0.0:
+        return 0.0
+    return rolling.stored(model, col, pa, a, pb, b, m,
+                          laws.normal_stiffness(law, pa, a, pb, b, overlap, reff), reff, w_rel, h)

@@ -15,7 +15,7 @@ in the same order, so both give the same bits without one thread paying for the 
 without their lines (it prunes a branch on an argument that is None), so a box compiles only
 what it runs, and the cell's and the rollers' loops on their first use.
 
-Returns the Verlet list (pi, pj, pfs, pfn), which the call may rebuild; every other array is
+Returns the Verlet list (pi, pj, pfs, pfn, pmr), which the call may rebuild; every other array is
 updated in place. report.diag receives [code, disc, value, rebuilds, max_overlap_ratio,
 kinetic_energy, step]: step is the index of the step under way, the one that stopped the call
 when code is not OK (NAN: disc's velocity not finite; ESCAPE: disc behind wall `value`;
@@ -50,17 +50,19 @@ The contact dashpots (settings.implicit; docs/stability.md):
 Walls with mode 0 move at their velocity (kinematic); mode 1 is a platen on a load cell
 (model.Platen, motion.move_walls). Rollers: roller_kernel. The periodic cell: cell_kernel.
 
-The energy budget (crushbed.sim.history.ENERGY_UNITS) is summed into report.energy =
-[gravity's work, global damping's loss, the contact dashpots' loss, slip's loss, the velocity
-cap's cut, local damping's loss] and report.wall_work (W,), the work each wall does on the
-bed. Each disc's kinetic energy changes over a step by exactly h F.q_mid, F the force the
-update applied (the cap's impulse included) and q_mid the mean of its velocity before and
-after (central differences; the disc moves at the capped velocity, so q_mid is taken with
-it). F is split into the springs' forces, gravity, global damping (-alpha M times the mean of
-the old and the uncapped velocity), local damping, the cap and the dashpots (the rest: the
-explicit part and, with implicit dashpots, the solve's), each giving its share of h F.q_mid.
-A body contact's forces work at the body's point velocity; slip loses what the law says.
-springs.stored states the springs' energy that this work telescopes to.
+The energy budget (crushbed.sim.history.ENERGY_UNITS) is summed into report.energy = [gravity's
+work, global damping's loss, the contact dashpots' loss, slip's loss, the velocity cap's cut,
+local damping's loss, rolling resistance's loss (rolling.py)] and report.wall_work (W,), the
+work each wall does on the bed. Each disc's kinetic energy changes over a step by exactly h
+F.q_mid, F the force the update applied (the cap's impulse included) and q_mid the mean of its
+velocity before and after (central differences; the disc moves at the capped velocity, so q_mid
+is taken with it). F is split into the springs' forces, gravity, global damping (-alpha M times
+the mean of the old and the uncapped velocity), local damping, the cap and the dashpots (the
+rest: the explicit part and, with implicit dashpots, the solve's), each giving its share of h
+F.q_mid. A body contact's forces work at the body's point velocity (its rolling torque at its
+spin); slip loses what the law says, an EPSD2 rolling spring what its yield does (in the
+springs' part), and a CDT rolling torque its work. springs.stored states the springs' energy
+that this work telescopes to.
 """
 
 from __future__ import annotations
@@ -73,8 +75,15 @@ import numpy as np
 from numba import njit, prange
 
 from crushbed.engines.ball import cell_kernel as ck
-from crushbed.engines.ball import forces, jit, motion, pair_list, springs
-from crushbed.engines.ball.records import PAIR_OUT, BodyWork, DiscWork, PairWork, Springs
+from crushbed.engines.ball import forces, jit, motion, pair_list, rolling, springs
+from crushbed.engines.ball.records import (
+    PAIR_OUT,
+    PAIR_OUT_ROLLING,
+    BodyWork,
+    DiscWork,
+    PairWork,
+    Springs,
+)
 from crushbed.physics.contact_laws import ContactLaw
 
 OK, NAN, ESCAPE, OVERLAP, CELL = 0, 1, 2, 3, 4
@@ -99,7 +108,8 @@ def _pair_work(pairs, n, s, cell, threaded):
         jstart, jlist, istart = pair_list.pair_index(pairs.pi, pairs.pj, n)
     else:
         jstart = jlist = istart = np.zeros(0, np.int64)
-    return PairWork(np.zeros(npair, np.int8), np.empty((rows, PAIR_OUT)),
+    return PairWork(np.zeros(npair, np.int8),
+                    np.empty((rows, PAIR_OUT_ROLLING if s.rolling else PAIR_OUT)),
                     np.empty((dashes, 4)), np.empty((rows if sweeps else 0, 4)),
                     np.empty((cells, 5)), jstart, jlist, istart)
 
@@ -112,9 +122,10 @@ def _disc_work(n, s, xref, threaded):
     sweeps = s.sweeps if s.implicit else 0
     k = n if threaded else 0
     return DiscWork(np.zeros((n, 6)), np.zeros((n if s.local > 0.0 else 0, 3)),
+                    np.zeros(n if s.rolling == rolling.CDT else 0),
                     np.zeros((m, 6)), np.zeros((m, 6)),
                     np.zeros((n if sweeps else 0, 3)), np.zeros((m, 3)),
-                    np.zeros((n if sweeps > 1 else 0, 3)), np.zeros((k, 3)), np.zeros((k, 5)),
+                    np.zeros((n if sweeps > 1 else 0, 3)), np.zeros((k, 3)), np.zeros((k, 6)),
                     np.zeros(n), xref)
 
 
@@ -132,9 +143,10 @@ def _stale(d, xref, cell, far2, reach, skin):
 
 
 @njit(cache=True)
-def _rebuild(d, contacts, cell, skin, xref):
+def _rebuild(d, contacts, cell, skin, xref, rolls):
     """The Verlet list built anew, the springs of the pairs that stay carried over (the normal
-    one too: a law may read it, contact_laws.ContactLaw.kernel)."""
+    one too: a law may read it, contact_laws.ContactLaw.kernel; and the rolling torques, if
+    `rolls`)."""
     pi, pj, pfs = contacts.pi, contacts.pj, contacts.pfs
     if cell is not None:
         pi, pj, pfs = ck.build_pairs_cell(d.x, d.r, skin, cell, pi, pj, pfs, pi.shape[0])
@@ -145,7 +157,12 @@ def _rebuild(d, contacts, cell, skin, xref):
     pair_list.copy2(d.x, xref)
     pfn = pair_list.carried(pi, pj, d.x.shape[0], contacts.pi, contacts.pj, contacts.pfn,
                             contacts.pi.shape[0])
-    return Springs(pi, pj, pfs, pfn, contacts.bfs, contacts.bfn)
+    if rolls:
+        pmr = pair_list.carried(pi, pj, d.x.shape[0], contacts.pi, contacts.pj, contacts.pmr,
+                                contacts.pi.shape[0])
+    else:
+        pmr = np.zeros(pi.shape[0])
+    return Springs(pi, pj, pfs, pfn, contacts.bfs, contacts.bfn, pmr, contacts.bmr)
 
 
 @jit.part
@@ -169,13 +186,14 @@ def _start_step(d, walls, bw, sums, report, last):
 
 @jit.helper
 def _buffers(contacts, bw, flip):
-    """-> (old fs, old fn, new fs, new fn): the disc-body springs a step reads and the buffer it
-    writes: the caller's (contacts) and the kernel's (bw) in turn, `flip` when the step's old
-    ones are in the kernel's. (A buffer swap by new records instead costs a step of the
-    standard scene about 1.8 us of numba's reference counts, a third of it.)"""
+    """-> (old fs, old fn, new fs, new fn, old rolling torques, new ones): the disc-body
+    springs a step reads and the buffer it writes: the caller's (contacts) and the kernel's
+    (bw) in turn, `flip` when the step's old ones are in the kernel's. (A buffer swap by new
+    records instead costs a step of the standard scene about 1.8 us of numba's reference
+    counts, a third of it.)"""
     if flip:
-        return bw.bfs, bw.bfn, contacts.bfs, contacts.bfn
-    return contacts.bfs, contacts.bfn, bw.bfs, bw.bfn
+        return bw.bfs, bw.bfn, contacts.bfs, contacts.bfn, bw.bmr, contacts.bmr
+    return contacts.bfs, contacts.bfn, bw.bfs, bw.bfn, contacts.bmr, bw.bmr
 
 
 @jit.part
@@ -184,6 +202,7 @@ def _keep_springs(contacts, bw, flip):
     if flip:
         pair_list.copy2(bw.bfs, contacts.bfs)
         pair_list.copy2(bw.bfn, contacts.bfn)
+        pair_list.copy2(bw.bmr, contacts.bmr)
 
 
 @jit.part
@@ -191,12 +210,13 @@ def _escaped(contacts, bw, flip, disc, body):
     """The springs as a sweep over the bodies that stopped at disc `disc`'s contact with body
     `body` leaves them, in the step's old buffer: those of the contacts before it (body by
     body, disc by disc) new, the rest as they were."""
-    old_fs, old_fn, new_fs, new_fn = _buffers(contacts, bw, flip)
+    old_fs, old_fn, new_fs, new_fn, old_mr, new_mr = _buffers(contacts, bw, flip)
     n = old_fs.shape[0]
     for k in range(body + 1):
         for j in range(n if k < body else disc):
             old_fs[j, k] = new_fs[j, k]
             old_fn[j, k] = new_fn[j, k]
+            old_mr[j, k] = new_mr[j, k]
 
 
 @jit.part
@@ -337,8 +357,8 @@ def _advance(steps, law, s, d, walls, rollers, cell, contacts, report, xref):
     f = _disc_work(n, s, xref, THREADED)
     bw = BodyWork(np.zeros((n, nw + nr), np.int8), np.empty((n, nw + nr, forces.OUT_SIZE)),
                   np.zeros(n, np.int8), np.zeros(n, np.int64), np.empty(n * (nw + nr), np.int64),
-                  np.empty_like(contacts.bfs),
-                  np.empty_like(contacts.bfn), np.zeros((nw, 2)), np.zeros((nr, 3)))
+                  np.empty_like(contacts.bfs), np.empty_like(contacts.bfn),
+                  np.zeros_like(contacts.bmr), np.zeros((nw, 2)), np.zeros((nr, 3)))
     flip = False  # whether the disc-body springs are in bw's buffer (_buffers)
     pw = _pair_work(contacts, n, s, cell, THREADED)
     sums = np.zeros(5)
@@ -353,7 +373,7 @@ def _advance(steps, law, s, d, walls, rollers, cell, contacts, report, xref):
     for step in range(steps):
         diag[6] = step
         if _stale(d, xref, cell, f.far2, reach, s.skin):
-            contacts = _rebuild(d, contacts, cell, s.skin, xref)
+            contacts = _rebuild(d, contacts, cell, s.skin, xref, s.rolling != rolling.NONE)
             pw = _pair_work(contacts, n, s, cell, THREADED)
             rebuilds += 1
         code, which, value, max_ratio = _step_kernel(law, s, d, walls, rollers, cell, contacts,
@@ -368,10 +388,10 @@ def _advance(steps, law, s, d, walls, rollers, cell, contacts, report, xref):
             diag[0] = code
             diag[1] = which
             diag[2] = value
-            return contacts.pi, contacts.pj, contacts.pfs, contacts.pfn
+            return contacts.pi, contacts.pj, contacts.pfs, contacts.pfn, contacts.pmr
     _keep_springs(contacts, bw, flip)
     _finish(d, report, rebuilds, max_ratio)
-    return contacts.pi, contacts.pj, contacts.pfs, contacts.pfn
+    return contacts.pi, contacts.pj, contacts.pfs, contacts.pfn, contacts.pmr
 
 
 #: the step each law's loop calls, and whether it is the threaded one: kernels() binds both
