@@ -3,6 +3,7 @@
     python -m scenarios.pinch_rolls                  # the study: 10 feeds, both cores
     python -m scenarios.pinch_rolls --animate        # docs/figures/pinch_rolls.gif (seed 0)
     python -m scenarios.pinch_rolls --smoke          # 2 feeds, short runs: the code paths
+    python -m scenarios.pinch_rolls --rolling-resistance 0.02 0.05 0.1 0.3   # the gear lock
 
 The study, over `--seeds` feeds (the first charge and the feed's random stream, seeds 0..N-1),
 each run 30,000 cycles on the ball engine:
@@ -15,6 +16,13 @@ each run 30,000 cycles on the ball engine:
   discharged discs' cumulative area passing) and the throughput.
 
 Writes the table and figures into --out (default docs/rollers) and prints the table.
+
+--rolling-resistance MU_R [MU_R ...] runs the same feeds (gap 24, high friction) without rolling
+resistance and with each rolling friction MU_R on every material (EPSD2,
+crushbed.engines.ball.rolling; issue 25 item 7): does it stop the gear lock, discs wedged across
+the nip turning with their rolls and on each other like gears? A feed counts as locked when its
+flow over the last third of the run (area discharged a unit of time) is under half its mean over
+the whole run. Writes pinch_rolling_table.md.
 """
 
 from __future__ import annotations
@@ -34,11 +42,16 @@ FRICTIONS = {"low": 0.25, "high": 0.5}
 FRAMES, DPI = 60, 70  # the animation's (about 1 MB)
 
 
-def overrides(gap: float, roll_friction: float, seed: int, cycles: int) -> dict:
-    """The packaged scene with its rolls `gap` apart (the funnel walls moved to meet them)."""
+def overrides(gap: float, roll_friction: float, seed: int, cycles: int,
+              rolling: float = 0.0) -> dict:
+    """The packaged scene with its rolls `gap` apart (the funnel walls moved to meet them), and
+    rolling friction `rolling` on every material (0: none, the packaged scene's)."""
     cx = R + gap / 2
     out = {"scene.seed": seed, "scene.cycles": cycles, "materials.roll.friction": roll_friction,
            "roller.0.centre": [-cx, 0.0], "roller.1.centre": [cx, 0.0]}
+    if rolling > 0.0:
+        out.update({"materials.disc.rolling_friction": rolling,
+                    "materials.roll.rolling_friction": rolling})
     # each funnel wall from the hopper's side (x = -210, y = 110) to 1 from the roll's rim
     dx, dy = -210.0 + cx, 110.0
     d = math.hypot(dx, dy)
@@ -52,11 +65,11 @@ def overrides(gap: float, roll_friction: float, seed: int, cycles: int) -> dict:
 
 def run_one(args: tuple) -> dict:
     """One feed through the rolls: what came out, what broke, the rolls' load."""
-    seed, gap, mu, cycles = args
+    seed, gap, mu, cycles, *rolling = args
     from crushbed.scenes.scene import load_scene
     from crushbed.sim.simulation import Simulation
 
-    sim = Simulation(load_scene("pinch_rolls", overrides(gap, mu, seed, cycles)))
+    sim = Simulation(load_scene("pinch_rolls", overrides(gap, mu, seed, cycles, *rolling)))
     status = "done"
     try:
         sim.run()
@@ -66,7 +79,8 @@ def run_one(args: tuple) -> dict:
     rec = sim.records
     out_r = np.array([e["r"] for e in rec.discharges])
     t = np.array([e["time"] for e in rec.discharges])
-    return {"seed": seed, "gap": gap, "mu": mu, "status": status,
+    return {"seed": seed, "gap": gap, "mu": mu, "rolling": rolling[0] if rolling else 0.0,
+            "status": status,
             "n_broken": rec.n_broken, "n_out": len(out_r), "out_r": out_r, "out_t": t,
             "time": sim.time, "force": float(np.median(np.abs(h["roller_left_roll_fx"]))),
             "power": float(np.median(h["roller_left_roll_power"]
@@ -78,6 +92,45 @@ def throughput(res: dict) -> float:
     half = res["time"] / 2
     late = res["out_t"] > half
     return float(np.sum(np.pi * res["out_r"][late] ** 2) / half)
+
+
+def late_flow_share(res: dict) -> float:
+    """The flow (area discharged a unit of time) over the run's last third, as a share of its
+    mean over the whole run (NaN: nothing came out); under 0.5 the feed counts as locked."""
+    area = np.pi * res["out_r"] ** 2
+    if not area.sum():
+        return float("nan")
+    late = res["out_t"] > 2 * res["time"] / 3
+    return float((area[late].sum() / (res["time"] / 3)) / (area.sum() / res["time"]))
+
+
+def rolling_study(results: list[dict], out: Path) -> str:
+    """The gear-lock table: each feed's late flow share, without and with rolling resistance,
+    and what the rolls did."""
+    by = {}
+    for r in results:
+        by.setdefault(r["rolling"], []).append(r)
+    lines = ["| rolling friction | feeds locked (late flow < 1/2 mean) | late flow share, per "
+             "feed (seeds 0..) | discs through | discs broken | throughput (area / time, 2nd "
+             "half) | product d50 |", "|---|---|---|---|---|---|---|"]
+    for mu_r, rs in sorted(by.items()):
+        rs = sorted(rs, key=lambda r: r["seed"])
+        share = [late_flow_share(r) for r in rs]
+        locked = sum(v < 0.5 for v in share)
+        empty = sum(np.isnan(v) for v in share)
+        none = f" ({empty} with nothing through)" if empty else ""
+        lines.append(f"| {mu_r:g} | {locked} of {len(rs)}{none} | "
+                     f"{' '.join(f'{v:.2f}' for v in share)} | "
+                     f"{spread([r['n_out'] for r in rs])} | "
+                     f"{spread([r['n_broken'] for r in rs])} | "
+                     f"{spread([throughput(r) for r in rs])} | "
+                     f"{spread([product_d50(r) for r in rs])} |")
+    lines += [f"- seed {r['seed']}, rolling friction {r['rolling']:g}: {r['status']}"
+              for r in results if r["status"] != "done"]
+    text = "\n".join(lines)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "pinch_rolling_table.md").write_text(text + "\n")
+    return text
 
 
 def product_d50(res: dict) -> float:
@@ -245,7 +298,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--smoke", action="store_true", help="2 feeds of 1,500 cycles")
     ap.add_argument("--animate", action="store_true",
                     help="the animation of seed 0 instead (into docs/figures/)")
+    ap.add_argument("--rolling-resistance", type=float, metavar="MU_R", nargs="+",
+                    default=None,
+                    help="the gear-lock study instead: the feeds at gap 24 without and with "
+                         "each rolling friction MU_R (e.g. 0.1) on every material")
     args = ap.parse_args(argv)
+    for mu_r in args.rolling_resistance or ():
+        if not 0.0 < mu_r < 10.0:
+            ap.error(f"--rolling-resistance must be rolling frictions in (0, 10), got {mu_r:g}")
     if args.animate:
         cycles = 1500 if args.smoke else 40_000
         out = args.out if args.out != ROOT / "docs" / "rollers" else ROOT / "docs" / "figures"
@@ -257,6 +317,12 @@ def main(argv: list[str] | None = None) -> int:
     if seeds < 1:
         ap.error("--seeds must be at least 1")
     cycles = 1500 if args.smoke else CYCLES
+    if args.rolling_resistance is not None:
+        tasks = [(s, 24.0, FRICTIONS["high"], cycles, mu_r) for s in range(seeds)
+                 for mu_r in (0.0, *args.rolling_resistance)]
+        print(rolling_study(run_many(run_one, tasks, workers=args.workers), args.out))
+        print(f"wrote {args.out / 'pinch_rolling_table.md'}")
+        return 0
     tasks = [(s, 24.0, mu, cycles) for s in range(seeds) for mu in FRICTIONS.values()]
     tasks += [(s, gap, FRICTIONS["high"], cycles) for s in range(seeds) for gap in GAPS
               if gap != 24.0]

@@ -16,6 +16,7 @@ component gives m g sin(theta) v. So (3/2) m v a = m g (sin(theta) - mu_r cos(th
 from __future__ import annotations
 
 import dataclasses
+import importlib.util
 import math
 
 import numpy as np
@@ -31,6 +32,10 @@ from crushbed.sim.simulation import Simulation
 
 G, R, KN, MU_R = 10.0, 1.0, 1e6, 0.05
 MODELS = ("epsd2", "cdt")
+LAMMPS = pytest.mark.skipif(importlib.util.find_spec("lammps") is None,
+                            reason="the lammps extra is not installed")
+#: (engine, model): ball runs both models, LAMMPS EPSD2 (as rolling sds)
+RUNS = [("ball", "epsd2"), ("ball", "cdt"), pytest.param("lammps", "epsd2", marks=LAMMPS)]
 
 
 def _rolling_scene(scene, mu_r: float, model: str):
@@ -63,15 +68,15 @@ def _track(engine, steps: int, every: int = 10) -> tuple[np.ndarray, np.ndarray]
     return np.array(xs), np.array(vs)
 
 
-@pytest.mark.parametrize("model", MODELS)
-def test_a_rolling_disc_stops_after_three_quarters_v0_squared_over_mu_r_g(model):
+@pytest.mark.parametrize("engine, model", RUNS)
+def test_a_rolling_disc_stops_after_three_quarters_v0_squared_over_mu_r_g(engine, model):
     v0 = 1.0
-    engine = make_engine(_disc_on_floor(model, v0), "ball")
+    engine = make_engine(_disc_on_floor(model, v0), engine)
     t_stop = v0 / (2 / 3 * MU_R * G)
     x, vx = _track(engine, int(1.5 * t_stop / engine.dt))
     x -= engine.scene.bed.x[0, 0]
     want = 3 * v0**2 / (4 * MU_R * G)
-    assert x.max() == pytest.approx(want, rel=1e-3)  # 1e-4 measured
+    assert x.max() == pytest.approx(want, rel=1e-3)  # ball 1e-4, LAMMPS 2e-4 measured
     # it stopped there: what moves after t_stop is a rocking on the rolling spring (EPSD2),
     # or the constant torque's chatter (CDT), of a few thousandths of the speed it had
     late = slice(int(0.8 * len(x)), None)
@@ -84,13 +89,13 @@ def test_a_rolling_disc_stops_after_three_quarters_v0_squared_over_mu_r_g(model)
     assert slope == pytest.approx(-2 / 3 * MU_R * G, rel=1e-3)
 
 
-@pytest.mark.parametrize("model", MODELS)
-def test_on_a_slope_the_disc_is_held_below_tan_theta_mu_r_and_rolls_above(model):
+@pytest.mark.parametrize("engine, model", RUNS)
+def test_on_a_slope_the_disc_is_held_below_tan_theta_mu_r_and_rolls_above(engine, model):
     # below: tan(theta) = mu_r / 2. CDT holds it (to its chatter); EPSD2's spring winds up
     # by the torque it must hold, m g sin(theta) R, over k_r = 2.25 k_n mu_r^2 R^2 (k_n = KN/2,
     # disc and floor in series), and, undamped, rocks between no turn and twice that
     theta = math.atan(MU_R / 2)
-    held = make_engine(_disc_on_floor(model, slope=theta), "ball")
+    held = make_engine(_disc_on_floor(model, slope=theta), engine)
     x, _ = _track(held, int(2.0 / held.dt))
     x -= held.scene.bed.x[0, 0]
     free_fall = 0.5 * (2 / 3) * G * math.sin(theta) * 2.0**2  # with mu_r = 0: 0.33
@@ -101,7 +106,7 @@ def test_on_a_slope_the_disc_is_held_below_tan_theta_mu_r_and_rolls_above(model)
     assert np.abs(x).max() < 2e-3 * free_fall
     # above: tan(theta) = 2 mu_r; it rolls down at (2/3) g (sin - mu_r cos)
     theta = math.atan(2 * MU_R)
-    rolls = make_engine(_disc_on_floor(model, slope=theta), "ball")
+    rolls = make_engine(_disc_on_floor(model, slope=theta), engine)
     x, vx = _track(rolls, int(1.0 / rolls.dt))
     t = np.arange(1, len(vx) + 1) * 10 * rolls.dt
     a = np.polyfit(t[len(t) // 4:], vx[len(t) // 4:], 1)[0]
@@ -172,10 +177,14 @@ def test_a_restart_gives_the_uninterrupted_runs_outputs_byte_for_byte(tmp_path):
         assert (part / f).read_bytes() == (whole / f).read_bytes(), f
 
 
-@pytest.mark.parametrize("engine", ["pymunk", "lammps"])
-def test_the_other_engines_refuse_it_by_name(engine):
-    scene = _disc_on_floor("epsd2", 1.0)
-    with pytest.raises(SceneError, match=r"cannot run rolling resistance") as e:
+@pytest.mark.parametrize("engine, model, law, what", [
+    ("pymunk", "epsd2", "linear", "rolling resistance"),
+    pytest.param("lammps", "cdt", "linear", "the constant-torque rolling model", marks=LAMMPS),
+    pytest.param("lammps", "epsd2", "hertz_mindlin",
+                 "rolling resistance under the hertz_mindlin contact law", marks=LAMMPS)])
+def test_what_an_engine_cannot_run_it_refuses_by_name(engine, model, law, what):
+    scene = dataclasses.replace(_disc_on_floor(model, 1.0), contact_law=law)
+    with pytest.raises(SceneError, match=f"cannot run {what}") as e:
         make_engine(scene, engine)
     assert "\n" not in str(e.value) and "ball" in str(e.value)
 
@@ -184,3 +193,18 @@ def test_an_unknown_rolling_model_is_a_one_line_error(capsys):
     assert main(["run", "standard", "--set", "scene.rolling_model=epsd"]) != 0
     err = capsys.readouterr().err.strip()
     assert "rolling_model" in err and "epsd2" in err and "\n" not in err
+
+
+def test_the_gear_lock_study_counts_a_feed_that_stops_as_locked(tmp_path):
+    """scenarios.pinch_rolls --rolling-resistance: a feed whose flow over the last third is
+    under half its mean is locked; the study runs at smoke size."""
+    from scenarios import pinch_rolls
+
+    steady = {"out_r": np.ones(30), "out_t": np.linspace(0.5, 29.5, 30), "time": 30.0}
+    stopped = {**steady, "out_t": np.linspace(0.5, 19.5, 30)}
+    assert pinch_rolls.late_flow_share(steady) == pytest.approx(1.0)
+    assert pinch_rolls.late_flow_share(stopped) == 0.0
+    assert pinch_rolls.main(
+        ["--smoke", "--rolling-resistance", "0.1", "--workers", "1", "--out", str(tmp_path)]) == 0
+    rows = (tmp_path / "pinch_rolling_table.md").read_text().splitlines()
+    assert [r.split("|")[1].strip() for r in rows[2:4]] == ["0", "0.1"]

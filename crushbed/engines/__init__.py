@@ -313,6 +313,8 @@ FEATURES = {
     "hertz_mindlin": "the hertz_mindlin contact law (scene.contact_law)",
     "local_damping": "local damping (damping.local > 0)",
     "rolling_resistance": "rolling resistance (a material with rolling_friction > 0)",
+    "rolling_cdt": "the constant-torque rolling model (scene.rolling_model = 'cdt')",
+    "rolling_hertz": "rolling resistance under the hertz_mindlin contact law",
 }
 
 #: The engines, by name: the one place they are listed.
@@ -346,7 +348,8 @@ ENGINES: dict[str, EngineEntry] = {
                                    "load cell) whose force the material can carry "
                                    "(docs/loading-modes.md)")),
     "lammps": EngineEntry("crushbed.engines.lammps", "LammpsEngine",
-                          frozenset({"gravity", "hertz_mindlin", "local_damping"}),
+                          frozenset({"gravity", "hertz_mindlin", "local_damping",
+                                     "rolling_resistance"}),
                           "LAMMPS's granular package (the BALL law as near as it allows), "
                           "also under mpirun for beds beyond one machine",
                           {"cohesion": "LAMMPS's linear_history friction has no cohesion term",
@@ -360,9 +363,11 @@ ENGINES: dict[str, EngineEntry] = {
                                       "need their force and torque read back each stretch",
                            "feed": "not built on LAMMPS (create_atoms and delete_atoms "
                                    "between stretches)",
-                           "rolling_resistance": "not mapped yet (pair_style granular's "
-                                                 "rolling sds would be EPSD2's spring at "
-                                                 "k_roll = 2.25 k_n mu_r^2)"},
+                           "rolling_cdt": "pair_style granular's rolling model (sds) is a "
+                                          "spring: the epsd2 model is its mapping",
+                           "rolling_hertz": "rolling sds has one stiffness, where EPSD2's "
+                                            "follows the Hertz normal stiffness with the "
+                                            "overlap"},
                           loading=("kinematic", "the thesis's wall, moved at its velocity: the "
                                    "contacts' stiffness makes the force"),
                           extra="lammps", requires="lammps"),
@@ -423,6 +428,10 @@ def needed_features(scene: Scene) -> set[str]:
         need.add("local_damping")
     if any(m.rolling_friction > 0 for m in scene.materials):
         need.add("rolling_resistance")
+        if scene.rolling_model == "cdt":
+            need.add("rolling_cdt")
+        if scene.contact_law == "hertz_mindlin":
+            need.add("rolling_hertz")
     return need
 
 

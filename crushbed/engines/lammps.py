@@ -78,6 +78,7 @@ from crushbed.engines import Capabilities, Option, StepReport, check_portable, e
 from crushbed.errors import SceneError, SimulationError
 from crushbed.model import Scene, disc_masses
 from crushbed.physics import contacts as contacts_mod
+from crushbed.physics import linear_law
 from crushbed.physics.breakage import surviving_order
 from crushbed.physics.contact_laws import effective_radius, law_named
 from crushbed.physics.state_arrays import MAX_SUBSTEPS, StateArrays, check_discs, whole
@@ -263,6 +264,18 @@ def _num(x: float) -> str:
     return repr(float(x))
 
 
+def _rolling_sds(rows: np.ndarray, col: int) -> str:
+    """pair_style granular's `rolling sds` for the ball engine's EPSD2 rolling spring
+    (crushbed.engines.ball.rolling) between bodies of rows `rows` of the linear law (column
+    `col` their rolling friction). LAMMPS's rolling spring stretches by R* times the relative
+    turn and puts R* times its force on the discs as a torque, so its k_roll R*^2 is EPSD2's
+    k_r = 2.25 k_n mu_r^2 R*^2; no dashpot, as EPSD2 has none; its cap, mu_roll times the
+    elastic normal force on the arm R*, is EPSD2's mu_r R* F_n."""
+    mu_r = float(min(rows[0][col], rows[1][col]))
+    kn = float(linear_law.series(float(rows[0][linear_law.KN]), float(rows[1][linear_law.KN])))
+    return f"rolling sds {2.25 * kn * mu_r * mu_r!r} 0.0 {mu_r!r}"
+
+
 class LammpsEngine(Capabilities):
     """The scene in a LAMMPS instance (see the module docstring for the mapping)."""
 
@@ -289,6 +302,9 @@ class LammpsEngine(Capabilities):
                              "no mapping of this law to pair_style granular (ContactLaw.lammps);"
                              " run it on ball")
         self._e = self._law.restitution(self._zeta)
+        # rolling resistance: EPSD2 as `rolling sds` (engines.needed_features has refused CDT
+        # and the Hertz law's, whose rolling stiffness follows the overlap)
+        self._rolling = any(m.rolling_friction > 0 for m in scene.materials)
         bed = scene.bed
         walls = scene.walls
         self.wall_names = [w.name for w in walls]
@@ -438,7 +454,10 @@ class LammpsEngine(Capabilities):
         """pair_coeff / wall fix arguments of the scene's contact law between materials a and
         b (its ContactLaw.lammps)."""
         rows = self._law.rows(self._materials, [a, b])
-        return self._law.lammps(rows[0], rows[1], self._zeta)
+        text = self._law.lammps(rows[0], rows[1], self._zeta)
+        if self._rolling:
+            text += " " + _rolling_sds(rows, self._law.rolling_column)
+        return text
 
     def _cmd(self, text: str, running: bool = False) -> None:
         """LAMMPS commands. A LAMMPS error inside a run is a SimulationError (lost atoms: an
