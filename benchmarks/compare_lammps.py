@@ -5,6 +5,7 @@ the smoke-size bound).
 
     python benchmarks/compare_lammps.py                      # seeds 0-4: about 2 minutes here
     python benchmarks/compare_lammps.py --seeds 1 --out /tmp # one packing
+    python benchmarks/compare_lammps.py --rolling 0.1        # with rolling resistance (EPSD2)
 
 Configurations (all on the standard scene, `breakage.enabled = false`, 23,000 cycles, the
 kinematic wall):
@@ -71,12 +72,18 @@ def main() -> None:
     ap.add_argument("--young", type=float, default=2.2e8,
                     help="Young's modulus of discs and walls for --law hertz_mindlin (2.2e8: "
                          "the FRAC step of the linear law's standard scene, 8.2e-3)")
+    ap.add_argument("--rolling", type=float, default=0.0, metavar="MU_R",
+                    help="rolling friction of discs and walls (EPSD2; 0: none, the default)")
     args = ap.parse_args()
     seeds = list(range(args.seeds))
     if args.law != "linear":
         LAW.update({"scene.contact_law": args.law, "materials.disc.young": args.young,
                     "materials.wall.young": args.young})
     stem = "lammps" if args.law == "linear" else f"lammps_{args.law}"
+    if args.rolling > 0:
+        LAW.update({"materials.disc.rolling_friction": args.rolling,
+                    "materials.wall.rolling_friction": args.rolling})
+        stem += "_rolling"
     # compile the kernels first, so no timing pays for it
     for cfg in (CONFIGS["ball"], CONFIGS["lammps"]):
         sim = Simulation(load_scene("standard", {"breakage.enabled": False, **LAW, **cfg}))
@@ -84,7 +91,9 @@ def main() -> None:
     runs = {name: [run(cfg, s) for s in seeds] for name, cfg in CONFIGS.items()}
 
     ref = np.array([r["at"] for r in runs["ball"]])
-    print(f"Standard bed, contact law {args.law}, no breakage, seeds {seeds[0]}-{seeds[-1]}: "
+    rolling = f", rolling friction {args.rolling:g} (EPSD2)" if args.rolling > 0 else ""
+    print(f"Standard bed, contact law {args.law}{rolling}, no breakage, seeds "
+          f"{seeds[0]}-{seeds[-1]}: "
           "top-wall force at "
           f"{', '.join(f'{c // 1000}K' for c in CYCLES)} cycles (mean over seeds, and the "
           "range over seeds of each packing's ratio to ball's), the cycle from which the force "
@@ -115,7 +124,7 @@ def main() -> None:
         w = csv.DictWriter(f, fieldnames=list(rows[0]))
         w.writeheader()
         w.writerows(rows)
-    chart(runs, seeds, args.out / f"{stem}.png", args.law)
+    chart(runs, seeds, args.out / f"{stem}.png", f"{args.law}{rolling}")
     print(f"\nwrote {args.out / f'{stem}.png'} and {args.out / f'{stem}.csv'}")
 
 

@@ -208,3 +208,22 @@ def test_the_gear_lock_study_counts_a_feed_that_stops_as_locked(tmp_path):
         ["--smoke", "--rolling-resistance", "0.1", "--workers", "1", "--out", str(tmp_path)]) == 0
     rows = (tmp_path / "pinch_rolling_table.md").read_text().splitlines()
     assert [r.split("|")[1].strip() for r in rows[2:4]] == ["0", "0.1"]
+
+
+@pytest.mark.slow
+@LAMMPS
+def test_cross_check_against_lammps_on_the_standard_bed():
+    """Smoke size of `benchmarks/compare_lammps.py --rolling 0.1`: one packing (seed 0) of the
+    standard bed without breakage, rolling friction 0.1 on discs and walls (EPSD2; LAMMPS's
+    rolling sds), its top-wall force at 20K, 22K and 23K cycles on LAMMPS at 2 sub-steps
+    against ball's, within the band of the Hertz law's check (tests/test_hertz.py): 1.00-1.01
+    measured here; the five-seed means agree to 1 % at 22K and 23K (docs/contact-laws.md)."""
+    def forces(engine, substeps):
+        scene = load_scene("standard", {
+            **_rolling_overrides("standard", "epsd2"), "breakage.enabled": False,
+            "scene.engine": engine, f"engine.{engine}.substeps": substeps})
+        h = Simulation(scene).run().history()
+        return np.array([h["top_force"][h["cycle"] == c][0] for c in (20000, 22000, 23000)])
+
+    ratio = forces("lammps", 2) / forces("ball", 1)
+    assert np.all((ratio > 0.9) & (ratio < 1.15)), ratio
