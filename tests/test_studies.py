@@ -118,3 +118,34 @@ def test_a_branch_stopped_before_the_snapshots_is_reported_not_a_crash():
         a = study.analyse(res, common.SMOKE)
         assert all(np.isnan(v) for k, v in a.items() if k not in ("trio", "t1", "n_next"))
         assert study.findings([res], common.SMOKE)
+
+
+def _rolling_friction_of(args) -> float:
+    """A study task: the rolling friction of the scene it would run."""
+    seed, engine, _ = args
+    return common.scene(seed, engine).materials[0].rolling_friction
+
+
+def test_a_study_runs_on_the_physics_it_is_given(tmp_path, capsys):
+    """`crushbed study NAME --set KEY=VALUE`: every scene of every task takes the overrides
+    (under the study's own), the table says so and how to reproduce it, and a bad key is one
+    line before anything runs."""
+    physics = {"materials.disc.rolling_friction": 0.1, "scene.rolling_model": "cdt"}
+    inside = common.with_physics(lambda seed: common.scene(seed, "ball", {"scene.cycles": 7}),
+                                 physics, 3)
+    assert inside.materials[0].rolling_friction == 0.1 and inside.rolling_model == "cdt"
+    assert inside.seed == 3 and inside.cycles == 7
+    assert common.scene(3, "ball").materials[0].rolling_friction == 0.0  # only inside
+    # and in the ensemble's worker processes
+    assert common.run_study(_rolling_friction_of, [0, 1], "ball", common.SMOKE, workers=2,
+                            physics=physics) == [0.1, 0.1]
+    sets = [a for k, v in physics.items() for a in ("--set", f"{k}={v}")]
+    assert study_cli.main(["friction", "--smoke", "--seeds", "2", "--workers", "2",
+                           "--no-figures", "--out", str(tmp_path), *sets]) == 0
+    table = (tmp_path / "table.md").read_text()
+    assert "every scene with materials.disc.rolling_friction=0.1, scene.rolling_model=cdt" in table
+    assert "--set materials.disc.rolling_friction=0.1 --set scene.rolling_model=cdt" in table
+    capsys.readouterr()
+    assert study_cli.main(["friction", "--smoke", "--set", "materials.disc.rolling=1"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "materials.disc.rolling" in err and "\n" not in err

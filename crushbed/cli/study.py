@@ -12,8 +12,8 @@ from pathlib import Path
 
 from crushbed.cli import common
 
-USAGE = ("usage: crushbed study NAME [--seeds N] [--engine E] [--smoke] [--out DIR] "
-         "[--workers N] [--scheduler ADDRESS]")
+USAGE = ("usage: crushbed study NAME [--seeds N] [--engine E] [--set KEY=VALUE] [--smoke] "
+         "[--out DIR] [--workers N] [--scheduler ADDRESS]")
 
 
 def parser(name: str, description: str | None) -> argparse.ArgumentParser:
@@ -28,6 +28,11 @@ def parser(name: str, description: str | None) -> argparse.ArgumentParser:
                         "default 10)")
     p.add_argument("--first-seed", type=int, default=0, help="first seed (default 0)")
     p.add_argument("--engine", choices=ENGINES, default="ball", help="engine (default ball)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="a scene key every run of the study takes, e.g. --set "
+                        "scene.contact_law=hertz_mindlin --set materials.disc.young=2.2e8, or "
+                        "--set materials.disc.rolling_friction=0.1 (the study's own settings, "
+                        "its frictions and criteria, still apply over it)")
     p.add_argument("--smoke", action="store_true",
                    help=f"a few hundred cycles ({SMOKE.branch} + {SMOKE.end - SMOKE.branch}): "
                         "checks the code paths, measures nothing")
@@ -72,6 +77,11 @@ def run(name: str, argv: Sequence[str]) -> int:
         p.error(f"--first-seed must be 0 or more, got {ns.first_seed}")
     # a study with its own length maps these in task()
     plan = study_common.SMOKE if ns.smoke else study_common.FULL
+    physics = common.parse_overrides(ns.set)
+    if physics:  # a bad key or value is one line here, not an error in every worker
+        from crushbed.scenes.scene import load_scene
+
+        load_scene("standard", physics)
     seeds = list(range(ns.first_seed, ns.first_seed + ns.seeds))
     out = ns.out or Path("runs") / f"study_{name}"
     if out.exists() and not out.is_dir():
@@ -79,7 +89,7 @@ def run(name: str, argv: Sequence[str]) -> int:
     try:
         done = study_common.run_and_write(study, seeds, out, engine=ns.engine, plan=plan,
                                           figures=not ns.no_figures, progress=True,
-                                          **common.ensemble_kwargs(ns))
+                                          physics=physics, **common.ensemble_kwargs(ns))
     except (ensemble.EnsembleError, ConnectionError, ImportError, ValueError) as exc:
         # a cluster that cannot be reached, or seeds that failed: say which, without a trace
         print(f"crushbed study {name}: error: {exc}", file=sys.stderr)

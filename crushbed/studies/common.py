@@ -16,6 +16,7 @@ damping (top-wall force below 1e8 for every seed): nothing is loaded in either f
 
 from __future__ import annotations
 
+import functools
 import math
 import tempfile
 import time
@@ -109,10 +110,28 @@ class BranchResult:
         return self.snapshots[max(self.snapshots)]
 
 
+#: scene overrides every run of the running study takes before its own (`crushbed study NAME
+#: --set KEY=VALUE`: the contact law, rolling resistance, ...); set around each task by
+#: with_physics, in whatever process runs it
+_PHYSICS: dict = {}
+
+
+def with_physics(task: Callable, physics: Mapping, args: tuple):
+    """`task(args)` with `physics` as the overrides of every scene it loads (scene())."""
+    _PHYSICS.clear()
+    _PHYSICS.update(physics)
+    try:
+        return task(args)
+    finally:
+        _PHYSICS.clear()
+
+
 def scene(seed: int, engine: str, overrides: Mapping | None = None, name: str = "standard"):
-    """The standard scene for one packing, with the study's overrides. Its platen.mode "auto"
-    loads each engine physically: the kinematic wall on ball, the spring platen on pymunk."""
-    return load_scene(name, {"scene.seed": seed, "scene.engine": engine, **(overrides or {})})
+    """The standard scene for one packing, with the study's overrides (after the physics the
+    study was asked to run on, with_physics). Its platen.mode "auto" loads each engine
+    physically: the kinematic wall on ball, the spring platen on pymunk."""
+    return load_scene(name, {"scene.seed": seed, "scene.engine": engine, **_PHYSICS,
+                             **(overrides or {})})
 
 
 def consolidate(seed: int, engine: str, plan: Plan, folder: Path,
@@ -267,11 +286,14 @@ def statuses(results: Sequence[dict]) -> list[str]:
 # --------------------------------------------------------------- running a study
 def run_study(task: Callable, seeds: Sequence[int], engine: str, plan: Plan,
               workers: int | None = None, scheduler: str | None = None,
-              progress: bool = False) -> list[dict]:
+              progress: bool = False, physics: Mapping | None = None) -> list[dict]:
     """`task((seed, engine, plan))` for every seed, on local cores or a Dask cluster
-    (crushbed.analysis.ensemble). Each seed is one packing; nothing else differs."""
+    (crushbed.analysis.ensemble), every scene with the overrides `physics` (with_physics).
+    Each seed is one packing; nothing else differs."""
     from crushbed.analysis import ensemble
 
+    if physics:
+        task = functools.partial(with_physics, task, dict(physics))
     return ensemble.run_many(task, [(int(s), engine, plan) for s in seeds], workers=workers,
                              scheduler=scheduler, progress=progress)
 
@@ -360,11 +382,13 @@ def crop(history: Mapping[str, np.ndarray], start: float) -> dict:
 
 def run_and_write(study, seeds: Sequence[int], out: Path, engine: str = "ball",
                   plan: Plan = FULL, figures: bool = True, workers: int | None = None,
-                  scheduler: str | None = None, progress: bool = True) -> dict:
+                  scheduler: str | None = None, progress: bool = True,
+                  physics: Mapping | None = None) -> dict:
     """Run `study` (a module with TITLE, task, findings, per_seed, figures, and optionally
     notes(results, plan, engine) -> lines for the table) over `seeds` (`crushbed study NAME`):
     the study table into OUT/table.md, per-seed numbers into OUT/per_seed.csv, the figures of
-    the first seed into OUT (unless not `figures`).
+    the first seed into OUT (unless not `figures`). `physics`: scene overrides every run
+    takes (run_study).
 
     Returns:
         {"table": OUT/table.md, "per_seed": OUT/per_seed.csv, "figures": the figure paths,
@@ -380,16 +404,20 @@ def run_and_write(study, seeds: Sequence[int], out: Path, engine: str = "ball",
         raise ValueError(f"study {name}: no seeds to run")
     started = time.perf_counter()
     results = run_study(study.task, seeds, engine, plan, workers=workers, scheduler=scheduler,
-                        progress=progress)
+                        progress=progress, physics=physics)
     seconds = time.perf_counter() - started
     notes = [f"run stopped by a detector: {s}" for s in statuses(results)]
     if hasattr(study, "notes"):  # what the study itself must say (e.g. its calibration)
         notes += study.notes(results, plan, engine)
+    sets = "".join(f" --set {k}={v}" for k, v in (physics or {}).items())
+    if sets:
+        notes.append(f"every scene with{sets.replace(' --set', ',')[1:]}")
     notes.append(f"{len(seeds)} seeds ({seeds[0]}-{seeds[-1]}), {plan.name} size, "
                  f"{seconds:.0f} s; reproduce: crushbed study {name} --seeds {len(seeds)}"
-                 + (f" --engine {engine}" if engine != "ball" else ""))
+                 + (f" --engine {engine}" if engine != "ball" else "") + sets)
     path = write_outputs(out, study.TITLE, study.findings(results, plan), len(seeds),
                          engine, study.per_seed(results, plan), notes)
-    figs = study.figures(results, plan, out) if figures else []
+    figs = with_physics(lambda a: study.figures(*a), physics or {}, (results, plan, out)) \
+        if figures else []
     return {"table": path, "per_seed": out / "per_seed.csv", "figures": figs,
             "seconds": seconds}
