@@ -194,3 +194,26 @@ def test_a_free_parent_breaks_exactly_where_delb_lays_it():
     fx, fr = cluster(np.array([[3.0, 4.0]]), np.array([15.0]), np.array([30.0]))
     moved = relax_fragments(fx, fr, np.array([0.02]), np.empty((0, 2)), np.empty(0), [])
     assert np.array_equal(moved, fx)
+
+
+def test_a_fragment_laid_through_a_wall_goes_back_to_the_bed():
+    """A parent of radius 3 whose centre is 1.8 from a floor (in by 40 % of its radius, as a
+    small disc under a soft Hertz contact can be): laid at phi = 90, its lower R/3 fragment's
+    centre is 2R/3 below the parent's, 0.2 behind the floor. Its overlap counts its radius
+    plus its depth behind (the distance alone would read as a gap, and the push would take
+    it further out), and relaxing moves it back up, within the parent's overlap ratio."""
+    R = 3.0
+    x, r = np.array([[0.0, 1.8]]), np.array([R])
+    floor = [(np.array([-100.0, 0.0]), np.array([100.0, 0.0]))]  # the bed above (its left)
+    fx, fr = cluster(x, r, np.array([90.0]))
+    lowest = int(np.argmin(fx[0, :, 1]))
+    assert fx[0, lowest, 1] < 0.0  # its centre through the floor
+    depth = -fx[0, lowest, 1]
+    frag = largest_overlap(fx.reshape(-1, 2), fr.reshape(-1), [lowest], floor)[0]
+    assert frag == pytest.approx((fr[0, lowest] + depth) / fr[0, lowest], rel=1e-12)
+    limit = largest_overlap(x, r, [0], floor)
+    assert limit[0] == pytest.approx(0.4)
+    moved = relax_fragments(fx, fr, limit, np.empty((0, 2)), np.empty(0), floor)
+    assert np.all(moved[0, :, 1] > 0.0)
+    after = largest_overlap(moved.reshape(-1, 2), fr.reshape(-1), np.arange(4), floor)
+    assert after.max() <= limit[0] + 1e-12

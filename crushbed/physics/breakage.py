@@ -27,7 +27,7 @@ import numpy as np
 
 from crushbed.model import ORIENTATIONS
 from crushbed.physics.stress import cos_sin_deg
-from crushbed.physics.walls import segment_offsets
+from crushbed.physics.walls import behind_segment, segment_offsets
 
 FRAGMENT_AREA_FRACTION = 13.0 / 18.0
 #: The share of a parent's area the cluster leaves to fines (thesis 4.3: "the 28 %").
@@ -136,7 +136,12 @@ def relax_fragments(
         for p0, p1 in seg:
             off = segment_offsets(c, p0, p1)
             dist = np.hypot(*off.T)
-            d = fr - dist
+            # a fragment laid with its centre through the wall (its parent pressed far into
+            # it; a soft Hertz contact lets a small disc sink by a third of its radius) is in
+            # by its radius plus that distance, and goes back towards the bed
+            through = behind_segment(c, p0, p1)
+            d = np.where(through, fr + dist, fr - dist)
+            off = np.where(through[:, None], -off, off)
             hit = (d > 0) & (dist > 0)
             push[hit] += (d[hit] / dist[hit])[:, None] * off[hit]
             count += hit
@@ -164,7 +169,8 @@ def largest_overlap(x: np.ndarray, r: np.ndarray, of: np.ndarray,
         ratio = np.where(d > 0, d / np.minimum(r[i], r), 0.0)
         out[k] = ratio.max(initial=0.0)
         for p0, p1 in walls:
-            gap = r[i] - float(np.hypot(*segment_offsets(x[i], p0, p1)[0]))
+            dist = float(np.hypot(*segment_offsets(x[i], p0, p1)[0]))
+            gap = r[i] + dist if behind_segment(x[i], p0, p1)[0] else r[i] - dist
             out[k] = max(out[k], gap / r[i])
     return out
 

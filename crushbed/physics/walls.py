@@ -19,6 +19,18 @@ def segment_offsets(x: np.ndarray, p0: np.ndarray, p1: np.ndarray) -> np.ndarray
     return rel - np.clip(rel @ u, 0.0, length)[:, None] * u
 
 
+def behind_segment(x: np.ndarray, p0: np.ndarray, p1: np.ndarray) -> np.ndarray:
+    """Whether each point of `x` (N, 2) lies behind the wall p0-p1, on the side away from the
+    bed (walls are one-sided, the bed on their left) within the wall's span, (N,): there its
+    distance from the segment is how far it has gone through, not a gap."""
+    p0 = np.asarray(p0, float)
+    e = np.asarray(p1, float) - p0
+    rel = np.asarray(x, float).reshape(-1, 2) - p0
+    along = rel @ e
+    side = e[0] * rel[:, 1] - e[1] * rel[:, 0]  # > 0: the bed's side
+    return (side < 0) & (along >= 0) & (along <= e @ e)
+
+
 def discs_outside(x: np.ndarray, segments: list[tuple[np.ndarray, np.ndarray]],
                   margin: float) -> int | None:
     """The first disc whose centre is more than `margin` outside the walls' bounding box (a disc
