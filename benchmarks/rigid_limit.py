@@ -6,6 +6,7 @@ reads them.
     python benchmarks/rigid_limit.py --out docs/compare    # seeds 0-2: about 11 minutes here
     python benchmarks/rigid_limit.py --smoke --out /tmp/rl # one seed, kn x1 and x10: 30 s
     python benchmarks/rigid_limit.py --cache /tmp/rl.pkl   # keep the runs; re-plot from them
+    python benchmarks/rigid_limit.py --law hertz_mindlin --out docs/compare  # ball on Hertz
 
 Writes rigid_limit.png (force error and cost against kn), rigid_limit_force.png (the force
 curves) and rigid_limit.csv (every row printed) into --out.
@@ -57,6 +58,11 @@ from crushbed.scenes.scene import load_scene
 from crushbed.sim.simulation import Simulation
 
 K0 = 1.5e9  # the standard scene's kn = ks
+#: --law hertz_mindlin: Young's modulus of discs and walls at kn x1 (2.2e8: the linear law's
+#: FRAC step on the standard scene, docs/contact-laws.md), scaled as kn is
+YOUNG0 = 2.2e8
+#: the ball engine's contact law (--law); pymunk has none (it refuses Hertz-Mindlin)
+LAW = {"name": "linear"}
 FACTORS = (1, 10, 100, 1000)
 FLOOR = 1e8  # the loaded phase starts where the force stays above this
 LOADED = 3.0  # spring platen: compared where F_ref > LOADED x K (the spring stretched that far)
@@ -69,6 +75,9 @@ def overrides(engine: str, factor: float, mode: str, seed: int, breakage: bool,
          "platen.stiffness": platen_k, "breakage.enabled": breakage,
          "materials.disc.kn": k, "materials.disc.ks": k,
          "materials.wall.kn": k, "materials.wall.ks": k}
+    if engine == "ball" and LAW["name"] == "hertz_mindlin":
+        o.update({"scene.contact_law": "hertz_mindlin", "materials.disc.young": YOUNG0 * factor,
+                  "materials.wall.young": YOUNG0 * factor})
     return {**o, **(extra or {})}
 
 
@@ -195,10 +204,15 @@ def main() -> None:
                          "re-make the table and charts without re-running)")
     ap.add_argument("--factors", type=float, nargs="+", default=None,
                     help=f"kn multipliers (default {' '.join(map(str, FACTORS))})")
+    ap.add_argument("--law", choices=("linear", "hertz_mindlin"), default="linear",
+                    help="the ball engine's contact law (hertz_mindlin: E = 2.2e8 scaled as kn; "
+                         "writes rigid_limit_hertz_mindlin*)")
     ap.add_argument("--platens", type=float, nargs="+", default=None,
                     help="platen spring stiffnesses; the first is the main sweep's, the others "
                          "are run without breakage (default 1e9 1e10 1e11)")
     args = ap.parse_args()
+    LAW["name"] = args.law
+    stem = "rigid_limit" if args.law == "linear" else f"rigid_limit_{args.law}"
     factors = tuple(args.factors or ((1, 10) if args.smoke else FACTORS))
     platens = args.platens or ([1e9] if args.smoke else [1e9, 1e10, 1e11])
     seeds = list(range(1 if args.smoke else args.seeds))
@@ -206,11 +220,11 @@ def main() -> None:
     dt0 = Simulation(base).engine.dt
     end = base.cycles * dt0
     for eng in ("ball", "pymunk"):  # compile and load before timing
-        Simulation(load_scene("standard", {"scene.engine": eng})).run(200)
+        Simulation(load_scene("standard", overrides(eng, 1, "kinematic", 0, False, 1e9))).run(200)
     sw = Sweep(seeds, end)
     if args.cache and args.cache.exists():
         saved = pickle.loads(args.cache.read_bytes())
-        if (saved["seeds"], saved["end"]) == (seeds, end):
+        if (saved["seeds"], saved["end"], saved.get("law", "linear")) == (seeds, end, args.law):
             sw.runs = saved["runs"]
     k0, top = platens[0], factors[-1]
     print(f"seeds {seeds}, to t = {end:.1f} (driver travel {0.5 * end:.1f}); kn x {factors}; "
@@ -233,11 +247,12 @@ def main() -> None:
     if len(platens) > 1:
         sw("pymunk", top, "spring", False, platens[-1], "it300")
     if args.cache:
-        args.cache.write_bytes(pickle.dumps({"seeds": seeds, "end": end, "runs": sw.runs}))
+        args.cache.write_bytes(pickle.dumps({"seeds": seeds, "end": end, "law": args.law,
+                                             "runs": sw.runs}))
     grid = np.linspace(0.0, end, 800)
     rows = report(sw, factors, platens, grid)
-    charts(sw, factors, platens, grid, args.out, rows)
-    write_csv(rows, platens[0], args.out / "rigid_limit.csv")
+    charts(sw, factors, platens, grid, args.out, rows, stem)
+    write_csv(rows, platens[0], args.out / f"{stem}.csv")
 
 
 def report(sw: Sweep, factors, platens, grid) -> dict:
@@ -349,7 +364,8 @@ def report(sw: Sweep, factors, platens, grid) -> dict:
     return out
 
 
-def charts(sw: Sweep, factors, platens, grid, out: Path, rows: dict) -> None:
+def charts(sw: Sweep, factors, platens, grid, out: Path, rows: dict,
+           stem: str = "rigid_limit") -> None:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -417,11 +433,13 @@ def charts(sw: Sweep, factors, platens, grid, out: Path, rows: dict) -> None:
     ax3.set_title(f"cost of 188 time units, spring platen K = {k0:.0e}", fontsize=10)
     ax3.grid(True, which="both", alpha=0.3)
     ax3.legend(fontsize=7.5)
+    law = "" if LAW["name"] == "linear" else (f" (ball: {LAW['name']}, E = {YOUNG0:.1e} x the "
+                                              "kn factor)")
     fig.suptitle(f"The rigid limit: the standard scene, seeds {sw.seeds}, ball's contacts "
-                 "stiffened against pymunk (rigid)", fontsize=11)
+                 f"stiffened against pymunk (rigid){law}", fontsize=11)
     fig.tight_layout()
-    fig.savefig(out / "rigid_limit.png")
-    print(f"\nwrote {out / 'rigid_limit.png'}")
+    fig.savefig(out / f"{stem}.png")
+    print(f"\nwrote {out / f'{stem}.png'}")
 
     # 2. force curves
     panels = [("spring", False, k0), ("spring", True, k0), ("kinematic", False, k0),
@@ -459,10 +477,10 @@ def charts(sw: Sweep, factors, platens, grid, out: Path, rows: dict) -> None:
         ax.set_title(f"{what}, {'breakage' if brk else 'no breakage'}", fontsize=10)
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=7.5, loc="lower right")
-    fig.suptitle(f"top force, geometric mean over seeds {sw.seeds}", fontsize=11)
+    fig.suptitle(f"top force, geometric mean over seeds {sw.seeds}{law}", fontsize=11)
     fig.tight_layout()
-    fig.savefig(out / "rigid_limit_force.png")
-    print(f"wrote {out / 'rigid_limit_force.png'}")
+    fig.savefig(out / f"{stem}_force.png")
+    print(f"wrote {out / f'{stem}_force.png'}")
 
 
 def write_csv(rows: dict, k0: float, path: Path) -> None:

@@ -110,6 +110,29 @@ def test_the_compiled_law_is_its_numpy_reference_to_the_bit():
     assert np.all(want[6] >= 0.0)  # slip and the shear spring's changes only ever lose
 
 
+def test_a_contact_of_no_overlap_carries_nothing_and_loses_its_shear_spring():
+    """Two discs whose distance rounds to their radii's sum are in the pair list with an
+    overlap of exactly 0: Hertz's contact has no area there, so no force and no dashpot (whose
+    sqrt(m* fn / d) would be 0 / 0: a ZeroDivisionError in compiled code, found in a stiff
+    run of benchmarks/rigid_limit.py), and a shear spring carried from the step before loses
+    its energy fs^2 / (2 k_t0) as the contact goes, on both the kernel and the reference."""
+    law = _settings(0.3)
+    pa = np.array([[2.2e8, 0.25, 0.5, 0.0]] * 2)
+    reff, fn_old, fs_old = np.array([5.0, 5.0]), np.array([0.0, 1e5]), np.array([0.0, 3e4])
+    zero = np.zeros(2)
+    got = _contact(law, pa, pa, zero, reff, np.ones(2), np.ones(2), np.full(2, 1e3), fs_old,
+                   fn_old, 8e-3)
+    want = hertz_law.force(law, pa, pa, zero, reff, np.ones(2), np.ones(2), np.full(2, 1e3),
+                           fs_old, fn_old, 8e-3)
+    e_star, g_star = hertz_law.moduli(pa[0], pa[0])
+    a0 = math.sqrt(5.0 * (1e5 / (4 / 3 * e_star * math.sqrt(5.0))) ** (2 / 3))
+    for c in range(6):
+        assert np.all(got[c] == 0.0) and np.all(want[c] == 0.0)
+    assert got[6][0] == want[6][0] == 0.0
+    assert got[6][1] == pytest.approx(3e4**2 / (2 * 8 * g_star * a0), rel=1e-12)
+    assert want[6][1] == pytest.approx(got[6][1], rel=1e-13)
+
+
 def test_mindlin_shear_stiffness_is_8_g_star_a():
     """A sticking contact of a shear spring from zero: fs = k_t vt h with k_t = 8 G* a, G* =
     G / (2 (2 - nu)) for two bodies of one material (G = E / (2 (1 + nu))), a = sqrt(R* d)."""

@@ -108,9 +108,15 @@ class Kernel:
             # the contact radius of the step before, from its normal spring
             d0 = (fn_old / (4.0 / 3.0 * e_star * math.sqrt(reff))) ** (2.0 / 3.0)
             rad0 = math.sqrt(reff * d0)
+            if d <= 0.0:  # (below) the shear spring's energy goes as the contact does
+                return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, fs_old * fs_old / (2.0 * 8.0 * g_star * rad0)
             kept = fs_old * rad / rad0 if rad < rad0 else fs_old
             loss = fs_old * fs_old / (2.0 * 8.0 * g_star * rad0) - kept * kept / (2.0 * k_t)
             fs_old = kept
+        if d <= 0.0:
+            # two discs whose distance rounds to their radii's sum touch with no area: the
+            # law carries nothing (its dashpot's sqrt(m* fn / d) would be 0 / 0)
+            return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, loss
         fs, slip, over = contact_laws.coulomb(fs_old + k_t * vt * h, fn, pa, a, pb, b, MU, COH)
         c_n = law.beta * math.sqrt(mstar * fn / d)
         c_s = 0.0 if slip else law.beta * math.sqrt(mstar * k_t)
@@ -160,11 +166,17 @@ def force(law, pa, pb, d, reff, vn, vt, mstar, fs_old, fn_old, h):
     fmax = np.minimum(pa[..., MU], pb[..., MU]) * fn + np.minimum(pa[..., COH], pb[..., COH])
     slip = np.abs(trial) > fmax
     fs = np.where(slip, np.copysign(fmax, trial), trial)
-    c_n = law.beta * np.sqrt(mstar * fn / d)
-    c_s = np.where(slip, 0.0, law.beta * np.sqrt(mstar * k_t))
-    over = np.abs(trial) - np.abs(fs)
-    loss = loss + np.where(over > 0.0, np.abs(fs) * over / k_t, 0.0)
-    return fn, fs, fn - c_n * vn, fs + c_s * vt, c_n, c_s, loss
+    with np.errstate(divide="ignore", invalid="ignore"):
+        c_n = law.beta * np.sqrt(mstar * fn / d)
+        c_s = np.where(slip, 0.0, law.beta * np.sqrt(mstar * k_t))
+        over = np.abs(trial) - np.abs(fs)
+        loss = loss + np.where(over > 0.0, np.abs(fs) * over / k_t, 0.0)
+    # no overlap (a distance rounded to the radii's sum): nothing carried, the old shear
+    # spring's energy lost (Kernel.contact)
+    touch = np.asarray(d, float) > 0.0
+    gone = np.where(before, fs_old * fs_old / (2.0 * 8.0 * g_star * rad0), 0.0)
+    out = (fn, fs, fn - c_n * vn, fs + c_s * vt, c_n, c_s)
+    return (*(np.where(touch, v, 0.0) for v in out), np.where(touch, loss, gone))
 
 
 def normal_force(pa, pb, d, r_eff):
