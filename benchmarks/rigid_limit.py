@@ -379,6 +379,8 @@ def charts(sw: Sweep, factors, platens, grid, out: Path, rows: dict,
     kn = np.array([K0 * f for f in factors])
 
     # 1. force error and cost against kn
+    xlabel = "contact stiffness kn = ks, discs and walls (log)" if LAW["name"] == "linear" \
+        else f"pymunk's kn = ks; ball: E = {YOUNG0:.1e} x kn / {K0:.1e} (log)"
     fig = Figure(figsize=(16, 5.2), dpi=100)
     FigureCanvasAgg(fig)
     ax1, ax2, ax3 = (fig.add_subplot(1, 3, i) for i in (1, 2, 3))
@@ -411,7 +413,7 @@ def charts(sw: Sweep, factors, platens, grid, out: Path, rows: dict,
     for ax in (ax1, ax2):
         ax.set_xscale("log")
         ax.set_yscale("log")
-        ax.set_xlabel("contact stiffness kn = ks, discs and walls (log)")
+        ax.set_xlabel(xlabel)
         ax.set_ylabel("force error: RMS log10(F / F_ref), decades (log)")
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=7.5, loc="lower left")
@@ -428,7 +430,7 @@ def charts(sw: Sweep, factors, platens, grid, out: Path, rows: dict,
              label="ball kn x1's cost x sqrt(kn / kn x1)")
     ax3.set_xscale("log")
     ax3.set_yscale("log")
-    ax3.set_xlabel("contact stiffness kn = ks, discs and walls (log)")
+    ax3.set_xlabel(xlabel)
     ax3.set_ylabel("wall-clock s per run, median over seeds (log)")
     ax3.set_title(f"cost of 188 time units, spring platen K = {k0:.0e}", fontsize=10)
     ax3.grid(True, which="both", alpha=0.3)
