@@ -141,13 +141,16 @@ def _rolling_overrides(name: str, model: str, mu_r: float = 0.1) -> dict:
 @pytest.mark.parametrize("model", MODELS)
 def test_the_packaged_scenes_close_their_budget_with_rolling_resistance(name, model):
     """Disc-disc, disc-wall and disc-roller contacts (a roller spins against the discs it
-    runs over) with rolling friction 0.1: the budget closes to 0.5 % of the bodies' work
-    (measured: standard 1e-4 on EPSD2, 2.6e-3 on CDT, whose torque chatters at rest; 1.8e-4
-    without rolling resistance), rolling resistance's share in it."""
+    runs over) with rolling friction 0.1: the budget closes to 0.1 % of the bodies' work on
+    the standard scene, 0.2 % under the roller (measured: standard 1.1e-4 on EPSD2, 7.6e-5 on
+    CDT, 1.5e-4 without rolling resistance; roller_across 6.5e-4, 4.9e-4 and 9.1e-4), rolling
+    resistance's share in it. (CDT's torque makes a stuck disc's spin reverse every step, which
+    the slip and yield losses count exactly: linear_law.slip_loss.)"""
     h = Simulation(load_scene(name, _rolling_overrides(name, model))).run().history()
     work = sum(h[k][-1] - h[k][0] for k in h if k.startswith("work_"))
     rolled = h["loss_rolling"][-1] - h["loss_rolling"][0]
-    assert np.abs(h["energy_residual"] - h["energy_residual"][0]).max() < 5e-3 * work
+    bound = 1e-3 if name == "standard" else 2e-3
+    assert np.abs(h["energy_residual"] - h["energy_residual"][0]).max() < bound * work
     assert 1e-3 * work < rolled < 0.6 * work
 
 

@@ -26,6 +26,7 @@ from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
+from numba.extending import register_jitable
 
 from crushbed.model import Material
 from crushbed.physics import contact_laws
@@ -57,10 +58,11 @@ class Kernel:
         k_n = pa[a, KN] * pb[b, KN] / (pa[a, KN] + pb[b, KN])
         k_s = pa[a, KS] * pb[b, KS] / (pa[a, KS] + pb[b, KS])
         fn = k_n * d
-        fs, slip, over = contact_laws.coulomb(fs_old + k_s * vt * h, fn, pa, a, pb, b, MU, COH)
+        trial = fs_old + k_s * vt * h
+        fs, slip, over = contact_laws.coulomb(trial, fn, pa, a, pb, b, MU, COH)
         c_n = 2.0 * law.zeta * math.sqrt(mstar * k_n)
         c_s = 0.0 if slip else 2.0 * law.zeta * math.sqrt(mstar * k_s)
-        loss = abs(fs) * over / k_s if over > 0.0 and k_s > 0.0 else 0.0
+        loss = slip_loss(fs, fs_old, trial, k_s) if over > 0.0 and k_s > 0.0 else 0.0
         return fn, fs, fn - c_n * vn, fs + c_s * vt, c_n, c_s, loss
 
     @staticmethod
@@ -74,6 +76,18 @@ class Kernel:
     def normal_stiffness(law, pa, a, pb, b, d, reff):
         """d fn / d d: the series stiffness."""
         return pa[a, KN] * pb[b, KN] / (pa[a, KN] + pb[b, KN])
+
+
+@register_jitable
+def slip_loss(fs, fs_old, trial, k_s):
+    """What a slip takes from an incremental shear spring of stiffness k_s held at fs from its
+    trial fs_old + k_s vt h: the spring's work over the step, h fs (vt_before + vt_after) / 2,
+    less the change of its stored energy in the form that work telescopes to, fs (fs + k_s vt
+    h) / (2 k_s) (springs.stored). Worked out: (trial - fs) (fs + fs_old) / (2 k_s). While the
+    spring slides steadily (fs_old = fs) that is |fs| (|trial| - |fs|) / k_s; where it has just
+    turned (a spin reversing each step, as a constant rolling torque makes it at rest) the
+    steady form would miss the budget by (trial - fs) (fs - fs_old) / (2 k_s) a step."""
+    return (trial - fs) * (fs + fs_old) / (2.0 * k_s)
 
 
 def series(ka, kb):
@@ -94,8 +108,8 @@ def force(law, pa, pb, d, reff, vn, vt, mstar, fs_old, fn_old, h):
     c_n = 2.0 * zeta * np.sqrt(mstar * k_n)
     c_s = np.where(slip, 0.0, 2.0 * zeta * np.sqrt(mstar * k_s))
     over = np.abs(trial) - np.abs(fs)
-    loss = np.where((over > 0) & (k_s > 0), np.abs(fs) * over / np.where(k_s > 0, k_s, 1.0),
-                    0.0)
+    loss = np.where((over > 0) & (k_s > 0), (trial - fs) * (fs + fs_old)
+                    / np.where(k_s > 0, 2.0 * k_s, 1.0), 0.0)
     return fn, fs, fn - c_n * vn, fs + c_s * vt, c_n, c_s, loss
 
 

@@ -8,8 +8,9 @@ and mu_r the smaller rolling friction of the two materials (as the Coulomb frict
 - EPSD2 (their type C without its dashpot; Iwashita and Oda 1998): a rolling spring of
   stiffness k_r = 2.25 k_n mu_r^2 R*^2 (k_n the law's normal stiffness at the overlap),
   incremental, M = M_old - k_r w_rel h, held to |M| <= mu_r R* F_n, where it yields and loses
-  |M| (|trial| - |M|) / k_r (as the Coulomb slider of the shear spring does). A spring: it
-  stores M (M - k_r w_rel h) / (2 k_r), the form its steps' work telescopes to.
+  (trial - M) (M + M_old) / (2 k_r), |M| (|trial| - |M|) / k_r while it rolls steadily (as
+  the Coulomb slider of the shear spring does: linear_law.slip_loss). A spring: it stores
+  M (M - k_r w_rel h) / (2 k_r), the form its steps' work telescopes to.
 - CDT (their type A): a constant torque M = -mu_r R* F_n sign(w_rel), against the relative
   rolling of the half step before; nothing stored, all its work lost. At rest it chatters
   (its sign flips each step; Ai et al.'s reason for EPSD2).
@@ -50,7 +51,9 @@ def torque(model, col, pa, a, pb, b, fn, k_n, reff, w_rel, m_old, h):
     trial = m_old - k_r * w_rel * h
     if abs(trial) > m_max:
         m = math.copysign(m_max, trial)
-        return m, m_max * (abs(trial) - m_max) / k_r
+        # the spring's work less the change of what it stores (stored), as the shear spring's
+        # slip (linear_law.slip_loss): m_max (|trial| - m_max) / k_r while it rolls steadily
+        return m, (trial - m) * (m + m_old) / (2.0 * k_r)
     return trial, 0.0
 
 
