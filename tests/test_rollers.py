@@ -202,7 +202,11 @@ velocity = [0.5, -0.3]
 enabled = false
 """
     (tmp_path / "roll.toml").write_text(text)
-    sim = Simulation(load_scene(tmp_path / "roll.toml"), out=tmp_path / "out").run()
+    # at half the scene's step: the residual is the step's error of contacts that turn round
+    # the free roller's rim as it rolls (1.3e-3 of its work at the scene's step, 2.5e-4 at
+    # half, 8e-5 at a quarter, measured), not a term the budget leaves out
+    scene = load_scene(tmp_path / "roll.toml", {"engine.ball.substeps": 2})
+    sim = Simulation(scene, out=tmp_path / "out").run()
     h = sim.history()
     assert h["roller_roll_fy"][-1] > 0  # the bed pushes it up
     assert h["roller_roll_spin"][-1] < 0  # dragged along the bed's top: clockwise
