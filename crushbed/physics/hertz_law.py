@@ -108,10 +108,11 @@ class Kernel:
             # the contact radius of the step before, from its normal spring
             d0 = (fn_old / (4.0 / 3.0 * e_star * math.sqrt(reff))) ** (2.0 / 3.0)
             rad0 = math.sqrt(reff * d0)
-            if d <= 0.0:  # (below) the shear spring's energy goes as the contact does
-                return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, fs_old * fs_old / (2.0 * 8.0 * g_star * rad0)
+            loss = fs_old * fs_old / (2.0 * 8.0 * g_star * rad0)  # the spring's energy then
+            if d <= 0.0:  # (below) all of it goes as the contact does
+                return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, loss
             kept = fs_old * rad / rad0 if rad < rad0 else fs_old
-            loss = fs_old * fs_old / (2.0 * 8.0 * g_star * rad0) - kept * kept / (2.0 * k_t)
+            loss -= kept * kept / (2.0 * k_t)
             fs_old = kept
         if d <= 0.0:
             # two discs whose distance rounds to their radii's sum touch with no area: the

@@ -409,9 +409,10 @@ def run_and_write(study, seeds: Sequence[int], out: Path, engine: str = "ball",
     notes = [f"run stopped by a detector: {s}" for s in statuses(results)]
     if hasattr(study, "notes"):  # what the study itself must say (e.g. its calibration)
         notes += study.notes(results, plan, engine)
-    sets = "".join(f" --set {k}={v}" for k, v in (physics or {}).items())
-    if sets:
-        notes.append(f"every scene with{sets.replace(' --set', ',')[1:]}")
+    keys = [f"{k}={v}" for k, v in (physics or {}).items()]
+    sets = "".join(f" --set {kv}" for kv in keys)
+    if keys:
+        notes.append(f"every scene with {', '.join(keys)}")
     notes.append(f"{len(seeds)} seeds ({seeds[0]}-{seeds[-1]}), {plan.name} size, "
                  f"{seconds:.0f} s; reproduce: crushbed study {name} --seeds {len(seeds)}"
                  + (f" --engine {engine}" if engine != "ball" else "") + sets)
