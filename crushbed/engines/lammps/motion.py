@@ -1,0 +1,140 @@
+"""BALL's law of motion inside LAMMPS's steps (crushbed.engines.lammps.engine): a fix external
+callback, compiled by numba, that sets each disc's force and torque after LAMMPS's contact and
+wall forces so that its leapfrog velocity is BALL's (eq. 3.4-3.5, the cap of 5.8.3, gravity).
+
+This is the one LAMMPS file numba compiles (crushbed.cache.KERNEL_SOURCES): the engine's own
+edits compile nothing.
+"""
+
+from __future__ import annotations
+
+import ctypes
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def _motion(v, f, m, r, tq, w, fext, h, alpha, cap, gx, gy, local, kick):
+    """BALL's law of motion (eq. 3.4-3.5, the cap of 5.8.3, gravity) on LAMMPS's arrays: after
+    the contact and wall forces f, torques tq of a step, each disc's force is set (fext, which
+    fix external adds to f) and its torque replaced so that LAMMPS's next leapfrog velocity is
+    BALL's [v (1 - alpha h/2) + h F / m] / (1 + alpha h/2), clamped to +-cap; `kick` is the
+    time over which LAMMPS will apply it (h, or h/2 for the half-kick after a run's setup).
+    Local damping (damping.local, as the ball kernel's motion.local_damping) first takes
+    local |F_c| off each component of F and of the torque against the disc's motion."""
+    da = 1.0 - 0.5 * alpha * h
+    db = 1.0 / (1.0 + 0.5 * alpha * h)
+    for i in range(v.shape[0]):
+        mi = m[i]
+        fx = f[i, 0] + mi * gx
+        fy = f[i, 1] + mi * gy
+        tz = tq[i, 2]
+        if local > 0.0:
+            fx -= local * abs(fx) * _sign(v[i, 0])
+            fy -= local * abs(fy) * _sign(v[i, 1])
+            tz -= local * abs(tz) * _sign(w[i, 2])
+        tx = (v[i, 0] * da + h * fx / mi) * db
+        ty = (v[i, 1] * da + h * fy / mi) * db
+        if cap > 0.0:
+            tx = min(max(tx, -cap), cap)
+            ty = min(max(ty, -cap), cap)
+        fext[i, 0] = mi * (tx - v[i, 0]) / kick - f[i, 0]
+        fext[i, 1] = mi * (ty - v[i, 1]) / kick - f[i, 1]
+        fext[i, 2] = 0.0
+        inertia = 0.5 * mi * r[i] * r[i]
+        tw = (w[i, 2] * da + h * tz / inertia) * db
+        tq[i, 2] = inertia * (tw - w[i, 2]) / kick
+
+
+@njit(cache=True)
+def _sign(x):
+    return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0)
+
+
+@njit(cache=True)
+def _untick(v, f, m, r, tq, w, h):
+    """After a run (h > 0): LAMMPS's velocities are the mid-step ones, v(n+1/2) + h F / (2 m);
+    take the half-kick off, so that the discs carry BALL's v(n+1/2). With -h, put it back."""
+    for i in range(v.shape[0]):
+        v[i, 0] -= 0.5 * h * f[i, 0] / m[i]
+        v[i, 1] -= 0.5 * h * f[i, 1] / m[i]
+        w[i, 2] -= 0.5 * h * tq[i, 2] / (0.5 * m[i] * r[i] * r[i])
+
+
+_CALLBACK = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_int64, ctypes.c_int,
+                             ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p)
+
+
+class CallbackMotion:
+    """The fix external callback of one LAMMPS instance, on each rank's own atoms.
+
+    Called after the contact and wall forces of every step (and once in a run's setup, when
+    the forces are recomputed at unchanged positions and velocities: then LAMMPS applies only a
+    half-kick, `kick` = h/2). Numpy views of LAMMPS's arrays are kept until LAMMPS reallocates
+    them (its x or the callback's force array moves) or the atom count changes."""
+
+    def __init__(self, lmp) -> None:
+        self.lib = ctypes.CDLL(lmp.lib._name)
+        self.handle = lmp.lmp
+        self.xa = self.lib.lammps_extract_atom
+        self.xa.restype = ctypes.c_void_p
+        self.xa.argtypes = [ctypes.c_void_p, ctypes.c_char_p]
+        self.h = 0.0
+        self.alpha = 0.0
+        self.local_damping = 0.0
+        self.cap = 0.0
+        self.gx = self.gy = 0.0
+        self.setup = True
+        self.key = None
+        self.views = None
+        self.func = _CALLBACK(self)  # kept alive with the engine
+        fn = self.lib.lammps_set_fix_external_callback
+        fn.argtypes = [ctypes.c_void_p, ctypes.c_char_p, _CALLBACK, ctypes.c_void_p]
+        fn.restype = None
+        # a non-null caller pointer: LAMMPS leaves the callback unset with a null one
+        self.token = ctypes.c_int(0)
+        fn(self.handle, b"motion", self.func, ctypes.addressof(self.token))
+
+    def _array(self, name: bytes, n: int, cols: int):
+        ptr = self.xa(self.handle, name)
+        if cols == 1:
+            return np.ctypeslib.as_array(ctypes.cast(ptr, ctypes.POINTER(ctypes.c_double)),
+                                         shape=(n,))
+        rows = ctypes.cast(ptr, ctypes.POINTER(ctypes.c_void_p))[0]
+        return np.ctypeslib.as_array(ctypes.cast(rows, ctypes.POINTER(ctypes.c_double)),
+                                     shape=(n, cols))
+
+    def local(self, n: int, fext_ptr=None):
+        """The views (v, f, rmass, radius, torque, omega, fext) of this rank's n atoms."""
+        key = (n, self.xa(self.handle, b"x"), fext_ptr)
+        if key != self.key:
+            if n == 0:
+                z3, z1 = np.zeros((0, 3)), np.zeros(0)
+                self.views = (z3, z3, z1, z1, z3, z3, z3)
+            else:
+                fext = None
+                if fext_ptr is not None:
+                    rows = ctypes.cast(fext_ptr, ctypes.POINTER(ctypes.c_void_p))[0]
+                    fext = np.ctypeslib.as_array(
+                        ctypes.cast(rows, ctypes.POINTER(ctypes.c_double)), shape=(n, 3))
+                self.views = (self._array(b"v", n, 3), self._array(b"f", n, 3),
+                              self._array(b"rmass", n, 1), self._array(b"radius", n, 1),
+                              self._array(b"torque", n, 3), self._array(b"omega", n, 3), fext)
+            self.key = key
+        return self.views
+
+    def __call__(self, caller, step, nlocal, tag, x, fext) -> None:
+        v, f, m, r, tq, w, fe = self.local(nlocal, fext)
+        kick = 0.5 * self.h if self.setup else self.h
+        self.setup = False
+        if nlocal:
+            _motion(v, f, m, r, tq, w, fe, self.h, self.alpha, self.cap, self.gx, self.gy,
+                    self.local_damping, kick)
+
+    def untick(self, nlocal: int, sign: float = 1.0) -> None:
+        """Take LAMMPS's half-kick off the velocities (sign -1: put it back)."""
+        v, f, m, r, tq, w, _ = self.local(nlocal, None)
+        self.key = None  # the next callback rebuilds its views with its force array
+        if nlocal:
+            _untick(v, f, m, r, tq, w, sign * self.h)
