@@ -9,6 +9,7 @@ contact damping (LAMMPS caps spring and dashpot together), cohesion and the spri
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import shutil
@@ -285,3 +286,69 @@ def test_two_ranks_give_the_run_of_one():
         np.testing.assert_allclose(two[:, 2:], one[:, 2:], rtol=0, atol=1e-6)
     for f in out.parent.glob(out.name + "_*.npy"):
         f.unlink()
+
+
+# ----------------------------------------------------------------- the periodic cell
+# (the physics tests every engine with a cell passes are in test_periodic.py)
+
+def _hex(engine, path, **kw):
+    from test_periodic import hex_scene
+
+    if path == "biaxial":
+        kw = {"rate": 2e-4, "lateral_stress": 2.0e6, **kw}
+    return hex_scene(engine=engine, path=path, friction=0.0, **kw)
+
+
+@pytest.mark.parametrize("path", ["isotropic", "uniaxial"])
+def test_the_cell_paths_on_a_frictionless_lattice_are_the_ball_engines(path):
+    """Without friction a hexagonal lattice compressed isotropically or along y deforms
+    affinely (every disc alike, no slip and no spin): the two engines must give one answer, to
+    the rounding of fix deform's sides and of sums taken in another order. The sides to 1e-12,
+    the stress to 1e-5 of its largest part. (Under pure shear the lattice's answer drifts
+    between any two runs after about 800 cycles, so the shear path is held to its area and
+    sides in test_periodic.py.)"""
+    got = {}
+    for engine in ("ball", "lammps"):
+        h = Simulation(_hex(engine, path)).run(6000).history()
+        got[engine] = h
+    b, lm = got["ball"], got["lammps"]
+    for key in ("cell_lx", "cell_ly"):
+        np.testing.assert_allclose(lm[key], b[key], rtol=1e-12)
+    scale = max(np.abs(b["cell_syy"]).max(), np.abs(b["cell_sxx"]).max())
+    for key in ("cell_sxx", "cell_syy", "cell_sxy"):
+        np.testing.assert_allclose(lm[key], b[key], rtol=0, atol=1e-5 * scale)
+
+
+def test_the_biaxial_servo_holds_the_lateral_stress_between_runs():
+    """The servo acts between LAMMPS runs of servo_every cycles (cell.py). On the frictionless
+    lattice ball's servo (every step) holds sxx within 1.1 % of its target once y has
+    compressed it (6,000 cycles, measured); LAMMPS's within 1.1 % with a servo every cycle
+    and 2.2 % at its default of 10, and y's stress ends 0.2 % and 1.2 % from ball's (2.73
+    targets)."""
+    target = 2.0e6
+    ball = Simulation(_hex("ball", "biaxial")).run(6000).history()
+    for every, tol, tol_y in ((1, 0.015, 0.005), (10, 0.03, 0.02)):
+        scene = _hex("lammps", "biaxial")
+        scene = dataclasses.replace(scene, engine_options={"lammps": {"servo_every": every}})
+        h = Simulation(scene).run(6000).history()
+        late = h["cycle"] > 3000
+        assert np.all(np.abs(h["cell_sxx"][late] - target) < tol * target), every
+        assert h["cell_syy"][-1] == pytest.approx(ball["cell_syy"][-1], rel=tol_y), every
+
+
+@pytest.mark.parametrize("path", ["isotropic", "biaxial"])
+def test_a_cell_run_continued_from_its_checkpoint_is_the_run_straight_through(path, tmp_path):
+    """On a frictionless lattice there are no shear histories to lose (LAMMPS's are not
+    saved): 2,000 cycles, a checkpoint, 2,000 more give the 4,000-cycle run to rounding, the
+    cell's sides, stress, work and the servo's state included."""
+    scene = _hex("lammps", path)
+    straight = Simulation(scene).run(4000)
+    first = Simulation(scene).run(2000)
+    ck = first.save_checkpoint(tmp_path / "half")
+    then = Simulation.from_checkpoint(ck, scene).run(2000)
+    a, b = straight.engine.cell(), then.engine.cell()
+    for key in ("lx", "ly", "sxx", "syy", "work"):
+        assert b[key] == pytest.approx(a[key], rel=1e-12), key
+    ha, hb = straight.history(), then.history()
+    np.testing.assert_allclose(hb["cell_syy"], ha["cell_syy"], rtol=0,
+                               atol=1e-12 * ha["cell_syy"].max())

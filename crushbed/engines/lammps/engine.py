@@ -74,11 +74,13 @@ import sys
 import numpy as np
 
 from crushbed.engines import Capabilities, Option, StepReport, check_portable, engine_options
+from crushbed.engines.lammps.cell import STATE_SIZE, CellPath, love_weber
 from crushbed.engines.lammps.motion import CallbackMotion
 from crushbed.errors import SceneError, SimulationError
 from crushbed.model import Scene, disc_masses
 from crushbed.physics import contacts as contacts_mod
 from crushbed.physics import linear_law
+from crushbed.physics import periodic as periodic_mod
 from crushbed.physics.breakage import surviving_order
 from crushbed.physics.contact_laws import effective_radius, law_named
 from crushbed.physics.state_arrays import MAX_SUBSTEPS, StateArrays, check_discs, whole
@@ -102,6 +104,8 @@ OPTIONS = {
     "substeps": Option(1, "integration steps per cycle from the start: a finer step, same "
                           "cycles", 1, 1000),
     "check_step": Option(True, "refuse a step above the stable limit at build"),
+    "servo_every": Option(10, "cycles between the biaxial cell servo's updates (each a LAMMPS "
+                              "run of its own)", 1, 100000),
 }
 
 
@@ -171,6 +175,8 @@ class LammpsEngine(Capabilities):
         self._skin_frac = opts["skin"]
         self._check_step = opts["check_step"]
         self._substeps = opts["substeps"]
+        self._servo_every = opts["servo_every"]
+        self._cell = CellPath(scene.cell) if scene.cell is not None else None
         self._law = law_named(scene.contact_law)
         if self._law.lammps is None:
             raise SceneError(f"scene.contact_law = {self._law.name!r}: the LAMMPS engine has "
@@ -203,7 +209,7 @@ class LammpsEngine(Capabilities):
                 f"smallest disc (mass {float(mass.min()):.4g}, stiffness {self._k_max:.4g}, "
                 f"explicit contact damping {self._zeta}); use dt <= {limit:.4g} or dt = 'auto'")
         self._warn_stuck_spin(float(mass.min()))
-        self._extent = self._box(bed.x, bed.r, walls)
+        self._extent = self._box(bed.x, bed.r, walls, self._cell)
         self._build({"x": bed.x, "r": bed.r, "v": bed.v, "w": bed.w, "mat": bed.material,
                      "wall_position": np.array([w.point for w in walls], float).reshape(-1, 2),
                      "wall_angle": np.radians([w.angle for w in walls]).astype(float).reshape(-1),
@@ -240,9 +246,9 @@ class LammpsEngine(Capabilities):
             self.warnings.append(said)
 
     @staticmethod
-    def _box(x, r, walls) -> tuple[float, float, float, float]:
+    def _box(x, r, walls, cell: CellPath | None) -> tuple[float, float, float, float]:
         """LAMMPS's box: the walls and discs with a wide margin (a disc that leaves it is lost,
-        which the engine reports as an escape)."""
+        which the engine reports as an escape); along a periodic side the cell's."""
         pts = [np.asarray(x, float).reshape(-1, 2)]
         for w in walls:
             a = math.radians(w.angle)
@@ -251,8 +257,11 @@ class LammpsEngine(Capabilities):
         pts = np.concatenate(pts)
         lo, hi = pts.min(0), pts.max(0)
         margin = 0.5 * float(np.max(hi - lo)) + 10.0 * float(np.max(r))
-        return (float(lo[0] - margin), float(hi[0] + margin), float(lo[1] - margin),
-                float(hi[1] + margin))
+        lo, hi = lo - margin, hi + margin
+        if cell is not None:
+            lo = np.where(cell.periodic, cell.box[:2], lo)
+            hi = np.where(cell.periodic, cell.box[:2] + cell.box[2:], hi)
+        return float(lo[0]), float(hi[0]), float(lo[1]), float(hi[1])
 
     def _build(self, s: dict) -> None:
         """A fresh LAMMPS instance holding the discs and walls of state `s` (no contacts)."""
@@ -277,13 +286,19 @@ class LammpsEngine(Capabilities):
             from mpi4py import MPI  # the environment did not say: LAMMPS's own count does
             self._mpi = MPI.COMM_WORLD
         x0, x1, y0, y1 = self._extent
+        px, py = ("p" if self._cell is not None and self._cell.periodic[k] else "f"
+                  for k in range(2))
         nmat = len(self._materials)
+        # the discs' velocities hold no mean field until a run of the cell's path (`_strain`)
+        self._stream = np.zeros(4)
+        if self._cell is not None:
+            self._stream[2:] = self._cell.centre
         self._cmd(f"""
             units lj
             dimension 2
             atom_style sphere
             atom_modify map array
-            boundary f f p
+            boundary {px} {py} p
             comm_modify vel yes
             region box block {_num(x0)} {_num(x1)} {_num(y0)} {_num(y1)} -0.5 0.5
             create_box {nmat} box
@@ -311,7 +326,11 @@ class LammpsEngine(Capabilities):
         self._wstep0 = np.zeros(nw, np.int64)
         for k in range(nw):
             self._move_wall(k)
-            self._cmd(f"region wall{k} block 0 {_num(self._wlen[k])} {_num(-self._thick)} 0 "
+            # a wall across a periodic side (model.Cell: it spans the cell) reaches past it,
+            # so that a disc LAMMPS has not yet wrapped back into the box still meets it
+            past = self._thick if self._cell is not None and self._cell.periodic.any() else 0.0
+            self._cmd(f"region wall{k} block {_num(-past)} {_num(self._wlen[k] + past)} "
+                      f"{_num(-self._thick)} 0 "
                       f"INF INF side out units box move v_wx{k} v_wy{k} NULL "
                       f"rotate v_wa{k} 0 0 0 0 0 1")
         self._add_atoms(s["x"], s["r"], s["v"], s["w"], s["mat"])
@@ -323,6 +342,8 @@ class LammpsEngine(Capabilities):
         self._cmd("compute pairs all pair/local dist force p1 p2 p10 p11")
         self._cmd("compute pair_ids all property/local patom1 patom2")
         self._fresh = True  # no step yet: no forces
+        self._deform: str | None = None  # the cell's fix deform command in force
+        self._box_before = None if self._cell is None else self._cell.box.copy()
         self._cache: dict = {}
 
     def _pair_coeff(self, a: int, b: int) -> str:
@@ -369,10 +390,15 @@ class LammpsEngine(Capabilities):
 
     def _add_atoms(self, x, r, v, w, mat) -> None:
         """Create discs (IDs after every existing one), their mass, radius and spin, and the
-        wall fixes for materials not seen yet."""
+        wall fixes for materials not seen yet. In a periodic cell a disc outside it (a
+        fragment laid across a side) is made at its image inside, and its velocity (relative
+        to the cell's mean field) is given the mean field the others' hold."""
         x = np.asarray(x, float).reshape(-1, 2)
         r = np.asarray(r, float).reshape(-1)
         v = np.asarray(v, float).reshape(-1, 2)
+        if self._cell is not None:
+            x = periodic_mod.wrap(x, *self._cell.geometry())
+            v = v + self._mean_field(x)
         w = np.asarray(w, float).reshape(-1)
         mat = np.asarray(mat, np.int64).reshape(-1)
         n = len(r)
@@ -386,6 +412,7 @@ class LammpsEngine(Capabilities):
         v3[:, :2] = v
         lmp = self._lmp
         self._dirty = True
+        self._dirty_atoms = True  # LAMMPS has no lists of the new discs until a run
         made = lmp.create_atoms(n, ids.tolist(), (mat + 1).tolist(), x3.ravel().tolist(),
                                 v3.ravel().tolist())
         if made != n:
@@ -432,6 +459,11 @@ class LammpsEngine(Capabilities):
         cb.local_damping = float(self.scene.damping.local)
         cb.cap = self._vcap
         cb.gx, cb.gy = float(self._gravity[0]), float(self._gravity[1])
+        cb.stream = self._stream  # the engine's: a rebuilt callback holds the same field
+
+    def _mean_field(self, x: np.ndarray) -> np.ndarray:
+        """The cell's mean field u = E (x - c) that LAMMPS's velocities hold at x (N, 2)."""
+        return self._stream[:2] * (x - self._stream[2:])
 
     def _mass(self) -> np.ndarray:
         return disc_masses(self._materials, self._r, self._mat)
@@ -463,11 +495,31 @@ class LammpsEngine(Capabilities):
         return self._substeps
 
     def step(self, cycles: int) -> StepReport:
-        """Advance `cycles` cycles (one LAMMPS run), then check what LAMMPS cannot check
-        inside it: finite values, discs behind a wall, the overlap limit."""
+        """Advance `cycles` cycles (one LAMMPS run; on the biaxial cell path one run per
+        `servo_every` cycles, the servo's rate set before each), then check what LAMMPS
+        cannot check inside it: finite values, discs behind a wall, the overlap limit, the
+        cell's size."""
         if cycles <= 0:
             return StepReport(0.0, 0.0, 0)
+        if self._cell is None or not self._cell.servo_on:
+            return self._run(cycles)
+        done = 0
+        while True:
+            k = min(self._servo_every, cycles - done)
+            self._cell.servo(self._dt / self._substeps, k * self._substeps)
+            try:
+                report = self._run(k)
+            except SimulationError as exc:
+                exc.cycle_in_stretch = done + getattr(exc, "cycle_in_stretch", k)
+                raise
+            done += k
+            if done == cycles:
+                return report
+
+    def _run(self, cycles: int) -> StepReport:
+        """One LAMMPS run of `cycles` cycles and the checks after it."""
         steps = cycles * self._substeps
+        allowed = self._strain(steps) if self._cell is not None else steps
         self._set_motion()
         self._cache = {}
         nlocal = self._lmp.extract_global("nlocal")
@@ -482,14 +534,82 @@ class LammpsEngine(Capabilities):
             self._cb.untick(nlocal, -1.0)
             self._cb.setup = False
             pre = "no"
-        self._cmd(f"run {steps} pre {pre} post no", running=True)
-        self._dirty = False
-        self._steps += steps
+        if allowed:
+            self._cmd(f"run {allowed} pre {pre} post no", running=True)
+        # a straining cell sets up every run: fix deform takes its start from the box then
+        self._dirty = self._deform is not None
+        self._steps += allowed
         self._cb.untick(self._lmp.extract_global("nlocal"))  # the atoms may have moved ranks
         self._fresh = False
         self._cache = {}
         self._account_energy()
-        return self._check(cycles)
+        if self._cell is not None:
+            self._strained()
+        report = self._check(cycles)
+        if allowed < steps:
+            side = min(float(s) for s, p in zip(self._cell.box[2:], self._cell.periodic,
+                                                strict=True) if p)
+            exc = SimulationError(
+                f"the periodic cell shrank to {side:.4g}, below twice the largest disc's "
+                f"diameter {4.0 * float(self._r.max()):.4g}: a disc could now touch two images "
+                "of another; stop the loading earlier (fewer cycles or a lower strain_rate)",
+                "cell")
+            exc.cycle_in_stretch = max(1, -(-allowed // self._substeps))
+            raise exc
+        return report
+
+    # ----------------------------------------------------------------- the periodic cell
+    def _strain(self, steps: int) -> int:
+        """Set the cell's path up for a run of `steps` steps: the velocities given the mean
+        field of its strain rates (the relative ones kept), fix deform for them; returns how
+        many of the steps the cell can take before a side is below twice the largest
+        diameter (as the ball kernel, the run stops on the step that takes it there)."""
+        cell, h = self._cell, self._dt / self._substeps
+        rates = [cell.trate(e, h) for e in cell.rates(h)]
+        if rates != list(self._stream[:2]):
+            self._cb.rebase(self._lmp.extract_global("nlocal"), *rates)
+            self._dirty = True
+        command = cell.deform(h)
+        if command != self._deform:
+            if self._deform is not None:
+                self._cmd("unfix deform")
+            if command is not None:
+                self._cmd(command)
+            self._deform = command
+        if command is not None and not self._dirty_atoms:
+            # the contact stress at the run's start, for the work over it (after a change of
+            # the discs, the last run's end stands for it: LAMMPS has no lists of them yet)
+            cell.contact_stress = self._now("stress")["contact"]
+        self._box_before = cell.box.copy()
+        return cell.steps_allowed(h, steps, 4.0 * float(self._r.max()))
+
+    def _strained(self) -> None:
+        """After a run: the cell's box as LAMMPS left it, its stress, and the work of its
+        strain over the run."""
+        cell = self._cell
+        lo, hi = self._lmp.extract_box()[:2]
+        cell.box = np.array([lo[0], lo[1], hi[0] - lo[0], hi[1] - lo[1]], dtype=float)
+        self._dirty_atoms = False
+        if self._deform is None and not cell.servo_on:
+            return
+        s = self._now("stress")
+        cell.add_work(s["contact"], self._box_before)
+        cell.contact_stress = s["contact"]
+        cell.stress, cell.stiff_x = s["total"], s["stiff_x"]
+
+    def cell(self) -> dict | None:
+        """The periodic cell now (as BallEngine.cell gives it), None without one."""
+        if self._cell is None:
+            return None
+        if not self._fresh and not self._dirty_atoms:
+            s = self._now("stress")
+            self._cell.stress, self._cell.stiff_x = s["total"], s["stiff_x"]
+        return self._cell.report(self._dt / self._substeps)
+
+    def set_cell_loading(self, on: bool) -> None:
+        """Start (or stop) the cell's loading path from the next run."""
+        if self._cell is not None:
+            self._cell.loading = bool(on)
 
     def _check(self, cycles: int) -> StepReport:
         d = self._now("discs")
@@ -521,17 +641,25 @@ class LammpsEngine(Capabilities):
 
     def _max_overlap(self, d) -> float:
         """The largest overlap / smaller radius over the contacts now."""
-        i, j, _, _ = self._now("lists")
+        pr = self._now("pairs")
         (wd, _, _, _, q), _ = self._now("walls")
-        x, r = d["x"], d["r"]
+        r = d["r"]
+        i, j = pr["a"], pr["b"]
         ratio = 0.0
         if len(i):
-            dist = np.hypot(*(x[j] - x[i]).T)
+            dist = self._distance(d["x"][j] - d["x"][i])
             ratio = float(np.max((r[i] + r[j] - dist) / np.minimum(r[i], r[j])))
         if len(wd):
-            dist = np.hypot(*(q - x[wd]).T)
+            dist = np.hypot(*(q - d["x"][wd]).T)
             ratio = max(ratio, float(np.max((r[wd] - dist) / r[wd])))
         return ratio
+
+    def _distance(self, sep: np.ndarray) -> np.ndarray:
+        """|sep| of centre separations (P, 2), through the nearest image in a periodic cell."""
+        if self._cell is not None:
+            _, lengths, periodic = self._cell.geometry()
+            sep = periodic_mod.nearest_image(sep, lengths, periodic)
+        return np.hypot(*sep.T)
 
     def _kinetic(self, d) -> float:
         m = self._mass()
@@ -542,8 +670,9 @@ class LammpsEngine(Capabilities):
     def _now(self, what: str):
         """A read shared until the next change (every read is collective under MPI)."""
         if what not in self._cache:
-            self._cache[what] = {"discs": self._read_discs, "lists": self._read_lists,
-                                 "walls": self._read_walls}[what]()
+            self._cache[what] = {"discs": self._read_discs, "pairs": self._read_pairs,
+                                 "lists": self._read_lists, "walls": self._read_walls,
+                                 "stress": self._read_stress}[what]()
         return self._cache[what]
 
     def _gather(self, name: str, kind: int, count: int) -> np.ndarray:
@@ -561,15 +690,21 @@ class LammpsEngine(Capabilities):
         return a[order]
 
     def _read_discs(self) -> dict[str, np.ndarray]:
+        """The discs as the ball engine holds them: in a periodic cell each centre in the
+        primary cell (LAMMPS wraps an atom only when it rebuilds its lists) and each velocity
+        relative to the cell's mean field (taken at the centre LAMMPS holds)."""
         if self.n == 0:
             z = np.zeros((0, 2))
             return {"x": z, "r": np.zeros(0), "v": z, "w": np.zeros(0),
                     "material": self._mat.copy()}
-        x = self._gather("x", 1, 3)
-        v = self._gather("v", 1, 3)
+        x = self._gather("x", 1, 3)[:, :2].copy()
+        v = self._gather("v", 1, 3)[:, :2].copy()
         w = self._gather("omega", 1, 3)
-        return {"x": x[:, :2].copy(), "r": self._r.copy(), "v": v[:, :2].copy(),
-                "w": w[:, 2].copy(), "material": self._mat.copy()}
+        if self._cell is not None:
+            v -= self._mean_field(x)
+            x = periodic_mod.wrap(x, *self._cell.geometry())
+        return {"x": x, "r": self._r.copy(), "v": v, "w": w[:, 2].copy(),
+                "material": self._mat.copy()}
 
     def _local_array(self, cid: str, cols: int) -> np.ndarray:
         """A local compute's rows on this rank, gathered from every rank (rank order)."""
@@ -580,39 +715,54 @@ class LammpsEngine(Capabilities):
             a = np.concatenate(self._mpi.allgather(a)).reshape(-1, cols)
         return a
 
-    def _read_lists(self):
-        """Touching disc pairs (i, j, fn, fs; i < j, sorted) from compute pair/local (its rows
-        and property/local's are the same pairs in the same order)."""
+    def _read_pairs(self) -> dict[str, np.ndarray]:
+        """Touching disc pairs from compute pair/local (its rows and property/local's are the
+        same pairs in the same order), each from the smaller index a to b, sorted: their
+        distance, the branch from a to b (through the nearest image in a periodic cell, as
+        LAMMPS sees it), the whole force on b (springs and dashpots) and the tangential force
+        on a along a's tangent."""
         pairs = self._local_array("pairs", 6)   # dist, force, fs x, y, and x_i - x_j
         ids = self._local_array("pair_ids", 2)
         idx = np.searchsorted(self._ids, ids.astype(np.int64))
         idx = np.clip(idx, 0, max(self.n - 1, 0))
-        d = self._now("discs")
+        r = self._r
         ok = (len(self._ids) > 0) & (self._ids[idx[:, 0]] == ids[:, 0]) & (
             self._ids[idx[:, 1]] == ids[:, 1]) if len(ids) else np.zeros(0, bool)
         i, j = idx[ok, 0], idx[ok, 1]
         p = pairs[ok]
-        touching = p[:, 0] < d["r"][i] + d["r"][j]
+        touching = p[:, 0] < r[i] + r[j]
         i, j, p = i[touching], j[touching], p[touching]
-        # orient from the smaller index: n from i to j is -(x_i - x_j) / dist
+        # orient from the smaller index: n from a to b is -sgn (x_i - x_j) / dist
         flip = i > j
         sgn = np.where(flip, -1.0, 1.0)
         a, b = np.where(flip, j, i), np.where(flip, i, j)
-        nx = -sgn * p[:, 4] / p[:, 0]
-        ny = -sgn * p[:, 5] / p[:, 0]
-        # LAMMPS's tangential force is on atom I of its row; on a it is sgn times that
-        fs = sgn * (p[:, 2] * -ny + p[:, 3] * nx)
-        # the normal spring, as the ball engine reports it (pair/local's `force` is LAMMPS's
-        # whole normal force, the dashpot's part included)
-        rows = self._law.rows(self._materials, self._mat)
-        fn = self._law.normal_force(rows[a], rows[b], d["r"][a] + d["r"][b] - p[:, 0],
-                                    effective_radius(d["r"][a], d["r"][b]))
+        dist = p[:, 0]
+        n = -sgn[:, None] * p[:, 4:6] / dist[:, None]
+        # LAMMPS's forces are on atom I of its row: the normal one along x_i - x_j, the
+        # tangential one (fs x, y); on a they are sgn times those, on b minus that
+        on_i = p[:, 1:2] * p[:, 4:6] / dist[:, None] + p[:, 2:4]
+        fs = sgn * (p[:, 2] * -n[:, 1] + p[:, 3] * n[:, 0])
         order = np.lexsort((b, a))
-        return a[order], b[order], fn[order], fs[order]
+        return {"a": a[order], "b": b[order], "dist": dist[order],
+                "branch": (n * dist[:, None])[order], "force": (-sgn[:, None] * on_i)[order],
+                "fs": fs[order]}
+
+    def _read_lists(self):
+        """Touching disc pairs (i, j, fn, fs; i < j, sorted), fn the normal spring's force as
+        the ball engine reports it (pair/local's `force` is LAMMPS's whole normal force, the
+        dashpot's part included)."""
+        pr = self._now("pairs")
+        a, b = pr["a"], pr["b"]
+        r = self._r
+        rows = self._law.rows(self._materials, self._mat)
+        fn = self._law.normal_force(rows[a], rows[b], r[a] + r[b] - pr["dist"],
+                                    effective_radius(r[a], r[b]))
+        return a, b, fn, pr["fs"]
 
     def _read_walls(self):
         """Disc-wall contacts (disc, wall, fn, fs, point) and the force on each wall, from
-        the wall fixes' per-atom contact output (flag, force on the disc, contact point)."""
+        the wall fixes' per-atom contact output (flag, force on the disc, contact point). In a
+        periodic cell the point is taken to the disc's side of the cell, as the disc is."""
         d = self._now("discs")
         nw = len(self.wall_names)
         force = np.zeros((nw, 2))
@@ -624,24 +774,52 @@ class LammpsEngine(Capabilities):
                 continue
             fxy = a[on, 1:3]
             force[k] -= fxy.sum(axis=0)
-            q = a[on, 4:6]
-            off = q - d["x"][on]
+            off = a[on, 4:6] - d["x"][on]
+            if self._cell is not None:
+                _, lengths, periodic = self._cell.geometry()
+                off = periodic_mod.nearest_image(off, lengths, periodic)
             dist = np.hypot(off[:, 0], off[:, 1])
             n = off / np.where(dist > 0, dist, 1.0)[:, None]
             pa, pb = self._law.rows(self._materials, [m, int(self._wmat[k])])
             # the spring, as the pairs report it
             fn = self._law.normal_force(pa, pb, d["r"][on] - dist, d["r"][on])
             fs = fxy[:, 1] * n[:, 0] - fxy[:, 0] * n[:, 1]  # along t = (-n_y, n_x)
-            rows.append((on, np.full(len(on), k), fn, fs, q))
+            rows.append((on, np.full(len(on), k), fn, fs, d["x"][on] + off, fxy))
         if rows:
-            disc, wall, fn, fs, q = (np.concatenate(c) for c in zip(*rows, strict=True))
+            disc, wall, fn, fs, q, fxy = (np.concatenate(c) for c in zip(*rows, strict=True))
             order = np.lexsort((wall, disc))
             disc, wall, fn, fs, q = disc[order], wall[order], fn[order], fs[order], q[order]
+            fxy = fxy[order]
         else:
             disc = wall = np.zeros(0, np.int64)
             fn = fs = np.zeros(0)
-            q = np.zeros((0, 2))
+            q = fxy = np.zeros((0, 2))
+        self._cache["wall_pull"] = fxy.reshape(-1, 2)  # the whole force on each disc
         return (disc.astype(np.int64), wall.astype(np.int64), fn, fs, q.reshape(-1, 2)), force
+
+    def _read_stress(self) -> dict:
+        """The periodic cell's stress now, compressive positive (cell.py): the contacts' part
+        (pairs and walls, each contact's whole force) over the cell's area, and with the
+        kinetic part of the velocities relative to the mean field; and the contacts'
+        stiffness against a strain in x, sum k_n n_x^2 d_x^2 / A (the servo's)."""
+        cell = self._cell
+        pr = self._now("pairs")
+        (wd, _, _, _, q), _ = self._now("walls")
+        d = self._now("discs")
+        contact = love_weber(pr["branch"], pr["force"])
+        if len(wd):
+            contact += love_weber(q - d["x"][wd], -self._cache["wall_pull"])
+        m, v = self._mass(), d["v"]
+        kinetic = np.array([np.sum(m * v[:, 0] ** 2), np.sum(m * v[:, 1] ** 2),
+                            np.sum(m * v[:, 0] * v[:, 1])])
+        a, b, r = pr["a"], pr["b"], self._r
+        rows = self._law.rows(self._materials, self._mat)
+        k = self._law.normal_stiffness(rows[a], rows[b], r[a] + r[b] - pr["dist"],
+                                       effective_radius(r[a], r[b]))
+        nx = pr["branch"][:, 0] / np.where(pr["dist"] > 0, pr["dist"], 1.0)
+        area = cell.area
+        return {"contact": contact / area, "total": (contact + kinetic) / area,
+                "stiff_x": float(np.sum(k * nx**2 * pr["branch"][:, 0] ** 2)) / area}
 
     def discs(self) -> dict[str, np.ndarray]:
         return {k: v.copy() for k, v in self._now("discs").items()}
@@ -657,7 +835,8 @@ class LammpsEngine(Capabilities):
         i, j, fn, fs = self._now("lists")
         (wd, wk, wfn, wfs, q), _ = self._now("walls")
         return contacts_mod.build(d["x"], d["r"], params, i, j, fn, fs, wd, wk, wfn, wfs, q,
-                                  walls, law=self._law)
+                                  walls, law=self._law,
+                                  cell=None if self._cell is None else self._cell.geometry())
 
     def wall_forces(self) -> np.ndarray:
         if self._fresh:
@@ -754,8 +933,11 @@ class LammpsEngine(Capabilities):
         the losses are the budget's residual."""
         d = self._now("discs")
         elastic = 0.0 if self._fresh else self._spring_energy()
-        return {"kinetic": self._kinetic(d), "elastic": elastic,
-                "wall_work": self._wall_work.copy(), "gravity_work": self._gravity_work}
+        out = {"kinetic": self._kinetic(d), "elastic": elastic,
+               "wall_work": self._wall_work.copy(), "gravity_work": self._gravity_work}
+        if self._cell is not None:
+            out["cell_work"] = self._cell.work
+        return out
 
     def _spring_energy(self) -> float:
         """The contact law's energy of the springs at the overlaps now: the normal spring's,
@@ -767,7 +949,7 @@ class LammpsEngine(Capabilities):
         law, x, r = self._law, d["x"], d["r"]
         rows = law.rows(self._materials, self._mat)
         wrows = law.rows(self._materials, self._wmat)
-        pair_d = r[i] + r[j] - np.hypot(*(x[j] - x[i]).T)
+        pair_d = r[i] + r[j] - self._distance(x[j] - x[i])
         wall_d = r[wd] - np.hypot(*(q - x[wd]).T)
         total = 0.0
         for pa, pb, overlap, r_eff, shear in (
@@ -791,6 +973,8 @@ class LammpsEngine(Capabilities):
                  "wall_work": self._wall_work.copy(),
                  "gravity_work": np.array([self._gravity_work]),
                  "wall_force_then": self._force_then.copy()}
+        if self._cell is not None:
+            state["cell"] = self._cell.state()
         state.update({f"portable/{k}": v for k, v in self.portable_state().items()})
         return state
 
@@ -810,6 +994,10 @@ class LammpsEngine(Capabilities):
         if not ts[0] > 0:
             a.fail("timestep", f"dt {float(ts[0])!r} must be > 0")
         whole(a, "timestep", ts[1], "substeps", 1, MAX_SUBSTEPS)
+        if a.has("cell") or (scene is not None and scene.cell is not None):
+            c = out["cell"] = a.get("cell", "f", (STATE_SIZE,))
+            if not (c[2] > 0 and c[3] > 0):
+                a.fail("cell", f"its sides {float(c[2])!r}, {float(c[3])!r} must be > 0")
         if any(a.has(k) for k in ("wall_work", "gravity_work", "wall_force_then")):
             out["wall_work"] = a.get("wall_work", "f", ("W",))
             out["gravity_work"] = a.get("gravity_work", "f", (1,))
@@ -821,7 +1009,9 @@ class LammpsEngine(Capabilities):
         self._dt = float(state["timestep"][0])
         self._substeps = max(int(state["timestep"][1]), self._substeps)
         self._k_max = self._stiffest(state["mat"], state["r"])
-        self._extent = self._box(state["x"], state["r"], self.scene.walls)
+        if self._cell is not None:  # the cell where the run left it
+            self._cell.set_state(state["cell"])
+        self._extent = self._box(state["x"], state["r"], self.scene.walls, self._cell)
         self._build(state)
         nw = len(self.wall_names)
         self._wall_work = state.get("wall_work", np.zeros(nw)).copy()
@@ -842,7 +1032,7 @@ class LammpsEngine(Capabilities):
         first (engines.check_portable): the walls must be the scene's."""
         s = check_portable(state, self.scene)
         self._k_max = self._stiffest(s["mat"], s["r"])
-        self._extent = self._box(s["x"], s["r"], self.scene.walls)
+        self._extent = self._box(s["x"], s["r"], self.scene.walls, self._cell)
         self._build({"x": s["x"], "r": s["r"], "v": s["v"], "w": s["w"], "mat": s["mat"],
                      "wall_position": s["wall_p0"], "wall_angle": s["wall_angle"],
                      "wall_velocity": s["wall_velocity"], "wall_spin": s["wall_spin"]})
@@ -893,6 +1083,17 @@ class LammpsEngine(Capabilities):
             "not_matched": "slip caps spring + dashpot (BALL: spring, dashpot off); torque arm "
                            "R - d/2; explicit dashpots; no cohesion, no spring platen; a "
                            "restart starts with fresh contacts",
+            **({} if self._cell is None else {
+                "cell": "LAMMPS's box periodic along the cell's periodic sides; the path by "
+                        "fix deform trate = ln(1 + e h) / h (the ball kernel's sides at every "
+                        "step) with remap v (whole velocities: the contacts see the mean field "
+                        "E d; the law of motion acts on the velocity relative to it)",
+                "cell_servo_every": self._servo_every,
+                "cell_servo_meaning": "the biaxial servo's rate in x set between LAMMPS runs "
+                                      "of servo_every cycles: servo_gain of sxx's error over "
+                                      "a run (the ball kernel: at every step)",
+                "cell_work": "the stress's work over the strain, trapezoidal between the "
+                             "ends of each run"}),
             **platen_settings(self.scene, np.ones(len(self.wall_names)),
                               np.zeros(len(self.wall_names))),
         }

@@ -15,32 +15,41 @@ from numba import njit
 
 
 @njit(cache=True)
-def _motion(v, f, m, r, tq, w, fext, h, alpha, cap, gx, gy, local, kick):
+def _motion(x, v, f, m, r, tq, w, fext, h, alpha, cap, gx, gy, local, kick, stream):
     """BALL's law of motion (eq. 3.4-3.5, the cap of 5.8.3, gravity) on LAMMPS's arrays: after
     the contact and wall forces f, torques tq of a step, each disc's force is set (fext, which
     fix external adds to f) and its torque replaced so that LAMMPS's next leapfrog velocity is
     BALL's [v (1 - alpha h/2) + h F / m] / (1 + alpha h/2), clamped to +-cap; `kick` is the
     time over which LAMMPS will apply it (h, or h/2 for the half-kick after a run's setup).
     Local damping (damping.local, as the ball kernel's motion.local_damping) first takes
-    local |F_c| off each component of F and of the torque against the disc's motion."""
+    local |F_c| off each component of F and of the torque against the disc's motion.
+
+    In a straining periodic cell LAMMPS's velocities are whole (fix deform remap v: the
+    contacts see the mean field through them); `stream` = (exx, eyy, cx, cy), the mean field
+    u = E (x - c) they hold, is taken off before the law, which acts on the velocity relative
+    to it as the ball kernel's does, and put back after (zeros in a box: the same digits)."""
     da = 1.0 - 0.5 * alpha * h
     db = 1.0 / (1.0 + 0.5 * alpha * h)
     for i in range(v.shape[0]):
         mi = m[i]
+        ux = stream[0] * (x[i, 0] - stream[2])
+        uy = stream[1] * (x[i, 1] - stream[3])
+        vx = v[i, 0] - ux
+        vy = v[i, 1] - uy
         fx = f[i, 0] + mi * gx
         fy = f[i, 1] + mi * gy
         tz = tq[i, 2]
         if local > 0.0:
-            fx -= local * abs(fx) * _sign(v[i, 0])
-            fy -= local * abs(fy) * _sign(v[i, 1])
+            fx -= local * abs(fx) * _sign(vx)
+            fy -= local * abs(fy) * _sign(vy)
             tz -= local * abs(tz) * _sign(w[i, 2])
-        tx = (v[i, 0] * da + h * fx / mi) * db
-        ty = (v[i, 1] * da + h * fy / mi) * db
+        tx = (vx * da + h * fx / mi) * db
+        ty = (vy * da + h * fy / mi) * db
         if cap > 0.0:
             tx = min(max(tx, -cap), cap)
             ty = min(max(ty, -cap), cap)
-        fext[i, 0] = mi * (tx - v[i, 0]) / kick - f[i, 0]
-        fext[i, 1] = mi * (ty - v[i, 1]) / kick - f[i, 1]
+        fext[i, 0] = mi * (tx + ux - v[i, 0]) / kick - f[i, 0]
+        fext[i, 1] = mi * (ty + uy - v[i, 1]) / kick - f[i, 1]
         fext[i, 2] = 0.0
         inertia = 0.5 * mi * r[i] * r[i]
         tw = (w[i, 2] * da + h * tz / inertia) * db
@@ -60,6 +69,15 @@ def _untick(v, f, m, r, tq, w, h):
         v[i, 0] -= 0.5 * h * f[i, 0] / m[i]
         v[i, 1] -= 0.5 * h * f[i, 1] / m[i]
         w[i, 2] -= 0.5 * h * tq[i, 2] / (0.5 * m[i] * r[i] * r[i])
+
+
+@njit(cache=True)
+def _rebase(x, v, change):
+    """The velocities of a new mean field: v += dE (x - c), `change` = (dexx, deyy, cx,
+    cy)."""
+    for i in range(v.shape[0]):
+        v[i, 0] += change[0] * (x[i, 0] - change[2])
+        v[i, 1] += change[1] * (x[i, 1] - change[3])
 
 
 _CALLBACK = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_int64, ctypes.c_int,
@@ -85,6 +103,8 @@ class CallbackMotion:
         self.local_damping = 0.0
         self.cap = 0.0
         self.gx = self.gy = 0.0
+        # the mean field the velocities hold (exx, eyy, cx, cy): zeros but in a straining cell
+        self.stream = np.zeros(4)
         self.setup = True
         self.key = None
         self.views = None
@@ -106,35 +126,47 @@ class CallbackMotion:
                                      shape=(n, cols))
 
     def local(self, n: int, fext_ptr=None):
-        """The views (v, f, rmass, radius, torque, omega, fext) of this rank's n atoms."""
+        """The views (x, v, f, rmass, radius, torque, omega, fext) of this rank's n atoms."""
         key = (n, self.xa(self.handle, b"x"), fext_ptr)
         if key != self.key:
             if n == 0:
                 z3, z1 = np.zeros((0, 3)), np.zeros(0)
-                self.views = (z3, z3, z1, z1, z3, z3, z3)
+                self.views = (z3, z3, z3, z1, z1, z3, z3, z3)
             else:
                 fext = None
                 if fext_ptr is not None:
                     rows = ctypes.cast(fext_ptr, ctypes.POINTER(ctypes.c_void_p))[0]
                     fext = np.ctypeslib.as_array(
                         ctypes.cast(rows, ctypes.POINTER(ctypes.c_double)), shape=(n, 3))
-                self.views = (self._array(b"v", n, 3), self._array(b"f", n, 3),
-                              self._array(b"rmass", n, 1), self._array(b"radius", n, 1),
-                              self._array(b"torque", n, 3), self._array(b"omega", n, 3), fext)
+                self.views = (self._array(b"x", n, 3), self._array(b"v", n, 3),
+                              self._array(b"f", n, 3), self._array(b"rmass", n, 1),
+                              self._array(b"radius", n, 1), self._array(b"torque", n, 3),
+                              self._array(b"omega", n, 3), fext)
             self.key = key
         return self.views
 
     def __call__(self, caller, step, nlocal, tag, x, fext) -> None:
-        v, f, m, r, tq, w, fe = self.local(nlocal, fext)
+        xl, v, f, m, r, tq, w, fe = self.local(nlocal, fext)
         kick = 0.5 * self.h if self.setup else self.h
         self.setup = False
         if nlocal:
-            _motion(v, f, m, r, tq, w, fe, self.h, self.alpha, self.cap, self.gx, self.gy,
-                    self.local_damping, kick)
+            _motion(xl, v, f, m, r, tq, w, fe, self.h, self.alpha, self.cap, self.gx, self.gy,
+                    self.local_damping, kick, self.stream)
 
     def untick(self, nlocal: int, sign: float = 1.0) -> None:
         """Take LAMMPS's half-kick off the velocities (sign -1: put it back)."""
-        v, f, m, r, tq, w, _ = self.local(nlocal, None)
+        _, v, f, m, r, tq, w, _ = self.local(nlocal, None)
         self.key = None  # the next callback rebuilds its views with its force array
         if nlocal:
             _untick(v, f, m, r, tq, w, sign * self.h)
+
+    def rebase(self, nlocal: int, exx: float, eyy: float) -> None:
+        """Make this rank's velocities hold the mean field of rates (exx, eyy) about the
+        centre in `stream` instead of the one they hold (the relative velocities kept)."""
+        xl, v = self.local(nlocal, None)[:2]
+        self.key = None
+        change = np.array([exx - self.stream[0], eyy - self.stream[1], self.stream[2],
+                           self.stream[3]])
+        if nlocal:
+            _rebase(xl, v, change)
+        self.stream[0], self.stream[1] = exx, eyy
