@@ -23,11 +23,13 @@ Closed forms derived here:
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 import pytest
 
+from crushbed.engines import ENGINES as ENTRIES
 from crushbed.engines import make_engine
 from crushbed.errors import SceneError
 from crushbed.model import Bed, Breakage, Cell, Damping, Material, Roller, Scene
@@ -54,7 +56,8 @@ def nip_scene(mu: float, omega: float = 0.02):
                  gravity=(0.0, -G), velocity_cap=None)
 
 
-ENGINES = ["ball", "pymunk"]
+ENGINES = ["ball", "pymunk", pytest.param("lammps", marks=pytest.mark.skipif(
+    not ENTRIES["lammps"].installed(), reason="the LAMMPS extra is not installed"))]
 
 
 @pytest.mark.parametrize("engine", ENGINES)
@@ -86,7 +89,7 @@ def test_below_the_nip_friction_the_disc_rides_on_the_rolls_at_the_closed_form_f
 @pytest.mark.parametrize("engine", ENGINES)
 def test_above_the_nip_friction_the_disc_is_drawn_in(engine):
     """tan(alpha) = 0.436 < mu = 0.6: the rolls draw the disc in whatever N is. A soft disc
-    (ball) is squeezed through the gap and falls out below; a rigid one (pymunk) cannot pass a
+    (ball, LAMMPS) is squeezed through the gap and falls out below; a rigid one (pymunk) cannot pass a
     gap narrower than itself and is wedged in, the rolls pressing it far harder than any
     equilibrium on top of them could (N grows without bound: 1e5 times the closed form of a
     disc riding at mu = 0.3)."""
@@ -99,7 +102,7 @@ def test_above_the_nip_friction_the_disc_is_drawn_in(engine):
     m = math.pi * r**2 * 2000.0
     alpha = math.acos((R + GAP / 2) / (R + r))
     riding = m * G / (2 * (math.sin(alpha) - 0.3 * math.cos(alpha)))
-    if engine == "ball":
+    if engine != "pymunk":
         assert eng.discs()["x"][0, 1] < -2 * r  # through, and out below
     else:
         assert eng.discs()["x"][0, 1] < y0 - 0.1  # drawn down into the gap
@@ -139,9 +142,9 @@ def test_kinematic_and_free_rollers_move_as_their_closed_forms_say(engine):
     a, b = eng.rollers()
     assert (a["x"], a["y"], a["angle"]) == pytest.approx((100 + n * h, -2 * n * h, 0.3 * n * h),
                                                          rel=1e-12)
-    # central differences (ball) update the velocity, then the position; Chipmunk moves the
-    # bodies first, so its fall is one step behind: n (n - 1) / 2
-    steps = n * (n + 1) if engine == "ball" else n * (n - 1)
+    # central differences (ball, and LAMMPS's callback) update the velocity, then the
+    # position; Chipmunk moves the bodies first, so its fall is one step behind: n (n - 1) / 2
+    steps = n * (n - 1) if engine == "pymunk" else n * (n + 1)
     assert b["y"] == pytest.approx(-G * h * h * steps / 2, rel=1e-12)
     mass, inertia = free.body_mass(scene.materials)
     assert mass == pytest.approx(math.pi * 100 * 2000.0) and inertia == pytest.approx(
@@ -239,9 +242,14 @@ def test_bad_rollers_are_one_line_errors():
         Roller("d", [0.0, 0.0], 1.0, 0, translate="rolling")
 
 
-def test_engines_without_rollers_say_why():
+@pytest.mark.skipif(not ENTRIES["lammps"].installed(), reason="the LAMMPS extra is not "
+                                                                "installed")
+def test_what_lammps_cannot_run_against_a_roller_is_named():
     scene = nip_scene(0.3)
-    with pytest.raises(SceneError, match="lammps engine cannot run .* rollers"):
+    scene = dataclasses.replace(scene, materials=[dataclasses.replace(scene.materials[0],
+                                                                      rolling_friction=0.1)])
+    with pytest.raises(SceneError, match="roller 'left': the LAMMPS engine cannot run rolling "
+                                         "resistance between it and material 'disc'"):
         make_engine(scene, "lammps")
 
 

@@ -349,15 +349,13 @@ ENGINES: dict[str, EngineEntry] = {
                                    "(docs/loading-modes.md)")),
     "lammps": EngineEntry("crushbed.engines.lammps", "LammpsEngine",
                           frozenset({"gravity", "hertz_mindlin", "local_damping",
-                                     "rolling_resistance", "periodic_cell"}),
+                                     "rolling_resistance", "periodic_cell", "rollers"}),
                           "LAMMPS's granular package (the BALL law as near as it allows), "
                           "also under mpirun for beds beyond one machine",
                           {"cohesion": "LAMMPS's linear_history friction has no cohesion term",
                            "spring_platen": "its walls are LAMMPS regions moved kinematically; "
                                             "a platen would need the bed's force on it inside "
                                             "each step",
-                           "rollers": "not built: LAMMPS's wall/gran/region cylinders would "
-                                      "need their force and torque read back each stretch",
                            "feed": "not built on LAMMPS (create_atoms and delete_atoms "
                                    "between stretches)",
                            "rolling_cdt": "pair_style granular's rolling model (sds) is a "

@@ -74,8 +74,10 @@ import sys
 import numpy as np
 
 from crushbed.engines import Capabilities, Option, StepReport, check_portable, engine_options
+from crushbed.engines.lammps import rollers as roller_mod
 from crushbed.engines.lammps.cell import STATE_SIZE, CellPath, love_weber
 from crushbed.engines.lammps.motion import CallbackMotion
+from crushbed.engines.lammps.rollers import RollerDriver, initial_state, roller_settings
 from crushbed.errors import SceneError, SimulationError
 from crushbed.model import Scene, disc_masses
 from crushbed.physics import contacts as contacts_mod
@@ -104,6 +106,7 @@ OPTIONS = {
     "substeps": Option(1, "integration steps per cycle from the start: a finer step, same "
                           "cycles", 1, 1000),
     "check_step": Option(True, "refuse a step above the stable limit at build"),
+    "rotation": Option(True, "integrate spins; false holds every disc's spin at 0"),
     "servo_every": Option(10, "cycles between the biaxial cell servo's updates (each a LAMMPS "
                               "run of its own)", 1, 100000),
 }
@@ -176,6 +179,7 @@ class LammpsEngine(Capabilities):
         self._check_step = opts["check_step"]
         self._substeps = opts["substeps"]
         self._servo_every = opts["servo_every"]
+        self._rotation = opts["rotation"]
         self._cell = CellPath(scene.cell) if scene.cell is not None else None
         self._law = law_named(scene.contact_law)
         if self._law.lammps is None:
@@ -186,11 +190,24 @@ class LammpsEngine(Capabilities):
         # rolling resistance: EPSD2 as `rolling sds` (engines.needed_features has refused CDT
         # and the Hertz law's, whose rolling stiffness follows the overlap)
         self._rolling = any(m.rolling_friction > 0 for m in scene.materials)
+        for ro in scene.rollers:
+            rolls = [m.name for m in scene.materials
+                     if min(m.rolling_friction, scene.materials[ro.material].rolling_friction) > 0]
+            if rolls:
+                raise SceneError(
+                    f"roller {ro.name!r}: the LAMMPS engine cannot run rolling resistance "
+                    f"between it and material {rolls[0]!r} (the wall fix puts the rolling "
+                    "couple on the disc but does not report it, so the roller's moment would "
+                    "miss it); set one of their rolling_friction to 0, or run it on ball")
         bed = scene.bed
         walls = scene.walls
         self.wall_names = [w.name for w in walls]
         self._wlen = np.array([w.length for w in walls], dtype=float).reshape(-1)
         self._wmat = np.array([w.material for w in walls], dtype=np.int64).reshape(-1)
+        # the bodies a disc meets: the walls, then the rollers (as Contacts numbers them)
+        self._bmat = np.concatenate([self._wmat, np.array([ro.material for ro in scene.rollers],
+                                                          dtype=np.int64)])
+        self._roll_radius = [float(ro.radius) for ro in scene.rollers]
         self._skin = self._skin_frac * float(bed.r.min())
         self._thick = 2.0 * float(bed.r.max())  # the wall blocks' depth behind their line
         mass = disc_masses(self._materials, bed.r, bed.material)
@@ -209,8 +226,10 @@ class LammpsEngine(Capabilities):
                 f"smallest disc (mass {float(mass.min()):.4g}, stiffness {self._k_max:.4g}, "
                 f"explicit contact damping {self._zeta}); use dt <= {limit:.4g} or dt = 'auto'")
         self._warn_stuck_spin(float(mass.min()))
-        self._extent = self._box(bed.x, bed.r, walls, self._cell)
+        self._extent = self._box(bed.x, bed.r, walls, self._cell,
+                                 [(ro.centre, ro.radius) for ro in scene.rollers])
         self._build({"x": bed.x, "r": bed.r, "v": bed.v, "w": bed.w, "mat": bed.material,
+                     "rollers": initial_state(scene.rollers),
                      "wall_position": np.array([w.point for w in walls], float).reshape(-1, 2),
                      "wall_angle": np.radians([w.angle for w in walls]).astype(float).reshape(-1),
                      "wall_velocity": np.array([w.velocity for w in walls],
@@ -246,14 +265,19 @@ class LammpsEngine(Capabilities):
             self.warnings.append(said)
 
     @staticmethod
-    def _box(x, r, walls, cell: CellPath | None) -> tuple[float, float, float, float]:
-        """LAMMPS's box: the walls and discs with a wide margin (a disc that leaves it is lost,
-        which the engine reports as an escape); along a periodic side the cell's."""
+    def _box(x, r, walls, cell: CellPath | None,
+             rollers=()) -> tuple[float, float, float, float]:
+        """LAMMPS's box: the walls, rollers and discs with a wide margin, shrink-wrapped with
+        it as a minimum (boundary m: a disc that flies off, falling out of an open scene, takes
+        the box with it; one through a wall is found by the checks after each run); along a
+        periodic side the cell's."""
         pts = [np.asarray(x, float).reshape(-1, 2)]
         for w in walls:
             a = math.radians(w.angle)
             p = np.asarray(w.point, float)
             pts.append(np.array([p, p + w.length * np.array([math.cos(a), math.sin(a)])]))
+        for c, rad in rollers:
+            pts.append(np.array([c - rad, c + rad]))
         pts = np.concatenate(pts)
         lo, hi = pts.min(0), pts.max(0)
         margin = 0.5 * float(np.max(hi - lo)) + 10.0 * float(np.max(r))
@@ -286,7 +310,7 @@ class LammpsEngine(Capabilities):
             from mpi4py import MPI  # the environment did not say: LAMMPS's own count does
             self._mpi = MPI.COMM_WORLD
         x0, x1, y0, y1 = self._extent
-        px, py = ("p" if self._cell is not None and self._cell.periodic[k] else "f"
+        px, py = ("p" if self._cell is not None and self._cell.periodic[k] else "m"
                   for k in range(2))
         nmat = len(self._materials)
         # the discs' velocities hold no mean field until a run of the cell's path (`_strain`)
@@ -333,6 +357,16 @@ class LammpsEngine(Capabilities):
                       f"{_num(-self._thick)} 0 "
                       f"INF INF side out units box move v_wx{k} v_wy{k} NULL "
                       f"rotate v_wa{k} 0 0 0 0 0 1")
+        self._roll = None
+        if self.scene.rollers:
+            self._roll = RollerDriver(lmp, s.get("rollers", initial_state(self.scene.rollers)),
+                                      roller_settings(self.scene.rollers,
+                                                                         self._materials),
+                                      self._mpi)
+            for k, radius in enumerate(self._roll_radius):
+                self._cmd(self._roll.variables(k))
+                self._cmd(self._roll.region(k, radius))
+            self._roll.place()
         self._add_atoms(s["x"], s["r"], s["v"], s["w"], s["mat"])
         self._cmd("fix integrate all nve/sphere disc")
         self._cmd("fix motion all external pf/callback 1 1")
@@ -433,13 +467,18 @@ class LammpsEngine(Capabilities):
             # a group per material holds its discs (re-issued: adds the new atoms of the type)
             self._cmd(f"group mat{m} type {m + 1}")
             self._groups.add(m)
+        nw = len(self.wall_names)
         for m in sorted(self._groups):
-            for k in range(len(self.wall_names)):
+            for k in range(len(self._bmat)):
                 if (k, m) not in self._wall_fixes:
                     fid = f"wall{k}_{m}"
+                    region = f"wall{k}" if k < nw else f"roll{k - nw}"
                     self._cmd(f"fix {fid} mat{m} wall/gran/region granular "
-                              f"{self._pair_coeff(m, int(self._wmat[k]))} region wall{k} contacts")
+                              f"{self._pair_coeff(m, int(self._bmat[k]))} region {region} "
+                              "contacts")
                     self._wall_fixes[(k, m)] = fid
+                    if k >= nw:
+                        self._roll.fixes.append((k - nw, m, fid.encode()))
                     self._reorder_fixes()
 
     def _reorder_fixes(self) -> None:
@@ -460,6 +499,8 @@ class LammpsEngine(Capabilities):
         cb.cap = self._vcap
         cb.gx, cb.gy = float(self._gravity[0]), float(self._gravity[1])
         cb.stream = self._stream  # the engine's: a rebuilt callback holds the same field
+        cb.rollers = self._roll
+        cb.rotation = self._rotation
 
     def _mean_field(self, x: np.ndarray) -> np.ndarray:
         """The cell's mean field u = E (x - c) that LAMMPS's velocities hold at x (N, 2)."""
@@ -536,8 +577,11 @@ class LammpsEngine(Capabilities):
             pre = "no"
         if allowed:
             self._cmd(f"run {allowed} pre {pre} post no", running=True)
-        # a straining cell sets up every run: fix deform takes its start from the box then
-        self._dirty = self._deform is not None
+        if self._roll is not None:
+            self._roll.settle()  # back where the discs are: the next set-up steps them again
+        # a straining cell sets up every run (fix deform takes its start from the box then),
+        # and so do rollers (rollers.py)
+        self._dirty = self._deform is not None or self._roll is not None
         self._steps += allowed
         self._cb.untick(self._lmp.extract_global("nlocal"))  # the atoms may have moved ranks
         self._fresh = False
@@ -605,6 +649,23 @@ class LammpsEngine(Capabilities):
             s = self._now("stress")
             self._cell.stress, self._cell.stiff_x = s["total"], s["stiff_x"]
         return self._cell.report(self._dt / self._substeps)
+
+    # ----------------------------------------------------------------- rollers
+    def rollers(self) -> list[dict]:
+        """Each roller now (as BallEngine.rollers gives them): where the discs are, the bed's
+        force and moment on it at the last step, its work on the bed."""
+        return [] if self._roll is None else self._roll.report(self._roll_radius)
+
+    def set_roller_motion(self, roller: int, velocity, spin: float = 0.0) -> None:
+        """A roller's kinematic parts move at `velocity` and spin at `spin` from now on (its
+        free parts keep their own motion)."""
+        rk = roller_mod
+        ro, s = self.scene.rollers[roller], self._roll.state
+        if ro.translate == "kinematic":
+            s[roller, [rk.VX, rk.VY]] = np.asarray(velocity, float)
+        if ro.rotate == "kinematic":
+            s[roller, rk.SPIN] = float(spin)
+        self._roll.before[roller] = s[roller]
 
     def set_cell_loading(self, on: bool) -> None:
         """Start (or stop) the cell's loading path from the next run."""
@@ -767,22 +828,23 @@ class LammpsEngine(Capabilities):
         nw = len(self.wall_names)
         force = np.zeros((nw, 2))
         rows = []
-        for (k, m), fid in sorted(self._wall_fixes.items()):
+        for (k, m), fid in sorted(self._wall_fixes.items()):  # walls, then rollers
             a = self._gather(f"f_{fid}", 1, 8) if self.n else np.zeros((0, 8))
             on = np.flatnonzero((a[:, 0] > 0) & (self._mat == m))
             if not len(on):
                 continue
             fxy = a[on, 1:3]
-            force[k] -= fxy.sum(axis=0)
+            if k < nw:
+                force[k] -= fxy.sum(axis=0)
             off = a[on, 4:6] - d["x"][on]
             if self._cell is not None:
                 _, lengths, periodic = self._cell.geometry()
                 off = periodic_mod.nearest_image(off, lengths, periodic)
             dist = np.hypot(off[:, 0], off[:, 1])
             n = off / np.where(dist > 0, dist, 1.0)[:, None]
-            pa, pb = self._law.rows(self._materials, [m, int(self._wmat[k])])
+            pa, pb = self._law.rows(self._materials, [m, int(self._bmat[k])])
             # the spring, as the pairs report it
-            fn = self._law.normal_force(pa, pb, d["r"][on] - dist, d["r"][on])
+            fn = self._law.normal_force(pa, pb, d["r"][on] - dist, self._body_radius(k, on))
             fs = fxy[:, 1] * n[:, 0] - fxy[:, 0] * n[:, 1]  # along t = (-n_y, n_x)
             rows.append((on, np.full(len(on), k), fn, fs, d["x"][on] + off, fxy))
         if rows:
@@ -796,6 +858,21 @@ class LammpsEngine(Capabilities):
             q = fxy = np.zeros((0, 2))
         self._cache["wall_pull"] = fxy.reshape(-1, 2)  # the whole force on each disc
         return (disc.astype(np.int64), wall.astype(np.int64), fn, fs, q.reshape(-1, 2)), force
+
+    def _roller_extent(self, state) -> list:
+        """(centre, radius) of each roller of a state (K, SIZE) for the box; None: the
+        scene's."""
+        if state is None:
+            return [(ro.centre, ro.radius) for ro in self.scene.rollers]
+        return [(s[[roller_mod.CX, roller_mod.CY]], rad)
+                for s, rad in zip(state, self._roll_radius, strict=True)]
+
+    def _body_radius(self, k: int, disc: np.ndarray) -> np.ndarray:
+        """The effective radius of discs `disc` against body k: a wall's, the disc's; a
+        roller's, r R / (r + R)."""
+        r = self._r[disc]
+        nw = len(self.wall_names)
+        return r if k < nw else effective_radius(r, self._roll_radius[k - nw])
 
     def _read_stress(self) -> dict:
         """The periodic cell's stress now, compressive positive (cell.py): the contacts' part
@@ -827,7 +904,7 @@ class LammpsEngine(Capabilities):
     def contacts(self) -> contacts_mod.Contacts:
         d = self._now("discs")
         params = self._law.rows(self._materials, d["material"])
-        walls = self._law.rows(self._materials, self._wmat)
+        walls = self._law.rows(self._materials, self._bmat)
         if self._fresh:  # no step yet, so no forces (the ball engine reports none either)
             e, z = np.zeros(0, np.int64), np.zeros(0)
             return contacts_mod.build(d["x"], d["r"], params, e, e, z, z, e, e, z, z,
@@ -937,6 +1014,8 @@ class LammpsEngine(Capabilities):
                "wall_work": self._wall_work.copy(), "gravity_work": self._gravity_work}
         if self._cell is not None:
             out["cell_work"] = self._cell.work
+        if self._roll is not None:
+            out["roller_work"] = np.array([ro["work"] for ro in self.rollers()])
         return out
 
     def _spring_energy(self) -> float:
@@ -948,13 +1027,15 @@ class LammpsEngine(Capabilities):
         d = self._now("discs")
         law, x, r = self._law, d["x"], d["r"]
         rows = law.rows(self._materials, self._mat)
-        wrows = law.rows(self._materials, self._wmat)
+        wrows = law.rows(self._materials, self._bmat)
         pair_d = r[i] + r[j] - self._distance(x[j] - x[i])
         wall_d = r[wd] - np.hypot(*(q - x[wd]).T)
+        wall_r = np.array([self._body_radius(int(k), np.array([i]))[0] for i, k in zip(
+            wd, wk, strict=True)]).reshape(-1)
         total = 0.0
         for pa, pb, overlap, r_eff, shear in (
                 (rows[i], rows[j], pair_d, effective_radius(r[i], r[j]), fs),
-                (rows[wd], wrows[wk], wall_d, r[wd], wfs)):
+                (rows[wd], wrows[wk], wall_d, wall_r, wfs)):
             total += np.sum(law.normal_energy(pa, pb, overlap, r_eff))
             if law.shear_stiffness is not None and len(overlap):
                 total += np.sum(shear**2 / (2.0 * law.shear_stiffness(pa, pb, overlap, r_eff)))
@@ -975,6 +1056,8 @@ class LammpsEngine(Capabilities):
                  "wall_force_then": self._force_then.copy()}
         if self._cell is not None:
             state["cell"] = self._cell.state()
+        if self._roll is not None:
+            state["rollers"] = self._roll.state.copy()
         state.update({f"portable/{k}": v for k, v in self.portable_state().items()})
         return state
 
@@ -998,6 +1081,11 @@ class LammpsEngine(Capabilities):
             c = out["cell"] = a.get("cell", "f", (STATE_SIZE,))
             if not (c[2] > 0 and c[3] > 0):
                 a.fail("cell", f"its sides {float(c[2])!r}, {float(c[3])!r} must be > 0")
+        if a.has("rollers") or (scene is not None and scene.rollers):
+            ro = out["rollers"] = a.get("rollers", "f", ("K", roller_mod.SIZE))
+            if scene is not None and len(ro) != len(scene.rollers):
+                a.fail("rollers", f"it holds {len(ro)} rollers, the scene "
+                                  f"{len(scene.rollers)}")
         if any(a.has(k) for k in ("wall_work", "gravity_work", "wall_force_then")):
             out["wall_work"] = a.get("wall_work", "f", ("W",))
             out["gravity_work"] = a.get("gravity_work", "f", (1,))
@@ -1011,7 +1099,8 @@ class LammpsEngine(Capabilities):
         self._k_max = self._stiffest(state["mat"], state["r"])
         if self._cell is not None:  # the cell where the run left it
             self._cell.set_state(state["cell"])
-        self._extent = self._box(state["x"], state["r"], self.scene.walls, self._cell)
+        self._extent = self._box(state["x"], state["r"], self.scene.walls, self._cell,
+                                 self._roller_extent(state.get("rollers")))
         self._build(state)
         nw = len(self.wall_names)
         self._wall_work = state.get("wall_work", np.zeros(nw)).copy()
@@ -1023,17 +1112,32 @@ class LammpsEngine(Capabilities):
     def portable_state(self) -> dict[str, np.ndarray]:
         d = self.discs()
         p0, ang = self._wall_geometry()
-        return {"x": d["x"], "r": d["r"], "v": d["v"], "w": d["w"], "mat": d["material"],
-                "wall_p0": p0, "wall_angle": ang, "wall_velocity": self._wvel.copy(),
-                "wall_spin": self._wspin.copy()}
+        out = {"x": d["x"], "r": d["r"], "v": d["v"], "w": d["w"], "mat": d["material"],
+               "wall_p0": p0, "wall_angle": ang, "wall_velocity": self._wvel.copy(),
+               "wall_spin": self._wspin.copy()}
+        if self._roll is not None:
+            s = self._roll.state
+            out.update(roller_x=s[:, [roller_mod.CX, roller_mod.CY]].copy(),
+                       roller_angle=s[:, roller_mod.ANGLE].copy(),
+                       roller_velocity=s[:, [roller_mod.VX, roller_mod.VY]].copy(),
+                       roller_spin=s[:, roller_mod.SPIN].copy())
+        return out
 
     def load_portable(self, state: dict[str, np.ndarray]) -> None:
         """Start from another engine's state, with fresh contacts; the arrays are checked
         first (engines.check_portable): the walls must be the scene's."""
         s = check_portable(state, self.scene)
         self._k_max = self._stiffest(s["mat"], s["r"])
-        self._extent = self._box(s["x"], s["r"], self.scene.walls, self._cell)
+        rollers = initial_state(self.scene.rollers)
+        if "roller_x" in s:  # where the other engine left them
+            rollers[:, [roller_mod.CX, roller_mod.CY]] = s["roller_x"]
+            rollers[:, roller_mod.ANGLE] = s["roller_angle"]
+            rollers[:, [roller_mod.VX, roller_mod.VY]] = s["roller_velocity"]
+            rollers[:, roller_mod.SPIN] = s["roller_spin"]
+        self._extent = self._box(s["x"], s["r"], self.scene.walls, self._cell,
+                                 self._roller_extent(rollers))
         self._build({"x": s["x"], "r": s["r"], "v": s["v"], "w": s["w"], "mat": s["mat"],
+                     "rollers": rollers,
                      "wall_position": s["wall_p0"], "wall_angle": s["wall_angle"],
                      "wall_velocity": s["wall_velocity"], "wall_spin": s["wall_spin"]})
         self._mark_energy()
@@ -1068,6 +1172,7 @@ class LammpsEngine(Capabilities):
             "integrator": "fix nve/sphere disc (I = m R^2 / 2) with a fix external callback "
                           "that makes each step BALL's central differences (eq. 3.4-3.5) with "
                           "explicit dashpots",
+            "rotation": self._rotation,
             "global_damping_alpha": self._alpha,
             "global_damping_meaning": "mass-proportional, on velocity and spin, as eq. 3.4-3.5 "
                                       "(in the callback)",

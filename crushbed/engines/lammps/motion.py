@@ -15,7 +15,7 @@ from numba import njit
 
 
 @njit(cache=True)
-def _motion(x, v, f, m, r, tq, w, fext, h, alpha, cap, gx, gy, local, kick, stream):
+def _motion(x, v, f, m, r, tq, w, fext, h, alpha, cap, gx, gy, local, kick, stream, turn):
     """BALL's law of motion (eq. 3.4-3.5, the cap of 5.8.3, gravity) on LAMMPS's arrays: after
     the contact and wall forces f, torques tq of a step, each disc's force is set (fext, which
     fix external adds to f) and its torque replaced so that LAMMPS's next leapfrog velocity is
@@ -27,7 +27,8 @@ def _motion(x, v, f, m, r, tq, w, fext, h, alpha, cap, gx, gy, local, kick, stre
     In a straining periodic cell LAMMPS's velocities are whole (fix deform remap v: the
     contacts see the mean field through them); `stream` = (exx, eyy, cx, cy), the mean field
     u = E (x - c) they hold, is taken off before the law, which acts on the velocity relative
-    to it as the ball kernel's does, and put back after (zeros in a box: the same digits)."""
+    to it as the ball kernel's does, and put back after (zeros in a box: the same digits).
+    With `turn` false every spin is held at 0 (the engine option rotation = false)."""
     da = 1.0 - 0.5 * alpha * h
     db = 1.0 / (1.0 + 0.5 * alpha * h)
     for i in range(v.shape[0]):
@@ -52,7 +53,7 @@ def _motion(x, v, f, m, r, tq, w, fext, h, alpha, cap, gx, gy, local, kick, stre
         fext[i, 1] = mi * (ty + uy - v[i, 1]) / kick - f[i, 1]
         fext[i, 2] = 0.0
         inertia = 0.5 * mi * r[i] * r[i]
-        tw = (w[i, 2] * da + h * tz / inertia) * db
+        tw = (w[i, 2] * da + h * tz / inertia) * db if turn else 0.0
         tq[i, 2] = inertia * (tw - w[i, 2]) / kick
 
 
@@ -105,6 +106,8 @@ class CallbackMotion:
         self.gx = self.gy = 0.0
         # the mean field the velocities hold (exx, eyy, cx, cy): zeros but in a straining cell
         self.stream = np.zeros(4)
+        self.rollers = None  # the scene's rollers (rollers.RollerDriver), moved every step
+        self.rotation = True  # false: every spin held at 0
         self.setup = True
         self.key = None
         self.views = None
@@ -151,7 +154,17 @@ class CallbackMotion:
         self.setup = False
         if nlocal:
             _motion(xl, v, f, m, r, tq, w, fe, self.h, self.alpha, self.cap, self.gx, self.gy,
-                    self.local_damping, kick, self.stream)
+                    self.local_damping, kick, self.stream, self.rotation)
+        if self.rollers is not None:
+            types = self._ints(b"type", nlocal)
+            self.rollers.step(nlocal, types, self.h, self.gx, self.gy)
+
+    def _ints(self, name: bytes, n: int):
+        if n == 0:
+            return np.zeros(0, np.int32)
+        ptr = self.xa(self.handle, name)
+        return np.ctypeslib.as_array(ctypes.cast(ptr, ctypes.POINTER(ctypes.c_int32)),
+                                     shape=(n,))
 
     def untick(self, nlocal: int, sign: float = 1.0) -> None:
         """Take LAMMPS's half-kick off the velocities (sign -1: put it back)."""
