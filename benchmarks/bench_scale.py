@@ -5,6 +5,8 @@ table; writes docs/figures/scaling.png (log-log) and docs/scaling.csv.
     python benchmarks/bench_scale.py            # 1,000 to 100,000 discs
     python benchmarks/bench_scale.py --full     # and 1,000,000
     python benchmarks/bench_scale.py --quick    # 1,000 and 10,000 (a smoke run)
+    python benchmarks/bench_scale.py --scenes cell roller --full   # the chapter-7 machines,
+                                                # 10,000 to 1,000,000 discs (docs/scaling.md)
 
 The beds: the standard sizes scaled to N discs (scenes.dense.scaled_sizes), packed at random
 to a packing fraction of 0.80 by scenes.dense.pack_discs in a box as wide as the scaled
@@ -20,6 +22,13 @@ wheel's; its peak is the sum over the ranks). The top wall moves into the bed at
 0.5 length units per time, without breakage; the engine is stepped a few cycles first (the
 kernel's compile, the first neighbour lists), then timed over a stretch sized to take about
 two seconds (5 steps at least); the figure is the median of 3 such stretches.
+
+`--scenes cell roller` times the chapter-7 machines on the same packings instead (10,000 discs
+up): "cell", the packing's region made a periodic cell (no walls) shrunk along y at the
+periodic scene's strain rate (0.002, the box's strain path); "roller", the box without its top,
+a roller of a quarter of the box's width resting on the bed and pressed down into it at the
+wall's speed, turning freely (roller_across's roller on a bed of N discs). Engines that run
+them: ball on 1 thread, LAMMPS on 1 and 2 ranks. Written to docs/scaling_machines.csv.
 """
 
 from __future__ import annotations
@@ -46,6 +55,9 @@ FRACTION = 0.80
 #: each other, about 4 contacts a disc from the first cycle, as in a bed under load
 GROW = 1.0001
 SPEED = 0.5  # the standard scene's wall speed, length units per time
+#: the chapter-7 machines (--scenes) and the engines timed on them
+MACHINE_CONFIGS = [("ball, 1 thread", "ball", 1, 1), ("LAMMPS, 1 rank", "lammps", 1, 1),
+                   ("LAMMPS, 2 ranks", "lammps", 1, 2)]
 CONFIGS = [  # (label, engine, ball threads, MPI ranks)
     ("ball, 1 thread", "ball", 1, 1),
     ("ball, 2 threads", "ball", 2, 1),
@@ -55,10 +67,13 @@ CONFIGS = [  # (label, engine, ball threads, MPI ranks)
 ]
 
 
-def scene_of(bed_file: Path, engine: str, threads: int | str):
-    """The standard scene's materials, step and damping on the packed bed of `bed_file`, its box
-    the packing's region, the top wall moving in at SPEED, no breakage."""
-    from crushbed.model import Bed, Breakage, LoadStep, Scene
+def scene_of(bed_file: Path, engine: str, threads: int | str, kind: str = "box"):
+    """The standard scene's materials, step and damping on the packed bed of `bed_file`, no
+    breakage: `kind` "box", its box the packing's region, the top wall moving in at SPEED;
+    "cell" and "roller", the machines of --scenes (the module's docstring)."""
+    import dataclasses
+
+    from crushbed.model import Bed, Breakage, Cell, LoadStep, Roller, Scene
     from crushbed.scenes.generate import box_walls
     from crushbed.scenes.scene import load_scene
 
@@ -67,24 +82,39 @@ def scene_of(bed_file: Path, engine: str, threads: int | str):
     x0, x1, y0, y1 = (float(v) for v in z["region"])
     options = {**std.engine_options, "ball": {**std.engine_options.get("ball", {}),
                                               "threads": threads}}
-    return Scene(
+    scene = Scene(
         name=f"dense_{len(z['r'])}", bed=Bed(z["x"], GROW * z["r"], 0),
         walls=box_walls(x0, x1, y0, y1, 1), materials=std.materials, timestep=std.timestep,
         damping=std.damping, breakage=Breakage(enabled=False), velocity_cap=std.velocity_cap,
         loading=[LoadStep(0, "top", (0.0, -SPEED))], sample_interval=500,
         engine_options=options, engine=engine,
     )
+    if kind == "cell":
+        return dataclasses.replace(scene, walls=[], loading=[], cell=Cell(
+            x0=x0, x1=x1, y0=y0, y1=y1, path="uniaxial", strain_rate=0.002))
+    if kind == "roller":
+        radius = 0.25 * (x1 - x0)
+        top = max(float(np.max(z["x"][:, 1] + GROW * z["r"])), y0)
+        press = Roller("press", [0.5 * (x0 + x1), top + radius], radius, 1, rotate="free")
+        return dataclasses.replace(
+            scene, walls=[w for w in scene.walls if w.name != "top"], top_wall="bottom",
+            rollers=[press], loading=[LoadStep(0, "press", (0.0, -SPEED))], open=True)
+    return scene
 
 
-def worker(engine_name: str, threads: int, bed_file: Path) -> None:
+def worker(engine_name: str, threads: int, bed_file: Path, kind: str = "box") -> None:
     """One (engine, N) in this process: print its seconds per disc-cycle and peak memory."""
     from crushbed.engines import make_engine
 
-    scene = scene_of(bed_file, engine_name, threads)
+    scene = scene_of(bed_file, engine_name, threads, kind)
     engine = make_engine(scene, engine_name)
     n = engine.n
-    top = scene.wall_index("top")
-    engine.set_wall_motion(top, (0.0, -SPEED), 0.0)
+    if kind == "box":
+        engine.set_wall_motion(scene.wall_index("top"), (0.0, -SPEED), 0.0)
+    elif kind == "cell":
+        engine.set_cell_loading(True)
+    else:
+        engine.set_roller_motion(0, (0.0, -SPEED), 0.0)
     k = getattr(engine, "cycles_per_step", 1)
     engine.step(2 * k)  # compile, first lists
     t = time.perf_counter()
@@ -125,10 +155,10 @@ def pack(n: int, folder: Path, seed: int = 0) -> tuple[Path, float]:
     return path, took
 
 
-def measure(engine: str, threads: int, ranks: int, bed: Path) -> dict | None:
+def measure(engine: str, threads: int, ranks: int, bed: Path, kind: str = "box") -> dict | None:
     """Run `worker` in a fresh process (under mpirun for ranks > 1): its result, or None with
     the reason printed when the engine is not installed or fails."""
-    cmd = [sys.executable, __file__, "--worker", engine, str(threads), str(bed)]
+    cmd = [sys.executable, __file__, "--worker", engine, str(threads), str(bed), kind]
     if ranks > 1:
         mpirun = shutil.which("mpirun", path=str(Path(sys.executable).parent))
         if mpirun is None:
@@ -181,11 +211,16 @@ def main() -> None:
                     help="with --full, pymunk at a million discs too (over 13 minutes)")
     ap.add_argument("--chart", action="store_true",
                     help="only draw docs/figures/scaling.png again from docs/scaling.csv")
-    ap.add_argument("--worker", nargs=3, metavar=("ENGINE", "THREADS", "BED"),
+    ap.add_argument("--scenes", nargs="+", choices=("cell", "roller"),
+                    help="time the chapter-7 machines (10,000 discs up) instead of the box")
+    ap.add_argument("--worker", nargs=4, metavar=("ENGINE", "THREADS", "BED", "KIND"),
                     help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.worker:
-        worker(args.worker[0], int(args.worker[1]), Path(args.worker[2]))
+        worker(args.worker[0], int(args.worker[1]), Path(args.worker[2]), args.worker[3])
+        return
+    if args.scenes:
+        machines(args.scenes, [10000, 100000] + ([1000000] if args.full else []))
         return
     if args.chart:
         with open(ROOT / "docs" / "scaling.csv") as f:
@@ -243,6 +278,45 @@ def main() -> None:
             w.writerows(rows)
         chart(rows, ROOT / "docs" / "figures" / "scaling.png")
         print("wrote docs/scaling.csv, docs/figures/scaling.png")
+
+
+def machines(kinds: list[str], sizes: list[int]) -> None:
+    """The chapter-7 machines' table (--scenes): seconds per disc-cycle and peak memory of each
+    engine of MACHINE_CONFIGS, each machine and size, in one run; docs/scaling_machines.csv."""
+    print(f"bench_scale --scenes: {os.cpu_count()} cores, load {os.getloadavg()[0]:.2f}")
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for n in sizes:
+            bed, took = pack(n, Path(tmp))
+            print(f"  {n} discs packed in {took:.1f} s")
+            for kind in kinds:
+                for label, engine, threads, ranks in MACHINE_CONFIGS:
+                    res = measure(engine, threads, ranks, bed, kind)
+                    row = {"scene": kind, "config": label, "n": n, "s_per_disc_cycle": None,
+                           "peak_mb": None, "contacts_per_disc": None, "cycles": None}
+                    if res:
+                        row.update({k: res[k] for k in ("s_per_disc_cycle", "peak_mb",
+                                                        "contacts_per_disc", "cycles")})
+                        print(f"    {kind:<6} {label:<16} {res['s_per_disc_cycle']:.3g} s per "
+                              f"disc-cycle, {res['peak_mb']:.0f} MB, "
+                              f"{res['contacts_per_disc']:.2f} contacts a disc")
+                    rows.append(row)
+    for kind in kinds:
+        print(f"\n{kind}:\n\n| discs | " + " | ".join(c[0] for c in MACHINE_CONFIGS) + " |")
+        print("|---|" + "---|" * len(MACHINE_CONFIGS))
+        for n in sizes:
+            cells = []
+            for label, *_ in MACHINE_CONFIGS:
+                r = next(r for r in rows if (r["scene"], r["config"], r["n"]) == (kind, label, n))
+                cells.append("-" if r["s_per_disc_cycle"] is None else
+                             f"{r['s_per_disc_cycle']:.2g} s, {r['peak_mb']:.0f} MB")
+            print(f"| {n:,} | " + " | ".join(cells) + " |")
+    print(f"load {os.getloadavg()[0]:.2f} at the end")
+    with open(ROOT / "docs" / "scaling_machines.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    print("wrote docs/scaling_machines.csv")
 
 
 if __name__ == "__main__":

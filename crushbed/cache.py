@@ -34,7 +34,7 @@ _ROOT = Path(__file__).parent
 #: kernel functions): every file of the ball kernel but engine.py and kernel_choice.py, whose
 #: edits compile nothing.
 KERNEL_SOURCES = ("engines/ball/*.py", "physics/contact_laws.py", "physics/*_law.py",
-                  "engines/lammps/motion.py", "engines/lammps/rollers.py", "scenes/dense.py")
+                  "engines/lammps/motion.py", "engines/lammps/bodies.py", "scenes/dense.py")
 _NOT_COMPILED = ("engines/ball/engine.py", "engines/ball/kernel_choice.py")
 #: Set to the folder use_user_cache chose, so that NUMBA_CACHE_DIR set by crushbed (and passed
 #: on to child processes) is told from one a user set.

@@ -20,6 +20,7 @@ import math
 import numpy as np
 import pytest
 
+from crushbed.engines import ENGINES as ENTRIES
 from crushbed.errors import SceneError
 from crushbed.model import Bed, Breakage, Damping, Inlet, Material, Outlet, Roller, Scene
 from crushbed.scenes.generate import box_walls
@@ -33,7 +34,8 @@ def _mat():
     return Material("disc", kn=1.5e9, ks=1.5e9, friction=0.3, cohesion=0.0, density=2000.0)
 
 
-ENGINES = ["ball", "pymunk"]
+ENGINES = ["ball", "pymunk", pytest.param("lammps", marks=pytest.mark.skipif(
+    not ENTRIES["lammps"].installed(), reason="the LAMMPS extra is not installed"))]
 
 
 def chute(inlets, outlets, gravity=G, cycles=3000, engine="ball") -> Scene:

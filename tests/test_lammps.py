@@ -4,7 +4,7 @@ against ball on the standard bed, and a run under mpirun.
 
 Skipped, with the reason, where the optional extra is not installed. Where the two models
 differ (docs/engines.md "The LAMMPS engine") the tests say which part they leave out: slip with
-contact damping (LAMMPS caps spring and dashpot together), cohesion and the spring platen.
+contact damping (LAMMPS caps spring and dashpot together) and cohesion.
 """
 
 from __future__ import annotations
@@ -202,9 +202,18 @@ def test_scenes_it_cannot_run_are_refused_by_name():
     scene = load_scene("standard", {"materials.disc.cohesion": 1e5})
     with pytest.raises(SceneError, match="lammps engine cannot run scene .*cohesion"):
         make_engine(scene, "lammps")
-    scene = load_scene("standard", {"platen.mode": "spring"})
-    with pytest.raises(SceneError, match="lammps engine cannot run .*spring platen"):
+    scene = load_scene("standard", {"scene.rolling_model": "cdt",
+                                    "materials.disc.rolling_friction": 0.1})
+    with pytest.raises(SceneError, match="lammps engine cannot run .*constant-torque rolling"):
         make_engine(scene, "lammps")
+
+
+def test_a_disc_under_a_loaded_spring_platen():
+    """test_physics.py's closed form on LAMMPS: the platen (bodies.PlatenDriver, moved by the
+    callback at every step) comes to rest where both contacts carry its spring's force."""
+    from test_physics import test_disc_under_a_loaded_platen
+
+    test_disc_under_a_loaded_platen("lammps")
 
 
 def test_explicit_fines_run_and_keep_the_area(tmp_path):
@@ -352,3 +361,49 @@ def test_a_cell_run_continued_from_its_checkpoint_is_the_run_straight_through(pa
     ha, hb = straight.history(), then.history()
     np.testing.assert_allclose(hb["cell_syy"], ha["cell_syy"], rtol=0,
                                atol=1e-12 * ha["cell_syy"].max())
+
+
+# ----------------------------------------------------------------- the chapter-7 cross-checks
+def _compare():
+    """benchmarks/compare_lammps_scenes.py, whose runs and measures these tests share."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(
+        "compare_lammps_scenes", ROOT / "benchmarks" / "compare_lammps_scenes.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.mark.slow
+def test_the_periodic_scene_on_lammps_carries_balls_stress():
+    """The packaged periodic scene (uniaxial, breakage on), the cell's syy over its last 3,000
+    cycles. benchmarks/compare_lammps_scenes.py on 20 packings: the chaos floor (each engine's
+    run of a packing against the same packing moved by 1e-6 of a radius) 0.6 % rms, 1.5 % at
+    most; LAMMPS / ball 0.874-1.062 per packing, 0.983 +- 0.010 on the mean: LAMMPS's explicit
+    dashpots and slip rule part the two by more than the floor, a few per cent either way. Four
+    packings here: each within 0.8-1.15, their mean within 0.9-1.08, and LAMMPS's own floor
+    under 3 %."""
+    cmp = _compare()
+    lmp = [cmp.run("periodic", "lammps", seed, False, 23000, 0)[0] for seed in range(4)]
+    ratios = np.array(lmp) / [cmp.run("periodic", "ball", seed, False, 23000, 0)[0]
+                              for seed in range(4)]
+    assert np.all((ratios > 0.8) & (ratios < 1.15)), ratios
+    assert 0.9 < np.mean(ratios) < 1.08, ratios
+    assert abs(cmp.run("periodic", "lammps", 0, True, 23000, 0)[0] / lmp[0] - 1) < 0.03
+
+
+@pytest.mark.slow
+def test_the_roller_across_the_bed_on_lammps_carries_balls_load():
+    """roller_across, the bed's upward force on the roller while it is drawn across (cycles
+    8,000-23,000). Its chaos floor is wide (a packing moved by 1e-6 of a radius changes it by
+    50 % rms: the roller meets a few discs at a time), so one packing says nothing; the mean of
+    the packings' ratios does. Measured on 8 packings (compare_lammps_scenes.py): 1.00 +- 0.10
+    (sd 0.28) at LAMMPS's default of 2 sub-steps, which its explicit dashpots need at this
+    friction (1.0), 1.07 +- 0.19 at 4, and 0.16 at the scene's step, where stuck discs' spins
+    chatter and the bed cannot carry the roller. Three packings here: the mean within 0.5-1.5
+    (three standard errors of three)."""
+    cmp = _compare()
+    ratios = [cmp.run("roller_across", "lammps", seed, False, 23000, 0)[0]
+              / cmp.run("roller_across", "ball", seed, False, 23000, 0)[0] for seed in range(3)]
+    assert 0.5 < np.mean(ratios) < 1.5, ratios

@@ -89,10 +89,10 @@ def test_below_the_nip_friction_the_disc_rides_on_the_rolls_at_the_closed_form_f
 @pytest.mark.parametrize("engine", ENGINES)
 def test_above_the_nip_friction_the_disc_is_drawn_in(engine):
     """tan(alpha) = 0.436 < mu = 0.6: the rolls draw the disc in whatever N is. A soft disc
-    (ball, LAMMPS) is squeezed through the gap and falls out below; a rigid one (pymunk) cannot pass a
-    gap narrower than itself and is wedged in, the rolls pressing it far harder than any
-    equilibrium on top of them could (N grows without bound: 1e5 times the closed form of a
-    disc riding at mu = 0.3)."""
+    (ball, LAMMPS) is squeezed through the gap and falls out below; a rigid one (pymunk)
+    cannot pass a gap narrower than itself and is wedged in, the rolls pressing it far harder
+    than any equilibrium on top of them could (N grows without bound: 1e5 times the closed
+    form of a disc riding at mu = 0.3)."""
     eng = make_engine(nip_scene(0.6), engine)
     y0 = eng.discs()["x"][0, 1]
     for _ in range(20):

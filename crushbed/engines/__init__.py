@@ -349,15 +349,11 @@ ENGINES: dict[str, EngineEntry] = {
                                    "(docs/loading-modes.md)")),
     "lammps": EngineEntry("crushbed.engines.lammps", "LammpsEngine",
                           frozenset({"gravity", "hertz_mindlin", "local_damping",
-                                     "rolling_resistance", "periodic_cell", "rollers"}),
+                                     "rolling_resistance", "periodic_cell", "rollers",
+                                     "feed", "spring_platen"}),
                           "LAMMPS's granular package (the BALL law as near as it allows), "
                           "also under mpirun for beds beyond one machine",
                           {"cohesion": "LAMMPS's linear_history friction has no cohesion term",
-                           "spring_platen": "its walls are LAMMPS regions moved kinematically; "
-                                            "a platen would need the bed's force on it inside "
-                                            "each step",
-                           "feed": "not built on LAMMPS (create_atoms and delete_atoms "
-                                   "between stretches)",
                            "rolling_cdt": "pair_style granular's rolling model (sds) is a "
                                           "spring: the epsd2 model is its mapping",
                            "rolling_hertz": "rolling sds has one stiffness, where EPSD2's "

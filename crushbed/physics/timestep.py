@@ -96,15 +96,33 @@ def stuck_spin_warning(engine: str, mu: float, dt: float, substeps: int, m_min: 
     high-friction standard scene's force came out 3x low at FRAC 0.2), and six need FRAC
     0.109, which the sub-steps asked for give."""
     h = dt / substeps
-    if implicit:
-        what = "6 stuck contacts whose neighbours turn with it"
-        lim = need = stuck_spin_step(m_min, k_max, zeta, 6)
-    else:
-        what = "4 or more stuck contacts (explicit dashpots)"
-        lim = stuck_spin_step(m_min, k_max, zeta, 4, False, True)
-        need = stuck_spin_step(m_min, k_max, zeta, 6, False, True)
+    what, lim, need = _stuck_spin_limits(m_min, k_max, zeta, implicit)
     if not (mu > 0.2 and h > lim):
         return None
     return (f"friction {mu:g} with a step of {h:.4g}: a disc held by {what} is unstable above "
             f"{lim:.4g} (docs/stability.md), so results depend on the step; use "
             f"engine.{engine}.substeps = {math.ceil(dt / need)} or more")
+
+
+def _stuck_spin_limits(m_min: float, k_max: float, zeta: float,
+                       implicit: bool) -> tuple[str, float, float]:
+    """(the case, the step it is unstable above, the step that is safe) of stuck_spin_warning."""
+    if implicit:
+        lim = stuck_spin_step(m_min, k_max, zeta, 6)
+        return "6 stuck contacts whose neighbours turn with it", lim, lim
+    return ("4 or more stuck contacts (explicit dashpots)",
+            stuck_spin_step(m_min, k_max, zeta, 4, False, True),
+            stuck_spin_step(m_min, k_max, zeta, 6, False, True))
+
+
+def stuck_spin_substeps(mu: float, dt: float, m_min: float, k_max: float, zeta: float,
+                        implicit: bool) -> tuple[int, str]:
+    """The sub-steps of a cycle dt that keep a small disc's spin stable under stuck contacts
+    (stuck_spin_warning's remedy; 1 where friction is 0.2 or less or dt is safe), and why."""
+    what, lim, need = _stuck_spin_limits(m_min, k_max, zeta, implicit)
+    if not (mu > 0.2 and dt > lim):
+        return 1, f"the cycle's step: friction {mu:g} with a step of {dt:.4g} is stable"
+    n = math.ceil(dt / need)
+    return n, (f"{n} sub-steps: friction {mu:g} with a step of {dt:.4g} makes a disc held by "
+               f"{what} unstable above {lim:.4g} (docs/stability.md); {n} bring it under "
+               f"{need:.4g}")

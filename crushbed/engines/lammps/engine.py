@@ -74,10 +74,15 @@ import sys
 import numpy as np
 
 from crushbed.engines import Capabilities, Option, StepReport, check_portable, engine_options
-from crushbed.engines.lammps import rollers as roller_mod
+from crushbed.engines.lammps import bodies
+from crushbed.engines.lammps.bodies import (
+    PlatenDriver,
+    RollerDriver,
+    initial_state,
+    roller_settings,
+)
 from crushbed.engines.lammps.cell import STATE_SIZE, CellPath, love_weber
 from crushbed.engines.lammps.motion import CallbackMotion
-from crushbed.engines.lammps.rollers import RollerDriver, initial_state, roller_settings
 from crushbed.errors import SceneError, SimulationError
 from crushbed.model import Scene, disc_masses
 from crushbed.physics import contacts as contacts_mod
@@ -91,6 +96,7 @@ from crushbed.physics.timestep import (
     critical_step,
     frac_step,
     step_above_limit,
+    stuck_spin_substeps,
     stuck_spin_warning,
 )
 from crushbed.physics.walls import discs_behind_walls, platen_settings
@@ -103,8 +109,10 @@ OPTIONS = {
     "overlap_limit": Option(1.0, "stop when an overlap exceeds this fraction of the smaller "
                                  "radius (checked at the end of each stretch)", 0.0, 10.0,
                             above=True),
-    "substeps": Option(1, "integration steps per cycle from the start: a finer step, same "
-                          "cycles", 1, 1000),
+    "substeps": Option("auto", "integration steps per cycle from the start: a finer step, "
+                               "same cycles; auto: as many as keep a small disc's spin under "
+                               "stuck contacts stable with LAMMPS's explicit dashpots (1 at "
+                               "friction 0.2 or less)", 1, 1000, words=("auto",)),
     "check_step": Option(True, "refuse a step above the stable limit at build"),
     "rotation": Option(True, "integrate spins; false holds every disc's spin at 0"),
     "servo_every": Option(10, "cycles between the biaxial cell servo's updates (each a LAMMPS "
@@ -208,6 +216,12 @@ class LammpsEngine(Capabilities):
         self._bmat = np.concatenate([self._wmat, np.array([ro.material for ro in scene.rollers],
                                                           dtype=np.int64)])
         self._roll_radius = [float(ro.radius) for ro in scene.rollers]
+        # the spring platen (model.Platen), moved by the callback (bodies.PlatenDriver)
+        pl = scene.platen
+        self._platen_wall = scene.wall_index(pl.wall) if pl.mode == "spring" else None
+        self._platen_mass = pl.mass if pl.mass > 0 else float(
+            np.sum(disc_masses(scene.materials, scene.bed.r, scene.bed.material)))
+        self._platen_dashpot = pl.damping * 2.0 * math.sqrt(pl.stiffness * self._platen_mass)
         self._skin = self._skin_frac * float(bed.r.min())
         self._thick = 2.0 * float(bed.r.max())  # the wall blocks' depth behind their line
         mass = disc_masses(self._materials, bed.r, bed.material)
@@ -219,6 +233,12 @@ class LammpsEngine(Capabilities):
                                                                      self._k_max, ts.frac)
         self._dt_pinned = ts.dt is not None
         self.warnings: list[str] = []
+        if self._substeps == "auto":  # the step LAMMPS's explicit dashpots are stable at
+            self._substeps, self._substeps_rule = stuck_spin_substeps(
+                max(m.friction for m in self._materials), self._dt, float(mass.min()),
+                self._k_max, self._zeta, implicit=False)
+        else:
+            self._substeps_rule = "the scene's (engine.lammps.substeps)"
         limit = self.stable_step(float(mass.min()))
         if self._dt / self._substeps > limit and self._check_step:
             raise SceneError(
@@ -348,6 +368,17 @@ class LammpsEngine(Capabilities):
         self._wvel = np.asarray(s["wall_velocity"], float).reshape(nw, 2).copy()
         self._wspin = np.asarray(s["wall_spin"], float).reshape(nw).copy()
         self._wstep0 = np.zeros(nw, np.int64)
+        self._platen = None
+        if self._platen_wall is not None:
+            k = self._platen_wall
+            state = s.get("platen")
+            if state is None:  # its spring relaxed: the driver where the wall is
+                state = np.array([*self._wp0[k], *self._wvel[k], *self._wp0[k], *self._wvel[k]])
+            self._platen = PlatenDriver(lmp, k, float(self._wang0[k]), self._platen_mass,
+                                        self.scene.platen.stiffness, self._platen_dashpot,
+                                        state, self._mpi)
+            self._wp0[k] = state[bodies.PX:bodies.PY + 1]
+            self._wvel[k] = state[bodies.DVX:bodies.DVY + 1]  # the driver's: what steps set
         for k in range(nw):
             self._move_wall(k)
             # a wall across a periodic side (model.Cell: it spans the cell) reaches past it,
@@ -357,6 +388,8 @@ class LammpsEngine(Capabilities):
                       f"{_num(-self._thick)} 0 "
                       f"INF INF side out units box move v_wx{k} v_wy{k} NULL "
                       f"rotate v_wa{k} 0 0 0 0 0 1")
+        if self._platen is not None:
+            self._platen.place()
         self._roll = None
         if self.scene.rollers:
             self._roll = RollerDriver(lmp, s.get("rollers", initial_state(self.scene.rollers)),
@@ -413,14 +446,20 @@ class LammpsEngine(Capabilities):
         p, a = self._wall_now(k)
         self._wp0[k], self._wang0[k], self._wstep0[k] = p, a, self._steps
         dt = f"(step-{self._steps})*{_num(h)}"
-        self._cmd(f"variable wx{k} equal {_num(p[0])}+{_num(self._wvel[k, 0])}*{dt}\n"
-                  f"variable wy{k} equal {_num(p[1])}+{_num(self._wvel[k, 1])}*{dt}\n"
-                  f"variable wa{k} equal {_num(a)}+{_num(self._wspin[k])}*{dt}")
+        if k == self._platen_wall:  # its point is the callback's (bodies.PlatenDriver)
+            self._cmd(self._platen.variables())
+        else:
+            self._cmd(f"variable wx{k} equal {_num(p[0])}+{_num(self._wvel[k, 0])}*{dt}\n"
+                      f"variable wy{k} equal {_num(p[1])}+{_num(self._wvel[k, 1])}*{dt}")
+        self._cmd(f"variable wa{k} equal {_num(a)}+{_num(self._wspin[k])}*{dt}")
 
     def _wall_now(self, k: int) -> tuple[np.ndarray, float]:
         """Wall k's point and angle at the current step (as LAMMPS's variables give them)."""
         t = (self._steps - self._wstep0[k]) * (self._dt / self._substeps)
-        return self._wp0[k] + self._wvel[k] * t, float(self._wang0[k] + self._wspin[k] * t)
+        angle = float(self._wang0[k] + self._wspin[k] * t)
+        if k == self._platen_wall:
+            return self._platen.state[bodies.PX:bodies.PY + 1].copy(), angle
+        return self._wp0[k] + self._wvel[k] * t, angle
 
     def _add_atoms(self, x, r, v, w, mat) -> None:
         """Create discs (IDs after every existing one), their mass, radius and spin, and the
@@ -479,6 +518,8 @@ class LammpsEngine(Capabilities):
                     self._wall_fixes[(k, m)] = fid
                     if k >= nw:
                         self._roll.fixes.append((k - nw, m, fid.encode()))
+                    elif k == self._platen_wall:
+                        self._platen.fixes.append((m, fid.encode()))
                     self._reorder_fixes()
 
     def _reorder_fixes(self) -> None:
@@ -500,6 +541,7 @@ class LammpsEngine(Capabilities):
         cb.gx, cb.gy = float(self._gravity[0]), float(self._gravity[1])
         cb.stream = self._stream  # the engine's: a rebuilt callback holds the same field
         cb.rollers = self._roll
+        cb.platen = self._platen
         cb.rotation = self._rotation
 
     def _mean_field(self, x: np.ndarray) -> np.ndarray:
@@ -577,11 +619,13 @@ class LammpsEngine(Capabilities):
             pre = "no"
         if allowed:
             self._cmd(f"run {allowed} pre {pre} post no", running=True)
-        if self._roll is not None:
-            self._roll.settle()  # back where the discs are: the next set-up steps them again
+        for body in (self._roll, self._platen):
+            if body is not None:
+                body.settle()  # back where the discs are: the next set-up steps it again
         # a straining cell sets up every run (fix deform takes its start from the box then),
-        # and so do rollers (rollers.py)
-        self._dirty = self._deform is not None or self._roll is not None
+        # and so do rollers and the platen (bodies.py)
+        self._dirty = self._deform is not None or self._roll is not None or (
+            self._platen is not None)
         self._steps += allowed
         self._cb.untick(self._lmp.extract_global("nlocal"))  # the atoms may have moved ranks
         self._fresh = False
@@ -659,7 +703,7 @@ class LammpsEngine(Capabilities):
     def set_roller_motion(self, roller: int, velocity, spin: float = 0.0) -> None:
         """A roller's kinematic parts move at `velocity` and spin at `spin` from now on (its
         free parts keep their own motion)."""
-        rk = roller_mod
+        rk = bodies
         ro, s = self.scene.rollers[roller], self._roll.state
         if ro.translate == "kinematic":
             s[roller, [rk.VX, rk.VY]] = np.asarray(velocity, float)
@@ -864,7 +908,7 @@ class LammpsEngine(Capabilities):
         scene's."""
         if state is None:
             return [(ro.centre, ro.radius) for ro in self.scene.rollers]
-        return [(s[[roller_mod.CX, roller_mod.CY]], rad)
+        return [(s[[bodies.CX, bodies.CY]], rad)
                 for s, rad in zip(state, self._roll_radius, strict=True)]
 
     def _body_radius(self, k: int, disc: np.ndarray) -> np.ndarray:
@@ -938,18 +982,24 @@ class LammpsEngine(Capabilities):
         self._wp0[wall], self._wang0[wall], self._wstep0[wall] = p, a, self._steps
         self._wvel[wall] = np.asarray(velocity, dtype=float)
         self._wspin[wall] = float(spin)
+        if wall == self._platen_wall:  # the platen's driver moves so
+            for s in (self._platen.state, self._platen.before):
+                s[bodies.DVX:bodies.DVY + 1] = self._wvel[wall]
         self._move_wall(wall)
 
     # ----------------------------------------------------------------- breakage
     def replace_discs(self, parents, x, r, v, w, material) -> None:
         """Delete the parents' atoms (their contacts and shear histories go with them; the
-        other atoms keep theirs) and create the fragments after every other disc."""
+        other atoms keep theirs) and create the new discs after every other disc: a break's
+        fragments, a feed's discs (no parents), or none (an outlet's discharge)."""
         parents = np.asarray(parents, dtype=np.int64)
-        if len(parents) == 0:
+        if len(parents) == 0 and len(np.asarray(r).reshape(-1)) == 0:
             return
         keep = surviving_order(self.n, parents)
-        gone = " ".join(str(int(i)) for i in self._ids[parents])
-        self._cmd(f"group gone id {gone}\ndelete_atoms group gone compress no\ngroup gone delete")
+        if len(parents):
+            gone = " ".join(str(int(i)) for i in self._ids[parents])
+            self._cmd(f"group gone id {gone}\ndelete_atoms group gone compress no\n"
+                      "group gone delete")
         self._ids = self._ids[keep]
         self._r = self._r[keep]
         self._mat = self._mat[keep]
@@ -1058,6 +1108,8 @@ class LammpsEngine(Capabilities):
             state["cell"] = self._cell.state()
         if self._roll is not None:
             state["rollers"] = self._roll.state.copy()
+        if self._platen is not None:
+            state["platen"] = self._platen.state.copy()
         state.update({f"portable/{k}": v for k, v in self.portable_state().items()})
         return state
 
@@ -1082,10 +1134,12 @@ class LammpsEngine(Capabilities):
             if not (c[2] > 0 and c[3] > 0):
                 a.fail("cell", f"its sides {float(c[2])!r}, {float(c[3])!r} must be > 0")
         if a.has("rollers") or (scene is not None and scene.rollers):
-            ro = out["rollers"] = a.get("rollers", "f", ("K", roller_mod.SIZE))
+            ro = out["rollers"] = a.get("rollers", "f", ("K", bodies.SIZE))
             if scene is not None and len(ro) != len(scene.rollers):
                 a.fail("rollers", f"it holds {len(ro)} rollers, the scene "
                                   f"{len(scene.rollers)}")
+        if a.has("platen") or (scene is not None and scene.platen.mode == "spring"):
+            out["platen"] = a.get("platen", "f", (bodies.PLATEN_SIZE,))
         if any(a.has(k) for k in ("wall_work", "gravity_work", "wall_force_then")):
             out["wall_work"] = a.get("wall_work", "f", ("W",))
             out["gravity_work"] = a.get("gravity_work", "f", (1,))
@@ -1117,10 +1171,10 @@ class LammpsEngine(Capabilities):
                "wall_spin": self._wspin.copy()}
         if self._roll is not None:
             s = self._roll.state
-            out.update(roller_x=s[:, [roller_mod.CX, roller_mod.CY]].copy(),
-                       roller_angle=s[:, roller_mod.ANGLE].copy(),
-                       roller_velocity=s[:, [roller_mod.VX, roller_mod.VY]].copy(),
-                       roller_spin=s[:, roller_mod.SPIN].copy())
+            out.update(roller_x=s[:, [bodies.CX, bodies.CY]].copy(),
+                       roller_angle=s[:, bodies.ANGLE].copy(),
+                       roller_velocity=s[:, [bodies.VX, bodies.VY]].copy(),
+                       roller_spin=s[:, bodies.SPIN].copy())
         return out
 
     def load_portable(self, state: dict[str, np.ndarray]) -> None:
@@ -1130,10 +1184,10 @@ class LammpsEngine(Capabilities):
         self._k_max = self._stiffest(s["mat"], s["r"])
         rollers = initial_state(self.scene.rollers)
         if "roller_x" in s:  # where the other engine left them
-            rollers[:, [roller_mod.CX, roller_mod.CY]] = s["roller_x"]
-            rollers[:, roller_mod.ANGLE] = s["roller_angle"]
-            rollers[:, [roller_mod.VX, roller_mod.VY]] = s["roller_velocity"]
-            rollers[:, roller_mod.SPIN] = s["roller_spin"]
+            rollers[:, [bodies.CX, bodies.CY]] = s["roller_x"]
+            rollers[:, bodies.ANGLE] = s["roller_angle"]
+            rollers[:, [bodies.VX, bodies.VY]] = s["roller_velocity"]
+            rollers[:, bodies.SPIN] = s["roller_spin"]
         self._extent = self._box(s["x"], s["r"], self.scene.walls, self._cell,
                                  self._roller_extent(rollers))
         self._build({"x": s["x"], "r": s["r"], "v": s["v"], "w": s["w"], "mat": s["mat"],
@@ -1153,6 +1207,7 @@ class LammpsEngine(Capabilities):
             "dt_rule": "pinned by the scene" if self._dt_pinned
             else f"FRAC * 2 * sqrt(m_min / k), FRAC = {self._frac}",
             "substeps": self._substeps,
+            "substeps_rule": self._substeps_rule,
             "after_breakage": self._policy,
             "stable_step_limit": self.stable_step(),
             "pair_style": "granular",
@@ -1199,6 +1254,6 @@ class LammpsEngine(Capabilities):
                                       "a run (the ball kernel: at every step)",
                 "cell_work": "the stress's work over the strain, trapezoidal between the "
                              "ends of each run"}),
-            **platen_settings(self.scene, np.ones(len(self.wall_names)),
-                              np.zeros(len(self.wall_names))),
+            **platen_settings(self.scene, np.full(len(self.wall_names), self._platen_mass),
+                              np.full(len(self.wall_names), self._platen_dashpot)),
         }

@@ -106,7 +106,8 @@ class CallbackMotion:
         self.gx = self.gy = 0.0
         # the mean field the velocities hold (exx, eyy, cx, cy): zeros but in a straining cell
         self.stream = np.zeros(4)
-        self.rollers = None  # the scene's rollers (rollers.RollerDriver), moved every step
+        self.rollers = None  # the scene's rollers (bodies.RollerDriver), moved every step
+        self.platen = None  # the spring platen (bodies.PlatenDriver), moved every step
         self.rotation = True  # false: every spin held at 0
         self.setup = True
         self.key = None
@@ -156,15 +157,18 @@ class CallbackMotion:
             _motion(xl, v, f, m, r, tq, w, fe, self.h, self.alpha, self.cap, self.gx, self.gy,
                     self.local_damping, kick, self.stream, self.rotation)
         if self.rollers is not None:
-            types = self._ints(b"type", nlocal)
-            self.rollers.step(nlocal, types, self.h, self.gx, self.gy)
+            self.rollers.step(nlocal, self._types(nlocal), self.h, self.gx, self.gy)
+        if self.platen is not None:
+            self.platen.step(nlocal, self._types(nlocal), self.h)
 
-    def _ints(self, name: bytes, n: int):
-        if n == 0:
-            return np.zeros(0, np.int32)
-        ptr = self.xa(self.handle, name)
-        return np.ctypeslib.as_array(ctypes.cast(ptr, ctypes.POINTER(ctypes.c_int32)),
-                                     shape=(n,))
+    def _types(self, n: int):
+        """This rank's atom types (kept while LAMMPS keeps the array where it was)."""
+        ptr = self.xa(self.handle, b"type") if n else None
+        if getattr(self, "_type_key", None) != (ptr, n):
+            self._type_key = (ptr, n)
+            self._type_view = np.zeros(0, np.int32) if not n else np.ctypeslib.as_array(
+                ctypes.cast(ptr, ctypes.POINTER(ctypes.c_int32)), shape=(n,))
+        return self._type_view
 
     def untick(self, nlocal: int, sign: float = 1.0) -> None:
         """Take LAMMPS's half-kick off the velocities (sign -1: put it back)."""
