@@ -169,7 +169,9 @@ def test_the_pinch_rolls_scene_feeds_nips_and_discharges():
     assert h["work_left_roll"][-1] > 0 and h["work_right_roll"][-1] > 0
 
 
-@pytest.mark.parametrize("engine", ENGINES)
+# (40,000 cycles: 10 s on ball, 28 s on LAMMPS; tests/test_lammps.py holds LAMMPS's pinch rolls
+# to ball's on their charge's load instead)
+@pytest.mark.parametrize("engine", ["ball", "pymunk"])
 def test_the_pinch_rolls_pass_at_most_what_a_ribbon_at_the_rim_speed_would_carry(engine):
     """The roll crusher's capacity: a ribbon of the feed's bulk packing fraction phi, the gap g
     wide, leaving at the rolls' rim speed U carries phi g U of area a unit of time; slip at the

@@ -331,17 +331,17 @@ def test_the_cell_paths_on_a_frictionless_lattice_are_the_ball_engines(path):
 def test_the_biaxial_servo_holds_the_lateral_stress_between_runs():
     """The servo acts between LAMMPS runs of servo_every cycles (cell.py). On the frictionless
     lattice ball's servo (every step) holds sxx within 1.1 % of its target once y has
-    compressed it (6,000 cycles, measured); LAMMPS's within 1.1 % with a servo every cycle
-    and 2.2 % at its default of 10, and y's stress ends 0.2 % and 1.2 % from ball's (2.73
-    targets)."""
+    compressed it (cycles 3,000-6,000, measured); LAMMPS's within 0.9 % with a servo every
+    cycle; at its default of 10 it holds 0.3-2 % off, but for one sample at 5.9 % when the
+    lattice gives at cycle 4,300. y's stress ends 0.2 % and 1.2 % from ball's (2.73 targets)."""
     target = 2.0e6
     ball = Simulation(_hex("ball", "biaxial")).run(6000).history()
-    for every, tol, tol_y in ((1, 0.015, 0.005), (10, 0.03, 0.02)):
+    for every, tol, worst, tol_y in ((1, 0.012, 0.015, 0.005), (10, 0.025, 0.07, 0.02)):
         scene = _hex("lammps", "biaxial")
         scene = dataclasses.replace(scene, engine_options={"lammps": {"servo_every": every}})
         h = Simulation(scene).run(6000).history()
-        late = h["cycle"] > 3000
-        assert np.all(np.abs(h["cell_sxx"][late] - target) < tol * target), every
+        off = np.abs(h["cell_sxx"][h["cycle"] > 3000] / target - 1)
+        assert np.mean(off) < tol and np.max(off) < worst, (every, off)
         assert h["cell_syy"][-1] == pytest.approx(ball["cell_syy"][-1], rel=tol_y), every
 
 
@@ -379,8 +379,8 @@ def _compare():
 def test_the_periodic_scene_on_lammps_carries_balls_stress():
     """The packaged periodic scene (uniaxial, breakage on), the cell's syy over its last 3,000
     cycles. benchmarks/compare_lammps_scenes.py on 20 packings: the chaos floor (each engine's
-    run of a packing against the same packing moved by 1e-6 of a radius) 0.6 % rms, 1.5 % at
-    most; LAMMPS / ball 0.874-1.062 per packing, 0.983 +- 0.010 on the mean: LAMMPS's explicit
+    run of a packing against the same packing moved by 1e-6 of a radius) 0.5 % rms, 1.3 % at
+    most; LAMMPS / ball 0.875-1.052 per packing, 0.992 +- 0.010 on the mean: LAMMPS's explicit
     dashpots and slip rule part the two by more than the floor, a few per cent either way. Four
     packings here: each within 0.8-1.15, their mean within 0.9-1.08, and LAMMPS's own floor
     under 3 %."""
@@ -407,3 +407,57 @@ def test_the_roller_across_the_bed_on_lammps_carries_balls_load():
     ratios = [cmp.run("roller_across", "lammps", seed, False, 23000, 0)[0]
               / cmp.run("roller_across", "ball", seed, False, 23000, 0)[0] for seed in range(3)]
     assert 0.5 < np.mean(ratios) < 1.5, ratios
+
+
+@pytest.mark.slow
+def test_the_pinch_rolls_on_lammps_carry_balls_charge():
+    """pinch_rolls, the rolls' upward force on the charge (both rolls, cycles 5,000-10,000:
+    the hopper's column on the nip, the feed keeping it filled, the first discs crushed and
+    discharged). compare_lammps_scenes.py --measure pinch_load: at 10,000 cycles on 4 packings
+    the chaos floor 6.5 % rms, 11 % at most, LAMMPS / ball 0.929-1.073 per packing (mean 0.969
+    +- 0.035); at 20,000 on 6, 0.914-1.136 (1.032 +- 0.035). Three packings here: each within
+    0.8-1.25, their mean within 0.9-1.1."""
+    cmp = _compare()
+    ratios = np.array([cmp.run("pinch_load", "lammps", seed, False, 10000, 0)[0]
+                       / cmp.run("pinch_load", "ball", seed, False, 10000, 0)[0]
+                       for seed in range(3)])
+    assert np.all((ratios > 0.8) & (ratios < 1.25)), ratios
+    assert 0.9 < np.mean(ratios) < 1.1, ratios
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scene", ["periodic", "roller_across", "pinch_rolls"])
+def test_the_chapter_7_scenes_on_two_ranks_give_the_run_of_one(scene, tmp_path):
+    """`mpirun -np 2 crushbed run SCENE --engine lammps` against one rank, 3,000 cycles: the
+    history the same to 1e-6 of each column's largest value (sums taken in another order
+    differ in the last bits, and a granular run amplifies them as it does a 1e-6 shift of the
+    bed: measured over the whole runs, the periodic cell stays within 1e-9 to 23,000 cycles,
+    the roller across the bed within 1e-6 to 12,000 and the pinch rolls to 5,600, after which
+    they part as two runs of one packing do)."""
+    mpirun = _mpirun()
+    if mpirun is None:
+        pytest.skip("no mpirun (the mpich wheel of the LAMMPS extra ships one)")
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    crushbed = [str(Path(sys.executable).parent / "crushbed"), "run", scene, "--engine",
+                "lammps", "--cycles", "3000", "--quiet", "--no-figures", "--out"]
+    for ranks, out in ((1, "one"), (2, "two")):
+        pre = [] if ranks == 1 else [mpirun, "-np", "2"]
+        subprocess.run(pre + crushbed + [str(tmp_path / out)], check=True, env=env,
+                       timeout=300, capture_output=True)
+    import csv
+
+    def history(out):
+        with open(tmp_path / out / "history.csv") as f:
+            rows = list(csv.DictReader(line for line in f if not line.startswith("#")))
+        return {k: np.array([float(r[k]) for r in rows]) for k in rows[0]
+                if k.startswith(("cell_", "roller_", "top_force", "n_discs", "energy_"))}
+
+    one, two = history("one"), history("two")
+    assert one.keys() == two.keys() and len(one["n_discs"]) == len(two["n_discs"]) > 10
+    # an energy term to 1e-6 of the budget's largest (a term that is a difference of large
+    # ones, as the fed discs' energy, is rounding where the budget is not)
+    budget = max(np.abs(a).max() for k, a in one.items() if k.startswith("energy_"))
+    for key, a in one.items():
+        scale = budget if key.startswith("energy_") else np.abs(a).max()
+        np.testing.assert_allclose(two[key], a, rtol=0, atol=1e-6 * max(scale, 1e-300),
+                                   err_msg=key)

@@ -143,9 +143,11 @@ def test_kinematic_and_free_rollers_move_as_their_closed_forms_say(engine):
     assert (a["x"], a["y"], a["angle"]) == pytest.approx((100 + n * h, -2 * n * h, 0.3 * n * h),
                                                          rel=1e-12)
     # central differences (ball, and LAMMPS's callback) update the velocity, then the
-    # position; Chipmunk moves the bodies first, so its fall is one step behind: n (n - 1) / 2
-    steps = n * (n - 1) if engine == "pymunk" else n * (n + 1)
-    assert b["y"] == pytest.approx(-G * h * h * steps / 2, rel=1e-12)
+    # position; Chipmunk moves the bodies first, so its fall is one step behind: k (k - 1) / 2
+    # after k steps (LAMMPS takes 2 a cycle here: its sub-steps at friction 0.5)
+    k, hs = n * eng.substeps // eng.cycles_per_step, h * eng.cycles_per_step / eng.substeps
+    steps = k * (k - 1) if engine == "pymunk" else k * (k + 1)
+    assert b["y"] == pytest.approx(-G * hs * hs * steps / 2, rel=1e-12)
     mass, inertia = free.body_mass(scene.materials)
     assert mass == pytest.approx(math.pi * 100 * 2000.0) and inertia == pytest.approx(
         0.5 * mass * 100)

@@ -2,10 +2,15 @@
 
 "Load is applied to the bed by shrinking the primary cell and appropriately scaling down the
 positions of discs." LAMMPS's box is the primary cell, periodic along the cell's periodic sides,
-and its path is `fix deform ... trate ... remap v`:
+and its path is `fix deform ... erate ... remap v`, issued for each LAMMPS run:
 
-- trate: a side's length is L exp(trate t), about the box's centre, so trate = ln(1 + e h) / h
-  makes it the ball kernel's L (1 + e h)^n at every step, e the path's rate (exx, eyy).
+- erate: over a run of N steps a side's length goes as L0 (1 + erate t), about the box's
+  centre, and erate = ((1 + e h)^N - 1) / (N h) ends the run at the ball kernel's
+  L0 (1 + e h)^N, e the path's rate (exx, eyy); in between the two differ by (N e h)^2 / 8 of
+  L at most (1e-6 at 100 steps of the periodic scene's rate). erate, not trate: LAMMPS sets an
+  erate's box speed in its set-up, where a trate's is still zero, so the set-up's images of the
+  discs across a side (and a disc it wraps) would miss the mean field. The mean field's rate at
+  step k of the run is erate / (1 + erate k h), the box's speed over its length.
 - remap v: the discs' velocities are whole (the mean field u = E (x - c) in them), and a disc's
   image across a straining side carries the side's speed, so that a contact's relative
   velocity holds the mean field's difference E d between the two centres, as the ball
@@ -83,14 +88,20 @@ class CellPath:
         return self.loading and self.spec.path == "biaxial"
 
     @staticmethod
-    def trate(e: float, h: float) -> float:
-        """fix deform's trate whose exp(trate h) is the ball kernel's step factor 1 + e h."""
-        return math.log1p(e * h) / h
+    def erate(e: float, h: float, steps: int) -> float:
+        """fix deform's erate that takes a side from L to the ball kernel's L (1 + e h)^steps
+        over a run of `steps` steps of h."""
+        return math.expm1(steps * math.log1p(e * h)) / (steps * h)
 
-    def deform(self, h: float) -> str | None:
-        """The fix deform command of the path now (None: the cell held)."""
-        parts = [f"{axis} trate {self.trate(e, h)!r}"
-                 for axis, e in zip("xy", self.rates(h), strict=True) if e != 0.0]
+    def erates(self, h: float, steps: int) -> tuple[float, float]:
+        """(x, y) erates of the path now over a run of `steps` steps (zeros: the cell held)."""
+        return tuple(self.erate(e, h, steps) if e != 0.0 else 0.0 for e in self.rates(h))
+
+    def deform(self, h: float, steps: int) -> str | None:
+        """The fix deform command of the path now for a run of `steps` steps (None: the cell
+        held)."""
+        parts = [f"{axis} erate {rate!r}"
+                 for axis, rate in zip("xy", self.erates(h, steps), strict=True) if rate != 0.0]
         return f"fix deform all deform 1 {' '.join(parts)} remap v" if parts else None
 
     def steps_allowed(self, h: float, steps: int, smallest: float) -> int:
@@ -125,8 +136,9 @@ class CellPath:
 
     def add_work(self, contact_stress: np.ndarray, box_before: np.ndarray) -> None:
         """The work of the cell's strain on the bed over the run that took it from
-        `box_before` to its box now: minus the contact stress (compressive +) times the area,
-        at the mean of its two ends, times each side's log strain."""
+        `box_before` to its box now: minus the contact stress (compressive +; the contacts'
+        whole forces, so their dashpots' share too, where the ball kernel counts the springs')
+        times the area, at the mean of its two ends, times each side's log strain."""
         strain = np.log(self.box[2:] / box_before[2:])
         area_before = float(box_before[2] * box_before[3])
         mean = 0.5 * (self.contact_stress[:2] * area_before + contact_stress[:2] * self.area)
@@ -159,8 +171,8 @@ class CellPath:
 
 
 def love_weber(branch: np.ndarray, force: np.ndarray) -> np.ndarray:
-    """(sxx, syy, sxy) of sum branch (x) force, compressive positive: `branch` (P, 2) from
-    the body a contact's force acts on to the other body, `force` (P, 2) the force on that
-    other body."""
+    """(sxx, syy, sxy) of sum branch (x) force over P contacts, compressive positive: each
+    contact between bodies a and b, `branch` (P, 2) from a to b, `force` (P, 2) the force on
+    b (a repulsion points along the branch)."""
     return np.array([np.sum(branch[:, 0] * force[:, 0]), np.sum(branch[:, 1] * force[:, 1]),
                      0.5 * np.sum(branch[:, 0] * force[:, 1] + branch[:, 1] * force[:, 0])])

@@ -49,14 +49,22 @@ What LAMMPS does not match (docs/engines.md "The LAMMPS engine"):
   velocity; BALL uses the current one.
 - dashpots are explicit (the velocity of the half step before), BALL's old scheme; the ball
   engine now integrates them implicitly by default.
-- no cohesion (LAMMPS's linear_history has no cohesion term) and no spring platen (the platen
-  would need the bed's force on it inside each step): such scenes are refused by name.
+- no cohesion (LAMMPS's linear_history has no cohesion term), and no rolling resistance
+  against a roller (the wall fix does not report the rolling couple it puts on the disc):
+  such scenes are refused by name.
+- the periodic cell (cell.py): fix deform erate with remap v, the biaxial servo between runs
+  of servo_every cycles, the cell's work taken at the ends of runs.
+- rollers and the spring platen (bodies.py) are regions the law-of-motion callback moves at
+  every step; an engine with them sets up every run (a set-up retakes the run's first step).
+- sub-steps "auto" (the default): as many as keep a small disc's spin under stuck contacts
+  stable with the explicit dashpots (physics.timestep.stuck_spin_substeps).
 - contact records: normal forces are the springs' (k_n d, as ball reports), shear forces are
   LAMMPS's whole tangential force (spring and dashpot), which is what it stores per contact.
 - checkpoints: LAMMPS's shear histories are not readable through its library interface, so a
   restart continues the same discs and walls with fresh contacts, not the same digits.
-- faults (NaN, a disc through a wall, a runaway overlap) are found at the end of each stretch,
-  not at the step; a disc that leaves LAMMPS's box is LAMMPS's "lost atoms" error, named escape.
+- faults (NaN, a disc through a wall, a runaway overlap, the cell below twice the largest
+  diameter) are found at the end of each stretch, not at the step; the box's non-periodic
+  sides shrink-wrap (boundary m), so a disc that falls out of an open scene is not lost.
 
 Under `mpirun -np N` every rank runs the same Python (the run loop, breakage, outputs: the
 command line writes them on rank 0 only) and issues the same LAMMPS commands; every read is
@@ -82,7 +90,7 @@ from crushbed.engines.lammps.bodies import (
     roller_settings,
 )
 from crushbed.engines.lammps.cell import STATE_SIZE, CellPath, love_weber
-from crushbed.engines.lammps.motion import CallbackMotion
+from crushbed.engines.lammps.motion import CallbackMotion, compile_first
 from crushbed.errors import SceneError, SimulationError
 from crushbed.model import Scene, disc_masses
 from crushbed.physics import contacts as contacts_mod
@@ -233,7 +241,8 @@ class LammpsEngine(Capabilities):
                                                                      self._k_max, ts.frac)
         self._dt_pinned = ts.dt is not None
         self.warnings: list[str] = []
-        if self._substeps == "auto":  # the step LAMMPS's explicit dashpots are stable at
+        self._auto_substeps = self._substeps == "auto"
+        if self._auto_substeps:  # the step LAMMPS's explicit dashpots are stable at
             self._substeps, self._substeps_rule = stuck_spin_substeps(
                 max(m.friction for m in self._materials), self._dt, float(mass.min()),
                 self._k_max, self._zeta, implicit=False)
@@ -329,6 +338,8 @@ class LammpsEngine(Capabilities):
         if self.ranks > 1 and self._mpi is None:
             from mpi4py import MPI  # the environment did not say: LAMMPS's own count does
             self._mpi = MPI.COMM_WORLD
+        if self._mpi is not None:
+            compile_first(self._mpi)
         x0, x1, y0, y1 = self._extent
         px, py = ("p" if self._cell is not None and self._cell.periodic[k] else "m"
                   for k in range(2))
@@ -379,6 +390,8 @@ class LammpsEngine(Capabilities):
                                         state, self._mpi)
             self._wp0[k] = state[bodies.PX:bodies.PY + 1]
             self._wvel[k] = state[bodies.DVX:bodies.DVY + 1]  # the driver's: what steps set
+            self._wspin[k] = 0.0  # a platen moves along its normal only (as ball's)
+            self._cmd(self._platen.variables())
         for k in range(nw):
             self._move_wall(k)
             # a wall across a periodic side (model.Cell: it spans the cell) reaches past it,
@@ -410,6 +423,7 @@ class LammpsEngine(Capabilities):
         self._cmd("compute pair_ids all property/local patom1 patom2")
         self._fresh = True  # no step yet: no forces
         self._deform: str | None = None  # the cell's fix deform command in force
+        self._dirty_atoms = True  # LAMMPS has no lists of the discs until a run
         self._box_before = None if self._cell is None else self._cell.box.copy()
         self._cache: dict = {}
 
@@ -446,9 +460,7 @@ class LammpsEngine(Capabilities):
         p, a = self._wall_now(k)
         self._wp0[k], self._wang0[k], self._wstep0[k] = p, a, self._steps
         dt = f"(step-{self._steps})*{_num(h)}"
-        if k == self._platen_wall:  # its point is the callback's (bodies.PlatenDriver)
-            self._cmd(self._platen.variables())
-        else:
+        if k != self._platen_wall:  # the platen's point is the callback's (made in _build)
             self._cmd(f"variable wx{k} equal {_num(p[0])}+{_num(self._wvel[k, 0])}*{dt}\n"
                       f"variable wy{k} equal {_num(p[1])}+{_num(self._wvel[k, 1])}*{dt}")
         self._cmd(f"variable wa{k} equal {_num(a)}+{_num(self._wspin[k])}*{dt}")
@@ -534,10 +546,10 @@ class LammpsEngine(Capabilities):
 
     def _set_motion(self) -> None:
         cb = self._cb
-        cb.h = self._dt / self._substeps
-        cb.alpha = self._alpha
+        cb.h = float(self._dt / self._substeps)
+        cb.alpha = float(self._alpha)  # floats, as compile_first compiled the kernel for
         cb.local_damping = float(self.scene.damping.local)
-        cb.cap = self._vcap
+        cb.cap = float(self._vcap)
         cb.gx, cb.gy = float(self._gravity[0]), float(self._gravity[1])
         cb.stream = self._stream  # the engine's: a rebuilt callback holds the same field
         cb.rollers = self._roll
@@ -619,6 +631,8 @@ class LammpsEngine(Capabilities):
             pre = "no"
         if allowed:
             self._cmd(f"run {allowed} pre {pre} post no", running=True)
+        else:
+            self._cb.untick(nlocal)  # as LAMMPS had run: nothing ran, nothing to put back
         for body in (self._roll, self._platen):
             if body is not None:
                 body.settle()  # back where the discs are: the next set-up steps it again
@@ -653,30 +667,34 @@ class LammpsEngine(Capabilities):
         many of the steps the cell can take before a side is below twice the largest
         diameter (as the ball kernel, the run stops on the step that takes it there)."""
         cell, h = self._cell, self._dt / self._substeps
-        rates = [cell.trate(e, h) for e in cell.rates(h)]
-        if rates != list(self._stream[:2]):
+        allowed = cell.steps_allowed(h, steps, 4.0 * float(self._r.max()))
+        rates = list(cell.erates(h, max(allowed, 1)))
+        if rates != list(self._stream[:2]):  # the mean field at the run's first step
             self._cb.rebase(self._lmp.extract_global("nlocal"), *rates)
             self._dirty = True
-        command = cell.deform(h)
-        if command != self._deform:
-            if self._deform is not None:
-                self._cmd("unfix deform")
-            if command is not None:
-                self._cmd(command)
-            self._deform = command
+        command = cell.deform(h, max(allowed, 1))
+        if self._deform is not None:
+            self._cmd("unfix deform")
+        if command is not None:  # for this run: its erates end it at the kernel's sides
+            self._cmd(command)
+        self._deform = command
+        self._cb.deform = None if command is None else (*rates, self._steps)
         if command is not None and not self._dirty_atoms:
             # the contact stress at the run's start, for the work over it (after a change of
             # the discs, the last run's end stands for it: LAMMPS has no lists of them yet)
             cell.contact_stress = self._now("stress")["contact"]
         self._box_before = cell.box.copy()
-        return cell.steps_allowed(h, steps, 4.0 * float(self._r.max()))
+        return allowed
 
     def _strained(self) -> None:
         """After a run: the cell's box as LAMMPS left it, its stress, and the work of its
         strain over the run."""
         cell = self._cell
         lo, hi = self._lmp.extract_box()[:2]
-        cell.box = np.array([lo[0], lo[1], hi[0] - lo[0], hi[1] - lo[1]], dtype=float)
+        # along a periodic side LAMMPS's box is the cell; along a walled one it is the wide,
+        # shrink-wrapped box, and the cell stays the scene's
+        now = np.array([lo[0], lo[1], hi[0] - lo[0], hi[1] - lo[1]], dtype=float)
+        cell.box = np.where(np.tile(cell.periodic, 2), now, cell.box)
         self._dirty_atoms = False
         if self._deform is None and not cell.servo_on:
             return
@@ -982,7 +1000,8 @@ class LammpsEngine(Capabilities):
         self._wp0[wall], self._wang0[wall], self._wstep0[wall] = p, a, self._steps
         self._wvel[wall] = np.asarray(velocity, dtype=float)
         self._wspin[wall] = float(spin)
-        if wall == self._platen_wall:  # the platen's driver moves so
+        if wall == self._platen_wall:  # the platen's driver moves so; the platen never turns
+            self._wspin[wall] = 0.0
             for s in (self._platen.state, self._platen.before):
                 s[bodies.DVX:bodies.DVY + 1] = self._wvel[wall]
         self._move_wall(wall)
@@ -996,6 +1015,7 @@ class LammpsEngine(Capabilities):
         if len(parents) == 0 and len(np.asarray(r).reshape(-1)) == 0:
             return
         keep = surviving_order(self.n, parents)
+        self._dirty_atoms = True  # LAMMPS has no lists of the changed discs until a run
         if len(parents):
             gone = " ".join(str(int(i)) for i in self._ids[parents])
             self._cmd(f"group gone id {gone}\ndelete_atoms group gone compress no\n"
@@ -1010,8 +1030,9 @@ class LammpsEngine(Capabilities):
 
     def _adapt_timestep(self) -> None:
         """Thesis 4.2.3, as the ball engine: the scene's after_breakage policy for the lighter
-        fragments (sub-steps or a shorter cycle); the walls' variables are re-anchored to the
-        new step."""
+        fragments (sub-steps or a shorter cycle), and with sub-steps "auto" as many more as
+        keep their spins stable under stuck contacts; the walls' variables are re-anchored to
+        the new step."""
         m_min = float(self._mass().min())
         self._k_max = max(self._k_max, self._stiffest(self._mat, self._r))
         h_need = frac_step(m_min, self._k_max, self._frac)
@@ -1019,6 +1040,11 @@ class LammpsEngine(Capabilities):
         walls = [self._wall_now(k) for k in range(len(self.wall_names))]  # at the old step
         self._dt, self._substeps = after_breakage(self._policy, self._dt, self._substeps,
                                                   h_need)
+        if self._auto_substeps:
+            n, rule = stuck_spin_substeps(max(m.friction for m in self._materials), self._dt,
+                                          m_min, self._k_max, self._zeta, implicit=False)
+            if n > self._substeps:
+                self._substeps, self._substeps_rule = n, rule + " (after breakage)"
         h = self._dt / self._substeps
         if h != old:
             for k, (p, a) in enumerate(walls):
@@ -1050,8 +1076,11 @@ class LammpsEngine(Capabilities):
         self._wall_work += np.sum(0.5 * (force + self._force_then) * (mid - self._mid_then),
                                   axis=1)
         x = self._now("discs")["x"]
-        self._gravity_work += float(np.sum(self._mass()[:, None] * self._gravity
-                                           * (x - self._x_then)))
+        travel = x - self._x_then
+        if self._cell is not None:  # a disc wrapped across a side has not travelled the side
+            _, lengths, periodic = self._cell.geometry()
+            travel = periodic_mod.nearest_image(travel, lengths, periodic)
+        self._gravity_work += float(np.sum(self._mass()[:, None] * self._gravity * travel))
         self._force_then, self._mid_then, self._x_then = force, mid, x.copy()
 
     def energy(self) -> dict:
@@ -1149,7 +1178,9 @@ class LammpsEngine(Capabilities):
     def set_state(self, state: dict[str, np.ndarray]) -> None:
         state = self.check_state(state, self.scene)
         self._dt = float(state["timestep"][0])
-        self._substeps = max(int(state["timestep"][1]), self._substeps)
+        if int(state["timestep"][1]) > self._substeps:
+            self._substeps = int(state["timestep"][1])
+            self._substeps_rule += f"; {self._substeps} as the checkpoint's run had reached"
         self._k_max = self._stiffest(state["mat"], state["r"])
         if self._cell is not None:  # the cell where the run left it
             self._cell.set_state(state["cell"])
@@ -1166,8 +1197,11 @@ class LammpsEngine(Capabilities):
     def portable_state(self) -> dict[str, np.ndarray]:
         d = self.discs()
         p0, ang = self._wall_geometry()
+        velocity = self._wvel.copy()
+        if self._platen is not None:  # the platen's own velocity, as ball's portable state
+            velocity[self._platen_wall] = self._platen.state[bodies.PVX:bodies.PVY + 1]
         out = {"x": d["x"], "r": d["r"], "v": d["v"], "w": d["w"], "mat": d["material"],
-               "wall_p0": p0, "wall_angle": ang, "wall_velocity": self._wvel.copy(),
+               "wall_p0": p0, "wall_angle": ang, "wall_velocity": velocity,
                "wall_spin": self._wspin.copy()}
         if self._roll is not None:
             s = self._roll.state
@@ -1239,21 +1273,23 @@ class LammpsEngine(Capabilities):
             "overlap_limit": self._overlap_limit,
             "check_step": self._check_step,
             "checks": "NaN, discs behind a wall and the overlap limit at the end of each "
-                      "stretch; a disc out of LAMMPS's box is an escape",
+                      "stretch; the box's non-periodic sides shrink-wrap (boundary m)",
             "not_matched": "slip caps spring + dashpot (BALL: spring, dashpot off); torque arm "
-                           "R - d/2; explicit dashpots; no cohesion, no spring platen; a "
-                           "restart starts with fresh contacts",
+                           "R - d/2; explicit dashpots; no cohesion, no rolling resistance "
+                           "against a roller; a restart starts with fresh contacts",
             **({} if self._cell is None else {
                 "cell": "LAMMPS's box periodic along the cell's periodic sides; the path by "
-                        "fix deform trate = ln(1 + e h) / h (the ball kernel's sides at every "
-                        "step) with remap v (whole velocities: the contacts see the mean field "
-                        "E d; the law of motion acts on the velocity relative to it)",
+                        "fix deform erate for each run, ending it at the ball kernel's sides "
+                        "(1 + e h)^N, with remap v (whole velocities: the contacts see the "
+                        "mean field E d; the law of motion acts on the velocity relative to "
+                        "it)",
                 "cell_servo_every": self._servo_every,
                 "cell_servo_meaning": "the biaxial servo's rate in x set between LAMMPS runs "
                                       "of servo_every cycles: servo_gain of sxx's error over "
                                       "a run (the ball kernel: at every step)",
-                "cell_work": "the stress's work over the strain, trapezoidal between the "
-                             "ends of each run"}),
+                "cell_work": "the contact stress's work over the strain (the contacts' whole "
+                             "forces, dashpots included), trapezoidal between the ends of "
+                             "each run"}),
             **platen_settings(self.scene, np.full(len(self.wall_names), self._platen_mass),
                               np.full(len(self.wall_names), self._platen_dashpot)),
         }

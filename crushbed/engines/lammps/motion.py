@@ -2,8 +2,8 @@
 callback, compiled by numba, that sets each disc's force and torque after LAMMPS's contact and
 wall forces so that its leapfrog velocity is BALL's (eq. 3.4-3.5, the cap of 5.8.3, gravity).
 
-This is the one LAMMPS file numba compiles (crushbed.cache.KERNEL_SOURCES): the engine's own
-edits compile nothing.
+This file and bodies.py are the LAMMPS files numba compiles (crushbed.cache.KERNEL_SOURCES):
+the engine's own edits compile nothing.
 """
 
 from __future__ import annotations
@@ -27,7 +27,9 @@ def _motion(x, v, f, m, r, tq, w, fext, h, alpha, cap, gx, gy, local, kick, stre
     In a straining periodic cell LAMMPS's velocities are whole (fix deform remap v: the
     contacts see the mean field through them); `stream` = (exx, eyy, cx, cy), the mean field
     u = E (x - c) they hold, is taken off before the law, which acts on the velocity relative
-    to it as the ball kernel's does, and put back after (zeros in a box: the same digits).
+    to it as the ball kernel's does, and put back so that the relative velocity read at the
+    disc's next centre x + h v is the law's: v = (v_rel + u) / (1 - E h) (zeros in a box: the
+    same digits).
     With `turn` false every spin is held at 0 (the engine option rotation = false)."""
     da = 1.0 - 0.5 * alpha * h
     db = 1.0 / (1.0 + 0.5 * alpha * h)
@@ -49,8 +51,10 @@ def _motion(x, v, f, m, r, tq, w, fext, h, alpha, cap, gx, gy, local, kick, stre
         if cap > 0.0:
             tx = min(max(tx, -cap), cap)
             ty = min(max(ty, -cap), cap)
-        fext[i, 0] = mi * (tx + ux - v[i, 0]) / kick - f[i, 0]
-        fext[i, 1] = mi * (ty + uy - v[i, 1]) / kick - f[i, 1]
+        tx = (tx + ux) / (1.0 - stream[0] * h)
+        ty = (ty + uy) / (1.0 - stream[1] * h)
+        fext[i, 0] = mi * (tx - v[i, 0]) / kick - f[i, 0]
+        fext[i, 1] = mi * (ty - v[i, 1]) / kick - f[i, 1]
         fext[i, 2] = 0.0
         inertia = 0.5 * mi * r[i] * r[i]
         tw = (w[i, 2] * da + h * tz / inertia) * db if turn else 0.0
@@ -81,6 +85,9 @@ def _rebase(x, v, change):
         v[i, 1] += change[1] * (x[i, 1] - change[3])
 
 
+#: the per-atom arrays the callback views
+_ARRAYS = (b"x", b"v", b"f", b"rmass", b"radius", b"torque", b"omega")
+
 _CALLBACK = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_int64, ctypes.c_int,
                              ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p)
 
@@ -91,7 +98,7 @@ class CallbackMotion:
     Called after the contact and wall forces of every step (and once in a run's setup, when
     the forces are recomputed at unchanged positions and velocities: then LAMMPS applies only a
     half-kick, `kick` = h/2). Numpy views of LAMMPS's arrays are kept until LAMMPS reallocates
-    them (its x or the callback's force array moves) or the atom count changes."""
+    one of them (its pointer moves) or the atom count changes."""
 
     def __init__(self, lmp) -> None:
         self.lib = ctypes.CDLL(lmp.lib._name)
@@ -106,6 +113,9 @@ class CallbackMotion:
         self.gx = self.gy = 0.0
         # the mean field the velocities hold (exx, eyy, cx, cy): zeros but in a straining cell
         self.stream = np.zeros(4)
+        # a straining cell's fix deform over this run: (erate x, erate y, the run's first
+        # step); the mean field's rates at a step follow from it (cell.py)
+        self.deform = None
         self.rollers = None  # the scene's rollers (bodies.RollerDriver), moved every step
         self.platen = None  # the spring platen (bodies.PlatenDriver), moved every step
         self.rotation = True  # false: every spin held at 0
@@ -131,7 +141,9 @@ class CallbackMotion:
 
     def local(self, n: int, fext_ptr=None):
         """The views (x, v, f, rmass, radius, torque, omega, fext) of this rank's n atoms."""
-        key = (n, self.xa(self.handle, b"x"), fext_ptr)
+        # every array's own pointer: LAMMPS grows them one by one (a realloc may move one
+        # and leave another), so a view is kept only while none of them has moved
+        key = (n, fext_ptr, *(self.xa(self.handle, name) for name in _ARRAYS))
         if key != self.key:
             if n == 0:
                 z3, z1 = np.zeros((0, 3)), np.zeros(0)
@@ -153,6 +165,11 @@ class CallbackMotion:
         xl, v, f, m, r, tq, w, fe = self.local(nlocal, fext)
         kick = 0.5 * self.h if self.setup else self.h
         self.setup = False
+        if self.deform is not None:  # the box's speed over its length at this step
+            ex, ey, first = self.deform
+            t = (step - first) * self.h
+            self.stream[0] = ex / (1.0 + ex * t)
+            self.stream[1] = ey / (1.0 + ey * t)
         if nlocal:
             _motion(xl, v, f, m, r, tq, w, fe, self.h, self.alpha, self.cap, self.gx, self.gy,
                     self.local_damping, kick, self.stream, self.rotation)
@@ -187,3 +204,30 @@ class CallbackMotion:
         if nlocal:
             _rebase(xl, v, change)
         self.stream[0], self.stream[1] = exx, eyy
+
+
+def compile_first(comm) -> None:
+    """Under MPI: rank 0 compiles (or loads) the callback's kernels and the bodies' before the
+    other ranks do, which wait at a barrier. numba's on-disk cache is not safe to write from
+    two processes at once (a rank can load another's half-written file and crash: numba issue
+    4807), and every rank would otherwise compile the same kernels at the same moment. The
+    arrays here have the types of LAMMPS's (float64 rows, int32 types), so the run compiles
+    nothing more."""
+    from crushbed.engines.lammps import bodies
+
+    def warm() -> None:
+        a3, a1 = np.zeros((1, 3)), np.ones(1)
+        _motion(a3, a3.copy(), a3.copy(), a1, a1.copy(), a3.copy(), a3.copy(), a3.copy(), 1.0,
+                0.0, 0.0, 0.0, 0.0, 0.0, 1.0, np.zeros(4), True)
+        _untick(a3, a3.copy(), a1, a1.copy(), a3.copy(), a3.copy(), 1.0)
+        _rebase(a3, a3.copy(), np.zeros(4))
+        load = np.zeros((1, 3))
+        bodies._load(np.zeros((1, 8)), np.zeros(1, np.int32), 1, 0.0, 0.0, load[0])
+        bodies._advance(np.zeros((1, bodies.SIZE)), np.ones((1, bodies.SETTINGS)), load, 1.0,
+                        0.0, 0.0)
+
+    if comm.rank == 0:
+        warm()
+    comm.Barrier()
+    if comm.rank != 0:
+        warm()
