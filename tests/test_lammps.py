@@ -461,3 +461,28 @@ def test_the_chapter_7_scenes_on_two_ranks_give_the_run_of_one(scene, tmp_path):
         scale = budget if key.startswith("energy_") else np.abs(a).max()
         np.testing.assert_allclose(two[key], a, rtol=0, atol=1e-6 * max(scale, 1e-300),
                                    err_msg=key)
+
+
+def test_a_disc_on_the_nip_under_hertz_is_held_by_the_force_its_records_report():
+    """Hertz-Mindlin against a roller: the disc at rest on two rolls (test_rollers.py's nip,
+    mu 0.3 below tan(alpha)) is held by N = m g / (2 (sin a - mu cos a)) at the angle it
+    settles at, and the records' normal force is that N: LAMMPS's cylinder region gives the
+    contact the effective radius r 2R / (r + 2R) (ball: r R / (r + R)), which the records
+    take."""
+    from test_rollers import GAP, G, R, nip_scene, r
+
+    from crushbed.model import Material
+
+    mat = Material("disc", kn=1.5e9, ks=1.5e9, friction=0.3, cohesion=0.0, density=2000.0,
+                   young=2e9, poisson=0.25)
+    scene = dataclasses.replace(nip_scene(0.3), materials=[mat], contact_law="hertz_mindlin")
+    eng = make_engine(scene, "lammps")
+    eng.step(8000)
+    y = eng.discs()["x"][0, 1]
+    eng.step(2000)
+    assert eng.discs()["x"][0, 1] == pytest.approx(y, abs=1e-6)  # at rest
+    settled = math.asin(y / math.hypot(R + GAP / 2, y))
+    m = math.pi * r**2 * 2000.0
+    np.testing.assert_allclose(eng.contacts().fn, m * G / (2 * (math.sin(settled) - 0.3
+                                                                 * math.cos(settled))),
+                               rtol=1e-6)

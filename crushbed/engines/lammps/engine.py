@@ -930,11 +930,13 @@ class LammpsEngine(Capabilities):
                 for s, rad in zip(state, self._roll_radius, strict=True)]
 
     def _body_radius(self, k: int, disc: np.ndarray) -> np.ndarray:
-        """The effective radius of discs `disc` against body k: a wall's, the disc's; a
-        roller's, r R / (r + R)."""
+        """The effective radius of discs `disc` against body k, as LAMMPS's contact law takes
+        it: a wall's, the disc's; a roller's (a cylinder region), r 2R / (r + 2R), where the
+        ball engine takes r R / (r + R) (measured: a disc at rest on two rolls under Hertz's
+        law balances its weight at that radius; docs/engines.md)."""
         r = self._r[disc]
         nw = len(self.wall_names)
-        return r if k < nw else effective_radius(r, self._roll_radius[k - nw])
+        return r if k < nw else effective_radius(r, 2.0 * self._roll_radius[k - nw])
 
     def _read_stress(self) -> dict:
         """The periodic cell's stress now, compressive positive (cell.py): the contacts' part
