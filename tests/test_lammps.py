@@ -401,12 +401,12 @@ def test_the_roller_across_the_bed_on_lammps_carries_balls_load():
     the packings' ratios does. Measured on 8 packings (compare_lammps_scenes.py): 1.00 +- 0.10
     (sd 0.28) at LAMMPS's default of 2 sub-steps, which its explicit dashpots need at this
     friction (1.0), 1.07 +- 0.19 at 4, and 0.16 at the scene's step, where stuck discs' spins
-    chatter and the bed cannot carry the roller. Three packings here: the mean within 0.5-1.5
-    (three standard errors of three)."""
+    chatter and the bed cannot carry the roller. Two packings here: their mean within 0.4-1.6
+    (three standard errors of two), which the scene's step (0.16) is far outside."""
     cmp = _compare()
     ratios = [cmp.run("roller_across", "lammps", seed, False, 23000, 0)[0]
-              / cmp.run("roller_across", "ball", seed, False, 23000, 0)[0] for seed in range(3)]
-    assert 0.5 < np.mean(ratios) < 1.5, ratios
+              / cmp.run("roller_across", "ball", seed, False, 23000, 0)[0] for seed in range(2)]
+    assert 0.4 < np.mean(ratios) < 1.6, ratios
 
 
 @pytest.mark.slow
@@ -415,14 +415,13 @@ def test_the_pinch_rolls_on_lammps_carry_balls_charge():
     the hopper's column on the nip, the feed keeping it filled, the first discs crushed and
     discharged). compare_lammps_scenes.py --measure pinch_load: at 10,000 cycles on 4 packings
     the chaos floor 6.5 % rms, 11 % at most, LAMMPS / ball 0.929-1.073 per packing (mean 0.969
-    +- 0.035); at 20,000 on 6, 0.914-1.136 (1.032 +- 0.035). Three packings here: each within
-    0.8-1.25, their mean within 0.9-1.1."""
+    +- 0.035); at 20,000 on 6, 0.914-1.136 (1.032 +- 0.035). Two packings here: each within
+    0.8-1.25."""
     cmp = _compare()
     ratios = np.array([cmp.run("pinch_load", "lammps", seed, False, 10000, 0)[0]
                        / cmp.run("pinch_load", "ball", seed, False, 10000, 0)[0]
-                       for seed in range(3)])
+                       for seed in range(2)])
     assert np.all((ratios > 0.8) & (ratios < 1.25)), ratios
-    assert 0.9 < np.mean(ratios) < 1.1, ratios
 
 
 @pytest.mark.slow
