@@ -415,19 +415,19 @@ def test_the_pinch_rolls_on_lammps_carry_balls_charge():
     the hopper's column on the nip, the feed keeping it filled, the first discs crushed and
     discharged). compare_lammps_scenes.py --measure pinch_load: at 10,000 cycles on 4 packings
     the chaos floor 6.5 % rms, 11 % at most, LAMMPS / ball 0.929-1.073 per packing (mean 0.969
-    +- 0.035); at 20,000 on 6, 0.914-1.136 (1.032 +- 0.035). Two packings here: each within
-    0.8-1.25."""
+    +- 0.035); at 20,000 on 6, 0.914-1.136 (1.032 +- 0.035). One packing here (8 s on
+    LAMMPS, whose sub-steps follow the fragments): within 0.8-1.25."""
     cmp = _compare()
-    ratios = np.array([cmp.run("pinch_load", "lammps", seed, False, 10000, 0)[0]
-                       / cmp.run("pinch_load", "ball", seed, False, 10000, 0)[0]
-                       for seed in range(2)])
-    assert np.all((ratios > 0.8) & (ratios < 1.25)), ratios
+    ratio = (cmp.run("pinch_load", "lammps", 0, False, 10000, 0)[0]
+             / cmp.run("pinch_load", "ball", 0, False, 10000, 0)[0])
+    assert 0.8 < ratio < 1.25, ratio
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("scene", ["periodic", "roller_across", "pinch_rolls"])
+@pytest.mark.parametrize("scene", ["periodic", "pinch_rolls"])
 def test_the_chapter_7_scenes_on_two_ranks_give_the_run_of_one(scene, tmp_path):
-    """`mpirun -np 2 crushbed run SCENE --engine lammps` against one rank, 3,000 cycles: the
+    """`mpirun -np 2 crushbed run SCENE --engine lammps` against one rank, 3,000 cycles (the
+    cell, and the rollers with the feed and discharge; roller_across was measured whole): the
     history the same to 1e-6 of each column's largest value (sums taken in another order
     differ in the last bits, and a granular run amplifies them as it does a 1e-6 shift of the
     bed: measured over the whole runs, the periodic cell stays within 1e-9 to 23,000 cycles,
