@@ -631,8 +631,10 @@ class LammpsEngine(Capabilities):
             pre = "no"
         if allowed:
             self._cmd(f"run {allowed} pre {pre} post no", running=True)
-        else:
-            self._cb.untick(nlocal)  # as LAMMPS had run: nothing ran, nothing to put back
+            # LAMMPS's half-kick off again (the atoms may have moved ranks)
+            self._cb.untick(self._lmp.extract_global("nlocal"))
+        elif pre == "no":
+            self._cb.untick(nlocal)  # nothing ran: take back the half-kick put back above
         for body in (self._roll, self._platen):
             if body is not None:
                 body.settle()  # back where the discs are: the next set-up steps it again
@@ -641,7 +643,6 @@ class LammpsEngine(Capabilities):
         self._dirty = self._deform is not None or self._roll is not None or (
             self._platen is not None)
         self._steps += allowed
-        self._cb.untick(self._lmp.extract_global("nlocal"))  # the atoms may have moved ranks
         self._fresh = False
         self._cache = {}
         self._account_energy()
