@@ -255,8 +255,7 @@ class LammpsEngine(Capabilities):
                 f"smallest disc (mass {float(mass.min()):.4g}, stiffness {self._k_max:.4g}, "
                 f"explicit contact damping {self._zeta}); use dt <= {limit:.4g} or dt = 'auto'")
         self._warn_stuck_spin(float(mass.min()))
-        self._extent = self._box(bed.x, bed.r, walls, self._cell,
-                                 [(ro.centre, ro.radius) for ro in scene.rollers])
+        self._extent = self._box(bed.x, bed.r, walls, self._cell, self._roller_extent(None))
         self._build({"x": bed.x, "r": bed.r, "v": bed.v, "w": bed.w, "mat": bed.material,
                      "rollers": initial_state(scene.rollers),
                      "wall_position": np.array([w.point for w in walls], float).reshape(-1, 2),
@@ -722,12 +721,11 @@ class LammpsEngine(Capabilities):
     def set_roller_motion(self, roller: int, velocity, spin: float = 0.0) -> None:
         """A roller's kinematic parts move at `velocity` and spin at `spin` from now on (its
         free parts keep their own motion)."""
-        rk = bodies
         ro, s = self.scene.rollers[roller], self._roll.state
         if ro.translate == "kinematic":
-            s[roller, [rk.VX, rk.VY]] = np.asarray(velocity, float)
+            s[roller, [bodies.VX, bodies.VY]] = np.asarray(velocity, float)
         if ro.rotate == "kinematic":
-            s[roller, rk.SPIN] = float(spin)
+            s[roller, bodies.SPIN] = float(spin)
         self._roll.before[roller] = s[roller]
 
     def set_cell_loading(self, on: bool) -> None:
@@ -907,7 +905,8 @@ class LammpsEngine(Capabilities):
             n = off / np.where(dist > 0, dist, 1.0)[:, None]
             pa, pb = self._law.rows(self._materials, [m, int(self._bmat[k])])
             # the spring, as the pairs report it
-            fn = self._law.normal_force(pa, pb, d["r"][on] - dist, self._body_radius(k, on))
+            fn = self._law.normal_force(pa, pb, d["r"][on] - dist,
+                                        self._body_radius(np.full(len(on), k), on))
             fs = fxy[:, 1] * n[:, 0] - fxy[:, 0] * n[:, 1]  # along t = (-n_y, n_x)
             rows.append((on, np.full(len(on), k), fn, fs, d["x"][on] + off, fxy))
         if rows:
@@ -930,14 +929,18 @@ class LammpsEngine(Capabilities):
         return [(s[[bodies.CX, bodies.CY]], rad)
                 for s, rad in zip(state, self._roll_radius, strict=True)]
 
-    def _body_radius(self, k: int, disc: np.ndarray) -> np.ndarray:
-        """The effective radius of discs `disc` against body k, as LAMMPS's contact law takes
-        it: a wall's, the disc's; a roller's (a cylinder region), r 2R / (r + 2R), where the
-        ball engine takes r R / (r + R) (measured: a disc at rest on two rolls under Hertz's
-        law balances its weight at that radius; docs/engines.md)."""
+    def _body_radius(self, body: np.ndarray, disc: np.ndarray) -> np.ndarray:
+        """The effective radius of each disc `disc` against its body `body` (walls, then
+        rollers), as LAMMPS's contact law takes it: a wall's, the disc's; a roller's (a
+        cylinder region), r 2R / (r + 2R), where the ball engine takes r R / (r + R)
+        (measured: a disc at rest on two rolls under Hertz's law balances its weight at that
+        radius; docs/engines.md)."""
         r = self._r[disc]
-        nw = len(self.wall_names)
-        return r if k < nw else effective_radius(r, 2.0 * self._roll_radius[k - nw])
+        body = np.asarray(body, np.int64)
+        roll = body >= len(self.wall_names)
+        radius = np.zeros(len(body))
+        radius[roll] = np.asarray(self._roll_radius)[body[roll] - len(self.wall_names)]
+        return np.where(roll, effective_radius(r, 2.0 * radius), r)
 
     def _read_stress(self) -> dict:
         """The periodic cell's stress now, compressive positive (cell.py): the contacts' part
@@ -1112,8 +1115,7 @@ class LammpsEngine(Capabilities):
         wrows = law.rows(self._materials, self._bmat)
         pair_d = r[i] + r[j] - self._distance(x[j] - x[i])
         wall_d = r[wd] - np.hypot(*(q - x[wd]).T)
-        wall_r = np.array([self._body_radius(int(k), np.array([i]))[0] for i, k in zip(
-            wd, wk, strict=True)]).reshape(-1)
+        wall_r = self._body_radius(wk, wd)
         total = 0.0
         for pa, pb, overlap, r_eff, shear in (
                 (rows[i], rows[j], pair_d, effective_radius(r[i], r[j]), fs),
