@@ -247,24 +247,9 @@ def main() -> None:
                     res = None
                 else:
                     res = measure(engine, threads, ranks, bed)
-                row = {"config": label, "n": n, "s_per_disc_cycle": None, "peak_mb": None,
-                       "contacts_per_disc": None, "cycles": None}
-                if res:
-                    row.update({k: res[k] for k in ("s_per_disc_cycle", "peak_mb",
-                                                    "contacts_per_disc", "cycles")})
-                    print(f"    {label:<16} {res['s_per_disc_cycle']:.3g} s per disc-cycle, "
-                          f"{res['peak_mb']:.0f} MB, {res['contacts_per_disc']:.2f} contacts "
-                          f"a disc ({res['cycles']} cycles a timing)")
-                rows.append(row)
-    print("\n| discs | " + " | ".join(c[0] for c in CONFIGS) + " |")
-    print("|---|" + "---|" * len(CONFIGS))
-    for n in sizes:
-        cells = []
-        for label, *_ in CONFIGS:
-            r = next(r for r in rows if r["config"] == label and r["n"] == n)
-            cells.append("-" if r["s_per_disc_cycle"] is None else
-                         f"{r['s_per_disc_cycle']:.2g} s, {r['peak_mb']:.0f} MB")
-        print(f"| {n:,} | " + " | ".join(cells) + " |")
+                rows.append(_row(res, label, config=label, n=n))
+    print()
+    _table(rows, CONFIGS, sizes)
     base = {r["n"]: r["s_per_disc_cycle"] for r in rows if r["config"] == CONFIGS[0][0]}
     two = {r["n"]: r["s_per_disc_cycle"] for r in rows if r["config"] == CONFIGS[1][0]}
     for n in sizes:
@@ -272,10 +257,7 @@ def main() -> None:
             print(f"ball speed-up on 2 threads at {n:,} discs: {base[n] / two[n]:.2f}x")
     print(f"load {os.getloadavg()[0]:.2f} at the end")
     if not args.quick:
-        with open(ROOT / "docs" / "scaling.csv", "w", newline="") as f:
-            w = csv.DictWriter(f, fieldnames=list(rows[0]))
-            w.writeheader()
-            w.writerows(rows)
+        _write(rows, ROOT / "docs" / "scaling.csv")
         chart(rows, ROOT / "docs" / "figures" / "scaling.png")
         print("wrote docs/scaling.csv, docs/figures/scaling.png")
 
@@ -292,31 +274,46 @@ def machines(kinds: list[str], sizes: list[int]) -> None:
             for kind in kinds:
                 for label, engine, threads, ranks in MACHINE_CONFIGS:
                     res = measure(engine, threads, ranks, bed, kind)
-                    row = {"scene": kind, "config": label, "n": n, "s_per_disc_cycle": None,
-                           "peak_mb": None, "contacts_per_disc": None, "cycles": None}
-                    if res:
-                        row.update({k: res[k] for k in ("s_per_disc_cycle", "peak_mb",
-                                                        "contacts_per_disc", "cycles")})
-                        print(f"    {kind:<6} {label:<16} {res['s_per_disc_cycle']:.3g} s per "
-                              f"disc-cycle, {res['peak_mb']:.0f} MB, "
-                              f"{res['contacts_per_disc']:.2f} contacts a disc")
-                    rows.append(row)
+                    rows.append(_row(res, f"{kind:<6} {label}", scene=kind, config=label, n=n))
     for kind in kinds:
-        print(f"\n{kind}:\n\n| discs | " + " | ".join(c[0] for c in MACHINE_CONFIGS) + " |")
-        print("|---|" + "---|" * len(MACHINE_CONFIGS))
-        for n in sizes:
-            cells = []
-            for label, *_ in MACHINE_CONFIGS:
-                r = next(r for r in rows if (r["scene"], r["config"], r["n"]) == (kind, label, n))
-                cells.append("-" if r["s_per_disc_cycle"] is None else
-                             f"{r['s_per_disc_cycle']:.2g} s, {r['peak_mb']:.0f} MB")
-            print(f"| {n:,} | " + " | ".join(cells) + " |")
+        print(f"\n{kind}:\n")
+        _table([r for r in rows if r["scene"] == kind], MACHINE_CONFIGS, sizes)
     print(f"load {os.getloadavg()[0]:.2f} at the end")
-    with open(ROOT / "docs" / "scaling_machines.csv", "w", newline="") as f:
+    _write(rows, ROOT / "docs" / "scaling_machines.csv")
+    print("wrote docs/scaling_machines.csv")
+
+
+def _row(res: dict | None, label: str, **keys) -> dict:
+    """One measurement's CSV row (`keys` first, None where it was not measured), said."""
+    row = {**keys, "s_per_disc_cycle": None, "peak_mb": None, "contacts_per_disc": None,
+           "cycles": None}
+    if res:
+        row.update({k: res[k] for k in ("s_per_disc_cycle", "peak_mb", "contacts_per_disc",
+                                        "cycles")})
+        print(f"    {label:<16} {res['s_per_disc_cycle']:.3g} s per disc-cycle, "
+              f"{res['peak_mb']:.0f} MB, {res['contacts_per_disc']:.2f} contacts a disc "
+              f"({res['cycles']} cycles a timing)")
+    return row
+
+
+def _table(rows: list[dict], configs: list, sizes: list[int]) -> None:
+    """The markdown table of `rows`: a line per size, a column per configuration."""
+    print("| discs | " + " | ".join(c[0] for c in configs) + " |")
+    print("|---|" + "---|" * len(configs))
+    for n in sizes:
+        cells = []
+        for label, *_ in configs:
+            r = next(r for r in rows if r["config"] == label and r["n"] == n)
+            cells.append("-" if r["s_per_disc_cycle"] is None else
+                         f"{r['s_per_disc_cycle']:.2g} s, {r['peak_mb']:.0f} MB")
+        print(f"| {n:,} | " + " | ".join(cells) + " |")
+
+
+def _write(rows: list[dict], path: Path) -> None:
+    with open(path, "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(rows[0]))
         w.writeheader()
         w.writerows(rows)
-    print("wrote docs/scaling_machines.csv")
 
 
 if __name__ == "__main__":
