@@ -335,10 +335,23 @@ ENERGY_SINKS = (
 )
 
 
+def _inputs_named(cols: dict) -> str:
+    """What put the work in, of the history's work columns that moved: the walls and rollers
+    (work_<name>), the periodic cell (work_cell), gravity."""
+    def moved(keys):
+        return any(np.any(cols[k] != cols[k][0]) for k in keys)
+
+    bodies = [k for k in cols if k.startswith("work_") and k != "work_cell"]
+    parts = [what for what, keys in (("walls and rollers", bodies), ("the cell", ["work_cell"]),
+                                     ("gravity", ["gravity_work"]))
+             if all(k in cols for k in keys) and keys and moved(keys)]
+    return ", ".join(parts) or "none"
+
+
 def energy_budget(history: Mapping[str, np.ndarray], path: str | Path, title: str = "") -> Path:
     """Where the work put into the bed went: the budget's sinks stacked over cycles, the work
-    put in (walls and gravity) as a line over them, and what is not accounted for (the
-    residual) below (SPEC 2-3; crushbed.sim.history's energy columns). Sinks an engine does
+    put in (by the walls, rollers, cell and gravity: the legend names those that moved) as a
+    line over them, and what is not accounted for (the residual) below (SPEC 2-3; crushbed.sim.history's energy columns). Sinks an engine does
     not report are left out; then the residual is their sum, and the legend says so.
 
     Everything is measured from the first row: the stored energy at its cycle is the zero.
@@ -364,7 +377,7 @@ def energy_budget(history: Mapping[str, np.ndarray], path: str | Path, title: st
         part = cols[key] - cols[key][0]
         ax.fill_between(xs, bottom, bottom + part, color=colour, lw=0, label=label, step=None)
         bottom = bottom + part
-    ax.plot(xs, inputs, color="black", lw=1.4, label="work put in (walls, gravity)")
+    ax.plot(xs, inputs, color="black", lw=1.4, label=f"work put in ({_inputs_named(cols)})")
     ax.set_ylabel("Energy since the first row (force x length)")
     ax.grid(True, alpha=0.4)
     ax.legend(loc="upper left", fontsize=8, framealpha=0.9)
