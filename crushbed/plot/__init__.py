@@ -351,8 +351,9 @@ def _inputs_named(cols: dict) -> str:
 def energy_budget(history: Mapping[str, np.ndarray], path: str | Path, title: str = "") -> Path:
     """Where the work put into the bed went: the budget's sinks stacked over cycles, the work
     put in (by the walls, rollers, cell and gravity: the legend names those that moved) as a
-    line over them, and what is not accounted for (the residual) below (SPEC 2-3; crushbed.sim.history's energy columns). Sinks an engine does
-    not report are left out; then the residual is their sum, and the legend says so.
+    line over them, and what is not accounted for (the residual) below (SPEC 2-3;
+    crushbed.sim.history's energy columns). Sinks an engine does not report are left out; then
+    the residual is their sum, and the legend says so.
 
     Everything is measured from the first row: the stored energy at its cycle is the zero.
     """
